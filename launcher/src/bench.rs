@@ -1,0 +1,197 @@
+//! `launcher bench`: how fast each stage runs on this machine, as a table of
+//! figures (never pass/fail). Every rate is measured in this run, and ratios
+//! are against baselines measured in the same run.
+//!
+//! - Environment: Acrobot-v1 steps per second, one environment and a batch of
+//!   64 with random actions, on one core.
+//! - Networks: DQN forward passes (batch 1 and 32) and full training updates
+//!   (256×256 and 512×512 hidden, batch 32: online and target forward,
+//!   backward, Adam), with their FLOP rate as a fraction of nalgebra's
+//!   (matrixmultiply's) rate on a 512×512×512 product, the core's practical
+//!   matrix-multiply peak.
+//! - Replay memory: bytes per stored Acrobot transition.
+
+use anyhow::Result;
+use learner::agents::{Agent, Transition};
+use learner::config::Config;
+use learner::replay::ReplayBuffer;
+use nalgebra::DMatrix;
+use protocol::AlgoId;
+use rand::Rng as _;
+use rlcore::env::{Acrobot, Env, VecEnv, VecStep};
+use rlcore::nn::{Init, Mlp, Mode, Workspace};
+use rlcore::rng::seeded;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+/// Run `f(iterations)` with growing iteration counts until one call takes at
+/// least `budget`; returns iterations per second of that call.
+fn rate(budget: Duration, mut f: impl FnMut(u64)) -> f64 {
+    let mut n = 1u64;
+    loop {
+        let t = Instant::now();
+        f(n);
+        let dt = t.elapsed();
+        if dt >= budget {
+            return n as f64 / dt.as_secs_f64();
+        }
+        let scale = (budget.as_secs_f64() / dt.as_secs_f64().max(1e-6)).min(100.0);
+        n = ((n as f64 * scale * 1.2) as u64).max(n + 1);
+    }
+}
+
+struct Row {
+    what: String,
+    value: String,
+    note: String,
+}
+
+fn row(what: impl Into<String>, value: impl Into<String>, note: impl Into<String>) -> Row {
+    Row { what: what.into(), value: value.into(), note: note.into() }
+}
+
+/// Acrobot steps per second: one environment, then a batch of `k`.
+fn env_rows(budget: Duration) -> Vec<Row> {
+    let mut rows = Vec::new();
+    let mut env = Acrobot::new();
+    let mut rng = seeded(1);
+    let mut obs = [0.0f32; 6];
+    env.reset(&mut rng, &mut obs);
+    let single = rate(budget, |n| {
+        for _ in 0..n {
+            let a = rng.random_range(0..3usize);
+            match env.step(a, &mut obs) {
+                Ok(out) if out.done() => env.reset(&mut rng, &mut obs),
+                _ => {}
+            }
+        }
+        black_box(&obs);
+    });
+    rows.push(row("Acrobot-v1, 1 env", format!("{:.2} M steps/s", single / 1e6), "random actions, one core"));
+    let k = 64;
+    let mut envs = VecEnv::new((0..k).map(|_| Acrobot::new()).collect(), 1);
+    envs.reset_all();
+    let mut actions = vec![0usize; k];
+    let mut out = vec![VecStep::default(); k];
+    let batched = rate(budget, |n| {
+        for _ in 0..n {
+            for a in &mut actions {
+                *a = rng.random_range(0..3);
+            }
+            if envs.step(&actions, &mut out).is_err() {
+                return;
+            }
+        }
+        black_box(envs.obs());
+    }) * k as f64;
+    rows.push(row(
+        format!("Acrobot-v1, VecEnv of {k}"),
+        format!("{:.2} M steps/s", batched / 1e6),
+        "random actions, one core",
+    ));
+    rows
+}
+
+/// GFLOP/s of nalgebra's (matrixmultiply's) 512³ product: the reference peak.
+fn matmul_peak(budget: Duration) -> f64 {
+    let n = 512;
+    let a = DMatrix::<f32>::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f32 * 0.1);
+    let b = DMatrix::<f32>::from_fn(n, n, |i, j| ((i * 5 + j) % 13) as f32 * 0.1);
+    let mut c = DMatrix::<f32>::zeros(n, n);
+    let per_sec = rate(budget, |iters| {
+        for _ in 0..iters {
+            c.gemm(1.0, &a, &b, 0.0);
+        }
+        black_box(&c);
+    });
+    per_sec * 2.0 * (n * n * n) as f64 / 1e9
+}
+
+/// FLOPs of one DQN update: online and target forward, weight gradients of
+/// every layer, input gradients of all but the first.
+fn dqn_update_flops(sizes: &[usize], batch: usize) -> f64 {
+    let macs: Vec<f64> = sizes.windows(2).map(|w| (w[0] * w[1]) as f64).collect();
+    let total: f64 = macs.iter().sum();
+    2.0 * batch as f64 * (3.0 * total + (total - macs[0]))
+}
+
+fn network_rows(budget: Duration, peak: f64) -> Result<Vec<Row>> {
+    let mut rows = Vec::new();
+    rlcore::nn::flush_denormals();
+    let net = Mlp::new(&[6, 256, 256, 3], false, 0.0)?;
+    let mut params = vec![0.0; net.n_params()];
+    net.init_params(&mut params, Init::XavierNormal, &mut seeded(2));
+    let mut ws = Workspace::default();
+    for batch in [1usize, 32] {
+        let x = vec![0.1f32; 6 * batch];
+        let per_sec = rate(budget, |n| {
+            for _ in 0..n {
+                black_box(net.forward(&params, &x, batch, &mut ws, Mode::Eval));
+            }
+        });
+        rows.push(row(
+            format!("DQN forward 256×256, batch {batch}"),
+            format!("{:.0} k passes/s", per_sec / 1e3),
+            format!("{:.2} M observations/s", per_sec * batch as f64 / 1e6),
+        ));
+    }
+    for hidden in [256usize, 512] {
+        let mut cfg = Config::defaults(AlgoId::Dqn);
+        cfg.hidden = vec![hidden, hidden];
+        let mut agent = learner::agents::dqn::Dqn::new(&cfg, 6, 3)?;
+        let mut rng = seeded(3);
+        let mut obs = [0.0f32; 6];
+        let mut next = [0.0f32; 6];
+        let mut feed = |agent: &mut learner::agents::dqn::Dqn, n: u64| {
+            for _ in 0..n {
+                for v in obs.iter_mut().chain(next.iter_mut()) {
+                    *v = rng.random_range(-1.0..1.0);
+                }
+                let action = rng.random_range(0..3);
+                agent.observe(&Transition {
+                    obs: &obs,
+                    action,
+                    reward: -1.0,
+                    next_obs: &next,
+                    terminated: false,
+                    truncated: false,
+                });
+            }
+        };
+        feed(&mut agent, 200);
+        let per_sec = rate(budget, |n| feed(&mut agent, n));
+        let gflops = per_sec * dqn_update_flops(&[6, hidden, hidden, 3], 32) / 1e9;
+        rows.push(row(
+            format!("DQN update {hidden}×{hidden}, batch 32"),
+            format!("{per_sec:.0} updates/s"),
+            format!("{gflops:.1} GFLOP/s = {:.0} % of the matmul peak", 100.0 * gflops / peak),
+        ));
+    }
+    Ok(rows)
+}
+
+/// Print the benchmark table; `quick` shortens every measurement.
+///
+/// # Errors
+/// A network could not be built.
+pub fn run(quick: bool) -> Result<()> {
+    let budget = if quick { Duration::from_millis(300) } else { Duration::from_secs(2) };
+    let mut rows = env_rows(budget);
+    let peak = matmul_peak(budget);
+    rows.push(row("matmul 512×512×512 (nalgebra)", format!("{peak:.1} GFLOP/s"), "reference peak of this core"));
+    rows.extend(network_rows(budget, peak)?);
+    let rb = ReplayBuffer::new(1_000_000, 6);
+    rows.push(row(
+        "replay memory, Acrobot",
+        format!("{} bytes/transition", rb.bytes_per_transition()),
+        "at 1 M capacity",
+    ));
+
+    let w0 = rows.iter().map(|r| r.what.chars().count()).max().unwrap_or(0);
+    let w1 = rows.iter().map(|r| r.value.chars().count()).max().unwrap_or(0);
+    println!("{:<w0$}  {:<w1$}  note", "stage", "figure");
+    for r in &rows {
+        println!("{:<w0$}  {:<w1$}  {}", r.what, r.value, r.note);
+    }
+    Ok(())
+}

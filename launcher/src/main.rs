@@ -1,0 +1,89 @@
+//! `launcher`: starts a training run, drives an environment for other tools,
+//! or benchmarks the stages.
+//!
+//! - `launcher --actors 0 --algo dqn [flags]`: train in this process.
+//! - `launcher env --env acrobot-v1`: JSON-lines environment driver.
+//! - `launcher bench [--quick]`: the benchmark table.
+
+mod bench;
+
+use anyhow::{Context, bail};
+use clap::{Parser, Subcommand};
+use learner::cli::TrainArgs;
+use learner::report::Progress;
+use protocol::EnvId;
+
+/// Train the report's agents on Acrobot-v1: `launcher --actors 0 --algo dqn`.
+///
+/// Defaults are Table 1 of the report for the chosen algorithm; every
+/// hyperparameter can be set in a TOML file (--config) or by its flag.
+#[derive(Parser)]
+#[command(name = "launcher", version, args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Actor processes; 0 steps the environment and trains in this process, as the report did.
+    #[arg(long, default_value_t = 0)]
+    actors: usize,
+    #[command(flatten)]
+    train: TrainArgs,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Serve an environment over JSON lines on stdin/stdout (see rlcore::env::driver).
+    Env {
+        /// acrobot-v1 or mountaincar-v0.
+        #[arg(long, default_value = "acrobot-v1")]
+        env: EnvId,
+    },
+    /// Print how fast each stage runs on this machine.
+    Bench {
+        /// Shorter measurements (the whole table in well under a minute).
+        #[arg(long)]
+        quick: bool,
+    },
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("launcher: {e:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Some(Command::Env { env }) => {
+            let stdin = std::io::stdin();
+            rlcore::env::driver::run(env, stdin.lock(), std::io::stdout().lock())?;
+            Ok(())
+        }
+        Some(Command::Bench { quick }) => bench::run(quick),
+        None => train(cli.actors, &cli.train),
+    }
+}
+
+fn train(actors: usize, args: &TrainArgs) -> anyhow::Result<()> {
+    let cfg = args.resolve()?;
+    if actors > 0 {
+        bail!(
+            "--actors {actors}: the distributed runtime (actor processes over iceoryx2) is not built yet; use --actors 0 to train in this process"
+        );
+    }
+    let mut progress = match &args.metrics {
+        Some(path) => {
+            Progress::new(Some(path)).with_context(|| format!("cannot create metrics file {}", path.display()))?
+        }
+        None => Progress::new(None)?,
+    };
+    if args.quiet {
+        progress = progress.quiet();
+    }
+    learner::train::run(&cfg, &mut progress)?;
+    Ok(())
+}

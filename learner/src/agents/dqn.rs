@@ -1,0 +1,140 @@
+//! DQN (Mnih et al., 2015): Q-learning from a replay memory, against a target
+//! network held constant for C updates. After every step,
+//!
+//! ```text
+//! store (s, a, r, s', terminated) in the replay memory D
+//! sample a mini-batch of B transitions from D
+//! y_j = r_j + γ · (1 − terminated_j) · max_a' Q̂(s'_j, a')      (Q̂: target network)
+//! θ ← θ − α ∇θ mean_j (Q(s_j, a_j; θ) − y_j)²
+//! every C updates: Q̂ ← Q
+//! ```
+//!
+//! `C = 1` means no target network: the targets come from the online network
+//! itself (the report's Figure 3). With `dqn-sarsa` the target is SARSA's:
+//! `a'_j ~ π(· | s'_j)` from the current behaviour policy on the online
+//! network, valued by the target network, `y_j = r_j + γ Q̂(s'_j, a'_j)`.
+//! Transitions that were truncated bootstrap like any non-terminal one.
+
+use super::exploration::Exploration;
+use super::value::QFunction;
+use super::{Agent, AgentStats, Streams, Transition, td_target};
+use crate::config::Config;
+use crate::replay::{Minibatch, ReplayBuffer};
+use protocol::AlgoId;
+use rlcore::nn::{Mode, NnError, Workspace, argmax};
+
+/// The DQN agent.
+pub struct Dqn {
+    q: QFunction,
+    /// θ⁻, the target network's parameters (unused when C = 1).
+    target_params: Vec<f32>,
+    target_ws: Workspace,
+    online_next_ws: Workspace,
+    replay: ReplayBuffer,
+    batch: Minibatch,
+    td_targets: Vec<f32>,
+    explore: Exploration,
+    streams: Streams,
+    n_actions: usize,
+    gamma: f32,
+    batch_size: usize,
+    target_period: u64,
+    learning_starts: usize,
+    sarsa_target: bool,
+    lr_decay: f32,
+}
+
+impl Dqn {
+    /// A fresh agent with an empty replay memory.
+    ///
+    /// # Errors
+    /// Invalid network shape.
+    pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
+        let mut streams = Streams::new(cfg.seed);
+        let q = QFunction::new(cfg, obs_dim, n_actions, &mut streams.init)?;
+        Ok(Dqn {
+            target_params: q.model.params.clone(),
+            q,
+            target_ws: Workspace::default(),
+            online_next_ws: Workspace::default(),
+            replay: ReplayBuffer::new(cfg.memory_size, obs_dim),
+            batch: Minibatch::new(cfg.batch_size, obs_dim),
+            td_targets: vec![0.0; cfg.batch_size],
+            explore: Exploration::new(cfg, n_actions),
+            streams,
+            n_actions,
+            gamma: cfg.gamma,
+            batch_size: cfg.batch_size,
+            target_period: cfg.target_period as u64,
+            learning_starts: cfg.learning_starts.max(cfg.batch_size),
+            sarsa_target: cfg.algo == AlgoId::DqnSarsa,
+            lr_decay: cfg.lr_decay,
+        })
+    }
+
+    /// One update on a mini-batch from the replay memory.
+    fn learn(&mut self) {
+        let (b, n) = (self.batch_size, self.n_actions);
+        self.replay.sample(&mut self.batch, b, &mut self.streams.act);
+        let net = &self.q.model.net;
+        let target_params = if self.target_period > 1 { &self.target_params } else { &self.q.model.params };
+        let q_next = net.forward(target_params, &self.batch.next_obs, b, &mut self.target_ws, Mode::Eval);
+        if self.sarsa_target {
+            let q_online =
+                net.forward(&self.q.model.params, &self.batch.next_obs, b, &mut self.online_next_ws, Mode::Eval);
+            for j in 0..b {
+                let a_next = self.explore.select(&q_online[j * n..(j + 1) * n], &mut self.streams.act);
+                self.td_targets[j] = q_next[j * n + a_next];
+            }
+        } else {
+            for j in 0..b {
+                self.td_targets[j] = q_next[j * n..(j + 1) * n].iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+            }
+        }
+        for j in 0..b {
+            let terminated = self.batch.terminated[j] != 0.0;
+            self.td_targets[j] = td_target(self.batch.rewards[j], self.gamma, terminated, self.td_targets[j]);
+        }
+        self.q.fit(&self.batch.obs, &self.batch.actions, &self.td_targets, &mut self.streams.act);
+        if self.target_period > 1 && self.q.model.updates().is_multiple_of(self.target_period) {
+            self.target_params.copy_from_slice(&self.q.model.params);
+        }
+    }
+
+    /// The replay memory.
+    pub fn replay(&self) -> &ReplayBuffer {
+        &self.replay
+    }
+}
+
+impl Agent for Dqn {
+    fn act(&mut self, obs: &[f32]) -> usize {
+        let q = self.q.values(obs, 1);
+        self.explore.select(q, &mut self.streams.act)
+    }
+
+    fn greedy(&mut self, obs: &[f32]) -> usize {
+        argmax(self.q.values(obs, 1))
+    }
+
+    fn observe(&mut self, t: &Transition<'_>) {
+        self.replay.push(t.obs, t.action as u8, t.reward, t.next_obs, t.terminated);
+        if self.replay.len() >= self.learning_starts {
+            self.learn();
+        }
+    }
+
+    fn end_episode(&mut self, episode: usize) {
+        self.explore.end_episode(episode);
+        self.q.model.decay_lr(self.lr_decay);
+    }
+
+    fn reinitialise(&mut self) {
+        self.q.model.reinitialise(&mut self.streams.init);
+        self.target_params.copy_from_slice(&self.q.model.params);
+    }
+
+    fn stats(&self) -> AgentStats {
+        AgentStats { updates: self.q.model.updates(), epsilon: self.explore.epsilon(), lr: self.q.model.lr() }
+    }
+}

@@ -1,0 +1,71 @@
+//! The behaviour policy with Table 1's schedule: ε-greedy with ε decayed per
+//! episode once `epsilon_decay_start` episodes have passed, or softmax with
+//! temperature τ.
+
+use crate::config::Config;
+use rlcore::policy::{PolicyKind, epsilon_greedy, softmax_sample};
+use rlcore::rng::Rng;
+
+/// Chooses actions from action values (or logits) and keeps ε's schedule.
+#[derive(Debug, Clone)]
+pub struct Exploration {
+    kind: PolicyKind,
+    epsilon: f32,
+    decay: f32,
+    decay_start: usize,
+    tau: f32,
+    probs: Vec<f32>,
+}
+
+impl Exploration {
+    /// The configured policy for `n_actions` actions.
+    pub fn new(cfg: &Config, n_actions: usize) -> Self {
+        Exploration {
+            kind: cfg.policy,
+            epsilon: cfg.epsilon,
+            decay: cfg.epsilon_decay,
+            decay_start: cfg.epsilon_decay_start,
+            tau: cfg.tau,
+            probs: vec![0.0; n_actions],
+        }
+    }
+
+    /// The behaviour policy's action for these values.
+    pub fn select(&mut self, values: &[f32], rng: &mut Rng) -> usize {
+        match self.kind {
+            PolicyKind::EpsilonGreedy => epsilon_greedy(values, self.epsilon, rng).0,
+            PolicyKind::Softmax => softmax_sample(values, self.tau, &mut self.probs, rng).0,
+        }
+    }
+
+    /// Episode `episode` (1-based) ended: ε ← γ_ε·ε past the start episode.
+    pub fn end_episode(&mut self, episode: usize) {
+        if episode > self.decay_start {
+            self.epsilon *= self.decay;
+        }
+    }
+
+    /// ε, for an ε-greedy policy.
+    pub fn epsilon(&self) -> Option<f32> {
+        (self.kind == PolicyKind::EpsilonGreedy).then_some(self.epsilon)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::AlgoId;
+
+    #[test]
+    fn epsilon_decays_only_after_the_start_episode() {
+        let mut e = Exploration::new(&Config::defaults(AlgoId::Dqn), 3);
+        for ep in 1..=400 {
+            e.end_episode(ep);
+        }
+        assert_eq!(e.epsilon(), Some(0.3));
+        e.end_episode(401);
+        assert!((e.epsilon().unwrap() - 0.3 * 0.995).abs() < 1e-7);
+        let soft = Exploration::new(&Config::defaults(AlgoId::TdA2c), 3);
+        assert_eq!(soft.epsilon(), None);
+    }
+}

@@ -1,0 +1,167 @@
+//! Every agent of the report, one file each, behind one small interface.
+//!
+//! | agent | file | learns from | network |
+//! |---|---|---|---|
+//! | semi-gradient Q-learning | [`q_learning`] | every step | Q, one hidden layer |
+//! | semi-gradient SARSA | [`sarsa`] | every step | Q, one hidden layer |
+//! | DQN (and its SARSA-target variant) | [`dqn`] | replayed mini-batches | Q + target Q |
+//! | REINFORCE | [`reinforce`] | whole episodes | policy |
+//! | MC advantage actor-critic | [`mc_a2c`] | whole episodes | policy + value |
+//! | TD(0) advantage actor-critic | [`td_a2c`] | every step | policy + value |
+//!
+//! The shared pieces are [`model::Model`] (a network with its optimiser),
+//! [`value::QFunction`] (regression of `Q(s, a)` on targets),
+//! [`actor_critic::ActorCritic`] (the policy-gradient update) and
+//! [`exploration::Exploration`] (ε-greedy or softmax with Table 1's schedule).
+//!
+//! # Bootstrapping and time limits
+//! A terminal state has value 0, so targets never bootstrap through
+//! `terminated`. A truncated episode (the 500-step limit) did not end in a
+//! terminal state: its last transition still bootstraps from `s'`.
+
+pub mod actor_critic;
+pub mod dqn;
+pub mod exploration;
+pub mod mc_a2c;
+pub mod model;
+pub mod q_learning;
+pub mod reinforce;
+pub mod sarsa;
+pub mod td_a2c;
+pub mod value;
+
+use crate::config::Config;
+use protocol::AlgoId;
+use rlcore::nn::NnError;
+use rlcore::rng::{Rng, derive_seed, seeded};
+
+/// One environment step as an agent sees it: `(s, a, r, s')` and how the
+/// episode stands after it.
+#[derive(Debug, Clone, Copy)]
+pub struct Transition<'a> {
+    /// Observation `s` the action was chosen on.
+    pub obs: &'a [f32],
+    /// Action `a`.
+    pub action: usize,
+    /// Reward `r`.
+    pub reward: f32,
+    /// Observation `s'` after the step (the final one if the episode ended).
+    pub next_obs: &'a [f32],
+    /// `s'` is terminal: its value is 0.
+    pub terminated: bool,
+    /// The episode hit its time limit at `s'` (which still has a value).
+    pub truncated: bool,
+}
+
+impl Transition<'_> {
+    /// The episode ended with this step.
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+/// The one-step TD target `r + γ · v(s')`, with `v(s') = 0` when `s'` is
+/// terminal. A truncated step is not terminal: it bootstraps like any other.
+/// Every bootstrapping agent (Q-learning, SARSA, DQN, TD(0)-A2C, and MC-A2C's
+/// tail) forms its targets here.
+pub fn td_target(reward: f32, gamma: f32, terminated: bool, next_value: f32) -> f32 {
+    if terminated { reward } else { reward + gamma * next_value }
+}
+
+/// What an agent reports about itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentStats {
+    /// Gradient steps taken.
+    pub updates: u64,
+    /// Current ε (ε-greedy behaviour policies only).
+    pub epsilon: Option<f32>,
+    /// Current learning rate.
+    pub lr: f32,
+}
+
+/// A learning agent: picks actions with its behaviour policy and learns from
+/// what they did.
+pub trait Agent: Send {
+    /// The behaviour policy's action for `obs`.
+    fn act(&mut self, obs: &[f32]) -> usize;
+    /// The greedy (most likely) action for `obs`, for evaluation.
+    fn greedy(&mut self, obs: &[f32]) -> usize;
+    /// Learn from one step (step-wise agents update here; Monte-Carlo agents
+    /// update when the step ends the episode).
+    fn observe(&mut self, t: &Transition<'_>);
+    /// Episode `episode` (1-based) ended: advance the schedules (ε, α).
+    fn end_episode(&mut self, episode: usize);
+    /// Draw fresh weights and reset the optimiser (the report's rule for runs
+    /// that learn nothing).
+    fn reinitialise(&mut self);
+    /// Counters and schedules.
+    fn stats(&self) -> AgentStats;
+}
+
+/// The random streams an agent draws from.
+pub(crate) struct Streams {
+    /// Action selection, dropout masks, replay sampling.
+    pub act: Rng,
+    /// Initial weights, and the weights of each re-initialisation.
+    pub init: Rng,
+}
+
+impl Streams {
+    pub(crate) fn new(seed: u64) -> Self {
+        Streams { act: seeded(derive_seed(seed, "agent", 0)), init: seeded(derive_seed(seed, "init", 0)) }
+    }
+}
+
+/// The agent `cfg.algo` names, for observations of `obs_dim` and `n_actions`
+/// actions.
+///
+/// # Errors
+/// A network of the configured shape cannot be built.
+pub fn make(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Box<dyn Agent>, NnError> {
+    Ok(match cfg.algo {
+        AlgoId::Q => Box::new(q_learning::QLearning::new(cfg, obs_dim, n_actions)?),
+        AlgoId::Sarsa => Box::new(sarsa::Sarsa::new(cfg, obs_dim, n_actions)?),
+        AlgoId::Dqn | AlgoId::DqnSarsa => Box::new(dqn::Dqn::new(cfg, obs_dim, n_actions)?),
+        AlgoId::Reinforce => Box::new(reinforce::Reinforce::new(cfg, obs_dim, n_actions)?),
+        AlgoId::McA2c => Box::new(mc_a2c::McA2c::new(cfg, obs_dim, n_actions)?),
+        AlgoId::TdA2c => Box::new(td_a2c::TdA2c::new(cfg, obs_dim, n_actions)?),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn td_target_drops_the_bootstrap_only_at_termination() {
+        assert_eq!(td_target(-1.0, 0.5, false, 4.0), 1.0);
+        assert_eq!(td_target(-1.0, 0.5, true, 4.0), -1.0);
+    }
+
+    #[test]
+    fn every_agent_builds_acts_in_range_and_learns_from_a_step() {
+        for &algo in AlgoId::ALL {
+            let mut cfg = Config::defaults(algo);
+            cfg.hidden = vec![16, 16];
+            cfg.learning_starts = 1;
+            cfg.batch_size = 1;
+            let mut agent = make(&cfg, 6, 3).unwrap();
+            let (obs, next) = ([0.1f32; 6], [0.2f32; 6]);
+            for i in 0..5 {
+                let a = agent.act(&obs);
+                assert!(a < 3, "{algo}: action {a}");
+                agent.observe(&Transition {
+                    obs: &obs,
+                    action: a,
+                    reward: -1.0,
+                    next_obs: &next,
+                    terminated: false,
+                    truncated: i == 4,
+                });
+            }
+            agent.end_episode(1);
+            assert!(agent.stats().updates > 0, "{algo} never updated");
+            assert!(agent.greedy(&obs) < 3);
+        }
+    }
+}

@@ -1,0 +1,486 @@
+//! Every hyperparameter of a training run in one serde struct, with the
+//! report's Table 1 as the per-algorithm defaults.
+//!
+//! A run's [`Config`] is built in three layers, later ones winning:
+//!
+//! 1. [`Config::defaults`] for the algorithm (Table 1 of the report);
+//! 2. a TOML file (`--config FILE`) holding any subset of the keys of
+//!    [`Overrides`] (snake_case, e.g. `target_period = 200`);
+//! 3. command-line flags (the same names, kebab-case: `--target-period 200`).
+//!
+//! Unknown keys and out-of-range values are errors that name the key.
+//!
+//! ```
+//! use learner::config::{Config, Overrides};
+//! use protocol::AlgoId;
+//! let file: Overrides = toml::from_str("algo = \"dqn\"\nbatch_size = 64").unwrap();
+//! let cfg = Config::resolve(&[&file]).unwrap();
+//! assert_eq!((cfg.algo, cfg.batch_size, cfg.target_period), (AlgoId::Dqn, 64, 200));
+//! ```
+
+use protocol::{AlgoId, EnvId};
+use rlcore::nn::Init;
+use rlcore::policy::PolicyKind;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Which regression loss the value targets use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Loss {
+    /// Mean squared error (PyTorch's `MSELoss`).
+    Mse,
+    /// Huber loss with δ = 1 (PyTorch's `HuberLoss`, `SmoothL1Loss`).
+    Huber,
+}
+
+impl std::str::FromStr for Loss {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "mse" => Ok(Loss::Mse),
+            "huber" | "smooth-l1" => Ok(Loss::Huber),
+            _ => Err(format!("unknown loss '{s}' (expected mse or huber)")),
+        }
+    }
+}
+
+/// The complete, validated configuration of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Config {
+    // --- Run ---
+    /// The learning algorithm.
+    pub algo: AlgoId,
+    /// The environment.
+    pub env: EnvId,
+    /// Seed of every random stream of the run (environments, initial weights,
+    /// action selection, dropout, replay sampling).
+    pub seed: u64,
+    /// Stop after this many episodes.
+    pub episodes: usize,
+    /// Stop early once the EMA of returns reaches this value.
+    pub until_ema: Option<f64>,
+    /// Smoothing factor α of the EMA of returns: `ema ← (1−α)·ema + α·G`,
+    /// starting at the first return.
+    pub ema_alpha: f64,
+    /// Re-initialise the weights when, this many episodes after the last
+    /// (re-)initialisation, the EMA is still below `reinit_below`.
+    pub reinit_after: usize,
+    /// The EMA below which nothing counts as learned.
+    pub reinit_below: f64,
+
+    // --- Network ---
+    /// Widths of the hidden layers.
+    pub hidden: Vec<usize>,
+    /// Whether the linear layers have biases.
+    pub bias: bool,
+    /// Dropout probability after each hidden layer (training passes only).
+    pub dropout: f32,
+    /// Weight initialisation.
+    pub init: Init,
+
+    // --- Learning rule ---
+    /// Adam's learning rate α.
+    pub lr: f32,
+    /// Multiply the learning rate by this after every episode (γ_α).
+    pub lr_decay: f32,
+    /// Discount factor γ.
+    pub gamma: f32,
+    /// Loss of the value targets.
+    pub loss: Loss,
+    /// Clip the gradient's global L2 norm to this (none by default).
+    pub max_grad_norm: Option<f32>,
+
+    // --- Exploration ---
+    /// Behaviour policy.
+    pub policy: PolicyKind,
+    /// ε of ε-greedy at the start.
+    pub epsilon: f32,
+    /// Multiply ε by this after every episode past `epsilon_decay_start` (γ_ε).
+    pub epsilon_decay: f32,
+    /// The episode after which ε starts to decay.
+    pub epsilon_decay_start: usize,
+    /// Softmax temperature τ.
+    pub tau: f32,
+
+    // --- Replay (DQN) ---
+    /// Capacity of the replay memory, in transitions.
+    pub memory_size: usize,
+    /// Transitions per mini-batch.
+    pub batch_size: usize,
+    /// C: updates for which the target network is held constant (1 = no target network).
+    pub target_period: usize,
+    /// Transitions in memory before the first update (at least one mini-batch is
+    /// always waited for).
+    pub learning_starts: usize,
+
+    // --- Policy gradient ---
+    /// One network with a policy head and a value head instead of two networks.
+    pub shared_net: bool,
+    /// Weight of the value loss in the shared network's total loss.
+    pub value_coef: f32,
+    /// Standardise the returns of an episode before the REINFORCE update.
+    pub normalize_returns: bool,
+}
+
+impl Config {
+    /// Table 1 of the report for `algo` on Acrobot-v1.
+    pub fn defaults(algo: AlgoId) -> Config {
+        let base = Config {
+            algo,
+            env: EnvId::AcrobotV1,
+            seed: 1,
+            episodes: 1000,
+            until_ema: None,
+            ema_alpha: 0.05,
+            reinit_after: 150,
+            reinit_below: -490.0,
+            hidden: vec![32],
+            bias: false,
+            dropout: 0.0,
+            init: Init::XavierNormal,
+            lr: 1e-4,
+            lr_decay: 1.0,
+            gamma: 0.99,
+            loss: Loss::Mse,
+            max_grad_norm: None,
+            policy: PolicyKind::EpsilonGreedy,
+            epsilon: 0.3,
+            epsilon_decay: 0.995,
+            epsilon_decay_start: 400,
+            tau: 1.0,
+            memory_size: 10_000,
+            batch_size: 32,
+            target_period: 200,
+            learning_starts: 32,
+            shared_net: false,
+            value_coef: 1.0,
+            normalize_returns: false,
+        };
+        match algo {
+            AlgoId::Q | AlgoId::Sarsa => Config { lr_decay: 0.999, ..base },
+            AlgoId::Dqn | AlgoId::DqnSarsa => Config { hidden: vec![256, 256], ..base },
+            AlgoId::Reinforce | AlgoId::McA2c | AlgoId::TdA2c => Config {
+                hidden: vec![512, 512],
+                bias: true,
+                lr: 1e-3,
+                policy: PolicyKind::Softmax,
+                normalize_returns: algo == AlgoId::Reinforce,
+                ..base
+            },
+        }
+    }
+
+    /// Defaults for the algorithm the layers name (the last one naming it
+    /// wins), with every layer applied in order, then validated.
+    ///
+    /// # Errors
+    /// No layer names an algorithm, or a value is out of range.
+    pub fn resolve(layers: &[&Overrides]) -> Result<Config, ConfigError> {
+        let algo = layers.iter().rev().find_map(|o| o.algo).ok_or(ConfigError::NoAlgorithm)?;
+        let mut cfg = Config::defaults(algo);
+        for o in layers {
+            cfg.apply(o);
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Overwrite every field the overrides set.
+    pub fn apply(&mut self, o: &Overrides) {
+        macro_rules! set {
+            ($($f:ident),*) => { $(if let Some(v) = &o.$f { self.$f = v.clone(); })* };
+        }
+        macro_rules! set_opt {
+            ($($f:ident),*) => { $(if let Some(v) = o.$f { self.$f = Some(v); })* };
+        }
+        set!(
+            algo,
+            env,
+            seed,
+            episodes,
+            ema_alpha,
+            reinit_after,
+            reinit_below,
+            hidden,
+            bias,
+            dropout,
+            init,
+            lr,
+            lr_decay,
+            gamma,
+            loss,
+            policy,
+            epsilon,
+            epsilon_decay,
+            epsilon_decay_start,
+            tau,
+            memory_size,
+            batch_size,
+            target_period,
+            learning_starts,
+            shared_net,
+            value_coef,
+            normalize_returns
+        );
+        set_opt!(until_ema, max_grad_norm);
+    }
+
+    /// Check every value's range.
+    ///
+    /// # Errors
+    /// The first out-of-range value, by key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        fn check(ok: bool, key: &'static str, value: String, expected: &'static str) -> Result<(), ConfigError> {
+            if ok { Ok(()) } else { Err(ConfigError::Invalid { key, value, expected }) }
+        }
+        let unit = |x: f32| (0.0..=1.0).contains(&x);
+        check(self.episodes > 0, "episodes", self.episodes.to_string(), "at least 1")?;
+        check(self.ema_alpha > 0.0 && self.ema_alpha <= 1.0, "ema_alpha", self.ema_alpha.to_string(), "in (0, 1]")?;
+        check(self.reinit_below.is_finite(), "reinit_below", self.reinit_below.to_string(), "a finite number")?;
+        if let Some(u) = self.until_ema {
+            check(u.is_finite(), "until_ema", u.to_string(), "a finite number")?;
+        }
+        check(
+            !self.hidden.is_empty() && !self.hidden.contains(&0) && self.hidden.iter().all(|&h| h <= 65_536),
+            "hidden",
+            format!("{:?}", self.hidden),
+            "one or more widths from 1 to 65536",
+        )?;
+        check((0.0..1.0).contains(&self.dropout), "dropout", self.dropout.to_string(), "in [0, 1)")?;
+        check(self.lr > 0.0 && self.lr.is_finite(), "lr", self.lr.to_string(), "a positive number")?;
+        check(self.lr_decay > 0.0 && self.lr_decay <= 1.0, "lr_decay", self.lr_decay.to_string(), "in (0, 1]")?;
+        check(unit(self.gamma), "gamma", self.gamma.to_string(), "in [0, 1]")?;
+        if let Some(n) = self.max_grad_norm {
+            check(n > 0.0 && n.is_finite(), "max_grad_norm", n.to_string(), "a positive number")?;
+        }
+        check(unit(self.epsilon), "epsilon", self.epsilon.to_string(), "in [0, 1]")?;
+        check(unit(self.epsilon_decay), "epsilon_decay", self.epsilon_decay.to_string(), "in [0, 1]")?;
+        check(self.tau > 0.0 && self.tau.is_finite(), "tau", self.tau.to_string(), "a positive number")?;
+        check(self.memory_size > 0, "memory_size", self.memory_size.to_string(), "at least 1")?;
+        check(
+            self.batch_size > 0 && self.batch_size <= self.memory_size,
+            "batch_size",
+            self.batch_size.to_string(),
+            "from 1 to memory_size",
+        )?;
+        check(self.target_period > 0, "target_period", self.target_period.to_string(), "at least 1")?;
+        check(
+            self.learning_starts <= self.memory_size,
+            "learning_starts",
+            self.learning_starts.to_string(),
+            "at most memory_size",
+        )?;
+        check(self.value_coef >= 0.0 && self.value_coef.is_finite(), "value_coef", self.value_coef.to_string(), "≥ 0")?;
+        Ok(())
+    }
+
+    /// Layer sizes of a network from `obs_dim` inputs to `outputs` outputs.
+    pub fn layer_sizes(&self, obs_dim: usize, outputs: usize) -> Vec<usize> {
+        let mut sizes = Vec::with_capacity(self.hidden.len() + 2);
+        sizes.push(obs_dim);
+        sizes.extend_from_slice(&self.hidden);
+        sizes.push(outputs);
+        sizes
+    }
+}
+
+/// Any subset of a [`Config`]: what a TOML file or the command line sets.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, clap::Args)]
+#[serde(deny_unknown_fields)]
+pub struct Overrides {
+    /// Algorithm: q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c.
+    #[arg(long)]
+    pub algo: Option<AlgoId>,
+    /// Environment: acrobot-v1 or mountaincar-v0 [default: acrobot-v1].
+    #[arg(long)]
+    pub env: Option<EnvId>,
+    /// Seed of every random stream of the run [default: 1].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Number of training episodes [default: 1000].
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Stop once the EMA of returns reaches this (e.g. -75).
+    #[arg(long, allow_hyphen_values = true)]
+    pub until_ema: Option<f64>,
+    /// EMA smoothing factor α in ema ← (1−α)·ema + α·return [default: 0.05].
+    #[arg(long)]
+    pub ema_alpha: Option<f64>,
+    /// Re-initialise if, this many episodes after an initialisation, the EMA is below --reinit-below [default: 150].
+    #[arg(long)]
+    pub reinit_after: Option<usize>,
+    /// EMA under which nothing counts as learned [default: -490].
+    #[arg(long, allow_hyphen_values = true)]
+    pub reinit_below: Option<f64>,
+    /// Hidden layer widths, comma separated (e.g. 256,256) [default: Table 1].
+    #[arg(long, value_delimiter = ',')]
+    pub hidden: Option<Vec<usize>>,
+    /// Biases in the linear layers (true/false) [default: false for value agents, true for policy agents].
+    #[arg(long)]
+    pub bias: Option<bool>,
+    /// Dropout probability after each hidden layer [default: 0].
+    #[arg(long)]
+    pub dropout: Option<f32>,
+    /// Weight init: xavier-normal or kaiming-normal [default: xavier-normal].
+    #[arg(long)]
+    pub init: Option<Init>,
+    /// Adam learning rate α [default: 1e-4 value agents, 1e-3 policy agents].
+    #[arg(long)]
+    pub lr: Option<f32>,
+    /// Learning-rate decay per episode γ_α [default: 0.999 for q/sarsa, else 1].
+    #[arg(long)]
+    pub lr_decay: Option<f32>,
+    /// Discount factor γ [default: 0.99].
+    #[arg(long)]
+    pub gamma: Option<f32>,
+    /// Value loss: mse or huber [default: mse].
+    #[arg(long)]
+    pub loss: Option<Loss>,
+    /// Clip the gradient's global norm to this [default: no clipping].
+    #[arg(long)]
+    pub max_grad_norm: Option<f32>,
+    /// Behaviour policy: epsilon-greedy or softmax [default: epsilon-greedy value agents, softmax policy agents].
+    #[arg(long)]
+    pub policy: Option<PolicyKind>,
+    /// ε of ε-greedy [default: 0.3].
+    #[arg(long)]
+    pub epsilon: Option<f32>,
+    /// ε decay per episode after --epsilon-decay-start γ_ε [default: 0.995].
+    #[arg(long)]
+    pub epsilon_decay: Option<f32>,
+    /// Episode after which ε decays [default: 400].
+    #[arg(long)]
+    pub epsilon_decay_start: Option<usize>,
+    /// Softmax temperature τ [default: 1].
+    #[arg(long)]
+    pub tau: Option<f32>,
+    /// Replay memory capacity [default: 10000].
+    #[arg(long)]
+    pub memory_size: Option<usize>,
+    /// Mini-batch size [default: 32].
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    /// C, updates with a constant target network; 1 = no target network [default: 200].
+    #[arg(long)]
+    pub target_period: Option<usize>,
+    /// Transitions in memory before the first update [default: 32].
+    #[arg(long)]
+    pub learning_starts: Option<usize>,
+    /// One network with policy and value heads instead of two [default: two networks].
+    #[arg(long, num_args = 0..=1, default_missing_value = "true")]
+    pub shared_net: Option<bool>,
+    /// Weight of the value loss with --shared-net [default: 1].
+    #[arg(long)]
+    pub value_coef: Option<f32>,
+    /// Standardise each episode's returns for REINFORCE (true/false) [default: true for reinforce].
+    #[arg(long)]
+    pub normalize_returns: Option<bool>,
+}
+
+impl Overrides {
+    /// Read a TOML file of overrides.
+    ///
+    /// # Errors
+    /// The file cannot be read, is not TOML, or has an unknown key or a value
+    /// of the wrong type; the message names the file and the key.
+    pub fn from_toml_file(path: &Path) -> Result<Overrides, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::Read { path: path.display().to_string(), reason: e.to_string() })?;
+        toml::from_str(&text)
+            .map_err(|e| ConfigError::Parse { path: path.display().to_string(), reason: e.to_string() })
+    }
+}
+
+/// Why a configuration was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// Neither the file nor the flags name an algorithm.
+    #[error(
+        "no algorithm given: pass --algo (q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c) or set algo in the config file"
+    )]
+    NoAlgorithm,
+    /// A value is outside its range.
+    #[error("invalid {key} = {value}: expected {expected}")]
+    Invalid {
+        /// The key.
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// What would have been accepted.
+        expected: &'static str,
+    },
+    /// The config file could not be read.
+    #[error("cannot read config file {path}: {reason}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
+    /// The config file is not valid.
+    #[error("invalid config file {path}: {reason}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// The parser's message (line, column, key).
+        reason: String,
+    },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_one_defaults() {
+        let q = Config::defaults(AlgoId::Sarsa);
+        assert_eq!((q.lr, q.lr_decay, q.hidden.clone(), q.bias, q.epsilon), (1e-4, 0.999, vec![32], false, 0.3));
+        let d = Config::defaults(AlgoId::Dqn);
+        assert_eq!((d.hidden.clone(), d.memory_size, d.batch_size, d.target_period), (vec![256, 256], 10_000, 32, 200));
+        assert_eq!((d.epsilon_decay, d.epsilon_decay_start, d.gamma), (0.995, 400, 0.99));
+        let a = Config::defaults(AlgoId::TdA2c);
+        assert_eq!(
+            (a.lr, a.hidden.clone(), a.policy, a.tau, a.dropout),
+            (1e-3, vec![512, 512], PolicyKind::Softmax, 1.0, 0.0)
+        );
+        for &algo in AlgoId::ALL {
+            Config::defaults(algo).validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn layers_apply_in_order() {
+        let file: Overrides =
+            toml::from_str("algo = \"td-a2c\"\nhidden = [32, 32]\nlr = 0.01\nshared_net = true").unwrap();
+        let flags = Overrides { lr: Some(0.002), until_ema: Some(-75.0), ..Overrides::default() };
+        let cfg = Config::resolve(&[&file, &flags]).unwrap();
+        assert_eq!(cfg.algo, AlgoId::TdA2c);
+        assert_eq!(cfg.hidden, vec![32, 32]);
+        assert_eq!(cfg.lr, 0.002);
+        assert!(cfg.shared_net);
+        assert_eq!(cfg.until_ema, Some(-75.0));
+    }
+
+    #[test]
+    fn a_bad_key_or_value_is_a_clear_error() {
+        let err = toml::from_str::<Overrides>("algo = \"dqn\"\nlearning_rate = 0.1").unwrap_err().to_string();
+        assert!(err.contains("unknown field `learning_rate`"), "{err}");
+        let err = toml::from_str::<Overrides>("algo = \"ppo\"").unwrap_err().to_string();
+        assert!(err.contains("unknown variant `ppo`"), "{err}");
+        let err = toml::from_str::<Overrides>("batch_size = -3").unwrap_err().to_string();
+        assert!(err.contains("batch_size"), "{err}");
+        let bad = Overrides { algo: Some(AlgoId::Dqn), gamma: Some(1.5), ..Overrides::default() };
+        let err = Config::resolve(&[&bad]).unwrap_err();
+        assert_eq!(err.to_string(), "invalid gamma = 1.5: expected in [0, 1]");
+        assert_eq!(Config::resolve(&[&Overrides::default()]).unwrap_err(), ConfigError::NoAlgorithm);
+        let bad = Overrides { algo: Some(AlgoId::Dqn), learning_starts: Some(20_000), ..Overrides::default() };
+        assert!(matches!(Config::resolve(&[&bad]), Err(ConfigError::Invalid { key: "learning_starts", .. })));
+    }
+
+    #[test]
+    fn a_missing_file_names_the_path() {
+        let err = Overrides::from_toml_file(Path::new("/nonexistent/x.toml")).unwrap_err().to_string();
+        assert!(err.starts_with("cannot read config file /nonexistent/x.toml"), "{err}");
+    }
+}

@@ -1,0 +1,27 @@
+//! The learner role: the replay memory, every agent of the report, the
+//! training loop and the run's metrics.
+//!
+//! - [`config`]: every hyperparameter in one struct, Table 1 as defaults;
+//!   [`cli`] the flags that set them.
+//! - [`agents`]: Q-learning, SARSA, DQN, REINFORCE, MC-A2C, TD(0)-A2C.
+//! - [`replay`]: DQN's replay memory.
+//! - [`train`]: the single-process loop (`launcher --actors 0`).
+//! - [`metrics`]: EMA, 100-episode mean, the metrics file.
+//! - [`report`]: observers that write the metrics file and progress lines.
+//!
+//! ```no_run
+//! use learner::{config::{Config, Overrides}, report::Progress, train};
+//! let flags = Overrides { algo: Some(protocol::AlgoId::Dqn), episodes: Some(300), ..Default::default() };
+//! let cfg = Config::resolve(&[&flags]).unwrap();
+//! let summary = train::run(&cfg, &mut Progress::new(None).unwrap()).unwrap();
+//! println!("best EMA {}", summary.best_ema);
+//! ```
+#![warn(missing_docs)]
+
+pub mod agents;
+pub mod cli;
+pub mod config;
+pub mod metrics;
+pub mod replay;
+pub mod report;
+pub mod train;

@@ -1,0 +1,273 @@
+//! What a run reports: one record per episode, the EMA and 100-episode mean
+//! of returns, the first time each crossed the thresholds, and the summary.
+//!
+//! # Terms
+//! - **EMA**: `ema ← (1 − α)·ema + α·G` with `α = ema_alpha` (0.05 by
+//!   default, a time constant of about 20 episodes), starting at the first
+//!   return. The report's figures and its `--until-ema` stopping rule use it.
+//! - **mean100**: the mean return of the last 100 episodes (of all so far
+//!   before the 100th), the figure Gymnasium and Stable-Baselines3 report. It
+//!   counts as having reached a threshold only once it spans 100 episodes.
+//!
+//! # Metrics file
+//! JSON lines: one [`EpisodeRecord`] per episode, then `{"summary": ...}`
+//! ([`Summary`]). Nothing but `wall_s` depends on the machine's speed, so two
+//! runs with one seed and config agree byte for byte once `wall_s` is removed.
+
+use serde::Serialize;
+use std::collections::{BTreeMap, VecDeque};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// The thresholds whose first crossing the summary reports.
+pub const THRESHOLDS: [f64; 2] = [-100.0, -75.0];
+
+/// One finished episode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeRecord {
+    /// 1-based episode number.
+    pub episode: usize,
+    /// Undiscounted return.
+    #[serde(rename = "return")]
+    pub ret: f64,
+    /// Steps.
+    pub length: u32,
+    /// EMA of returns after this episode.
+    pub ema: f64,
+    /// Mean return of the last (up to) 100 episodes.
+    pub mean100: f64,
+    /// Environment steps so far, this episode's included.
+    pub env_steps: u64,
+    /// Seconds since the run started.
+    pub wall_s: f64,
+}
+
+/// When a statistic first reached a threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Milestone {
+    /// The episode.
+    pub episode: usize,
+    /// Environment steps by then.
+    pub env_steps: u64,
+    /// Seconds by then.
+    pub wall_s: f64,
+}
+
+/// The EMA and 100-episode window over a stream of returns.
+#[derive(Debug, Clone)]
+pub struct ReturnTracker {
+    alpha: f64,
+    ema: Option<f64>,
+    window: VecDeque<f64>,
+    window_sum: f64,
+    best_ema: f64,
+    best_mean100: f64,
+    ema_reached: [Option<Milestone>; THRESHOLDS.len()],
+    mean100_reached: [Option<Milestone>; THRESHOLDS.len()],
+}
+
+impl ReturnTracker {
+    /// An empty tracker with EMA smoothing factor `alpha`.
+    pub fn new(alpha: f64) -> Self {
+        ReturnTracker {
+            alpha,
+            ema: None,
+            window: VecDeque::with_capacity(100),
+            window_sum: 0.0,
+            best_ema: f64::NEG_INFINITY,
+            best_mean100: f64::NEG_INFINITY,
+            ema_reached: [None; THRESHOLDS.len()],
+            mean100_reached: [None; THRESHOLDS.len()],
+        }
+    }
+
+    /// Add a return; gives `(ema, mean100)` after it.
+    pub fn record(&mut self, ret: f64, at: Milestone) -> (f64, f64) {
+        let ema = match self.ema {
+            None => ret,
+            Some(e) => (1.0 - self.alpha) * e + self.alpha * ret,
+        };
+        self.ema = Some(ema);
+        if self.window.len() == 100 {
+            self.window_sum -= self.window.pop_front().unwrap_or(0.0);
+        }
+        self.window.push_back(ret);
+        self.window_sum += ret;
+        let mean100 = self.window_sum / self.window.len() as f64;
+        self.best_ema = self.best_ema.max(ema);
+        let full = self.window.len() == 100;
+        if full {
+            self.best_mean100 = self.best_mean100.max(mean100);
+        }
+        for (i, &t) in THRESHOLDS.iter().enumerate() {
+            if ema >= t && self.ema_reached[i].is_none() {
+                self.ema_reached[i] = Some(at);
+            }
+            if full && mean100 >= t && self.mean100_reached[i].is_none() {
+                self.mean100_reached[i] = Some(at);
+            }
+        }
+        (ema, mean100)
+    }
+
+    /// The current EMA (`-inf` before any episode).
+    pub fn ema(&self) -> f64 {
+        self.ema.unwrap_or(f64::NEG_INFINITY)
+    }
+
+    /// When the EMA first reached each of [`THRESHOLDS`].
+    pub fn ema_reached(&self) -> &[Option<Milestone>] {
+        &self.ema_reached
+    }
+
+    /// When the full 100-episode mean first reached each of [`THRESHOLDS`].
+    pub fn mean100_reached(&self) -> &[Option<Milestone>] {
+        &self.mean100_reached
+    }
+
+    fn milestones(m: &[Option<Milestone>]) -> BTreeMap<String, Option<Milestone>> {
+        THRESHOLDS.iter().zip(m).map(|(t, m)| (format!("{t}"), *m)).collect()
+    }
+}
+
+/// Why a run stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopReason {
+    /// The episode budget was used.
+    Episodes,
+    /// The EMA reached `until_ema`.
+    UntilEma,
+}
+
+/// The last line of a metrics file.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Algorithm.
+    pub algo: String,
+    /// Environment.
+    pub env: String,
+    /// Seed.
+    pub seed: u64,
+    /// Episodes played.
+    pub episodes: usize,
+    /// Environment steps.
+    pub env_steps: u64,
+    /// Gradient updates.
+    pub updates: u64,
+    /// Re-initialisations of the weights.
+    pub reinitialisations: u32,
+    /// Why the run ended.
+    pub stopped: StopReason,
+    /// Final EMA.
+    pub final_ema: f64,
+    /// Best EMA.
+    pub best_ema: f64,
+    /// Best full 100-episode mean (null before 100 episodes).
+    pub best_mean100: Option<f64>,
+    /// First crossing of each threshold by the EMA (key: threshold).
+    pub ema_reached: BTreeMap<String, Option<Milestone>>,
+    /// First crossing of each threshold by the full 100-episode mean.
+    pub mean100_reached: BTreeMap<String, Option<Milestone>>,
+    /// Seconds the run took.
+    pub wall_s: f64,
+}
+
+impl Summary {
+    /// The summary of a run whose returns `tracker` followed.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        algo: &str,
+        env: &str,
+        seed: u64,
+        episodes: usize,
+        env_steps: u64,
+        updates: u64,
+        reinitialisations: u32,
+        stopped: StopReason,
+        tracker: &ReturnTracker,
+        wall_s: f64,
+    ) -> Self {
+        Summary {
+            algo: algo.to_string(),
+            env: env.to_string(),
+            seed,
+            episodes,
+            env_steps,
+            updates,
+            reinitialisations,
+            stopped,
+            final_ema: tracker.ema(),
+            best_ema: tracker.best_ema,
+            best_mean100: tracker.best_mean100.is_finite().then_some(tracker.best_mean100),
+            ema_reached: ReturnTracker::milestones(&tracker.ema_reached),
+            mean100_reached: ReturnTracker::milestones(&tracker.mean100_reached),
+            wall_s,
+        }
+    }
+}
+
+/// Writes a metrics file, flushing every line so a crash loses nothing
+/// already reported.
+pub struct MetricsWriter {
+    out: BufWriter<File>,
+}
+
+impl MetricsWriter {
+    /// Create (truncate) the file.
+    ///
+    /// # Errors
+    /// The file cannot be created.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        Ok(MetricsWriter { out: BufWriter::new(File::create(path)?) })
+    }
+
+    /// Append one JSON line.
+    ///
+    /// # Errors
+    /// Writing failed.
+    pub fn line<T: Serialize>(&mut self, value: &T) -> std::io::Result<()> {
+        serde_json::to_writer(&mut self.out, value)?;
+        self.out.write_all(b"\n")?;
+        self.out.flush()
+    }
+
+    /// Append the summary line `{"summary": ...}`.
+    ///
+    /// # Errors
+    /// Writing failed.
+    pub fn summary(&mut self, summary: &Summary) -> std::io::Result<()> {
+        #[derive(Serialize)]
+        struct Wrapped<'a> {
+            summary: &'a Summary,
+        }
+        self.line(&Wrapped { summary })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(episode: usize) -> Milestone {
+        Milestone { episode, env_steps: episode as u64 * 10, wall_s: 0.0 }
+    }
+
+    #[test]
+    fn ema_and_window() {
+        let mut t = ReturnTracker::new(0.5);
+        assert_eq!(t.record(-500.0, at(1)), (-500.0, -500.0));
+        assert_eq!(t.record(-100.0, at(2)), (-300.0, -300.0));
+        for i in 3..=102 {
+            t.record(-80.0, at(i));
+        }
+        let (ema, mean) = t.record(-80.0, at(103));
+        assert!((ema - -80.0).abs() < 1e-9 && (mean - -80.0).abs() < 1e-12);
+        // The EMA crossed −100 at episode 6 (−300 → −190 → −135 → −107.5 → −93.75);
+        // the full window first reached −100 at episode 100.
+        assert_eq!(t.ema_reached()[0].unwrap().episode, 6);
+        assert_eq!(t.mean100_reached()[0].unwrap().episode, 100);
+        assert!(t.ema_reached()[1].is_none());
+    }
+}

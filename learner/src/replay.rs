@@ -1,0 +1,175 @@
+//! The replay memory of DQN (Lin, 1992; Mnih et al., 2015): a ring buffer of
+//! the last `capacity` transitions, sampled uniformly.
+//!
+//! Storage is one array per field (structure of arrays), so a transition of
+//! Acrobot-v1 costs `2·6·4` bytes of observations, 4 of reward, 1 of action and
+//! 1 of flags: 54 bytes, with no per-transition padding or pointer.
+//!
+//! ```
+//! use learner::replay::{Minibatch, ReplayBuffer};
+//! let mut rb = ReplayBuffer::new(100, 2);
+//! rb.push(&[0.0, 1.0], 2, -1.0, &[0.5, 1.5], false);
+//! let mut batch = Minibatch::new(4, 2);
+//! let mut rng = rlcore::rng::seeded(0);
+//! rb.sample(&mut batch, 4, &mut rng);
+//! assert_eq!(batch.actions, vec![2; 4]);
+//! ```
+
+use rand::Rng as _;
+use rlcore::rng::Rng;
+
+/// A fixed-capacity ring buffer of transitions `(s, a, r, s', terminated)`.
+///
+/// Truncation is not stored: a truncated transition bootstraps from `s'` like
+/// any non-terminal one.
+#[derive(Debug, Clone)]
+pub struct ReplayBuffer {
+    capacity: usize,
+    obs_dim: usize,
+    len: usize,
+    next: usize,
+    obs: Vec<f32>,
+    next_obs: Vec<f32>,
+    actions: Vec<u8>,
+    rewards: Vec<f32>,
+    terminated: Vec<u8>,
+}
+
+/// A sampled mini-batch, gathered into contiguous arrays (reused between
+/// samples, so sampling allocates nothing).
+#[derive(Debug, Clone, Default)]
+pub struct Minibatch {
+    /// `batch × obs_dim` observations `s`.
+    pub obs: Vec<f32>,
+    /// Actions `a`.
+    pub actions: Vec<u8>,
+    /// Rewards `r`.
+    pub rewards: Vec<f32>,
+    /// `batch × obs_dim` next observations `s'`.
+    pub next_obs: Vec<f32>,
+    /// `1.0` where `s'` is terminal, else `0.0`.
+    pub terminated: Vec<f32>,
+}
+
+impl Minibatch {
+    /// Room for `batch` transitions of `obs_dim` observations.
+    pub fn new(batch: usize, obs_dim: usize) -> Self {
+        Minibatch {
+            obs: vec![0.0; batch * obs_dim],
+            actions: vec![0; batch],
+            rewards: vec![0.0; batch],
+            next_obs: vec![0.0; batch * obs_dim],
+            terminated: vec![0.0; batch],
+        }
+    }
+}
+
+impl ReplayBuffer {
+    /// An empty memory for `capacity` transitions (all storage allocated now).
+    pub fn new(capacity: usize, obs_dim: usize) -> Self {
+        ReplayBuffer {
+            capacity,
+            obs_dim,
+            len: 0,
+            next: 0,
+            obs: vec![0.0; capacity * obs_dim],
+            next_obs: vec![0.0; capacity * obs_dim],
+            actions: vec![0; capacity],
+            rewards: vec![0.0; capacity],
+            terminated: vec![0; capacity],
+        }
+    }
+
+    /// Store a transition, overwriting the oldest when full.
+    pub fn push(&mut self, obs: &[f32], action: u8, reward: f32, next_obs: &[f32], terminated: bool) {
+        let i = self.next;
+        let d = self.obs_dim;
+        self.obs[i * d..(i + 1) * d].copy_from_slice(&obs[..d]);
+        self.next_obs[i * d..(i + 1) * d].copy_from_slice(&next_obs[..d]);
+        self.actions[i] = action;
+        self.rewards[i] = reward;
+        self.terminated[i] = u8::from(terminated);
+        self.next = (i + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+    }
+
+    /// Transitions stored.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Nothing stored yet.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Maximum transitions stored.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Bytes of storage per transition.
+    pub fn bytes_per_transition(&self) -> usize {
+        2 * self.obs_dim * size_of::<f32>() + size_of::<u8>() + size_of::<f32>() + size_of::<u8>()
+    }
+
+    /// Fill `batch` with `n` transitions drawn uniformly with replacement.
+    ///
+    /// # Panics
+    /// If the memory is empty.
+    pub fn sample(&self, batch: &mut Minibatch, n: usize, rng: &mut Rng) {
+        assert!(self.len > 0, "sampling an empty replay memory");
+        let d = self.obs_dim;
+        batch.obs.resize(n * d, 0.0);
+        batch.next_obs.resize(n * d, 0.0);
+        batch.actions.resize(n, 0);
+        batch.rewards.resize(n, 0.0);
+        batch.terminated.resize(n, 0.0);
+        for b in 0..n {
+            let i = rng.random_range(0..self.len);
+            batch.obs[b * d..(b + 1) * d].copy_from_slice(&self.obs[i * d..(i + 1) * d]);
+            batch.next_obs[b * d..(b + 1) * d].copy_from_slice(&self.next_obs[i * d..(i + 1) * d]);
+            batch.actions[b] = self.actions[i];
+            batch.rewards[b] = self.rewards[i];
+            batch.terminated[b] = f32::from(self.terminated[i]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ring_overwrites_the_oldest() {
+        let mut rb = ReplayBuffer::new(3, 1);
+        for i in 0..5u8 {
+            rb.push(&[f32::from(i)], i, f32::from(i), &[f32::from(i) + 0.5], i == 4);
+        }
+        assert_eq!(rb.len(), 3);
+        let mut seen = std::collections::BTreeSet::new();
+        let mut batch = Minibatch::new(64, 1);
+        rb.sample(&mut batch, 64, &mut rlcore::rng::seeded(1));
+        for b in 0..64 {
+            let a = batch.actions[b];
+            assert!((2..5).contains(&a), "old transition {a} still sampled");
+            assert_eq!(batch.obs[b], f32::from(a));
+            assert_eq!(batch.next_obs[b], f32::from(a) + 0.5);
+            assert_eq!(batch.terminated[b], if a == 4 { 1.0 } else { 0.0 });
+            seen.insert(a);
+        }
+        assert_eq!(seen.len(), 3);
+    }
+
+    #[test]
+    fn an_acrobot_transition_fits_in_80_bytes_at_a_million() {
+        let rb = ReplayBuffer::new(1_000_000, 6);
+        assert_eq!(rb.bytes_per_transition(), 54);
+        let total = rb.obs.capacity() * 4
+            + rb.next_obs.capacity() * 4
+            + rb.actions.capacity()
+            + rb.rewards.capacity() * 4
+            + rb.terminated.capacity();
+        assert!(total <= 80 * 1_000_000, "{total} bytes");
+    }
+}

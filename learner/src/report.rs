@@ -1,0 +1,80 @@
+//! Observers of a run: the metrics file and a compact progress line on
+//! stderr (at most one every two seconds, and one at the end).
+
+use crate::agents::AgentStats;
+use crate::metrics::{EpisodeRecord, MetricsWriter, Summary};
+use crate::train::Observer;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Writes the metrics file (when given) and prints progress to stderr.
+pub struct Progress {
+    metrics: Option<MetricsWriter>,
+    last_print: Option<Instant>,
+    every: Duration,
+    quiet: bool,
+}
+
+impl Progress {
+    /// Report to `metrics` (a JSON-lines file, created now) and to stderr.
+    ///
+    /// # Errors
+    /// The metrics file cannot be created.
+    pub fn new(metrics: Option<&Path>) -> std::io::Result<Self> {
+        let metrics = metrics.map(MetricsWriter::create).transpose()?;
+        Ok(Progress { metrics, last_print: None, every: Duration::from_secs(2), quiet: false })
+    }
+
+    /// Print nothing on stderr.
+    pub fn quiet(mut self) -> Self {
+        self.quiet = true;
+        self
+    }
+}
+
+impl Observer for Progress {
+    fn episode(&mut self, r: &EpisodeRecord, agent: &AgentStats) -> std::io::Result<()> {
+        if let Some(m) = &mut self.metrics {
+            m.line(r)?;
+        }
+        if !self.quiet && self.last_print.is_none_or(|t| t.elapsed() >= self.every) {
+            self.last_print = Some(Instant::now());
+            let eps = agent.epsilon.map(|e| format!("  ε {e:.3}")).unwrap_or_default();
+            eprintln!(
+                "episode {:>5}  return {:>6.0}  ema {:>7.1}  mean100 {:>7.1}  env steps {:>8}  updates {:>8}{eps}  {:>6.1} s",
+                r.episode, r.ret, r.ema, r.mean100, r.env_steps, agent.updates, r.wall_s
+            );
+        }
+        Ok(())
+    }
+
+    fn summary(&mut self, s: &Summary) -> std::io::Result<()> {
+        if let Some(m) = &mut self.metrics {
+            m.summary(s)?;
+        }
+        if !self.quiet {
+            let reached = |m: &std::collections::BTreeMap<String, Option<crate::metrics::Milestone>>| {
+                m.iter()
+                    .map(|(t, m)| match m {
+                        Some(m) => format!("{t} at episode {} ({} steps, {:.1} s)", m.episode, m.env_steps, m.wall_s),
+                        None => format!("{t} not reached"),
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            eprintln!(
+                "done: {} on {} seed {}: {} episodes, {} env steps, {:.1} s; best ema {:.1}; ema {}; mean100 {}",
+                s.algo,
+                s.env,
+                s.seed,
+                s.episodes,
+                s.env_steps,
+                s.wall_s,
+                s.best_ema,
+                reached(&s.ema_reached),
+                reached(&s.mean100_reached)
+            );
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,132 @@
+//! The single-process training loop, exactly as the report ran it: one
+//! environment, one agent, synchronously, step after step.
+//!
+//! ```text
+//! for episode in 1..=episodes:
+//!     s ← env.reset()
+//!     until the episode ends:
+//!         a ← agent.act(s);  s', r, terminated, truncated ← env.step(a)
+//!         agent.observe(s, a, r, s', terminated, truncated);  s ← s'
+//!     agent.end_episode()                    (ε and α schedules)
+//!     ema ← (1−α)·ema + α·return
+//!     re-initialise if, reinit_after episodes after the last initialisation, ema < reinit_below
+//!     stop if ema ≥ until_ema
+//! ```
+//!
+//! The environment draws from `derive_seed(seed, "env", 0)`, the agent from
+//! its own streams, so a seed and a config fix every number of the run.
+
+use crate::agents::{self, AgentStats, Transition};
+use crate::config::Config;
+use crate::metrics::{EpisodeRecord, Milestone, ReturnTracker, StopReason, Summary};
+use rlcore::env::EnvError;
+use rlcore::nn::NnError;
+use rlcore::rng::{derive_seed, seeded};
+use std::time::Instant;
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// The network could not be built.
+    #[error("cannot build the network: {0}")]
+    Network(#[from] NnError),
+    /// The environment refused a step (a bug: agents only emit valid actions).
+    #[error("environment error: {0}")]
+    Env(#[from] EnvError),
+    /// Reporting failed (e.g. the metrics file could not be written).
+    #[error("cannot write metrics: {0}")]
+    Report(#[from] std::io::Error),
+}
+
+/// Receives what a run reports.
+pub trait Observer {
+    /// An episode ended.
+    ///
+    /// # Errors
+    /// Reporting failed; the run stops with this error.
+    fn episode(&mut self, record: &EpisodeRecord, agent: &AgentStats) -> std::io::Result<()>;
+    /// The run ended.
+    ///
+    /// # Errors
+    /// Reporting failed.
+    fn summary(&mut self, summary: &Summary) -> std::io::Result<()>;
+}
+
+/// Train `cfg.algo` on `cfg.env` in this process; reports every episode to
+/// `observer` and returns the summary.
+///
+/// # Errors
+/// See [`TrainError`].
+pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainError> {
+    rlcore::nn::flush_denormals();
+    let mut env = rlcore::env::make(cfg.env);
+    let mut env_rng = seeded(derive_seed(cfg.seed, "env", 0));
+    let (obs_dim, n_actions) = (env.obs_dim(), env.n_actions());
+    let mut agent = agents::make(cfg, obs_dim, n_actions)?;
+    let mut obs = vec![0.0f32; obs_dim];
+    let mut next_obs = vec![0.0f32; obs_dim];
+    let mut tracker = ReturnTracker::new(cfg.ema_alpha);
+    let start = Instant::now();
+    let mut env_steps = 0u64;
+    let (mut since_init, mut learned, mut reinitialisations) = (0usize, false, 0u32);
+    let mut stopped = StopReason::Episodes;
+    let mut episodes = 0;
+
+    for episode in 1..=cfg.episodes {
+        env.reset(&mut env_rng, &mut obs);
+        let (mut ret, mut length) = (0.0f64, 0u32);
+        loop {
+            let action = agent.act(&obs);
+            let out = env.step(action, &mut next_obs)?;
+            ret += out.reward;
+            length += 1;
+            env_steps += 1;
+            agent.observe(&Transition {
+                obs: &obs,
+                action,
+                reward: out.reward as f32,
+                next_obs: &next_obs,
+                terminated: out.terminated,
+                truncated: out.truncated,
+            });
+            if out.done() {
+                break;
+            }
+            std::mem::swap(&mut obs, &mut next_obs);
+        }
+        agent.end_episode(episode);
+        episodes = episode;
+        let wall_s = start.elapsed().as_secs_f64();
+        let (ema, mean100) = tracker.record(ret, Milestone { episode, env_steps, wall_s });
+        observer.episode(&EpisodeRecord { episode, ret, length, ema, mean100, env_steps, wall_s }, &agent.stats())?;
+
+        since_init += 1;
+        if !learned && since_init == cfg.reinit_after {
+            if ema < cfg.reinit_below {
+                agent.reinitialise();
+                reinitialisations += 1;
+                since_init = 0;
+            } else {
+                learned = true;
+            }
+        }
+        if cfg.until_ema.is_some_and(|u| ema >= u) {
+            stopped = StopReason::UntilEma;
+            break;
+        }
+    }
+    let summary = Summary::new(
+        cfg.algo.as_str(),
+        cfg.env.as_str(),
+        cfg.seed,
+        episodes,
+        env_steps,
+        agent.stats().updates,
+        reinitialisations,
+        stopped,
+        &tracker,
+        start.elapsed().as_secs_f64(),
+    );
+    observer.summary(&summary)?;
+    Ok(summary)
+}

@@ -1,0 +1,130 @@
+//! Environment and algorithm identifiers, with their command-line spellings.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// A name that is not one of the known identifiers.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {kind} '{given}' (expected one of: {expected})")]
+pub struct UnknownId {
+    /// What was being parsed ("environment" or "algorithm").
+    pub kind: &'static str,
+    /// The text that did not match.
+    pub given: String,
+    /// The accepted spellings, comma separated.
+    pub expected: String,
+}
+
+macro_rules! id_enum {
+    ($(#[$meta:meta])* $name:ident, $kind:literal, { $($(#[$vmeta:meta])* $variant:ident = $code:literal => $text:literal),+ $(,)? }) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+        #[repr(u8)]
+        pub enum $name {
+            $($(#[$vmeta])* #[serde(rename = $text)] $variant = $code),+
+        }
+
+        impl $name {
+            /// Every identifier, in code order.
+            pub const ALL: &'static [$name] = &[$($name::$variant),+];
+
+            /// The command-line spelling.
+            pub fn as_str(self) -> &'static str {
+                match self { $($name::$variant => $text),+ }
+            }
+
+            /// The one-byte wire code.
+            pub fn code(self) -> u8 {
+                self as u8
+            }
+
+            /// The identifier with this wire code, if any.
+            pub fn from_code(code: u8) -> Option<Self> {
+                match code { $($code => Some($name::$variant),)+ _ => None }
+            }
+        }
+
+        impl fmt::Display for $name {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(self.as_str())
+            }
+        }
+
+        impl FromStr for $name {
+            type Err = UnknownId;
+            fn from_str(s: &str) -> Result<Self, Self::Err> {
+                let lower = s.to_ascii_lowercase();
+                $(if lower == $text { return Ok($name::$variant); })+
+                Err(UnknownId {
+                    kind: $kind,
+                    given: s.to_string(),
+                    expected: [$($text),+].join(", "),
+                })
+            }
+        }
+    };
+}
+
+id_enum!(
+    /// An environment, as Gymnasium names it.
+    EnvId, "environment", {
+        /// Gymnasium's `Acrobot-v1`: 6 observations, 3 actions, 500-step limit.
+        AcrobotV1 = 1 => "acrobot-v1",
+        /// Gymnasium's `MountainCar-v0`: 2 observations, 3 actions, 200-step limit.
+        MountainCarV0 = 2 => "mountaincar-v0",
+    }
+);
+
+id_enum!(
+    /// A learning algorithm of the report.
+    AlgoId, "algorithm", {
+        /// Semi-gradient Q-learning (one hidden layer, update every step).
+        Q = 1 => "q",
+        /// Semi-gradient SARSA (one hidden layer, update every step).
+        Sarsa = 2 => "sarsa",
+        /// DQN: replay memory and a target network (Mnih et al., 2015).
+        Dqn = 3 => "dqn",
+        /// DQN with a SARSA target instead of the max.
+        DqnSarsa = 4 => "dqn-sarsa",
+        /// Monte-Carlo policy gradient (Williams, 1992).
+        Reinforce = 5 => "reinforce",
+        /// Monte-Carlo advantage actor-critic.
+        McA2c = 6 => "mc-a2c",
+        /// One-step (TD(0)) advantage actor-critic.
+        TdA2c = 7 => "td-a2c",
+    }
+);
+
+impl AlgoId {
+    /// True for the agents whose network is a policy (softmax over actions).
+    pub fn is_policy_gradient(self) -> bool {
+        matches!(self, AlgoId::Reinforce | AlgoId::McA2c | AlgoId::TdA2c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spellings_round_trip_and_codes_are_unique() {
+        for &a in AlgoId::ALL {
+            assert_eq!(a.as_str().parse::<AlgoId>(), Ok(a));
+            assert_eq!(AlgoId::from_code(a.code()), Some(a));
+        }
+        for &e in EnvId::ALL {
+            assert_eq!(e.to_string().parse::<EnvId>(), Ok(e));
+            assert_eq!(EnvId::from_code(e.code()), Some(e));
+        }
+        assert_eq!("Acrobot-v1".parse::<EnvId>(), Ok(EnvId::AcrobotV1));
+    }
+
+    #[test]
+    fn unknown_names_list_the_alternatives() {
+        let err = "ppo".parse::<AlgoId>().unwrap_err();
+        assert!(err.to_string().contains("unknown algorithm 'ppo'"));
+        assert!(err.to_string().contains("td-a2c"));
+        assert_eq!(AlgoId::from_code(0), None);
+    }
+}

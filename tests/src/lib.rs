@@ -1,0 +1,73 @@
+//! Helpers for the end-to-end tests: the real `launcher`, `learner` and
+//! `actor` binaries, built once per test run in the same profile as the
+//! tests, and a scratch directory per test.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// The target directory and profile these tests were built in.
+fn target_profile_dir() -> PathBuf {
+    // The test executable lives in <target>/<profile>/deps/.
+    let exe = std::env::current_exe().expect("test executable path");
+    exe.parent().and_then(Path::parent).expect("target/<profile> directory").to_path_buf()
+}
+
+/// Build the three binaries once (they are not dependencies of this crate,
+/// so `cargo test` alone would not), then return the path of `name`.
+///
+/// # Panics
+/// If the build fails.
+pub fn bin(name: &str) -> PathBuf {
+    static BUILT: OnceLock<()> = OnceLock::new();
+    let dir = target_profile_dir();
+    BUILT.get_or_init(|| {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let mut cmd = Command::new(cargo);
+        cmd.args(["build", "--bins", "-p", "launcher", "-p", "learner", "-p", "actor"]);
+        if dir.file_name().is_some_and(|p| p == "release") {
+            cmd.arg("--release");
+        }
+        let status = cmd.status().expect("run cargo build");
+        assert!(status.success(), "cargo build of the binaries failed");
+    });
+    dir.join(name)
+}
+
+/// A fresh, empty scratch directory for one test.
+///
+/// # Panics
+/// If it cannot be created.
+pub fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rl-tests-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch dir");
+    dir
+}
+
+/// A metrics file's lines with every `wall_s` field removed (the one value
+/// that depends on the machine's speed), re-serialised.
+///
+/// # Panics
+/// If the file is missing or a line is not JSON.
+pub fn metrics_without_wall_time(path: &Path) -> Vec<String> {
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.remove("wall_s");
+                m.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    std::fs::read_to_string(path)
+        .expect("metrics file")
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).expect("JSON line");
+            strip(&mut v);
+            v.to_string()
+        })
+        .collect()
+}

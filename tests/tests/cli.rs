@@ -1,0 +1,117 @@
+//! The binaries as a user runs them: training in one process, the metrics
+//! file and its reproducibility, configuration errors, the environment driver.
+
+use integration_tests::{bin, metrics_without_wall_time, scratch};
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+fn launcher() -> Command {
+    Command::new(bin("launcher"))
+}
+
+/// Same seed and config: the same metrics file, byte for byte once the wall
+/// times are removed; another seed: a different one.
+#[test]
+fn single_process_runs_are_reproducible() {
+    let dir = scratch("repro");
+    let run = |name: &str, seed: &str| {
+        let path = dir.join(name);
+        let status = launcher()
+            .args(["--actors", "0", "--algo", "dqn", "--hidden", "64,64", "--episodes", "12", "--seed", seed, "-q"])
+            .arg("--metrics")
+            .arg(&path)
+            .status()
+            .unwrap();
+        assert!(status.success());
+        metrics_without_wall_time(&path)
+    };
+    let (a, b, c) = (run("a.jsonl", "5"), run("b.jsonl", "5"), run("c.jsonl", "6"));
+    assert_eq!(a.len(), 13, "12 episodes and a summary");
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    let first: serde_json::Value = serde_json::from_str(&a[0]).unwrap();
+    for key in ["episode", "return", "length", "ema", "mean100", "env_steps"] {
+        assert!(first.get(key).is_some(), "episode line lacks {key}: {first}");
+    }
+    let summary: serde_json::Value = serde_json::from_str(&a[12]).unwrap();
+    assert_eq!(summary["summary"]["episodes"], 12);
+    assert!(summary["summary"]["ema_reached"].get("-100").is_some());
+}
+
+#[test]
+fn every_algorithm_runs_from_the_command_line() {
+    for algo in ["q", "sarsa", "dqn", "dqn-sarsa", "reinforce", "mc-a2c", "td-a2c"] {
+        let out =
+            launcher().args(["--algo", algo, "--hidden", "16,16", "--episodes", "2", "--seed", "3"]).output().unwrap();
+        assert!(out.status.success(), "{algo}: {}", String::from_utf8_lossy(&out.stderr));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(&format!("done: {algo} on acrobot-v1 seed 3: 2 episodes")), "{stderr}");
+    }
+    let out = Command::new(bin("learner"))
+        .args(["--algo", "q", "--env", "mountaincar-v0", "--episodes", "1"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("200 env steps"));
+}
+
+/// A clear message and exit code 2, never a panic.
+#[test]
+fn bad_configuration_is_a_clear_error() {
+    let dir = scratch("badcfg");
+    let cfg = dir.join("bad.toml");
+    std::fs::write(&cfg, "algo = \"dqn\"\nlearning_rate = 0.1\n").unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["--config".into(), cfg.display().to_string()], "unknown field `learning_rate`"),
+        (vec!["--algo".into(), "dqn".into(), "--gamma".into(), "1.5".into()], "invalid gamma = 1.5"),
+        (vec!["--algo".into(), "ppo".into()], "unknown algorithm 'ppo'"),
+        (vec!["--episodes".into(), "3".into()], "no algorithm given"),
+        (vec!["--config".into(), "/nonexistent.toml".into()], "cannot read config file /nonexistent.toml"),
+        (vec!["--algo".into(), "dqn".into(), "--actors".into(), "2".into()], "not built yet"),
+    ];
+    for (args, message) in cases {
+        let out = launcher().args(&args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert_ne!(out.status.code(), Some(101), "{args:?} panicked: {stderr}");
+        assert!(stderr.contains(message), "{args:?}: expected '{message}' in: {stderr}");
+    }
+}
+
+/// `launcher env` answers one JSON line per request, agrees with Gymnasium on
+/// a recorded step, and survives bad requests.
+#[test]
+fn environment_driver_speaks_json_lines() {
+    let golden =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../rlcore/tests/golden/acrobot_v1.jsonl"))
+            .unwrap();
+    // The first step Gymnasium recorded.
+    let step: serde_json::Value = golden
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .find(|v| v["kind"] == "step")
+        .expect("a recorded step");
+    let state = step["s"].clone();
+    let action = step["a"].as_u64().unwrap();
+    let want = step["s2"].clone();
+
+    let mut child =
+        launcher().args(["env", "--env", "acrobot-v1"]).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+    let requests = format!(
+        "{{\"cmd\":\"step\",\"action\":1}}\nnot json\n{{\"cmd\":\"reset\",\"state\":{state}}}\n{{\"cmd\":\"step\",\"action\":{action}}}\n{{\"cmd\":\"step\",\"action\":3}}\n{{\"cmd\":\"fly\"}}\n{{\"cmd\":\"reset\",\"seed\":7}}\n"
+    );
+    child.stdin.take().unwrap().write_all(requests.as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 7, "one answer per request: {lines:?}");
+    assert!(lines[0]["error"].as_str().unwrap().contains("reset"));
+    assert!(lines[1].get("error").is_some());
+    assert_eq!(lines[2]["state"], state);
+    assert_eq!(lines[3]["state"], want, "one step must match Gymnasium exactly");
+    assert_eq!(lines[3]["reward"], step["r"]);
+    assert!(lines[4]["error"].as_str().unwrap().contains("out of range"));
+    assert!(lines[5].get("error").is_some());
+    assert_eq!(lines[6]["obs"].as_array().unwrap().len(), 6);
+}
