@@ -15,6 +15,7 @@
 //! `L_π + value_coef · L_V` (the report's `L_T`).
 
 use super::model::Model;
+use super::{AgentStats, Streams};
 use crate::config::Config;
 use rlcore::nn::{NnError, argmax, policy_gradient};
 use rlcore::policy::softmax_sample;
@@ -158,6 +159,55 @@ impl ActorCritic {
         if let Some(c) = &mut self.critic {
             c.decay_lr(factor);
         }
+    }
+}
+
+/// What REINFORCE, MC-A2C and TD(0)-A2C share: the networks, the random
+/// streams, γ and the α decay.
+pub struct PolicyAgent {
+    /// Policy (and value) networks.
+    pub ac: ActorCritic,
+    /// The agent's random streams.
+    pub(crate) streams: Streams,
+    /// Discount factor γ.
+    pub gamma: f32,
+    lr_decay: f32,
+}
+
+impl PolicyAgent {
+    /// Fresh networks shaped by `cfg`; a critic only `with_critic`.
+    ///
+    /// # Errors
+    /// Invalid network shape.
+    pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize, with_critic: bool) -> Result<Self, NnError> {
+        let mut streams = Streams::new(cfg.seed);
+        let ac = ActorCritic::new(cfg, obs_dim, n_actions, with_critic, &mut streams.init)?;
+        Ok(PolicyAgent { ac, streams, gamma: cfg.gamma, lr_decay: cfg.lr_decay })
+    }
+
+    /// An action sampled from `π(·|s)`.
+    pub fn act(&mut self, obs: &[f32]) -> usize {
+        self.ac.act(obs, &mut self.streams.act)
+    }
+
+    /// One update towards `targets` (see [`ActorCritic::update`]).
+    pub fn update(&mut self, obs: &[f32], actions: &[u8], targets: &[f32]) {
+        self.ac.update(obs, actions, targets, &mut self.streams.act);
+    }
+
+    /// Advance α's schedule.
+    pub fn end_episode(&mut self) {
+        self.ac.decay_lr(self.lr_decay);
+    }
+
+    /// Fresh weights and optimisers.
+    pub fn reinitialise(&mut self) {
+        self.ac.reinitialise(&mut self.streams.init);
+    }
+
+    /// Counters and schedules.
+    pub fn stats(&self) -> AgentStats {
+        AgentStats { updates: self.ac.updates(), epsilon: None, lr: self.ac.lr() }
     }
 }
 

@@ -15,17 +15,16 @@
 //! network, valued by the target network, `y_j = r_j + γ Q̂(s'_j, a'_j)`.
 //! Transitions that were truncated bootstrap like any non-terminal one.
 
-use super::exploration::Exploration;
-use super::value::QFunction;
-use super::{Agent, AgentStats, Streams, Transition, td_target};
+use super::value::ValueAgent;
+use super::{Agent, AgentStats, Transition, td_target};
 use crate::config::Config;
 use crate::replay::{Minibatch, ReplayBuffer};
 use protocol::AlgoId;
-use rlcore::nn::{Mode, NnError, Workspace, argmax};
+use rlcore::nn::{Mode, NnError, Workspace};
 
 /// The DQN agent.
 pub struct Dqn {
-    q: QFunction,
+    base: ValueAgent,
     /// θ⁻, the target network's parameters (unused when C = 1).
     target_params: Vec<f32>,
     target_ws: Workspace,
@@ -33,15 +32,11 @@ pub struct Dqn {
     replay: ReplayBuffer,
     batch: Minibatch,
     td_targets: Vec<f32>,
-    explore: Exploration,
-    streams: Streams,
     n_actions: usize,
-    gamma: f32,
     batch_size: usize,
     target_period: u64,
     learning_starts: usize,
     sarsa_target: bool,
-    lr_decay: f32,
 }
 
 impl Dqn {
@@ -50,40 +45,36 @@ impl Dqn {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        let mut streams = Streams::new(cfg.seed);
-        let q = QFunction::new(cfg, obs_dim, n_actions, &mut streams.init)?;
+        let base = ValueAgent::new(cfg, obs_dim, n_actions)?;
         Ok(Dqn {
-            target_params: q.model.params.clone(),
-            q,
+            target_params: base.q.model.params.clone(),
+            base,
             target_ws: Workspace::default(),
             online_next_ws: Workspace::default(),
             replay: ReplayBuffer::new(cfg.memory_size, obs_dim),
             batch: Minibatch::new(cfg.batch_size, obs_dim),
             td_targets: vec![0.0; cfg.batch_size],
-            explore: Exploration::new(cfg, n_actions),
-            streams,
             n_actions,
-            gamma: cfg.gamma,
             batch_size: cfg.batch_size,
             target_period: cfg.target_period as u64,
             learning_starts: cfg.learning_starts.max(cfg.batch_size),
             sarsa_target: cfg.algo == AlgoId::DqnSarsa,
-            lr_decay: cfg.lr_decay,
         })
     }
 
     /// One update on a mini-batch from the replay memory.
     fn learn(&mut self) {
         let (b, n) = (self.batch_size, self.n_actions);
-        self.replay.sample(&mut self.batch, b, &mut self.streams.act);
-        let net = &self.q.model.net;
-        let target_params = if self.target_period > 1 { &self.target_params } else { &self.q.model.params };
+        let base = &mut self.base;
+        self.replay.sample(&mut self.batch, b, &mut base.streams.act);
+        let net = &base.q.model.net;
+        let target_params = if self.target_period > 1 { &self.target_params } else { &base.q.model.params };
         let q_next = net.forward(target_params, &self.batch.next_obs, b, &mut self.target_ws, Mode::Eval);
         if self.sarsa_target {
             let q_online =
-                net.forward(&self.q.model.params, &self.batch.next_obs, b, &mut self.online_next_ws, Mode::Eval);
+                net.forward(&base.q.model.params, &self.batch.next_obs, b, &mut self.online_next_ws, Mode::Eval);
             for j in 0..b {
-                let a_next = self.explore.select(&q_online[j * n..(j + 1) * n], &mut self.streams.act);
+                let a_next = base.explore.select(&q_online[j * n..(j + 1) * n], &mut base.streams.act);
                 self.td_targets[j] = q_next[j * n + a_next];
             }
         } else {
@@ -93,11 +84,11 @@ impl Dqn {
         }
         for j in 0..b {
             let terminated = self.batch.terminated[j] != 0.0;
-            self.td_targets[j] = td_target(self.batch.rewards[j], self.gamma, terminated, self.td_targets[j]);
+            self.td_targets[j] = td_target(self.batch.rewards[j], base.gamma, terminated, self.td_targets[j]);
         }
-        self.q.fit(&self.batch.obs, &self.batch.actions, &self.td_targets, &mut self.streams.act);
-        if self.target_period > 1 && self.q.model.updates().is_multiple_of(self.target_period) {
-            self.target_params.copy_from_slice(&self.q.model.params);
+        base.q.fit(&self.batch.obs, &self.batch.actions, &self.td_targets, &mut base.streams.act);
+        if self.target_period > 1 && base.q.model.updates().is_multiple_of(self.target_period) {
+            self.target_params.copy_from_slice(&base.q.model.params);
         }
     }
 
@@ -109,12 +100,11 @@ impl Dqn {
 
 impl Agent for Dqn {
     fn act(&mut self, obs: &[f32]) -> usize {
-        let q = self.q.values(obs, 1);
-        self.explore.select(q, &mut self.streams.act)
+        self.base.act(obs)
     }
 
     fn greedy(&mut self, obs: &[f32]) -> usize {
-        argmax(self.q.values(obs, 1))
+        self.base.greedy(obs)
     }
 
     fn observe(&mut self, t: &Transition<'_>) {
@@ -125,16 +115,15 @@ impl Agent for Dqn {
     }
 
     fn end_episode(&mut self, episode: usize) {
-        self.explore.end_episode(episode);
-        self.q.model.decay_lr(self.lr_decay);
+        self.base.end_episode(episode);
     }
 
     fn reinitialise(&mut self) {
-        self.q.model.reinitialise(&mut self.streams.init);
-        self.target_params.copy_from_slice(&self.q.model.params);
+        self.base.reinitialise();
+        self.target_params.copy_from_slice(&self.base.q.model.params);
     }
 
     fn stats(&self) -> AgentStats {
-        AgentStats { updates: self.q.model.updates(), epsilon: self.explore.epsilon(), lr: self.q.model.lr() }
+        self.base.stats()
     }
 }

@@ -8,18 +8,15 @@
 //! φ ← φ − α ∇φ mean_t (V(s_t; φ) − G_t)²
 //! ```
 
-use super::actor_critic::{ActorCritic, EpisodeBuffer};
-use super::{Agent, AgentStats, Streams, Transition};
+use super::actor_critic::{EpisodeBuffer, PolicyAgent};
+use super::{Agent, AgentStats, Transition};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
 /// The MC-A2C agent.
 pub struct McA2c {
-    ac: ActorCritic,
+    base: PolicyAgent,
     episode: EpisodeBuffer,
-    streams: Streams,
-    gamma: f32,
-    lr_decay: f32,
 }
 
 impl McA2c {
@@ -28,42 +25,41 @@ impl McA2c {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        let mut streams = Streams::new(cfg.seed);
-        let ac = ActorCritic::new(cfg, obs_dim, n_actions, true, &mut streams.init)?;
-        Ok(McA2c { ac, episode: EpisodeBuffer::default(), streams, gamma: cfg.gamma, lr_decay: cfg.lr_decay })
+        Ok(McA2c { base: PolicyAgent::new(cfg, obs_dim, n_actions, true)?, episode: EpisodeBuffer::default() })
     }
 }
 
 impl Agent for McA2c {
     fn act(&mut self, obs: &[f32]) -> usize {
-        self.ac.act(obs, &mut self.streams.act)
+        self.base.act(obs)
     }
 
     fn greedy(&mut self, obs: &[f32]) -> usize {
-        self.ac.greedy(obs)
+        self.base.ac.greedy(obs)
     }
 
     fn observe(&mut self, t: &Transition<'_>) {
         self.episode.push(t.obs, t.action, t.reward);
         if t.done() {
             // G_T: nothing after a terminal state; V(s_T) after a time limit.
-            let tail = if t.terminated { 0.0 } else { self.ac.value(t.next_obs) };
-            self.episode.compute_returns(self.gamma, tail);
-            self.ac.update(&self.episode.obs, &self.episode.actions, &self.episode.returns, &mut self.streams.act);
+            let tail = if t.terminated { 0.0 } else { self.base.ac.value(t.next_obs) };
+            self.episode.compute_returns(self.base.gamma, tail);
+            let ep = &self.episode;
+            self.base.update(&ep.obs, &ep.actions, &ep.returns);
             self.episode.clear();
         }
     }
 
     fn end_episode(&mut self, _episode: usize) {
         self.episode.clear();
-        self.ac.decay_lr(self.lr_decay);
+        self.base.end_episode();
     }
 
     fn reinitialise(&mut self) {
-        self.ac.reinitialise(&mut self.streams.init);
+        self.base.reinitialise();
     }
 
     fn stats(&self) -> AgentStats {
-        AgentStats { updates: self.ac.updates(), epsilon: None, lr: self.ac.lr() }
+        self.base.stats()
     }
 }

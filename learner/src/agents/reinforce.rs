@@ -9,19 +9,16 @@
 //! Standardising the returns, as PyTorch's reference REINFORCE example does,
 //! is on by default for this agent (a per-episode baseline and scale).
 
-use super::actor_critic::{ActorCritic, EpisodeBuffer};
-use super::{Agent, AgentStats, Streams, Transition};
+use super::actor_critic::{EpisodeBuffer, PolicyAgent};
+use super::{Agent, AgentStats, Transition};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
 /// The REINFORCE agent.
 pub struct Reinforce {
-    pg: ActorCritic,
+    base: PolicyAgent,
     episode: EpisodeBuffer,
-    streams: Streams,
-    gamma: f32,
     normalize: bool,
-    lr_decay: f32,
 }
 
 impl Reinforce {
@@ -30,50 +27,43 @@ impl Reinforce {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        let mut streams = Streams::new(cfg.seed);
-        let pg = ActorCritic::new(cfg, obs_dim, n_actions, false, &mut streams.init)?;
-        Ok(Reinforce {
-            pg,
-            episode: EpisodeBuffer::default(),
-            streams,
-            gamma: cfg.gamma,
-            normalize: cfg.normalize_returns,
-            lr_decay: cfg.lr_decay,
-        })
+        let base = PolicyAgent::new(cfg, obs_dim, n_actions, false)?;
+        Ok(Reinforce { base, episode: EpisodeBuffer::default(), normalize: cfg.normalize_returns })
     }
 }
 
 impl Agent for Reinforce {
     fn act(&mut self, obs: &[f32]) -> usize {
-        self.pg.act(obs, &mut self.streams.act)
+        self.base.act(obs)
     }
 
     fn greedy(&mut self, obs: &[f32]) -> usize {
-        self.pg.greedy(obs)
+        self.base.ac.greedy(obs)
     }
 
     fn observe(&mut self, t: &Transition<'_>) {
         self.episode.push(t.obs, t.action, t.reward);
         if t.done() {
-            self.episode.compute_returns(self.gamma, 0.0);
+            self.episode.compute_returns(self.base.gamma, 0.0);
             if self.normalize {
                 self.episode.normalize_returns();
             }
-            self.pg.update(&self.episode.obs, &self.episode.actions, &self.episode.returns, &mut self.streams.act);
+            let ep = &self.episode;
+            self.base.update(&ep.obs, &ep.actions, &ep.returns);
             self.episode.clear();
         }
     }
 
     fn end_episode(&mut self, _episode: usize) {
         self.episode.clear();
-        self.pg.decay_lr(self.lr_decay);
+        self.base.end_episode();
     }
 
     fn reinitialise(&mut self) {
-        self.pg.reinitialise(&mut self.streams.init);
+        self.base.reinitialise();
     }
 
     fn stats(&self) -> AgentStats {
-        AgentStats { updates: self.pg.updates(), epsilon: None, lr: self.pg.lr() }
+        self.base.stats()
     }
 }

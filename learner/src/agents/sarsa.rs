@@ -11,19 +11,14 @@
 //! When the episode is truncated, `a'` is drawn for the target only (the next
 //! episode starts from a reset).
 
-use super::exploration::Exploration;
-use super::value::QFunction;
-use super::{Agent, AgentStats, Streams, Transition, td_target};
+use super::value::ValueAgent;
+use super::{Agent, AgentStats, Transition, td_target};
 use crate::config::Config;
-use rlcore::nn::{NnError, argmax};
+use rlcore::nn::NnError;
 
 /// The semi-gradient SARSA agent.
 pub struct Sarsa {
-    q: QFunction,
-    explore: Exploration,
-    streams: Streams,
-    gamma: f32,
-    lr_decay: f32,
+    base: ValueAgent,
     /// `a'`, chosen in the last update, to be taken next.
     next_action: Option<usize>,
 }
@@ -34,30 +29,20 @@ impl Sarsa {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        let mut streams = Streams::new(cfg.seed);
-        let q = QFunction::new(cfg, obs_dim, n_actions, &mut streams.init)?;
-        Ok(Sarsa {
-            q,
-            explore: Exploration::new(cfg, n_actions),
-            streams,
-            gamma: cfg.gamma,
-            lr_decay: cfg.lr_decay,
-            next_action: None,
-        })
+        Ok(Sarsa { base: ValueAgent::new(cfg, obs_dim, n_actions)?, next_action: None })
     }
 }
 
 impl Agent for Sarsa {
     fn act(&mut self, obs: &[f32]) -> usize {
-        if let Some(a) = self.next_action.take() {
-            return a;
+        match self.next_action.take() {
+            Some(a) => a,
+            None => self.base.act(obs),
         }
-        let q = self.q.values(obs, 1);
-        self.explore.select(q, &mut self.streams.act)
     }
 
     fn greedy(&mut self, obs: &[f32]) -> usize {
-        argmax(self.q.values(obs, 1))
+        self.base.greedy(obs)
     }
 
     fn observe(&mut self, t: &Transition<'_>) {
@@ -65,26 +50,24 @@ impl Agent for Sarsa {
             self.next_action = None;
             0.0
         } else {
-            let q_next = self.q.values(t.next_obs, 1);
-            let a_next = self.explore.select(q_next, &mut self.streams.act);
+            let a_next = self.base.act(t.next_obs);
             self.next_action = (!t.truncated).then_some(a_next);
-            q_next[a_next]
+            self.base.q.values(t.next_obs, 1)[a_next]
         };
-        let y = td_target(t.reward, self.gamma, t.terminated, q_next_a);
-        self.q.fit(t.obs, &[t.action as u8], &[y], &mut self.streams.act);
+        let y = td_target(t.reward, self.base.gamma, t.terminated, q_next_a);
+        self.base.fit_one(t.obs, t.action, y);
     }
 
     fn end_episode(&mut self, episode: usize) {
         self.next_action = None;
-        self.explore.end_episode(episode);
-        self.q.model.decay_lr(self.lr_decay);
+        self.base.end_episode(episode);
     }
 
     fn reinitialise(&mut self) {
-        self.q.model.reinitialise(&mut self.streams.init);
+        self.base.reinitialise();
     }
 
     fn stats(&self) -> AgentStats {
-        AgentStats { updates: self.q.model.updates(), epsilon: self.explore.epsilon(), lr: self.q.model.lr() }
+        self.base.stats()
     }
 }

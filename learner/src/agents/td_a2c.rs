@@ -8,18 +8,13 @@
 //! φ ← φ − α ∇φ (V(s; φ) − y)²
 //! ```
 
-use super::actor_critic::ActorCritic;
-use super::{Agent, AgentStats, Streams, Transition, td_target};
+use super::actor_critic::PolicyAgent;
+use super::{Agent, AgentStats, Transition, td_target};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
 /// The TD(0)-A2C agent.
-pub struct TdA2c {
-    ac: ActorCritic,
-    streams: Streams,
-    gamma: f32,
-    lr_decay: f32,
-}
+pub struct TdA2c(PolicyAgent);
 
 impl TdA2c {
     /// A fresh agent.
@@ -27,42 +22,40 @@ impl TdA2c {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        let mut streams = Streams::new(cfg.seed);
-        let ac = ActorCritic::new(cfg, obs_dim, n_actions, true, &mut streams.init)?;
-        Ok(TdA2c { ac, streams, gamma: cfg.gamma, lr_decay: cfg.lr_decay })
+        Ok(TdA2c(PolicyAgent::new(cfg, obs_dim, n_actions, true)?))
     }
 
     /// The TD target `r + γ(1 − terminated)V(s')` of a step.
     pub fn td_target(&mut self, t: &Transition<'_>) -> f32 {
-        let v_next = if t.terminated { 0.0 } else { self.ac.value(t.next_obs) };
-        td_target(t.reward, self.gamma, t.terminated, v_next)
+        let v_next = if t.terminated { 0.0 } else { self.0.ac.value(t.next_obs) };
+        td_target(t.reward, self.0.gamma, t.terminated, v_next)
     }
 }
 
 impl Agent for TdA2c {
     fn act(&mut self, obs: &[f32]) -> usize {
-        self.ac.act(obs, &mut self.streams.act)
+        self.0.act(obs)
     }
 
     fn greedy(&mut self, obs: &[f32]) -> usize {
-        self.ac.greedy(obs)
+        self.0.ac.greedy(obs)
     }
 
     fn observe(&mut self, t: &Transition<'_>) {
         let y = self.td_target(t);
-        self.ac.update(t.obs, &[t.action as u8], &[y], &mut self.streams.act);
+        self.0.update(t.obs, &[t.action as u8], &[y]);
     }
 
     fn end_episode(&mut self, _episode: usize) {
-        self.ac.decay_lr(self.lr_decay);
+        self.0.end_episode();
     }
 
     fn reinitialise(&mut self) {
-        self.ac.reinitialise(&mut self.streams.init);
+        self.0.reinitialise();
     }
 
     fn stats(&self) -> AgentStats {
-        AgentStats { updates: self.ac.updates(), epsilon: None, lr: self.ac.lr() }
+        self.0.stats()
     }
 }
 
@@ -88,7 +81,7 @@ mod tests {
             terminated,
             truncated,
         };
-        let v_next = agent.ac.value(&next);
+        let v_next = agent.0.ac.value(&next);
         assert!(v_next.abs() > 1e-6, "the check needs V(s') ≠ 0");
         let plain = agent.td_target(&step(false, false));
         assert_eq!(agent.td_target(&step(false, true)), plain);

@@ -1,10 +1,13 @@
 //! An action-value function `Q(s, ·)` as a network with one output per
 //! action, fitted by regressing `Q(s, a)` on given targets (the semi-gradient
-//! step: the target is a constant of the update).
+//! step: the target is a constant of the update), and [`ValueAgent`], what
+//! the three value-based agents share.
 
+use super::exploration::Exploration;
 use super::model::Model;
+use super::{AgentStats, Streams};
 use crate::config::{Config, Loss};
-use rlcore::nn::{NnError, huber, mse};
+use rlcore::nn::{NnError, argmax, huber, mse};
 use rlcore::rng::Rng;
 
 /// `Q(s, ·)` and the scratch its updates need.
@@ -57,5 +60,77 @@ impl QFunction {
         }
         self.model.step(&self.d_out);
         loss
+    }
+}
+
+/// The parts of Q-learning, SARSA and DQN that are the same: a Q-network, a
+/// behaviour policy over its values, the random streams, γ and the α decay.
+pub struct ValueAgent {
+    /// `Q(s, ·; θ)`.
+    pub q: QFunction,
+    /// ε-greedy or softmax over `Q(s, ·)`.
+    pub explore: Exploration,
+    /// The agent's random streams.
+    pub(crate) streams: Streams,
+    /// Discount factor γ.
+    pub gamma: f32,
+    lr_decay: f32,
+}
+
+impl ValueAgent {
+    /// A fresh Q-network shaped by `cfg` and its policy.
+    ///
+    /// # Errors
+    /// Invalid network shape.
+    pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
+        let mut streams = Streams::new(cfg.seed);
+        let q = QFunction::new(cfg, obs_dim, n_actions, &mut streams.init)?;
+        Ok(ValueAgent {
+            q,
+            explore: Exploration::new(cfg, n_actions),
+            streams,
+            gamma: cfg.gamma,
+            lr_decay: cfg.lr_decay,
+        })
+    }
+
+    /// The behaviour policy's action.
+    pub fn act(&mut self, obs: &[f32]) -> usize {
+        let q = self.q.values(obs, 1);
+        self.explore.select(q, &mut self.streams.act)
+    }
+
+    /// `argmax_a Q(s, a)`.
+    pub fn greedy(&mut self, obs: &[f32]) -> usize {
+        argmax(self.q.values(obs, 1))
+    }
+
+    /// `max_a Q(s', a)` (0 for a terminal `s'`, whose value is never used).
+    pub fn max_next(&mut self, next_obs: &[f32], terminated: bool) -> f32 {
+        if terminated {
+            return 0.0;
+        }
+        self.q.values(next_obs, 1).iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v))
+    }
+
+    /// One semi-gradient step towards `y` for the pair `(s, a)`.
+    pub fn fit_one(&mut self, obs: &[f32], action: usize, y: f32) {
+        self.q.fit(obs, &[action as u8], &[y], &mut self.streams.act);
+    }
+
+    /// Advance ε's and α's schedules after episode `episode`.
+    pub fn end_episode(&mut self, episode: usize) {
+        self.explore.end_episode(episode);
+        self.q.model.decay_lr(self.lr_decay);
+    }
+
+    /// Fresh weights and optimiser.
+    pub fn reinitialise(&mut self) {
+        self.q.model.reinitialise(&mut self.streams.init);
+    }
+
+    /// Counters and schedules.
+    pub fn stats(&self) -> AgentStats {
+        AgentStats { updates: self.q.model.updates(), epsilon: self.explore.epsilon(), lr: self.q.model.lr() }
     }
 }

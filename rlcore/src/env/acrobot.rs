@@ -10,7 +10,7 @@ use std::f64::consts::PI;
 
 use rand::Rng as _;
 
-use super::{Env, EnvError, StepOutcome};
+use super::{Env, EnvError, EnvSpec, Episode, StepOutcome, checked_state, clip};
 use crate::rng::Rng;
 use protocol::EnvId;
 
@@ -22,8 +22,6 @@ const MAX_VEL_1: f64 = 4.0 * PI;
 const MAX_VEL_2: f64 = 9.0 * PI;
 /// Torques of actions 0, 1, 2.
 const TORQUES: [f64; 3] = [-1.0, 0.0, 1.0];
-/// Steps after which `TimeLimit` truncates.
-const MAX_EPISODE_STEPS: u32 = 500;
 /// Half-width of the uniform start-state distribution.
 const RESET_HALF_WIDTH: f64 = 0.1;
 /// Beyond this magnitude an angle is first reduced with `rem_euclid` rather
@@ -49,38 +47,25 @@ const G: f64 = 9.8;
 /// observation `[cos θ1, sin θ1, cos θ2, sin θ2, θ̇1, θ̇2]` as `f32`; actions
 /// 0, 1, 2 apply torque −1, 0, +1 on the second joint. Reward −1 per step and
 /// 0 on the step that reaches the goal height; truncated on the 500th step.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Acrobot {
     state: [f64; 4],
-    steps: u32,
-    started: bool,
-    over: bool,
-}
-
-impl Default for Acrobot {
-    fn default() -> Self {
-        Self::new()
-    }
+    episode: Episode,
 }
 
 impl Acrobot {
-    /// Length of an observation.
-    pub const OBS_DIM: usize = 6;
-    /// Number of discrete actions.
-    pub const N_ACTIONS: usize = 3;
-    /// Length of the physical state.
-    pub const STATE_DIM: usize = 4;
+    /// Sizes and time limit (`TimeLimit` truncates on the 500th step).
+    pub const SPEC: EnvSpec =
+        EnvSpec { id: EnvId::AcrobotV1, obs_dim: 6, n_actions: TORQUES.len(), state_dim: 4, max_episode_steps: 500 };
 
     /// An environment that must be reset before its first step.
     pub fn new() -> Self {
-        Self { state: [0.0; 4], steps: 0, started: false, over: false }
+        Self::default()
     }
 
     fn start(&mut self, state: [f64; 4], obs: &mut [f32]) {
         self.state = state;
-        self.steps = 0;
-        self.started = true;
-        self.over = false;
+        self.episode.start();
         write_obs(&self.state, obs);
     }
 }
@@ -163,16 +148,9 @@ fn wrap(mut x: f64) -> f64 {
     x
 }
 
-/// `min(max(x, lo), hi)` with NaN passed through, like Python's `min`/`max`.
-#[inline(always)]
-fn bound(x: f64, hi: f64) -> f64 {
-    let x = if -hi > x { -hi } else { x };
-    if hi < x { hi } else { x }
-}
-
 #[inline(always)]
 fn write_obs(s: &[f64; 4], obs: &mut [f32]) {
-    let obs = &mut obs[..Acrobot::OBS_DIM];
+    let obs = &mut obs[..Acrobot::SPEC.obs_dim];
     obs[0] = s[0].cos() as f32;
     obs[1] = s[0].sin() as f32;
     obs[2] = s[1].cos() as f32;
@@ -182,24 +160,8 @@ fn write_obs(s: &[f64; 4], obs: &mut [f32]) {
 }
 
 impl Env for Acrobot {
-    fn id(&self) -> EnvId {
-        EnvId::AcrobotV1
-    }
-
-    fn obs_dim(&self) -> usize {
-        Self::OBS_DIM
-    }
-
-    fn n_actions(&self) -> usize {
-        Self::N_ACTIONS
-    }
-
-    fn state_dim(&self) -> usize {
-        Self::STATE_DIM
-    }
-
-    fn max_episode_steps(&self) -> usize {
-        MAX_EPISODE_STEPS as usize
+    fn spec(&self) -> EnvSpec {
+        Self::SPEC
     }
 
     /// Draws U(−0.1, 0.1)⁴ and rounds each component to `f32`, as Gymnasium
@@ -210,48 +172,19 @@ impl Env for Acrobot {
     }
 
     fn reset_to(&mut self, state: &[f64], obs: &mut [f32]) -> Result<(), EnvError> {
-        let state: [f64; 4] = state.try_into().map_err(|_| {
-            EnvError::InvalidState(format!(
-                "Acrobot needs 4 values [theta1, theta2, dtheta1, dtheta2], got {}",
-                state.len()
-            ))
-        })?;
-        if let Some(bad) = state.iter().find(|x| !x.is_finite()) {
-            return Err(EnvError::InvalidState(format!("Acrobot state values must be finite, got {bad}")));
-        }
+        let state = checked_state(state, "Acrobot", "[theta1, theta2, dtheta1, dtheta2]")?;
         self.start(state, obs);
         Ok(())
     }
 
     fn step(&mut self, action: usize, obs: &mut [f32]) -> Result<StepOutcome, EnvError> {
-        if !self.started {
-            return Err(EnvError::NotReset);
-        }
-        if self.over {
-            return Err(EnvError::EpisodeOver);
-        }
-        let Some(&torque) = TORQUES.get(action) else {
-            return Err(EnvError::ActionOutOfRange {
-                action: i64::try_from(action).unwrap_or(i64::MAX),
-                n_actions: Self::N_ACTIONS,
-            });
-        };
-        let ns = rk4(&self.state, torque);
-        let s = [wrap(ns[0]), wrap(ns[1]), bound(ns[2], MAX_VEL_1), bound(ns[3], MAX_VEL_2)];
+        self.episode.check(action, &Self::SPEC)?;
+        let ns = rk4(&self.state, TORQUES[action]);
+        let s = [wrap(ns[0]), wrap(ns[1]), clip(ns[2], -MAX_VEL_1, MAX_VEL_1), clip(ns[3], -MAX_VEL_2, MAX_VEL_2)];
         self.state = s;
-        self.steps += 1;
-        let cos_t1 = s[0].cos();
-        let terminated = -cos_t1 - (s[1] + s[0]).cos() > 1.0;
-        let truncated = self.steps >= MAX_EPISODE_STEPS;
-        self.over = terminated || truncated;
-        let obs = &mut obs[..Self::OBS_DIM];
-        obs[0] = cos_t1 as f32;
-        obs[1] = s[0].sin() as f32;
-        obs[2] = s[1].cos() as f32;
-        obs[3] = s[1].sin() as f32;
-        obs[4] = s[2] as f32;
-        obs[5] = s[3] as f32;
-        Ok(StepOutcome { reward: if terminated { 0.0 } else { -1.0 }, terminated, truncated })
+        let terminated = -s[0].cos() - (s[1] + s[0]).cos() > 1.0;
+        write_obs(&s, obs);
+        Ok(self.episode.finish(if terminated { 0.0 } else { -1.0 }, terminated, &Self::SPEC))
     }
 
     fn state(&self) -> &[f64] {
@@ -304,14 +237,6 @@ mod tests {
         }
         // Only meaningful with a libm whose pow is not correctly rounded.
         eprintln!("pow(x, 2) != x * x for {differs_from_mul} of 2e6 samples");
-    }
-
-    #[test]
-    fn bound_clips_and_passes_nan() {
-        assert_eq!(bound(100.0, MAX_VEL_1), MAX_VEL_1);
-        assert_eq!(bound(-100.0, MAX_VEL_1), -MAX_VEL_1);
-        assert_eq!(bound(1.5, MAX_VEL_1), 1.5);
-        assert!(bound(f64::NAN, MAX_VEL_1).is_nan());
     }
 
     #[test]

@@ -1,9 +1,8 @@
 //! A batch of environments stepped together, with auto-reset, and the
 //! delegating `impl Env for Box<dyn Env>` that lets a batch mix kinds.
 
-use super::{Env, EnvError, StepOutcome};
+use super::{Env, EnvError, EnvSpec, StepOutcome};
 use crate::rng::{Rng, derive_seed, seeded};
-use protocol::EnvId;
 
 /// What one environment of a [`VecEnv`] did in the last step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -161,10 +160,7 @@ impl<E: Env> VecEnv<E> {
             return Err(EnvError::NotReset);
         }
         if let Some(&bad) = actions.iter().find(|&&a| a >= self.n_actions) {
-            return Err(EnvError::ActionOutOfRange {
-                action: i64::try_from(bad).unwrap_or(i64::MAX),
-                n_actions: self.n_actions,
-            });
+            return Err(EnvError::action_out_of_range(bad, self.n_actions));
         }
         let d = self.obs_dim;
         for i in 0..k {
@@ -193,24 +189,8 @@ impl<E: Env> VecEnv<E> {
 }
 
 impl Env for Box<dyn Env> {
-    fn id(&self) -> EnvId {
-        (**self).id()
-    }
-
-    fn obs_dim(&self) -> usize {
-        (**self).obs_dim()
-    }
-
-    fn n_actions(&self) -> usize {
-        (**self).n_actions()
-    }
-
-    fn state_dim(&self) -> usize {
-        (**self).state_dim()
-    }
-
-    fn max_episode_steps(&self) -> usize {
-        (**self).max_episode_steps()
+    fn spec(&self) -> EnvSpec {
+        (**self).spec()
     }
 
     fn reset(&mut self, rng: &mut Rng, obs: &mut [f32]) {

@@ -1,6 +1,7 @@
-//! x86-64 SIMD versions of the two layer products (AVX-512F, and AVX2 with
-//! FMA), chosen at run time by [`super::kernels`]. The portable versions there
-//! are the reference these are tested against.
+//! x86-64 SIMD versions of the two layer products, written once over a
+//! vector type ([`Lanes`]) and compiled for AVX-512F (16 lanes) and AVX2+FMA
+//! (8 lanes); [`super::kernels`] picks one at run time. The portable versions
+//! there are the reference these are tested against.
 //!
 //! Both keep a tile of `C` in vector registers for the whole `k` loop and
 //! handle ragged edges with masked loads and stores, which never touch memory
@@ -14,23 +15,112 @@
 
 use std::arch::x86_64::*;
 
-// ---------- AVX-512F ----------
-
-/// Mask of the first `n` (≤ 16) lanes.
-#[inline(always)]
-fn mask16(n: usize) -> __mmask16 {
-    if n >= 16 { 0xffff } else { ((1u32 << n) - 1) as __mmask16 }
+/// A vector of `f32` lanes and the operations the kernels need.
+trait Lanes: Copy {
+    /// Lanes per vector.
+    const N: usize;
+    /// Which lanes a masked load or store touches.
+    type Mask: Copy;
+    unsafe fn zero() -> Self;
+    unsafe fn splat(x: f32) -> Self;
+    /// The first `min(n, N)` lanes.
+    unsafe fn mask(n: usize) -> Self::Mask;
+    /// Masked-in lanes from `p`, zero elsewhere.
+    unsafe fn load(p: *const f32, m: Self::Mask) -> Self;
+    unsafe fn store(p: *mut f32, v: Self, m: Self::Mask);
+    /// `a·b + c`, fused.
+    unsafe fn fma(a: Self, b: Self, c: Self) -> Self;
+    /// Sum of the lanes.
+    unsafe fn sum(self) -> f32;
 }
 
-/// `C = A·B`, see `kernels::gemm_nn`; tiles of 8 rows × 32 columns.
-#[target_feature(enable = "avx512f")]
+#[derive(Clone, Copy)]
+struct Avx512(__m512);
+
+impl Lanes for Avx512 {
+    const N: usize = 16;
+    type Mask = __mmask16;
+    #[inline(always)]
+    unsafe fn zero() -> Self {
+        unsafe { Avx512(_mm512_setzero_ps()) }
+    }
+    #[inline(always)]
+    unsafe fn splat(x: f32) -> Self {
+        unsafe { Avx512(_mm512_set1_ps(x)) }
+    }
+    #[inline(always)]
+    unsafe fn mask(n: usize) -> __mmask16 {
+        if n >= 16 { 0xffff } else { ((1u32 << n) - 1) as __mmask16 }
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f32, m: __mmask16) -> Self {
+        unsafe { Avx512(_mm512_maskz_loadu_ps(m, p)) }
+    }
+    #[inline(always)]
+    unsafe fn store(p: *mut f32, v: Self, m: __mmask16) {
+        unsafe { _mm512_mask_storeu_ps(p, m, v.0) }
+    }
+    #[inline(always)]
+    unsafe fn fma(a: Self, b: Self, c: Self) -> Self {
+        unsafe { Avx512(_mm512_fmadd_ps(a.0, b.0, c.0)) }
+    }
+    #[inline(always)]
+    unsafe fn sum(self) -> f32 {
+        unsafe { _mm512_reduce_add_ps(self.0) }
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Avx2(__m256);
+
+impl Lanes for Avx2 {
+    const N: usize = 8;
+    type Mask = __m256i;
+    #[inline(always)]
+    unsafe fn zero() -> Self {
+        unsafe { Avx2(_mm256_setzero_ps()) }
+    }
+    #[inline(always)]
+    unsafe fn splat(x: f32) -> Self {
+        unsafe { Avx2(_mm256_set1_ps(x)) }
+    }
+    #[inline(always)]
+    unsafe fn mask(n: usize) -> __m256i {
+        unsafe { _mm256_cmpgt_epi32(_mm256_set1_epi32(n.min(8) as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)) }
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f32, m: __m256i) -> Self {
+        unsafe { Avx2(_mm256_maskload_ps(p, m)) }
+    }
+    #[inline(always)]
+    unsafe fn store(p: *mut f32, v: Self, m: __m256i) {
+        unsafe { _mm256_maskstore_ps(p, m, v.0) }
+    }
+    #[inline(always)]
+    unsafe fn fma(a: Self, b: Self, c: Self) -> Self {
+        unsafe { Avx2(_mm256_fmadd_ps(a.0, b.0, c.0)) }
+    }
+    #[inline(always)]
+    unsafe fn sum(self) -> f32 {
+        // 8 → 4 → 2 → 1 lanes.
+        unsafe {
+            let s4 = _mm_add_ps(_mm256_castps256_ps128(self.0), _mm256_extractf128_ps(self.0, 1));
+            let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
+            _mm_cvtss_f32(_mm_add_ss(s2, _mm_shuffle_ps(s2, s2, 1)))
+        }
+    }
+}
+
+/// `C = A·B` (see `kernels::gemm_nn`) in tiles of `R` rows × two vectors of
+/// columns; left-over rows one at a time.
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn gemm_nn_avx512(
+unsafe fn gemm_nn<V: Lanes, const R: usize>(
     m: usize,
     kdim: usize,
     n: usize,
     a: *const f32,
-    (ars, acs): (usize, usize),
+    astr: (usize, usize),
     b: *const f32,
     ldb: usize,
     c: *mut f32,
@@ -38,181 +128,27 @@ pub(super) unsafe fn gemm_nn_avx512(
 ) {
     let mut j0 = 0;
     while j0 < n {
-        let cols = (n - j0).min(32);
-        let (m0, m1) = (mask16(cols.min(16)), mask16(cols.saturating_sub(16)));
-        let mut r0 = 0;
-        // SAFETY (all calls): the caller's bounds cover rows r0.., columns j0..j0+cols.
-        while r0 + 8 <= m {
-            unsafe { tile_nn_avx512::<8>(kdim, a, (ars, acs), r0, b, ldb, j0, (m0, m1), c, ldc) };
-            r0 += 8;
-        }
-        while r0 < m {
-            unsafe { tile_nn_avx512::<1>(kdim, a, (ars, acs), r0, b, ldb, j0, (m0, m1), c, ldc) };
-            r0 += 1;
-        }
-        j0 += 32;
-    }
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-unsafe fn tile_nn_avx512<const R: usize>(
-    kdim: usize,
-    a: *const f32,
-    (ars, acs): (usize, usize),
-    r0: usize,
-    b: *const f32,
-    ldb: usize,
-    j0: usize,
-    (m0, m1): (__mmask16, __mmask16),
-    c: *mut f32,
-    ldc: usize,
-) {
-    unsafe {
-        let mut lo = [_mm512_setzero_ps(); R];
-        let mut hi = [_mm512_setzero_ps(); R];
-        for k in 0..kdim {
-            let bp = b.add(k * ldb + j0);
-            let b0 = _mm512_maskz_loadu_ps(m0, bp);
-            let b1 = _mm512_maskz_loadu_ps(m1, bp.add(16));
-            let ap = a.add(r0 * ars + k * acs);
-            for r in 0..R {
-                let av = _mm512_set1_ps(*ap.add(r * ars));
-                lo[r] = _mm512_fmadd_ps(av, b0, lo[r]);
-                hi[r] = _mm512_fmadd_ps(av, b1, hi[r]);
-            }
-        }
-        for r in 0..R {
-            let cp = c.add((r0 + r) * ldc + j0);
-            _mm512_mask_storeu_ps(cp, m0, lo[r]);
-            _mm512_mask_storeu_ps(cp.add(16), m1, hi[r]);
-        }
-    }
-}
-
-/// `C = A·Bᵀ`, see `kernels::gemm_nt`; tiles of 4 × 4 dot products of 16 lanes.
-#[target_feature(enable = "avx512f")]
-#[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn gemm_nt_avx512(
-    m: usize,
-    kdim: usize,
-    n: usize,
-    a: *const f32,
-    lda: usize,
-    b: *const f32,
-    ldb: usize,
-    c: *mut f32,
-    ldc: usize,
-) {
-    let mut r0 = 0;
-    while r0 < m {
-        let rows = (m - r0).min(4);
-        let mut j0 = 0;
-        while j0 < n {
-            let cols = (n - j0).min(4);
-            // SAFETY: rows and columns within the caller's bounds.
-            unsafe {
-                match (rows, cols) {
-                    (4, 4) => tile_nt_avx512::<4, 4>(kdim, a, lda, r0, b, ldb, j0, c, ldc),
-                    _ => {
-                        for r in r0..r0 + rows {
-                            tile_nt_avx512::<1, 1>(kdim, a, lda, r, b, ldb, j0, c, ldc);
-                            for j in j0 + 1..j0 + cols {
-                                tile_nt_avx512::<1, 1>(kdim, a, lda, r, b, ldb, j, c, ldc);
-                            }
-                        }
-                    }
-                }
-            }
-            j0 += cols;
-        }
-        r0 += rows;
-    }
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-unsafe fn tile_nt_avx512<const TR: usize, const TC: usize>(
-    kdim: usize,
-    a: *const f32,
-    lda: usize,
-    r0: usize,
-    b: *const f32,
-    ldb: usize,
-    j0: usize,
-    c: *mut f32,
-    ldc: usize,
-) {
-    unsafe {
-        let mut acc = [[_mm512_setzero_ps(); TC]; TR];
-        let mut k = 0;
-        while k < kdim {
-            let mk = mask16(kdim - k);
-            let mut bv = [_mm512_setzero_ps(); TC];
-            for (j, v) in bv.iter_mut().enumerate() {
-                *v = _mm512_maskz_loadu_ps(mk, b.add((j0 + j) * ldb + k));
-            }
-            for (r, acc_r) in acc.iter_mut().enumerate() {
-                let av = _mm512_maskz_loadu_ps(mk, a.add((r0 + r) * lda + k));
-                for j in 0..TC {
-                    acc_r[j] = _mm512_fmadd_ps(av, bv[j], acc_r[j]);
-                }
-            }
-            k += 16;
-        }
-        for (r, acc_r) in acc.iter().enumerate() {
-            for (j, v) in acc_r.iter().enumerate() {
-                *c.add((r0 + r) * ldc + j0 + j) = _mm512_reduce_add_ps(*v);
-            }
-        }
-    }
-}
-
-// ---------- AVX2 + FMA ----------
-
-/// Lane mask of the first `n` (≤ 8) lanes, for `maskload`/`maskstore`.
-#[inline(always)]
-unsafe fn mask8(n: usize) -> __m256i {
-    unsafe { _mm256_cmpgt_epi32(_mm256_set1_epi32(n.min(8) as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)) }
-}
-
-/// `C = A·B`, see `kernels::gemm_nn`; tiles of 4 rows × 16 columns.
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn gemm_nn_avx2(
-    m: usize,
-    kdim: usize,
-    n: usize,
-    a: *const f32,
-    (ars, acs): (usize, usize),
-    b: *const f32,
-    ldb: usize,
-    c: *mut f32,
-    ldc: usize,
-) {
-    let mut j0 = 0;
-    while j0 < n {
-        let cols = (n - j0).min(16);
+        let cols = n - j0;
         // SAFETY: masks select only columns below n; rows within the caller's bounds.
         unsafe {
-            let masks = (mask8(cols), mask8(cols.saturating_sub(8)));
+            let masks = (V::mask(cols), V::mask(cols.saturating_sub(V::N)));
             let mut r0 = 0;
-            while r0 + 4 <= m {
-                tile_nn_avx2::<4>(kdim, a, (ars, acs), r0, b, ldb, j0, masks, c, ldc);
-                r0 += 4;
+            while r0 + R <= m {
+                tile_nn::<V, R>(kdim, a, astr, r0, b, ldb, j0, masks, c, ldc);
+                r0 += R;
             }
             while r0 < m {
-                tile_nn_avx2::<1>(kdim, a, (ars, acs), r0, b, ldb, j0, masks, c, ldc);
+                tile_nn::<V, 1>(kdim, a, astr, r0, b, ldb, j0, masks, c, ldc);
                 r0 += 1;
             }
         }
-        j0 += 16;
+        j0 += 2 * V::N;
     }
 }
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn tile_nn_avx2<const R: usize>(
+unsafe fn tile_nn<V: Lanes, const R: usize>(
     kdim: usize,
     a: *const f32,
     (ars, acs): (usize, usize),
@@ -220,36 +156,36 @@ unsafe fn tile_nn_avx2<const R: usize>(
     b: *const f32,
     ldb: usize,
     j0: usize,
-    (m0, m1): (__m256i, __m256i),
+    (m0, m1): (V::Mask, V::Mask),
     c: *mut f32,
     ldc: usize,
 ) {
     unsafe {
-        let mut lo = [_mm256_setzero_ps(); R];
-        let mut hi = [_mm256_setzero_ps(); R];
+        let mut lo = [V::zero(); R];
+        let mut hi = [V::zero(); R];
         for k in 0..kdim {
             let bp = b.add(k * ldb + j0);
-            let b0 = _mm256_maskload_ps(bp, m0);
-            let b1 = _mm256_maskload_ps(bp.add(8), m1);
+            let (b0, b1) = (V::load(bp, m0), V::load(bp.add(V::N), m1));
             let ap = a.add(r0 * ars + k * acs);
             for r in 0..R {
-                let av = _mm256_set1_ps(*ap.add(r * ars));
-                lo[r] = _mm256_fmadd_ps(av, b0, lo[r]);
-                hi[r] = _mm256_fmadd_ps(av, b1, hi[r]);
+                let av = V::splat(*ap.add(r * ars));
+                lo[r] = V::fma(av, b0, lo[r]);
+                hi[r] = V::fma(av, b1, hi[r]);
             }
         }
         for r in 0..R {
             let cp = c.add((r0 + r) * ldc + j0);
-            _mm256_maskstore_ps(cp, m0, lo[r]);
-            _mm256_maskstore_ps(cp.add(8), m1, hi[r]);
+            V::store(cp, lo[r], m0);
+            V::store(cp.add(V::N), hi[r], m1);
         }
     }
 }
 
-/// `C = A·Bᵀ`, see `kernels::gemm_nt`; tiles of 4 × 2 dot products of 8 lanes.
-#[target_feature(enable = "avx2,fma")]
+/// `C = A·Bᵀ` (see `kernels::gemm_nt`) in tiles of `TR × TC` dot products;
+/// ragged tiles one dot product at a time.
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn gemm_nt_avx2(
+unsafe fn gemm_nt<V: Lanes, const TR: usize, const TC: usize>(
     m: usize,
     kdim: usize,
     n: usize,
@@ -262,18 +198,18 @@ pub(super) unsafe fn gemm_nt_avx2(
 ) {
     let mut r0 = 0;
     while r0 < m {
-        let rows = (m - r0).min(4);
+        let rows = (m - r0).min(TR);
         let mut j0 = 0;
         while j0 < n {
-            let cols = (n - j0).min(2);
+            let cols = (n - j0).min(TC);
             // SAFETY: rows and columns within the caller's bounds.
             unsafe {
-                if (rows, cols) == (4, 2) {
-                    tile_nt_avx2::<4, 2>(kdim, a, lda, r0, b, ldb, j0, c, ldc);
+                if rows == TR && cols == TC {
+                    tile_nt::<V, TR, TC>(kdim, a, lda, r0, b, ldb, j0, c, ldc);
                 } else {
                     for r in r0..r0 + rows {
                         for j in j0..j0 + cols {
-                            tile_nt_avx2::<1, 1>(kdim, a, lda, r, b, ldb, j, c, ldc);
+                            tile_nt::<V, 1, 1>(kdim, a, lda, r, b, ldb, j, c, ldc);
                         }
                     }
                 }
@@ -286,7 +222,7 @@ pub(super) unsafe fn gemm_nt_avx2(
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn tile_nt_avx2<const TR: usize, const TC: usize>(
+unsafe fn tile_nt<V: Lanes, const TR: usize, const TC: usize>(
     kdim: usize,
     a: *const f32,
     lda: usize,
@@ -298,30 +234,53 @@ unsafe fn tile_nt_avx2<const TR: usize, const TC: usize>(
     ldc: usize,
 ) {
     unsafe {
-        let mut acc = [[_mm256_setzero_ps(); TC]; TR];
+        let mut acc = [[V::zero(); TC]; TR];
         let mut k = 0;
         while k < kdim {
-            let mk = mask8(kdim - k);
-            let mut bv = [_mm256_setzero_ps(); TC];
+            let mk = V::mask(kdim - k);
+            let mut bv = [V::zero(); TC];
             for (j, v) in bv.iter_mut().enumerate() {
-                *v = _mm256_maskload_ps(b.add((j0 + j) * ldb + k), mk);
+                *v = V::load(b.add((j0 + j) * ldb + k), mk);
             }
             for (r, acc_r) in acc.iter_mut().enumerate() {
-                let av = _mm256_maskload_ps(a.add((r0 + r) * lda + k), mk);
+                let av = V::load(a.add((r0 + r) * lda + k), mk);
                 for j in 0..TC {
-                    acc_r[j] = _mm256_fmadd_ps(av, bv[j], acc_r[j]);
+                    acc_r[j] = V::fma(av, bv[j], acc_r[j]);
                 }
             }
-            k += 8;
+            k += V::N;
         }
         for (r, acc_r) in acc.iter().enumerate() {
             for (j, v) in acc_r.iter().enumerate() {
-                // Horizontal sum: 8 → 4 → 2 → 1 lanes.
-                let s4 = _mm_add_ps(_mm256_castps256_ps128(*v), _mm256_extractf128_ps(*v, 1));
-                let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
-                let s1 = _mm_add_ss(s2, _mm_shuffle_ps(s2, s2, 1));
-                *c.add((r0 + r) * ldc + j0 + j) = _mm_cvtss_f32(s1);
+                *c.add((r0 + r) * ldc + j0 + j) = v.sum();
             }
         }
     }
+}
+
+macro_rules! entry_points {
+    ($($(#[$doc:meta])* $name:ident = $inner:ident::<$($g:tt),+> for $feat:literal ($($arg:ident: $ty:ty),*);)+) => {$(
+        $(#[$doc])*
+        #[target_feature(enable = $feat)]
+        #[allow(clippy::too_many_arguments)]
+        pub(super) unsafe fn $name($($arg: $ty),*) {
+            // SAFETY: the caller guarantees the feature and the bounds.
+            unsafe { $inner::<$($g),+>($($arg),*) }
+        }
+    )+};
+}
+
+entry_points! {
+    /// `C = A·B` with AVX-512F: tiles of 8 rows × 32 columns.
+    gemm_nn_avx512 = gemm_nn::<Avx512, 8> for "avx512f"
+        (m: usize, kdim: usize, n: usize, a: *const f32, astr: (usize, usize), b: *const f32, ldb: usize, c: *mut f32, ldc: usize);
+    /// `C = A·B` with AVX2 and FMA: tiles of 4 rows × 16 columns.
+    gemm_nn_avx2 = gemm_nn::<Avx2, 4> for "avx2,fma"
+        (m: usize, kdim: usize, n: usize, a: *const f32, astr: (usize, usize), b: *const f32, ldb: usize, c: *mut f32, ldc: usize);
+    /// `C = A·Bᵀ` with AVX-512F: 4 × 4 dot products of 16 lanes.
+    gemm_nt_avx512 = gemm_nt::<Avx512, 4, 4> for "avx512f"
+        (m: usize, kdim: usize, n: usize, a: *const f32, lda: usize, b: *const f32, ldb: usize, c: *mut f32, ldc: usize);
+    /// `C = A·Bᵀ` with AVX2 and FMA: 4 × 2 dot products of 8 lanes.
+    gemm_nt_avx2 = gemm_nt::<Avx2, 4, 2> for "avx2,fma"
+        (m: usize, kdim: usize, n: usize, a: *const f32, lda: usize, b: *const f32, ldb: usize, c: *mut f32, ldc: usize);
 }
