@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Summarise a sweep (scripts/sweep.sh): for every algorithm, the episode at
+"""Summarise a sweep (scripts/sweep.sh): for every agent configuration, the episode at
 which the EMA of returns first reached -100 and -75 on each seed, and the wall
 seconds it took.
 
@@ -19,13 +19,15 @@ def main() -> None:
         if not lines or '"summary"' not in lines[-1]:
             continue
         s = json.loads(lines[-1])["summary"]
-        rows[s["algo"]][s["seed"]] = s
+        # The run's name without its seed: the algorithm and any variant flags.
+        variant = path.stem.rsplit("-s", 1)[0]
+        rows[variant][s["seed"]] = s
 
     def at(s, key, t):
         m = s[key][t]
-        return f"{m['episode']} ({m['wall_s']:.0f} s)" if m else f"not in {s['episodes']}"
+        return f"{m['episode']} ({m['wall_s']:.1f} s)" if m else f"not in {s['episodes']}"
 
-    print("| agent | seed | EMA ≥ −100 at episode | EMA ≥ −75 at episode | best EMA | best mean100 | re-inits |")
+    print("| run | seed | EMA ≥ −100 at episode | EMA ≥ −75 at episode | best EMA | best mean100 | re-inits |")
     print("|---|---|---|---|---|---|---|")
     for algo, seeds in rows.items():
         for seed, s in sorted(seeds.items()):

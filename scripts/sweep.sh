@@ -1,28 +1,33 @@
 #!/usr/bin/env bash
-# Train every agent of the report with its Table-1 defaults on seeds 1-3 until
-# the EMA of returns passes -75 (or the episode budget ends), one metrics file
-# per run, two runs at a time (one per core).
+# Train agents of the report on seeds 1-3 until the EMA of returns passes -75
+# (or the episode budget ends: 2000 episodes for DQN, 1000 for the others, as
+# the report trained), one metrics file per run, two runs at a time (one per
+# core).
 #
-#   scripts/sweep.sh [OUT_DIR] [ALGO...]      (default: runs/sweep, every algorithm)
+#   scripts/sweep.sh [OUT_DIR] [SPEC...]
 #
-# Then `python3 scripts/summarize.py OUT_DIR` prints the table of episodes to
-# an EMA of -100 and -75 that the README quotes.
+# A SPEC is an algorithm, optionally with extra flags after a colon, commas
+# inside a flag value kept: `dqn`, `dqn:--epsilon-decay=0.999`,
+# `td-a2c:--hidden=128,128`. Without SPECs: every algorithm with Table 1's
+# defaults, plus the report's variants quoted in the README. Then
+# `python3 scripts/summarize.py OUT_DIR` prints the table.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-runs/sweep}
 shift || true
-algos=("$@")
-[ ${#algos[@]} -gt 0 ] || algos=(dqn td-a2c mc-a2c reinforce sarsa q dqn-sarsa)
+specs=("$@")
+[ ${#specs[@]} -gt 0 ] || specs=(dqn dqn:--epsilon-decay=0.999 td-a2c td-a2c:--hidden=128,128 mc-a2c reinforce sarsa q dqn-sarsa)
 mkdir -p "$out"
 cargo build --release -q -p launcher
-jobs=()
-for algo in "${algos[@]}"; do
+for spec in "${specs[@]}"; do
   for seed in 1 2 3; do
-    jobs+=("$algo $seed")
+    echo "$spec $seed"
   done
-done
-printf '%s\n' "${jobs[@]}" | xargs -P 2 -L 1 bash -c '
-  algo=$0 seed=$1
+done | xargs -P 2 -L 1 bash -c '
+  spec=$0 seed=$1 out='"$out"'
+  algo=${spec%%:*}
+  flags=""; tag=""
+  if [[ $spec == *:* ]]; then flags=${spec#*:}; tag=$(echo "$flags" | tr -c "a-zA-Z0-9.\n" "_"); tag="_${tag}"; fi
   case $algo in dqn|dqn-sarsa) episodes=2000 ;; *) episodes=1000 ;; esac
-  ./target/release/launcher --actors 0 --algo "$algo" --seed "$seed" --episodes "$episodes" \
-    --until-ema -75 --metrics "'"$out"'/$algo-s$seed.jsonl" -q && echo "done $algo seed $seed"'
+  ./target/release/launcher --actors 0 --algo "$algo" $flags --seed "$seed" --episodes "$episodes" \
+    --until-ema -75 --metrics "$out/$algo$tag-s$seed.jsonl" -q && echo "done $spec seed $seed"'

@@ -258,6 +258,17 @@ impl EpisodeBuffer {
         }
     }
 
+    /// The episode ended: returns with tail `G_T = tail` (standardised when
+    /// `normalize`), one update of `agent` over every step, then forget it.
+    pub fn finish(&mut self, agent: &mut PolicyAgent, tail: f32, normalize: bool) {
+        self.compute_returns(agent.gamma, tail);
+        if normalize {
+            self.normalize_returns();
+        }
+        agent.update(&self.obs, &self.actions, &self.returns);
+        self.clear();
+    }
+
     /// Forget the episode (keeping the storage).
     pub fn clear(&mut self) {
         self.obs.clear();

@@ -43,10 +43,7 @@ impl Agent for McA2c {
         if t.done() {
             // G_T: nothing after a terminal state; V(s_T) after a time limit.
             let tail = if t.terminated { 0.0 } else { self.base.ac.value(t.next_obs) };
-            self.episode.compute_returns(self.base.gamma, tail);
-            let ep = &self.episode;
-            self.base.update(&ep.obs, &ep.actions, &ep.returns);
-            self.episode.clear();
+            self.episode.finish(&mut self.base, tail, false);
         }
     }
 

@@ -44,13 +44,7 @@ impl Agent for Reinforce {
     fn observe(&mut self, t: &Transition<'_>) {
         self.episode.push(t.obs, t.action, t.reward);
         if t.done() {
-            self.episode.compute_returns(self.base.gamma, 0.0);
-            if self.normalize {
-                self.episode.normalize_returns();
-            }
-            let ep = &self.episode;
-            self.base.update(&ep.obs, &ep.actions, &ep.returns);
-            self.episode.clear();
+            self.episode.finish(&mut self.base, 0.0, self.normalize);
         }
     }
 
