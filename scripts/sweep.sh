@@ -27,7 +27,7 @@ done | xargs -P 2 -L 1 bash -c '
   spec=$0 seed=$1 out='"$out"'
   algo=${spec%%:*}
   flags=""; tag=""
-  if [[ $spec == *:* ]]; then flags=${spec#*:}; tag=$(echo "$flags" | tr -c "a-zA-Z0-9.\n" "_"); tag="_${tag}"; fi
+  if [[ $spec == *:* ]]; then flags=${spec#*:}; tag=$(echo "$flags" | sed -e "s/--//g" -e "s/[=,]/-/g" -e "s/ /_/g"); tag="_${tag}"; fi
   case $algo in dqn|dqn-sarsa) episodes=2000 ;; *) episodes=1000 ;; esac
   ./target/release/launcher --actors 0 --algo "$algo" $flags --seed "$seed" --episodes "$episodes" \
     --until-ema -75 --metrics "$out/$algo$tag-s$seed.jsonl" -q && echo "done $spec seed $seed"'
