@@ -1,11 +1,18 @@
 //! The contract between the processes of a run: what every actor, learner and
 //! launcher must agree on to talk to each other.
 //!
-//! Today this crate holds the identifiers that name an environment and an
-//! algorithm. They are `#[repr(u8)]` so that the zero-copy messages (transitions,
-//! episode results, weights, control) added with the distributed runtime can
-//! carry them as single bytes with a documented meaning, and they parse from and
-//! print as the command-line spellings (`acrobot-v1`, `dqn`, ...).
+//! - Identifiers: [`EnvId`] and [`AlgoId`], one-byte wire codes that parse
+//!   from and print as the command-line spellings (`acrobot-v1`, `dqn`, ...).
+//! - Messages, as `#[repr(C)]` zero-copy types with fixed iceoryx2 type
+//!   names, never serialised: [`Transition`] (published in slices),
+//!   [`EpisodeResult`], [`WeightsHeader`] (the user header of an `[f32]`
+//!   weights sample) and [`Control`].
+//! - [`Services`]: the service names of a run, which carry its id.
+//! - [`check`]: what a receiver verifies before using a message, and the
+//!   count of what it rejected.
+//!
+//! `protocol/README.md` gives every byte layout, so that a peer written in
+//! another language can join a run.
 //!
 //! ```
 //! use protocol::{AlgoId, EnvId};
@@ -14,6 +21,17 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod check;
+pub mod control;
+mod episode;
 mod ids;
+mod services;
+mod transition;
+mod weights;
 
+pub use control::Control;
+pub use episode::EpisodeResult;
 pub use ids::{AlgoId, EnvId, UnknownId};
+pub use services::{InvalidRunId, Services};
+pub use transition::{OBS_MAX, TERMINATED, TRUNCATED, Transition};
+pub use weights::WeightsHeader;

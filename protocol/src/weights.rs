@@ -1,0 +1,57 @@
+//! The learner's weights as it broadcasts them: a header (the user header of
+//! the `[f32]` sample) and the flat parameter buffer as the payload, laid out
+//! as `rlcore::nn` documents.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Header of a weights sample, 32 bytes, `#[repr(C)]`.
+///
+/// | offset | size | field |
+/// |---|---|---|
+/// | 0 | 8 | `version: u64` |
+/// | 8 | 8 | `layout_hash: u64` |
+/// | 16 | 4 | `n_params: u32` |
+/// | 20 | 4 | `epsilon: f32` |
+/// | 24 | 4 | `tau: f32` |
+/// | 28 | 1 | `algo: u8` ([`crate::AlgoId`] code) |
+/// | 29 | 3 | padding, zero |
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("rl::WeightsHeader")]
+#[repr(C)]
+pub struct WeightsHeader {
+    /// The learner's update count when the weights were taken.
+    pub version: u64,
+    /// `rlcore::nn::Mlp::layout_hash` of the network the weights belong to.
+    pub layout_hash: u64,
+    /// Number of `f32` parameters in the payload.
+    pub n_params: u32,
+    /// Current ε of an ε-greedy behaviour policy (0 otherwise).
+    pub epsilon: f32,
+    /// Softmax temperature τ of a softmax behaviour policy.
+    pub tau: f32,
+    /// The algorithm's wire code.
+    pub algo: u8,
+    /// Zero.
+    pub _pad: [u8; 3],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{offset_of, size_of};
+
+    #[test]
+    fn layout_is_the_documented_one() {
+        assert_eq!(size_of::<WeightsHeader>(), 32);
+        assert_eq!(
+            [
+                offset_of!(WeightsHeader, layout_hash),
+                offset_of!(WeightsHeader, n_params),
+                offset_of!(WeightsHeader, epsilon),
+                offset_of!(WeightsHeader, tau),
+                offset_of!(WeightsHeader, algo)
+            ],
+            [8, 16, 20, 24, 28]
+        );
+    }
+}
