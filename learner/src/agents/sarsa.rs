@@ -50,9 +50,11 @@ impl Agent for Sarsa {
             self.next_action = None;
             0.0
         } else {
-            let a_next = self.base.act(t.next_obs);
+            let base = &mut self.base;
+            let q_next = base.q.values(t.next_obs, 1);
+            let a_next = base.explore.select(q_next, &mut base.streams.act);
             self.next_action = (!t.truncated).then_some(a_next);
-            self.base.q.values(t.next_obs, 1)[a_next]
+            q_next[a_next]
         };
         let y = td_target(t.reward, self.base.gamma, t.terminated, q_next_a);
         self.base.fit_one(t.obs, t.action, y);
