@@ -8,6 +8,7 @@
 //!   [`EpisodeResult`], [`WeightsHeader`] (the user header of an `[f32]`
 //!   weights sample) and [`Control`].
 //! - [`Services`]: the service names of a run, which carry its id.
+//! - [`ipc`]: the run's own iceoryx2 configuration, and removing what it left.
 //! - [`check`]: what a receiver verifies before using a message, and the
 //!   count of what it rejected.
 //!
@@ -25,6 +26,7 @@ pub mod check;
 pub mod control;
 mod episode;
 mod ids;
+pub mod ipc;
 mod services;
 mod transition;
 mod weights;

@@ -1,39 +1,18 @@
 //! The message types cross iceoryx2 as declared: a `[Transition]` batch and
-//! a weights sample with its header, in an isolated iceoryx2 configuration
-//! (own prefix and root path) that is removed afterwards.
+//! a weights sample with its header, in a run's own iceoryx2 space, which is
+//! removed afterwards without a trace.
 
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use protocol::{Services, TRUNCATED, Transition, WeightsHeader};
-
-/// A configuration no other test or run shares.
-fn isolated_config(tag: &str) -> (Config, std::path::PathBuf, String) {
-    let prefix = format!("rlt{}{tag}_", std::process::id());
-    let root = std::env::temp_dir().join(format!("rl-iox-{}-{tag}/", std::process::id()));
-    std::fs::create_dir_all(&root).unwrap();
-    let mut cfg = Config::default();
-    cfg.global.prefix = FileName::new(prefix.as_bytes()).unwrap();
-    cfg.global.set_root_path(&Path::new(root.to_str().unwrap().as_bytes()).unwrap());
-    (cfg, root, prefix)
-}
-
-fn remove_leftovers(root: &std::path::Path, prefix: &str) {
-    let _ = std::fs::remove_dir_all(root);
-    if let Ok(dir) = std::fs::read_dir("/dev/shm") {
-        for e in dir.flatten() {
-            if e.file_name().to_string_lossy().starts_with(prefix) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-}
+use protocol::ipc::RunSpace;
+use protocol::{TRUNCATED, Transition, WeightsHeader};
 
 #[test]
 fn transitions_and_weights_round_trip() {
-    let (cfg, root, prefix) = isolated_config("rt");
+    let space = RunSpace::for_run(&format!("t{}-roundtrip", std::process::id())).unwrap();
     {
-        let node = NodeBuilder::new().config(&cfg).create::<ipc::Service>().unwrap();
-        let names = Services::for_run("test").unwrap();
+        let node = space.node("roundtrip").unwrap();
+        let names = space.services();
 
         let svc = node
             .service_builder(&names.transitions.as_str().try_into().unwrap())
@@ -78,6 +57,26 @@ fn transitions_and_weights_round_trip() {
         let got = wsub.receive().unwrap().expect("the last weights");
         assert_eq!(got.user_header().version, 9);
         assert_eq!(got.payload(), params.as_slice());
+        assert!(!space.segments().is_empty(), "the services live in the run's own segments");
     }
-    remove_leftovers(&root, &prefix);
+    space.remove_leftovers();
+    assert_eq!(space.segments(), Vec::<String>::new());
+}
+
+#[test]
+fn two_runs_do_not_see_each_other() {
+    let a = RunSpace::for_run(&format!("t{}-a", std::process::id())).unwrap();
+    let b = RunSpace::for_run(&format!("t{}-b", std::process::id())).unwrap();
+    {
+        let (na, nb) = (a.node("n").unwrap(), b.node("n").unwrap());
+        let name: ServiceName = "rl/same/name".try_into().unwrap();
+        let sa = na.service_builder(&name).publish_subscribe::<u64>().open_or_create().unwrap();
+        let sb = nb.service_builder(&name).publish_subscribe::<u64>().open_or_create().unwrap();
+        let (pa, sub_b) = (sa.publisher_builder().create().unwrap(), sb.subscriber_builder().create().unwrap());
+        assert_eq!(pa.send_copy(7).unwrap(), 0, "run a's publisher reached run b's subscriber");
+        assert!(sub_b.receive().unwrap().is_none());
+    }
+    a.remove_leftovers();
+    b.remove_leftovers();
+    assert!(a.segments().is_empty() && b.segments().is_empty());
 }

@@ -1,0 +1,139 @@
+//! Where a run's iceoryx2 state lives, and removing it.
+//!
+//! Every run gets its own iceoryx2 configuration: the file prefix
+//! `rl_<run>_` for its shared-memory segments in `/dev/shm`, and its own root
+//! directory for service and node files. Two runs on one machine (or two
+//! tests) therefore never see each other, and when a run ends — normally or
+//! after a crash — [`RunSpace::remove_leftovers`] deletes whatever its
+//! processes left.
+//!
+//! ```
+//! let space = protocol::ipc::RunSpace::for_run("doc-example").unwrap();
+//! let node = space.node("example").unwrap();
+//! drop(node);
+//! space.remove_leftovers();
+//! ```
+
+use crate::services::{InvalidRunId, Services};
+use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::prelude::*;
+use std::path::PathBuf;
+
+/// Why the run's iceoryx2 state could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    /// The run id is not usable in names.
+    #[error(transparent)]
+    RunId(#[from] InvalidRunId),
+    /// iceoryx2 refused a name or path.
+    #[error("iceoryx2 rejected {what} '{value}'")]
+    Name {
+        /// Which setting.
+        what: &'static str,
+        /// Its value.
+        value: String,
+    },
+    /// The root directory could not be created.
+    #[error("cannot create {path}: {reason}")]
+    Root {
+        /// The directory.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
+    /// iceoryx2 could not create the node.
+    #[error("cannot create iceoryx2 node '{name}': {reason:?}")]
+    Node {
+        /// The node's name.
+        name: String,
+        /// iceoryx2's reason.
+        reason: NodeCreationFailure,
+    },
+}
+
+/// The iceoryx2 configuration and service names of one run.
+#[derive(Debug, Clone)]
+pub struct RunSpace {
+    config: Config,
+    prefix: String,
+    root: PathBuf,
+    services: Services,
+}
+
+impl RunSpace {
+    /// The space of run `run`, with its root directory under the system's
+    /// temporary directory (created now).
+    ///
+    /// # Errors
+    /// An invalid run id, or a root directory that cannot be created.
+    pub fn for_run(run: &str) -> Result<Self, IpcError> {
+        let services = Services::for_run(run)?;
+        let prefix = format!("rl_{run}_");
+        let root = std::env::temp_dir().join(format!("rl-iceoryx2-{run}"));
+        std::fs::create_dir_all(&root)
+            .map_err(|e| IpcError::Root { path: root.display().to_string(), reason: e.to_string() })?;
+        let mut config = Config::default();
+        config.global.prefix =
+            FileName::new(prefix.as_bytes()).map_err(|_| IpcError::Name { what: "prefix", value: prefix.clone() })?;
+        let root_text = format!("{}/", root.display());
+        let root_path =
+            Path::new(root_text.as_bytes()).map_err(|_| IpcError::Name { what: "root path", value: root_text })?;
+        config.global.set_root_path(&root_path);
+        Ok(RunSpace { config, prefix, root, services })
+    }
+
+    /// The configuration every node of the run uses.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// The run's service names.
+    pub fn services(&self) -> &Services {
+        &self.services
+    }
+
+    /// A node named `name` in this run's space. Creating it also cleans up
+    /// nodes of this run whose processes died.
+    ///
+    /// # Errors
+    /// iceoryx2 refused the name or could not create the node.
+    pub fn node(&self, name: &str) -> Result<Node<ipc::Service>, IpcError> {
+        let node_name =
+            NodeName::new(name).map_err(|_| IpcError::Name { what: "node name", value: name.to_string() })?;
+        NodeBuilder::new()
+            .name(&node_name)
+            .config(&self.config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|reason| IpcError::Node { name: name.to_string(), reason })
+    }
+
+    /// Delete every shared-memory segment and file of this run (call once
+    /// all of its processes are gone); returns how many segments were removed.
+    pub fn remove_leftovers(&self) -> usize {
+        let mut removed = 0;
+        if let Ok(dir) = std::fs::read_dir("/dev/shm") {
+            for entry in dir.flatten() {
+                if entry.file_name().to_string_lossy().starts_with(&self.prefix)
+                    && std::fs::remove_file(entry.path()).is_ok()
+                {
+                    removed += 1;
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&self.root);
+        removed
+    }
+
+    /// Shared-memory segments of this run that exist now.
+    pub fn segments(&self) -> Vec<String> {
+        std::fs::read_dir("/dev/shm")
+            .map(|dir| {
+                dir.flatten()
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .filter(|n| n.starts_with(&self.prefix))
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+}
