@@ -16,6 +16,8 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod adder;
+
 use protocol::EnvId;
 use rand::Rng as _;
 use rlcore::env::{Env, EnvError, VecEnv, VecStep, make};

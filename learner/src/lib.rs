@@ -5,6 +5,7 @@
 //!   [`cli`] the flags that set them.
 //! - [`agents`]: Q-learning, SARSA, DQN, REINFORCE, MC-A2C, TD(0)-A2C.
 //! - [`replay`]: DQN's replay memory.
+//! - [`inbox`]: transitions arriving from actors over shared memory, checked.
 //! - [`train`]: the single-process loop (`launcher --actors 0`).
 //! - [`metrics`]: EMA, 100-episode mean, the metrics file.
 //! - [`report`]: observers that write the metrics file and progress lines.
@@ -21,6 +22,7 @@
 pub mod agents;
 pub mod cli;
 pub mod config;
+pub mod inbox;
 pub mod metrics;
 pub mod replay;
 pub mod report;

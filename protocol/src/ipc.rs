@@ -14,9 +14,12 @@
 //! space.remove_leftovers();
 //! ```
 
+use crate::Transition;
 use crate::services::{InvalidRunId, Services};
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventPortFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use std::path::PathBuf;
 
 /// Why the run's iceoryx2 state could not be set up.
@@ -49,6 +52,66 @@ pub enum IpcError {
         /// iceoryx2's reason.
         reason: NodeCreationFailure,
     },
+    /// iceoryx2 refused to open a service or port, or to send or receive.
+    #[error("{what}: {reason}")]
+    Port {
+        /// What was being done.
+        what: &'static str,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+}
+
+impl IpcError {
+    /// Wrap an iceoryx2 error from `what`.
+    pub fn port(what: &'static str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError {
+        move |e| IpcError::Port { what, reason: format!("{e:?}") }
+    }
+}
+
+/// The transitions flow: `[Transition]` batches from every actor to the
+/// learner, and the event that wakes the learner when one is sent.
+pub struct TransitionFlow {
+    /// The publish-subscribe service.
+    pub samples: PortFactory<ipc::Service, [Transition], ()>,
+    /// The event service of the same name.
+    pub wakeup: EventPortFactory<ipc::Service>,
+}
+
+/// Batches the learner's subscriber holds before a publisher has to wait.
+pub const TRANSITION_QUEUE: usize = 256;
+
+impl RunSpace {
+    /// Open (or create) the run's transitions flow for up to `actors` actors.
+    /// Delivery is lossless: a full queue makes the publisher wait.
+    ///
+    /// # Errors
+    /// iceoryx2 refused the service (e.g. one with other settings exists).
+    pub fn transitions(&self, node: &Node<ipc::Service>, actors: usize) -> Result<TransitionFlow, IpcError> {
+        let name = service_name(&self.services.transitions)?;
+        let samples = node
+            .service_builder(&name)
+            .publish_subscribe::<[Transition]>()
+            .max_publishers(actors + 1)
+            .max_subscribers(2)
+            .max_nodes(actors + 4)
+            .subscriber_max_buffer_size(TRANSITION_QUEUE)
+            .enable_safe_overflow(false)
+            .open_or_create()
+            .map_err(|e| IpcError::port("transitions service")(&e))?;
+        let wakeup = node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(actors + 1)
+            .max_nodes(actors + 4)
+            .open_or_create()
+            .map_err(|e| IpcError::port("transitions event")(&e))?;
+        Ok(TransitionFlow { samples, wakeup })
+    }
+}
+
+fn service_name(name: &str) -> Result<ServiceName, IpcError> {
+    ServiceName::new(name).map_err(|_| IpcError::Name { what: "service name", value: name.to_string() })
 }
 
 /// The iceoryx2 configuration and service names of one run.

@@ -1,0 +1,60 @@
+//! The transitions flow over real shared memory: an actor's publisher
+//! batches, the learner's inbox wakes, drains in order, and rejects and
+//! counts what must not be trained on (a NaN, an action out of range).
+
+use actor::adder::TransitionPublisher;
+use learner::inbox::TransitionInbox;
+use protocol::check::Rejection;
+use protocol::ipc::RunSpace;
+use protocol::{TERMINATED, Transition};
+use std::time::Duration;
+
+#[test]
+fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
+    let space = RunSpace::for_run(&format!("t{}-transport", std::process::id())).unwrap();
+    {
+        let (actor_node, learner_node) = (space.node("actor-0").unwrap(), space.node("learner").unwrap());
+        let mut inbox = TransitionInbox::new(&space.transitions(&learner_node, 2).unwrap(), 6, 3).unwrap();
+        let mut publisher = TransitionPublisher::new(&space.transitions(&actor_node, 2).unwrap(), 64).unwrap();
+        // Attach the subscriber before the first batch (iceoryx2 connects lazily).
+        assert_eq!(inbox.drain(|_| {}, |_, _| {}).unwrap(), 0);
+
+        for i in 0..1000u64 {
+            let mut t = Transition {
+                weights_version: i,
+                obs_len: 6,
+                action: (i % 3) as u32,
+                reward: -1.0,
+                flags: if i % 97 == 0 { TERMINATED } else { 0 },
+                ..Default::default()
+            };
+            if i % 250 == 0 {
+                t.action = 7;
+            } else if i % 100 == 0 {
+                t.reward = f32::NAN;
+            }
+            publisher.add(t).unwrap();
+        }
+        publisher.flush().unwrap();
+        assert_eq!(publisher.published(), 1000);
+
+        assert!(inbox.wait(Duration::from_secs(5)).unwrap() >= 1, "no wake-up from the actor");
+        let mut seen = Vec::new();
+        let mut first = Vec::new();
+        let accepted =
+            inbox.drain(|t| seen.push(t.weights_version), |why, t| first.push((why, t.weights_version))).unwrap();
+        assert_eq!(inbox.received(), 1000);
+        assert_eq!(accepted, 988);
+        assert!(seen.windows(2).all(|w| w[0] < w[1]), "arrival order kept");
+        assert!(!seen.contains(&100) && !seen.contains(&250));
+        assert_eq!(inbox.rejections().count(Rejection::ActionOutOfRange), 4);
+        assert_eq!(inbox.rejections().count(Rejection::NonFinite), 8);
+        assert_eq!(
+            first,
+            vec![(Rejection::ActionOutOfRange, 0), (Rejection::NonFinite, 100)],
+            "logged once per reason"
+        );
+    }
+    space.remove_leftovers();
+    assert!(space.segments().is_empty(), "shared memory left behind");
+}
