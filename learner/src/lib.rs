@@ -5,7 +5,8 @@
 //!   [`cli`] the flags that set them.
 //! - [`agents`]: Q-learning, SARSA, DQN, REINFORCE, MC-A2C, TD(0)-A2C.
 //! - [`replay`]: DQN's replay memory.
-//! - [`inbox`]: transitions arriving from actors over shared memory, checked.
+//! - [`inbox`]: transitions arriving from actors over shared memory, checked;
+//!   [`broadcast`] publishes the weights back.
 //! - [`train`]: the single-process loop (`launcher --actors 0`).
 //! - [`metrics`]: EMA, 100-episode mean, the metrics file.
 //! - [`report`]: observers that write the metrics file and progress lines.
@@ -20,6 +21,7 @@
 #![warn(missing_docs)]
 
 pub mod agents;
+pub mod broadcast;
 pub mod cli;
 pub mod config;
 pub mod inbox;

@@ -14,8 +14,8 @@
 //! space.remove_leftovers();
 //! ```
 
-use crate::Transition;
 use crate::services::{InvalidRunId, Services};
+use crate::{Transition, WeightsHeader};
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventPortFactory;
@@ -107,6 +107,36 @@ impl RunSpace {
             .open_or_create()
             .map_err(|e| IpcError::port("transitions event")(&e))?;
         Ok(TransitionFlow { samples, wakeup })
+    }
+}
+
+/// The weights flow: `[f32]` parameter buffers with a [`WeightsHeader`],
+/// from the learner to every actor. The service keeps the latest sample, so
+/// an actor that joins late gets it, and a slow actor skips stale versions.
+pub struct WeightsFlow {
+    /// The publish-subscribe service.
+    pub samples: PortFactory<ipc::Service, [f32], WeightsHeader>,
+}
+
+impl RunSpace {
+    /// Open (or create) the run's weights flow for up to `actors` actors.
+    ///
+    /// # Errors
+    /// iceoryx2 refused the service (e.g. one with other settings exists).
+    pub fn weights(&self, node: &Node<ipc::Service>, actors: usize) -> Result<WeightsFlow, IpcError> {
+        let samples = node
+            .service_builder(&service_name(&self.services.weights)?)
+            .publish_subscribe::<[f32]>()
+            .user_header::<WeightsHeader>()
+            .history_size(1)
+            .subscriber_max_buffer_size(1)
+            .enable_safe_overflow(true)
+            .max_publishers(2)
+            .max_subscribers(actors + 2)
+            .max_nodes(actors + 4)
+            .open_or_create()
+            .map_err(|e| IpcError::port("weights service")(&e))?;
+        Ok(WeightsFlow { samples })
     }
 }
 

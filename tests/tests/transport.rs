@@ -58,3 +58,53 @@ fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
     space.remove_leftovers();
     assert!(space.segments().is_empty(), "shared memory left behind");
 }
+
+/// Weights reach an actor that joins late, newer versions replace older ones,
+/// and weights for another network (or with a NaN) are refused, counted, and
+/// the actor keeps acting with what it had.
+#[test]
+fn weights_reach_late_actors_and_bad_weights_are_refused() {
+    use actor::weights_client::{Poll, WeightsClient};
+    use learner::broadcast::WeightsPublisher;
+    use protocol::WeightsHeader;
+
+    let space = RunSpace::for_run(&format!("t{}-weights", std::process::id())).unwrap();
+    {
+        let (learner_node, actor_node) = (space.node("learner").unwrap(), space.node("actor-0").unwrap());
+        let n = 1000;
+        let header = |version, layout_hash| WeightsHeader {
+            version,
+            layout_hash,
+            n_params: n as u32,
+            algo: 3,
+            ..Default::default()
+        };
+        let mut publisher = WeightsPublisher::new(&space.weights(&learner_node, 2).unwrap(), n).unwrap();
+        let v1: Vec<f32> = (0..n).map(|i| i as f32).collect();
+        publisher.publish(header(1, 42), &v1).unwrap();
+
+        // The actor joins after the publish.
+        let mut client = WeightsClient::new(&space.weights(&actor_node, 2).unwrap(), 42, n, 3).unwrap();
+        publisher.update_connections().unwrap();
+        assert_eq!(client.poll().unwrap(), Poll::Updated(1));
+        assert_eq!(client.params(), v1.as_slice());
+        assert_eq!(client.poll().unwrap(), Poll::Unchanged);
+
+        publisher.publish(header(2, 99), &v1).unwrap();
+        assert_eq!(client.poll().unwrap(), Poll::Rejected(Rejection::LayoutHash));
+        let mut nan = v1.clone();
+        nan[7] = f32::NAN;
+        publisher.publish(header(3, 42), &nan).unwrap();
+        assert_eq!(client.poll().unwrap(), Poll::Rejected(Rejection::NonFinite));
+        assert_eq!(client.header().map(|h| h.version), Some(1), "kept the last good weights");
+        assert_eq!(client.rejections().total(), 2);
+
+        let v4: Vec<f32> = v1.iter().map(|x| x * 2.0).collect();
+        publisher.publish(header(4, 42), &v4).unwrap();
+        assert_eq!(client.poll().unwrap(), Poll::Updated(4));
+        assert_eq!(client.params()[10], 20.0);
+        assert_eq!(publisher.published(), 4);
+    }
+    space.remove_leftovers();
+    assert!(space.segments().is_empty(), "shared memory left behind");
+}
