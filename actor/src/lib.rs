@@ -17,6 +17,7 @@
 #![warn(missing_docs)]
 
 pub mod adder;
+pub mod runtime;
 pub mod weights_client;
 
 use protocol::EnvId;

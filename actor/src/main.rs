@@ -1,28 +1,57 @@
-//! `actor`: steps a batch of environments. Until the distributed runtime
-//! lands it runs standalone with a uniformly random behaviour policy and
-//! prints what its episodes returned and how fast it stepped.
+//! `actor`: steps a batch of environments. With `--run` it is an actor
+//! process of a run (started by `launcher --actors N`): it acts with the
+//! learner's latest weights and publishes what it sees. Without it, it runs
+//! standalone with a uniformly random policy and prints how fast it steps.
 
 use anyhow::Result;
 use clap::Parser;
-use protocol::EnvId;
-use std::time::Instant;
+use protocol::{AlgoId, EnvId};
+use rlcore::policy::PolicyKind;
+use std::time::{Duration, Instant};
 
-/// Step K environments with random actions and report episodes and steps/s.
+/// Step K environments: as an actor of a run (--run), or standalone with random actions.
 #[derive(Parser)]
 #[command(name = "actor", version)]
 struct Cli {
+    /// Join run ID (as `launcher --actors N` does); without it, step randomly and report speed.
+    #[arg(long, value_name = "ID")]
+    run: Option<String>,
+    /// This actor's index in the run.
+    #[arg(long, default_value_t = 0)]
+    index: u16,
+    /// Actor processes in the run.
+    #[arg(long, default_value_t = 1)]
+    actors: usize,
     /// acrobot-v1 or mountaincar-v0.
     #[arg(long, default_value = "acrobot-v1")]
     env: EnvId,
     /// Environments stepped as a batch.
     #[arg(long, default_value_t = 16)]
     envs: usize,
-    /// Steps of each environment.
+    /// Steps of each environment (standalone mode).
     #[arg(long, default_value_t = 10_000)]
     steps: u64,
-    /// Seed of the environments' and the policy's random streams.
+    /// Seed of the run (the actor's streams derive from it and --index).
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// The learner's algorithm (run mode).
+    #[arg(long, default_value = "dqn")]
+    algo: AlgoId,
+    /// Hidden widths of the learner's behaviour network, comma separated (run mode).
+    #[arg(long, value_delimiter = ',', default_value = "256,256")]
+    hidden: Vec<usize>,
+    /// Whether its layers have biases: true or false (run mode).
+    #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
+    bias: bool,
+    /// The learner's policy network has a value head too (run mode).
+    #[arg(long)]
+    shared_net: bool,
+    /// Behaviour policy of a value-based learner: epsilon-greedy or softmax (run mode).
+    #[arg(long, default_value = "epsilon-greedy")]
+    policy: PolicyKind,
+    /// Transitions per published batch (run mode).
+    #[arg(long, default_value_t = 64)]
+    batch: usize,
 }
 
 fn main() -> std::process::ExitCode {
@@ -37,6 +66,29 @@ fn main() -> std::process::ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     anyhow::ensure!(cli.envs > 0, "--envs must be at least 1");
+    if let Some(run) = cli.run {
+        let opts = actor::runtime::ActorOptions {
+            run,
+            index: cli.index,
+            actors: cli.actors,
+            env: cli.env,
+            envs: cli.envs,
+            seed: cli.seed,
+            algo: cli.algo,
+            hidden: cli.hidden,
+            bias: cli.bias,
+            shared_net: cli.shared_net,
+            policy: cli.policy,
+            batch: cli.batch,
+            first_weights_timeout: Duration::from_secs(30),
+        };
+        let r = actor::runtime::run(&opts)?;
+        eprintln!(
+            "actor {}: {} env steps, {} episodes, {} weight versions taken, {} refused",
+            opts.index, r.env_steps, r.episodes, r.weight_updates, r.weights_rejected
+        );
+        return Ok(());
+    }
     let mut lp = actor::EnvLoop::new(cli.env, cli.envs, cli.seed);
     let mut rng = rlcore::rng::seeded(rlcore::rng::derive_seed(cli.seed, "agent", 0));
     let start = Instant::now();

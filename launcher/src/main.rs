@@ -1,11 +1,15 @@
 //! `launcher`: starts a training run, drives an environment for other tools,
 //! or benchmarks the stages.
 //!
+//! - `launcher --actors 2 --algo dqn [flags]`: a learner and two actor
+//!   processes over shared memory.
 //! - `launcher --actors 0 --algo dqn [flags]`: train in this process.
 //! - `launcher env --env acrobot-v1`: JSON-lines environment driver.
 //! - `launcher bench [--quick]`: the benchmark table.
 
 mod bench;
+mod run;
+mod supervise;
 
 use anyhow::{Context, bail};
 use clap::{Parser, Subcommand};
@@ -25,6 +29,15 @@ struct Cli {
     /// Actor processes; 0 steps the environment and trains in this process, as the report did.
     #[arg(long, default_value_t = 0)]
     actors: usize,
+    /// Environments each actor steps as a batch.
+    #[arg(long, default_value_t = 4)]
+    envs: usize,
+    /// Learner updates between weight broadcasts to the actors.
+    #[arg(long, default_value_t = 100)]
+    broadcast_every: u64,
+    /// Stop a run with actors after this many seconds.
+    #[arg(long)]
+    max_seconds: Option<f64>,
     #[command(flatten)]
     train: TrainArgs,
 }
@@ -64,16 +77,27 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Some(Command::Bench { quick }) => bench::run(quick),
-        None => train(cli.actors, &cli.train),
+        None => train(&cli),
     }
 }
 
-fn train(actors: usize, args: &TrainArgs) -> anyhow::Result<()> {
+fn train(cli: &Cli) -> anyhow::Result<()> {
+    let args: &TrainArgs = &cli.train;
     let cfg = args.resolve()?;
-    if actors > 0 {
-        bail!(
-            "--actors {actors}: the distributed runtime (actor processes over iceoryx2) is not built yet; use --actors 0 to train in this process"
-        );
+    if cli.actors > 0 {
+        if cli.envs == 0 {
+            bail!("--envs must be at least 1");
+        }
+        learner::distributed::supported(cfg.algo)?;
+        let flags = run::RunFlags {
+            actors: cli.actors,
+            envs: cli.envs,
+            broadcast_every: cli.broadcast_every.max(1),
+            max_seconds: cli.max_seconds,
+            metrics: args.metrics.as_deref(),
+            quiet: args.quiet,
+        };
+        return run::run(&cfg, &flags);
     }
     let mut progress = match &args.metrics {
         Some(path) => {

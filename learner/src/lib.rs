@@ -7,7 +7,8 @@
 //! - [`replay`]: DQN's replay memory.
 //! - [`inbox`]: transitions arriving from actors over shared memory, checked;
 //!   [`broadcast`] publishes the weights back.
-//! - [`train`]: the single-process loop (`launcher --actors 0`).
+//! - [`train`]: the single-process loop (`launcher --actors 0`);
+//!   [`distributed`] the learner of a run with actor processes.
 //! - [`metrics`]: EMA, 100-episode mean, the metrics file.
 //! - [`report`]: observers that write the metrics file and progress lines.
 //!
@@ -24,6 +25,7 @@ pub mod agents;
 pub mod broadcast;
 pub mod cli;
 pub mod config;
+pub mod distributed;
 pub mod inbox;
 pub mod metrics;
 pub mod replay;

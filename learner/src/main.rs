@@ -1,23 +1,39 @@
-//! `learner`: trains an agent. Until the distributed runtime lands it trains
-//! in one process, stepping its own environment, exactly like
-//! `launcher --actors 0`.
+//! `learner`: trains an agent. With `--run` it is the learner of a run
+//! (started by `launcher --actors N`), fed by actor processes over shared
+//! memory; without it, it trains in one process, stepping its own
+//! environment, exactly like `launcher --actors 0`.
 
 use anyhow::Context;
 use clap::Parser;
 use learner::cli::TrainArgs;
 use learner::report::Progress;
 
-/// Train one of the report's agents on Acrobot-v1 (or MountainCar-v0) in this process.
+/// Train one of the report's agents on Acrobot-v1 (or MountainCar-v0): fed by actors (--run) or in this process.
 #[derive(Parser)]
 #[command(name = "learner", version)]
 struct Cli {
+    /// Be the learner of run ID, fed by --actors actor processes.
+    #[arg(long, value_name = "ID")]
+    run: Option<String>,
+    /// Actor processes of the run.
+    #[arg(long, default_value_t = 1)]
+    actors: usize,
+    /// Updates between weight broadcasts to the actors.
+    #[arg(long, default_value_t = 100)]
+    broadcast_every: u64,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    max_seconds: Option<f64>,
+    /// Fail when no actor has sent a transition for this many seconds.
+    #[arg(long, default_value_t = 60.0)]
+    idle_timeout: f64,
     #[command(flatten)]
     train: TrainArgs,
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    match run(&cli.train) {
+    match run(&cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("learner: {e:#}");
@@ -26,7 +42,8 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-fn run(args: &TrainArgs) -> anyhow::Result<()> {
+fn run(cli: &Cli) -> anyhow::Result<()> {
+    let args: &TrainArgs = &cli.train;
     let cfg = args.resolve()?;
     let mut progress = Progress::new(args.metrics.as_deref()).with_context(|| {
         format!("cannot create metrics file {}", args.metrics.as_deref().unwrap_or_else(|| "".as_ref()).display())
@@ -34,6 +51,20 @@ fn run(args: &TrainArgs) -> anyhow::Result<()> {
     if args.quiet {
         progress = progress.quiet();
     }
-    learner::train::run(&cfg, &mut progress)?;
+    match &cli.run {
+        Some(run) => {
+            let opts = learner::distributed::LearnerOptions {
+                run: run.clone(),
+                actors: cli.actors,
+                broadcast_every: cli.broadcast_every.max(1),
+                max_seconds: cli.max_seconds,
+                idle_timeout: std::time::Duration::from_secs_f64(cli.idle_timeout),
+            };
+            learner::distributed::run(&cfg, &opts, &mut progress)?;
+        }
+        None => {
+            learner::train::run(&cfg, &mut progress)?;
+        }
+    }
     Ok(())
 }

@@ -41,6 +41,12 @@ pub struct EpisodeRecord {
     pub env_steps: u64,
     /// Seconds since the run started.
     pub wall_s: f64,
+    /// The actor that played it (runs with actors only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub actor: Option<u16>,
+    /// The weights version it was played with (runs with actors only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub weights_version: Option<u64>,
 }
 
 /// When a statistic first reached a threshold.
@@ -139,6 +145,8 @@ pub enum StopReason {
     Episodes,
     /// The EMA reached `until_ema`.
     UntilEma,
+    /// The run's time budget (`max_seconds`) was used.
+    MaxSeconds,
 }
 
 /// The last line of a metrics file.
@@ -172,6 +180,28 @@ pub struct Summary {
     pub mean100_reached: BTreeMap<String, Option<Milestone>>,
     /// Seconds the run took.
     pub wall_s: f64,
+    /// Transport figures of a run with actors.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distributed: Option<DistributedStats>,
+}
+
+/// What a run with actors adds to its summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DistributedStats {
+    /// Actor processes.
+    pub actors: usize,
+    /// Transitions received, valid or not.
+    pub transitions_received: u64,
+    /// Transitions rejected (never trained on).
+    pub transitions_rejected: u64,
+    /// Weight broadcasts.
+    pub broadcasts: u64,
+    /// Policy lag of the episodes (learner's version at arrival − the version played with): min, mean, max.
+    pub lag_min: u64,
+    /// Mean lag.
+    pub lag_avg: f64,
+    /// Maximum lag.
+    pub lag_max: u64,
 }
 
 impl Summary {
@@ -204,6 +234,7 @@ impl Summary {
             ema_reached: ReturnTracker::milestones(&tracker.ema_reached),
             mean100_reached: ReturnTracker::milestones(&tracker.mean100_reached),
             wall_s,
+            distributed: None,
         }
     }
 }

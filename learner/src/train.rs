@@ -68,7 +68,7 @@ pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainEr
     let mut tracker = ReturnTracker::new(cfg.ema_alpha);
     let start = Instant::now();
     let mut env_steps = 0u64;
-    let (mut since_init, mut learned, mut reinitialisations) = (0usize, false, 0u32);
+    let mut rules = Rules::new(cfg);
     let mut stopped = StopReason::Episodes;
     let mut episodes = 0;
 
@@ -98,19 +98,25 @@ pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainEr
         episodes = episode;
         let wall_s = start.elapsed().as_secs_f64();
         let (ema, mean100) = tracker.record(ret, Milestone { episode, env_steps, wall_s });
-        observer.episode(&EpisodeRecord { episode, ret, length, ema, mean100, env_steps, wall_s }, &agent.stats())?;
+        observer.episode(
+            &EpisodeRecord {
+                episode,
+                ret,
+                length,
+                ema,
+                mean100,
+                env_steps,
+                wall_s,
+                actor: None,
+                weights_version: None,
+            },
+            &agent.stats(),
+        )?;
 
-        since_init += 1;
-        if !learned && since_init == cfg.reinit_after {
-            if ema < cfg.reinit_below {
-                agent.reinitialise();
-                reinitialisations += 1;
-                since_init = 0;
-            } else {
-                learned = true;
-            }
+        if rules.reinitialise_now(ema) {
+            agent.reinitialise();
         }
-        if cfg.until_ema.is_some_and(|u| ema >= u) {
+        if rules.reached_goal(ema) {
             stopped = StopReason::UntilEma;
             break;
         }
@@ -122,11 +128,59 @@ pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainEr
         episodes,
         env_steps,
         agent.stats().updates,
-        reinitialisations,
+        rules.reinitialisations,
         stopped,
         &tracker,
         start.elapsed().as_secs_f64(),
     );
     observer.summary(&summary)?;
     Ok(summary)
+}
+
+/// The report's rules applied after every episode: re-initialise when,
+/// `reinit_after` episodes after the last (re-)initialisation, the EMA is
+/// still below `reinit_below` (checked once per initialisation), and stop
+/// when the EMA reaches `until_ema`.
+pub(crate) struct Rules {
+    reinit_after: usize,
+    reinit_below: f64,
+    until_ema: Option<f64>,
+    since_init: usize,
+    learned: bool,
+    /// Re-initialisations so far.
+    pub reinitialisations: u32,
+}
+
+impl Rules {
+    pub(crate) fn new(cfg: &Config) -> Self {
+        Rules {
+            reinit_after: cfg.reinit_after,
+            reinit_below: cfg.reinit_below,
+            until_ema: cfg.until_ema,
+            since_init: 0,
+            learned: false,
+            reinitialisations: 0,
+        }
+    }
+
+    /// An episode ended with this EMA: must the weights be re-initialised?
+    pub(crate) fn reinitialise_now(&mut self, ema: f64) -> bool {
+        self.since_init += 1;
+        if self.learned || self.since_init != self.reinit_after {
+            return false;
+        }
+        if ema < self.reinit_below {
+            self.reinitialisations += 1;
+            self.since_init = 0;
+            true
+        } else {
+            self.learned = true;
+            false
+        }
+    }
+
+    /// The EMA reached `until_ema`.
+    pub(crate) fn reached_goal(&self, ema: f64) -> bool {
+        self.until_ema.is_some_and(|u| ema >= u)
+    }
 }

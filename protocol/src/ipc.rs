@@ -15,7 +15,7 @@
 //! ```
 
 use crate::services::{InvalidRunId, Services};
-use crate::{Transition, WeightsHeader};
+use crate::{Control, EpisodeResult, Transition, WeightsHeader};
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventPortFactory;
@@ -69,40 +69,48 @@ impl IpcError {
     }
 }
 
-/// The transitions flow: `[Transition]` batches from every actor to the
-/// learner, and the event that wakes the learner when one is sent.
+/// The transitions flow of one actor: its `[Transition]` batches to the
+/// learner (a service per actor, `rl/<run>/transitions/<i>`, so the learner
+/// can take from every actor in turn), and the event that wakes the learner,
+/// shared by every actor (`rl/<run>/transitions`).
 pub struct TransitionFlow {
-    /// The publish-subscribe service.
+    /// The actor's publish-subscribe service.
     pub samples: PortFactory<ipc::Service, [Transition], ()>,
-    /// The event service of the same name.
+    /// The event service every actor notifies.
     pub wakeup: EventPortFactory<ipc::Service>,
 }
 
-/// Batches the learner's subscriber holds before a publisher has to wait.
-pub const TRANSITION_QUEUE: usize = 256;
+/// Batches the learner's subscriber holds per actor before the actor has to
+/// wait.
+pub const TRANSITION_QUEUE: usize = 64;
 
 impl RunSpace {
-    /// Open (or create) the run's transitions flow for up to `actors` actors.
-    /// Delivery is lossless: a full queue makes the publisher wait.
+    /// Open (or create) the transitions flow of actor `actor` in a run of
+    /// `actors` actors. Delivery is lossless: a full queue makes the actor wait.
     ///
     /// # Errors
     /// iceoryx2 refused the service (e.g. one with other settings exists).
-    pub fn transitions(&self, node: &Node<ipc::Service>, actors: usize) -> Result<TransitionFlow, IpcError> {
-        let name = service_name(&self.services.transitions)?;
+    pub fn transitions(
+        &self,
+        node: &Node<ipc::Service>,
+        actor: usize,
+        actors: usize,
+    ) -> Result<TransitionFlow, IpcError> {
         let samples = node
-            .service_builder(&name)
+            .service_builder(&service_name(&format!("{}/{actor}", self.services.transitions))?)
             .publish_subscribe::<[Transition]>()
-            .max_publishers(actors + 1)
+            .max_publishers(2)
             .max_subscribers(2)
-            .max_nodes(actors + 4)
+            .max_nodes(4)
             .subscriber_max_buffer_size(TRANSITION_QUEUE)
             .enable_safe_overflow(false)
             .open_or_create()
             .map_err(|e| IpcError::port("transitions service")(&e))?;
         let wakeup = node
-            .service_builder(&name)
+            .service_builder(&service_name(&self.services.transitions)?)
             .event()
             .max_notifiers(actors + 1)
+            .max_listeners(2)
             .max_nodes(actors + 4)
             .open_or_create()
             .map_err(|e| IpcError::port("transitions event")(&e))?;
@@ -137,6 +145,61 @@ impl RunSpace {
             .open_or_create()
             .map_err(|e| IpcError::port("weights service")(&e))?;
         Ok(WeightsFlow { samples })
+    }
+}
+
+/// The episodes flow: every finished episode, from the actors to the learner.
+pub struct EpisodeFlow {
+    /// The publish-subscribe service (lossless, queue of [`EPISODE_QUEUE`]).
+    pub samples: PortFactory<ipc::Service, EpisodeResult, ()>,
+}
+
+/// Episode results the learner's subscriber holds before an actor waits.
+pub const EPISODE_QUEUE: usize = 4096;
+
+/// The control flow: commands to the actors. The last command is kept, so an
+/// actor that starts after a stop still sees it.
+pub struct ControlFlow {
+    /// The publish-subscribe service.
+    pub samples: PortFactory<ipc::Service, Control, ()>,
+}
+
+impl RunSpace {
+    /// Open (or create) the run's episodes flow for up to `actors` actors.
+    ///
+    /// # Errors
+    /// iceoryx2 refused the service.
+    pub fn episodes(&self, node: &Node<ipc::Service>, actors: usize) -> Result<EpisodeFlow, IpcError> {
+        let samples = node
+            .service_builder(&service_name(&self.services.episodes)?)
+            .publish_subscribe::<EpisodeResult>()
+            .max_publishers(actors + 1)
+            .max_subscribers(2)
+            .max_nodes(actors + 4)
+            .subscriber_max_buffer_size(EPISODE_QUEUE)
+            .enable_safe_overflow(false)
+            .open_or_create()
+            .map_err(|e| IpcError::port("episodes service")(&e))?;
+        Ok(EpisodeFlow { samples })
+    }
+
+    /// Open (or create) the run's control flow for up to `actors` actors.
+    ///
+    /// # Errors
+    /// iceoryx2 refused the service.
+    pub fn control(&self, node: &Node<ipc::Service>, actors: usize) -> Result<ControlFlow, IpcError> {
+        let samples = node
+            .service_builder(&service_name(&self.services.control)?)
+            .publish_subscribe::<Control>()
+            .history_size(1)
+            .subscriber_max_buffer_size(8)
+            .enable_safe_overflow(true)
+            .max_publishers(2)
+            .max_subscribers(actors + 2)
+            .max_nodes(actors + 4)
+            .open_or_create()
+            .map_err(|e| IpcError::port("control service")(&e))?;
+        Ok(ControlFlow { samples })
     }
 }
 

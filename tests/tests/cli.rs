@@ -67,7 +67,8 @@ fn bad_configuration_is_a_clear_error() {
         (vec!["--algo".into(), "ppo".into()], "unknown algorithm 'ppo'"),
         (vec!["--episodes".into(), "3".into()], "no algorithm given"),
         (vec!["--config".into(), "/nonexistent.toml".into()], "cannot read config file /nonexistent.toml"),
-        (vec!["--algo".into(), "dqn".into(), "--actors".into(), "2".into()], "not built yet"),
+        (vec!["--algo".into(), "reinforce".into(), "--actors".into(), "2".into()], "does not run with actors yet"),
+        (vec!["--algo".into(), "dqn".into(), "--actors".into(), "2".into(), "--envs".into(), "0".into()], "--envs"),
     ];
     for (args, message) in cases {
         let out = launcher().args(&args).output().unwrap();

@@ -135,6 +135,11 @@ impl ActorCritic {
         self.actor.step(&self.d_actor);
     }
 
+    /// The policy network and its parameters.
+    pub fn behaviour_net(&self) -> (&rlcore::nn::Mlp, &[f32]) {
+        (&self.actor.net, &self.actor.params)
+    }
+
     /// Fresh weights for every network.
     pub fn reinitialise(&mut self, init_rng: &mut Rng) {
         self.actor.reinitialise(init_rng);

@@ -20,7 +20,7 @@ use super::{Agent, AgentStats, Transition, td_target};
 use crate::config::Config;
 use crate::replay::{Minibatch, ReplayBuffer};
 use protocol::AlgoId;
-use rlcore::nn::{Mode, NnError, Workspace};
+use rlcore::nn::{Mlp, Mode, NnError, Workspace};
 
 /// The DQN agent.
 pub struct Dqn {
@@ -125,5 +125,9 @@ impl Agent for Dqn {
 
     fn stats(&self) -> AgentStats {
         self.base.stats()
+    }
+
+    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
+        self.base.behaviour_net()
     }
 }

@@ -11,7 +11,7 @@
 use super::actor_critic::{EpisodeBuffer, PolicyAgent};
 use super::{Agent, AgentStats, Transition};
 use crate::config::Config;
-use rlcore::nn::NnError;
+use rlcore::nn::{Mlp, NnError};
 
 /// The MC-A2C agent.
 pub struct McA2c {
@@ -58,5 +58,9 @@ impl Agent for McA2c {
 
     fn stats(&self) -> AgentStats {
         self.base.stats()
+    }
+
+    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
+        self.base.ac.behaviour_net()
     }
 }

@@ -32,7 +32,7 @@ pub mod value;
 
 use crate::config::Config;
 use protocol::AlgoId;
-use rlcore::nn::NnError;
+use rlcore::nn::{Mlp, NnError};
 use rlcore::rng::{Rng, derive_seed, seeded};
 
 /// One environment step as an agent sees it: `(s, a, r, s')` and how the
@@ -96,6 +96,9 @@ pub trait Agent: Send {
     fn reinitialise(&mut self);
     /// Counters and schedules.
     fn stats(&self) -> AgentStats;
+    /// The network the behaviour policy reads and its parameters: what the
+    /// learner broadcasts to actors (the Q-network, or the policy network).
+    fn behaviour_net(&self) -> (&Mlp, &[f32]);
 }
 
 /// The random streams an agent draws from.

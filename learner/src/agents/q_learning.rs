@@ -12,7 +12,7 @@
 use super::value::ValueAgent;
 use super::{Agent, AgentStats, Transition, td_target};
 use crate::config::Config;
-use rlcore::nn::NnError;
+use rlcore::nn::{Mlp, NnError};
 
 /// The semi-gradient Q-learning agent.
 pub struct QLearning(ValueAgent);
@@ -52,5 +52,9 @@ impl Agent for QLearning {
 
     fn stats(&self) -> AgentStats {
         self.0.stats()
+    }
+
+    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
+        self.0.behaviour_net()
     }
 }

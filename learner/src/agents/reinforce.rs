@@ -12,7 +12,7 @@
 use super::actor_critic::{EpisodeBuffer, PolicyAgent};
 use super::{Agent, AgentStats, Transition};
 use crate::config::Config;
-use rlcore::nn::NnError;
+use rlcore::nn::{Mlp, NnError};
 
 /// The REINFORCE agent.
 pub struct Reinforce {
@@ -59,5 +59,9 @@ impl Agent for Reinforce {
 
     fn stats(&self) -> AgentStats {
         self.base.stats()
+    }
+
+    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
+        self.base.ac.behaviour_net()
     }
 }

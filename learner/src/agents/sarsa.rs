@@ -14,7 +14,7 @@
 use super::value::ValueAgent;
 use super::{Agent, AgentStats, Transition, td_target};
 use crate::config::Config;
-use rlcore::nn::NnError;
+use rlcore::nn::{Mlp, NnError};
 
 /// The semi-gradient SARSA agent.
 pub struct Sarsa {
@@ -71,5 +71,9 @@ impl Agent for Sarsa {
 
     fn stats(&self) -> AgentStats {
         self.base.stats()
+    }
+
+    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
+        self.base.behaviour_net()
     }
 }

@@ -11,7 +11,7 @@
 use super::actor_critic::PolicyAgent;
 use super::{Agent, AgentStats, Transition, td_target};
 use crate::config::Config;
-use rlcore::nn::NnError;
+use rlcore::nn::{Mlp, NnError};
 
 /// The TD(0)-A2C agent.
 pub struct TdA2c(PolicyAgent);
@@ -56,6 +56,10 @@ impl Agent for TdA2c {
 
     fn stats(&self) -> AgentStats {
         self.0.stats()
+    }
+
+    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
+        self.0.ac.behaviour_net()
     }
 }
 

@@ -133,4 +133,9 @@ impl ValueAgent {
     pub fn stats(&self) -> AgentStats {
         AgentStats { updates: self.q.model.updates(), epsilon: self.explore.epsilon(), lr: self.q.model.lr() }
     }
+
+    /// The Q-network and its parameters.
+    pub fn behaviour_net(&self) -> (&rlcore::nn::Mlp, &[f32]) {
+        (&self.q.model.net, &self.q.model.params)
+    }
 }

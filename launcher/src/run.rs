@@ -1,0 +1,136 @@
+//! `launcher --actors N`: plan a run with a learner and N actor processes,
+//! supervise it, and remove its shared memory afterwards.
+//!
+//! The launcher resolves the configuration once (Table 1, `--config`,
+//! flags), writes it to `<tmp>/rl-run-<id>/config.toml` for the learner, and
+//! gives every actor the network shape and behaviour policy it must build to
+//! act with the learner's weights. The binaries are found beside the
+//! launcher's own.
+
+use crate::supervise::{self, Child, Plan};
+use anyhow::{Context, bail};
+use learner::config::Config;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// What the command line adds for a run with actors.
+pub struct RunFlags<'a> {
+    /// Actor processes.
+    pub actors: usize,
+    /// Environments per actor.
+    pub envs: usize,
+    /// Updates between weight broadcasts.
+    pub broadcast_every: u64,
+    /// Stop after this many seconds.
+    pub max_seconds: Option<f64>,
+    /// The user's metrics file.
+    pub metrics: Option<&'a Path>,
+    /// No progress lines.
+    pub quiet: bool,
+}
+
+/// A run id unique on this machine: `r<pid>-<seconds>`.
+fn new_run_id() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    format!("r{}-{}", std::process::id(), secs % 1_000_000)
+}
+
+/// A binary that sits beside this one.
+fn sibling(name: &str) -> anyhow::Result<PathBuf> {
+    let exe = std::env::current_exe().context("cannot find the launcher's own path")?;
+    let path = exe.with_file_name(name);
+    if !path.is_file() {
+        bail!("cannot find the {name} binary at {} (build every binary: cargo build --release)", path.display());
+    }
+    Ok(path)
+}
+
+/// Run `cfg` with actors; returns once every process has ended and the
+/// run's shared memory is gone.
+///
+/// # Errors
+/// A binary is missing, a process cannot start, or the learner failed.
+pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
+    let (learner_bin, actor_bin) = (sibling("learner")?, sibling("actor")?);
+    let id = new_run_id();
+    let dir = std::env::temp_dir().join(format!("rl-run-{id}"));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let config_path = dir.join("config.toml");
+    std::fs::write(&config_path, toml::to_string(cfg).context("cannot write the run's configuration")?)
+        .with_context(|| format!("cannot write {}", config_path.display()))?;
+
+    let mut learner_args = vec![
+        "--run".to_string(),
+        id.clone(),
+        "--actors".into(),
+        flags.actors.to_string(),
+        "--broadcast-every".into(),
+        flags.broadcast_every.to_string(),
+        "--config".into(),
+        config_path.display().to_string(),
+    ];
+    if let Some(m) = flags.metrics {
+        learner_args.extend(["--metrics".into(), m.display().to_string()]);
+    }
+    if let Some(s) = flags.max_seconds {
+        learner_args.extend(["--max-seconds".into(), s.to_string()]);
+    }
+    if flags.quiet {
+        learner_args.push("--quiet".into());
+    }
+    let hidden = cfg.hidden.iter().map(|h| h.to_string()).collect::<Vec<_>>().join(",");
+    let policy = serde_json::to_value(cfg.policy).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+    let actors = (0..flags.actors)
+        .map(|i| {
+            let mut args = vec![
+                "--run".to_string(),
+                id.clone(),
+                "--index".into(),
+                i.to_string(),
+                "--actors".into(),
+                flags.actors.to_string(),
+                "--env".into(),
+                cfg.env.to_string(),
+                "--envs".into(),
+                flags.envs.to_string(),
+                "--seed".into(),
+                cfg.seed.to_string(),
+                "--algo".into(),
+                cfg.algo.to_string(),
+                "--hidden".into(),
+                hidden.clone(),
+                "--bias".into(),
+                cfg.bias.to_string(),
+                "--policy".into(),
+                policy.clone(),
+            ];
+            if cfg.shared_net {
+                args.push("--shared-net".into());
+            }
+            Child { name: format!("actor-{i}"), program: actor_bin.clone(), args }
+        })
+        .collect();
+    let plan = Plan {
+        learner: Child { name: "learner".into(), program: learner_bin, args: learner_args },
+        actors,
+        grace: Duration::from_secs(3),
+    };
+    eprintln!("launcher: run {id}: learner and {} actors ({} environments each)", flags.actors, flags.envs);
+    let outcome = supervise::run(plan);
+    let space = protocol::ipc::RunSpace::for_run(&id)?;
+    let removed = space.remove_leftovers();
+    let _ = std::fs::remove_dir_all(&dir);
+    let outcome = outcome?;
+    let failed_actors: Vec<_> =
+        outcome.actor_statuses.iter().filter(|(_, s)| s.is_none_or(|s| !s.success() && s.code().is_some())).collect();
+    eprintln!(
+        "launcher: run {id} ended: learner {}; {} of {} actors ended with an error; {removed} shared-memory segments removed",
+        outcome.learner_status,
+        failed_actors.len(),
+        outcome.actor_statuses.len()
+    );
+    if !outcome.learner_status.success() {
+        bail!("the learner failed ({})", outcome.learner_status);
+    }
+    Ok(())
+}

@@ -1,0 +1,549 @@
+//! Supervision of a distributed run: one learner process and its actor processes.
+//!
+//! [`run`] starts the learner first, then every actor, each with stdin closed,
+//! stdout shared with the launcher and stderr piped back: every stderr line is
+//! forwarded to the launcher's stderr as `[name] line`, and the last
+//! [`TAIL_LINES`] lines of each child are kept so that a failure can be shown
+//! with its cause. Each child is put in a process group of its own, so a
+//! Ctrl-C at the terminal reaches only the launcher, which then stops the
+//! children in the order below; the signals the launcher sends go to the
+//! child's whole group, so whatever a child started itself is stopped with it.
+//!
+//! While the learner runs, an actor that exits is reaped; if it failed, it is
+//! reported with the tail of its stderr and the run goes on with the others
+//! (actors are not restarted).
+//!
+//! Shutdown, which ends every run:
+//! - when the learner exits, normally or not, every actor still running gets
+//!   SIGTERM, then `grace` to exit, then SIGKILL;
+//! - on SIGINT (Ctrl-C) or SIGTERM to the launcher, the learner is stopped
+//!   first the same way (SIGTERM, `grace`, SIGKILL), so it can finish its
+//!   metrics file, and only then the actors. A second SIGINT or SIGTERM during
+//!   a grace period cuts it short: what is still running is killed at once.
+//!
+//! Every child is reaped before [`run`] returns. A learner that failed (a
+//! non-zero exit or a signal) is reported with the tail of its stderr.
+
+use std::collections::VecDeque;
+use std::future::Future;
+use std::io::{self, Write};
+use std::path::PathBuf;
+use std::process::{ExitStatus, Stdio};
+use std::sync::{Arc, Mutex};
+use std::task::Poll;
+use std::time::Duration;
+
+use anyhow::Context;
+use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
+use tokio::signal::unix::{Signal, SignalKind, signal};
+use tokio::task::JoinHandle;
+use tokio::time::Instant;
+
+/// How many lines of each child's stderr are kept for a failure report.
+const TAIL_LINES: usize = 20;
+
+/// How long to wait, after a child has exited, for the rest of its stderr to
+/// arrive (longer only if something the child started still holds the pipe).
+const DRAIN: Duration = Duration::from_millis(500);
+
+/// A process to start: `program` with `args`, called `name` in the output.
+#[derive(Debug, Clone)]
+pub struct Child {
+    pub name: String,
+    pub program: PathBuf,
+    pub args: Vec<String>,
+}
+
+/// What [`run`] starts and how long it lets each child take to stop.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub learner: Child,
+    pub actors: Vec<Child>,
+    /// Time given to a child between SIGTERM and SIGKILL.
+    pub grace: Duration,
+}
+
+/// How every child ended.
+#[derive(Debug)]
+pub struct Outcome {
+    pub learner_status: ExitStatus,
+    /// In the order of [`Plan::actors`]; `None` if the status could not be
+    /// read (the OS error was printed).
+    pub actor_statuses: Vec<(String, Option<ExitStatus>)>,
+}
+
+/// Runs `plan` to the end (see the module documentation) on a current-thread
+/// tokio runtime of its own, blocking the calling thread.
+///
+/// Errors if the runtime cannot be built, if a child cannot be started (the
+/// children already started are stopped first), or if the learner's exit
+/// status cannot be read.
+pub fn run(plan: Plan) -> anyhow::Result<Outcome> {
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("cannot build the tokio runtime that supervises the run")?;
+    runtime.block_on(async {
+        let sink = stderr_sink();
+        let stop = StopRequests::from_signals(&sink);
+        supervise(plan, stop, sink).await
+    })
+}
+
+/// Where forwarded lines and the launcher's own messages go.
+type Sink = Arc<dyn Fn(&str) + Send + Sync>;
+
+fn stderr_sink() -> Sink {
+    Arc::new(|text: &str| {
+        // Nothing useful can be done if the launcher's own stderr is gone.
+        let _ = writeln!(io::stderr().lock(), "{text}");
+    })
+}
+
+/// The last [`TAIL_LINES`] lines of a child's stderr.
+#[derive(Clone, Default)]
+struct Tail(Arc<Mutex<VecDeque<String>>>);
+
+impl Tail {
+    fn push(&self, line: String) {
+        let mut lines = self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if lines.len() == TAIL_LINES {
+            lines.pop_front();
+        }
+        lines.push_back(line);
+    }
+
+    fn lines(&self) -> Vec<String> {
+        self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).iter().cloned().collect()
+    }
+}
+
+/// Copies `stderr` to `sink` line by line as `[name] line`, keeping the tail.
+async fn forward(stderr: impl AsyncRead + Unpin, name: String, tail: Tail, sink: Sink) {
+    let mut reader = BufReader::new(stderr);
+    let mut buf = Vec::new();
+    loop {
+        buf.clear();
+        match reader.read_until(b'\n', &mut buf).await {
+            Ok(0) => break,
+            Ok(_) => {
+                let end = buf.strip_suffix(b"\n").unwrap_or(&buf);
+                let end = end.strip_suffix(b"\r").unwrap_or(end);
+                let line = String::from_utf8_lossy(end).into_owned();
+                sink(&format!("[{name}] {line}"));
+                tail.push(line);
+            }
+            Err(e) => {
+                sink(&format!("launcher: cannot read the stderr of {name}: {e}"));
+                break;
+            }
+        }
+    }
+}
+
+/// `launcher: <what> <name> exited with <status>; last lines of its stderr:`
+/// followed by the tail, one indented line each.
+fn failure_report(what: &str, name: &str, status: &ExitStatus, tail: &[String]) -> String {
+    let mut text = format!("launcher: {what} {name} exited with {status}; last lines of its stderr:");
+    if tail.is_empty() {
+        text.push_str("\n    (nothing)");
+    }
+    for line in tail {
+        text.push_str("\n    ");
+        text.push_str(line);
+    }
+    text
+}
+
+enum State {
+    Running,
+    Exited(ExitStatus),
+    /// Waiting for it failed; nothing more can be learnt about it.
+    Lost,
+}
+
+/// A started child and what is known about it.
+struct Running {
+    name: String,
+    process: tokio::process::Child,
+    tail: Tail,
+    forwarder: Option<JoinHandle<()>>,
+    state: State,
+}
+
+impl Running {
+    fn spawn(child: &Child, sink: &Sink) -> anyhow::Result<Self> {
+        let mut command = tokio::process::Command::new(&child.program);
+        command
+            .args(&child.args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::inherit())
+            .stderr(Stdio::piped())
+            .process_group(0)
+            .kill_on_drop(true);
+        let mut process = command
+            .spawn()
+            .map_err(|e| anyhow::anyhow!("cannot start {} ({}): {e}", child.name, child.program.display()))?;
+        let tail = Tail::default();
+        let forwarder = process
+            .stderr
+            .take()
+            .map(|stderr| tokio::spawn(forward(stderr, child.name.clone(), tail.clone(), sink.clone())));
+        Ok(Self { name: child.name.clone(), process, tail, forwarder, state: State::Running })
+    }
+
+    fn is_running(&self) -> bool {
+        matches!(self.state, State::Running)
+    }
+
+    fn status(&self) -> Option<ExitStatus> {
+        match self.state {
+            State::Exited(status) => Some(status),
+            State::Running | State::Lost => None,
+        }
+    }
+
+    fn record(&mut self, waited: io::Result<ExitStatus>, sink: &Sink) {
+        self.state = match waited {
+            Ok(status) => State::Exited(status),
+            Err(e) => {
+                sink(&format!("launcher: cannot wait for {}: {e}", self.name));
+                State::Lost
+            }
+        };
+    }
+
+    /// Sends `sig` to the child's process group (falling back to the child
+    /// alone) while the child has not been reaped, so the pid is still ours.
+    fn signal(&self, sig: libc::c_int, sink: &Sink) {
+        let Some(pid) = self.process.id().and_then(|pid| libc::pid_t::try_from(pid).ok()) else {
+            return;
+        };
+        // SAFETY: kill(2) takes plain integers and touches no memory of ours.
+        let mut result = unsafe { libc::kill(-pid, sig) };
+        if result != 0 && io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH) {
+            // SAFETY: as above.
+            result = unsafe { libc::kill(pid, sig) };
+        }
+        if result != 0 {
+            let e = io::Error::last_os_error();
+            if e.raw_os_error() != Some(libc::ESRCH) {
+                sink(&format!("launcher: cannot signal {}: {e}", self.name));
+            }
+        }
+    }
+
+    /// Waits, up to `deadline`, for the child's stderr to reach its end.
+    async fn drain(&mut self, deadline: Instant) {
+        if let Some(forwarder) = self.forwarder.take() {
+            // On timeout the forwarder keeps running detached; a join error
+            // could only be a panic in it, already printed by the runtime.
+            let _ = tokio::time::timeout_at(deadline, forwarder).await;
+        }
+    }
+}
+
+/// Resolves when the first still-running child in `children` exits, with its
+/// index; never if none is running.
+async fn first_exit(children: &mut [Running]) -> (usize, io::Result<ExitStatus>) {
+    let mut waits: Vec<_> = children
+        .iter_mut()
+        .enumerate()
+        .filter(|(_, child)| child.is_running())
+        .map(|(i, child)| Box::pin(async move { (i, child.process.wait().await) }))
+        .collect();
+    std::future::poll_fn(|cx| {
+        for wait in &mut waits {
+            if let Poll::Ready(exited) = wait.as_mut().poll(cx) {
+                return Poll::Ready(exited);
+            }
+        }
+        Poll::Pending
+    })
+    .await
+}
+
+/// Reaps every child in `children`, recording each status as it comes (so a
+/// cancelled call loses nothing).
+async fn wait_all(children: &mut [Running], sink: &Sink) {
+    for child in children.iter_mut().filter(|child| child.is_running()) {
+        let waited = child.process.wait().await;
+        child.record(waited, sink);
+    }
+}
+
+/// SIGTERM to every running child, up to `grace` (or the next stop request)
+/// for them to exit, SIGKILL to the rest, then reaps all of them.
+async fn stop(children: &mut [Running], grace: Duration, stop: &mut StopRequests, sink: &Sink) {
+    for child in children.iter().filter(|child| child.is_running()) {
+        child.signal(libc::SIGTERM, sink);
+    }
+    tokio::select! {
+        () = wait_all(children, sink) => {}
+        () = tokio::time::sleep(grace) => {}
+        why = stop.next() => sink(&format!("launcher: {why} again; killing what is still running")),
+    }
+    for child in children.iter_mut().filter(|child| child.is_running()) {
+        child.signal(libc::SIGKILL, sink);
+        // In case the signal above could not be sent; an error here means
+        // the child is already gone, which wait_all will confirm.
+        let _ = child.process.start_kill();
+    }
+    wait_all(children, sink).await;
+    let deadline = Instant::now() + DRAIN;
+    for child in children.iter_mut() {
+        child.drain(deadline).await;
+    }
+}
+
+/// The launcher's own SIGINT and SIGTERM, and in tests a stop at a set time.
+struct StopRequests {
+    interrupt: Option<Signal>,
+    terminate: Option<Signal>,
+    at: Option<Instant>,
+}
+
+impl StopRequests {
+    /// Installs the handlers (before any child starts, so no request is lost);
+    /// a signal whose handler cannot be installed is reported and ignored.
+    fn from_signals(sink: &Sink) -> Self {
+        let install = |kind: SignalKind, name: &str| match signal(kind) {
+            Ok(signal) => Some(signal),
+            Err(e) => {
+                sink(&format!("launcher: cannot handle {name}, it will not stop the run in order: {e}"));
+                None
+            }
+        };
+        Self {
+            interrupt: install(SignalKind::interrupt(), "SIGINT"),
+            terminate: install(SignalKind::terminate(), "SIGTERM"),
+            at: None,
+        }
+    }
+
+    /// Resolves at the next request, with its name.
+    async fn next(&mut self) -> &'static str {
+        tokio::select! {
+            () = next_signal(&mut self.interrupt) => "SIGINT",
+            () = next_signal(&mut self.terminate) => "SIGTERM",
+            () = at(&mut self.at) => "stop request",
+        }
+    }
+}
+
+async fn next_signal(signal: &mut Option<Signal>) {
+    if let Some(s) = signal.as_mut()
+        && s.recv().await.is_some()
+    {
+        return;
+    }
+    // No handler, or no more signals can arrive on it.
+    *signal = None;
+    std::future::pending().await
+}
+
+async fn at(when: &mut Option<Instant>) {
+    match *when {
+        Some(instant) => {
+            tokio::time::sleep_until(instant).await;
+            *when = None;
+        }
+        None => std::future::pending().await,
+    }
+}
+
+async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow::Result<Outcome> {
+    let mut learner = [Running::spawn(&plan.learner, &sink)?];
+    let mut actors = Vec::with_capacity(plan.actors.len());
+    for actor in &plan.actors {
+        match Running::spawn(actor, &sink) {
+            Ok(running) => actors.push(running),
+            Err(e) => {
+                stop(&mut learner, plan.grace, &mut requests, &sink).await;
+                stop(&mut actors, plan.grace, &mut requests, &sink).await;
+                return Err(e);
+            }
+        }
+    }
+
+    let learner_exited = loop {
+        tokio::select! {
+            waited = learner[0].process.wait() => break Some(waited),
+            (i, waited) = first_exit(&mut actors) => {
+                let actor = &mut actors[i];
+                actor.record(waited, &sink);
+                actor.drain(Instant::now() + DRAIN).await;
+                if let Some(status) = actor.status().filter(|status| !status.success()) {
+                    sink(&failure_report("actor", &actor.name, &status, &actor.tail.lines()));
+                }
+            }
+            why = requests.next() => {
+                sink(&format!("launcher: {why}; stopping the learner, then the actors"));
+                break None;
+            }
+        }
+    };
+    match learner_exited {
+        Some(waited) => {
+            learner[0].record(waited, &sink);
+            learner[0].drain(Instant::now() + DRAIN).await;
+        }
+        None => stop(&mut learner, plan.grace, &mut requests, &sink).await,
+    }
+    let [learner] = learner;
+    if let Some(status) = learner.status().filter(|status| !status.success()) {
+        sink(&failure_report("learner", &learner.name, &status, &learner.tail.lines()));
+    }
+    stop(&mut actors, plan.grace, &mut requests, &sink).await;
+
+    let learner_status = learner.status().with_context(|| format!("the exit status of {} is unknown", learner.name))?;
+    Ok(Outcome {
+        learner_status,
+        actor_statuses: actors.iter().map(|actor| (actor.name.clone(), actor.status())).collect(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::os::unix::process::ExitStatusExt;
+    use std::time::Instant as StdInstant;
+
+    use super::*;
+
+    fn sh(name: &str, script: &str) -> Child {
+        Child { name: name.into(), program: "/bin/sh".into(), args: vec!["-c".into(), script.into()] }
+    }
+
+    /// A sink that keeps everything, and the list it fills.
+    fn capture() -> (Sink, Arc<Mutex<Vec<String>>>) {
+        let seen = Arc::new(Mutex::new(Vec::new()));
+        let kept = seen.clone();
+        (Arc::new(move |text: &str| kept.lock().unwrap().push(text.to_owned())), seen)
+    }
+
+    fn supervise_now(plan: Plan, stop_after: Option<Duration>) -> (anyhow::Result<Outcome>, Vec<String>) {
+        let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+        let (sink, seen) = capture();
+        let result = runtime.block_on(async {
+            let requests =
+                StopRequests { interrupt: None, terminate: None, at: stop_after.map(|after| Instant::now() + after) };
+            supervise(plan, requests, sink).await
+        });
+        let seen = seen.lock().unwrap().clone();
+        (result, seen)
+    }
+
+    #[test]
+    fn learner_exit_stops_a_long_running_actor_within_the_grace() {
+        let plan = Plan {
+            learner: sh("learner", "sleep 0.2"),
+            actors: vec![sh("sleeper", "exec sleep 30"), sh("stubborn", "trap '' TERM; sleep 30")],
+            grace: Duration::from_millis(300),
+        };
+        let started = StdInstant::now();
+        let (result, _) = supervise_now(plan, None);
+        let outcome = result.unwrap();
+        assert!(started.elapsed() < Duration::from_secs(3), "took {:?}", started.elapsed());
+        assert!(outcome.learner_status.success());
+        let [(sleeper, sleeper_status), (stubborn, stubborn_status)] = &outcome.actor_statuses[..] else {
+            panic!("{:?}", outcome.actor_statuses);
+        };
+        assert_eq!((sleeper.as_str(), stubborn.as_str()), ("sleeper", "stubborn"));
+        // The first one dies of SIGTERM, the one that ignores it of SIGKILL.
+        assert_eq!(sleeper_status.unwrap().signal(), Some(libc::SIGTERM));
+        assert_eq!(stubborn_status.unwrap().signal(), Some(libc::SIGKILL));
+    }
+
+    #[test]
+    fn a_failing_actor_is_reported_and_the_learner_runs_to_completion() {
+        let plan = Plan {
+            learner: sh("learner", "sleep 0.3; echo learner-done >&2"),
+            actors: vec![sh("bad", "echo hi >&2; echo boom >&2; exit 3"), sh("good", "exit 0")],
+            grace: Duration::from_millis(300),
+        };
+        let (result, seen) = supervise_now(plan, None);
+        let outcome = result.unwrap();
+        assert!(outcome.learner_status.success());
+        assert_eq!(outcome.actor_statuses[0].1.unwrap().code(), Some(3));
+        assert!(outcome.actor_statuses[1].1.unwrap().success());
+        let report = seen
+            .iter()
+            .position(|text| {
+                text == "launcher: actor bad exited with exit status: 3; last lines of its stderr:\n    hi\n    boom"
+            })
+            .unwrap_or_else(|| panic!("{seen:#?}"));
+        let done = seen.iter().position(|text| text == "[learner] learner-done").unwrap();
+        assert!(report < done, "{seen:#?}");
+        assert!(seen.iter().any(|text| text == "[bad] boom"));
+        assert!(!seen.iter().any(|text| text.contains("actor good")), "{seen:#?}");
+    }
+
+    #[test]
+    fn a_failed_learner_is_reported_and_the_actors_stopped() {
+        let plan = Plan {
+            learner: sh("learner", "echo diverged >&2; sleep 0.1; exit 7"),
+            actors: vec![sh("sleeper", "exec sleep 30")],
+            grace: Duration::from_millis(300),
+        };
+        let (result, seen) = supervise_now(plan, None);
+        let outcome = result.unwrap();
+        assert_eq!(outcome.learner_status.code(), Some(7));
+        assert_eq!(outcome.actor_statuses[0].1.unwrap().signal(), Some(libc::SIGTERM));
+        let report = "launcher: learner learner exited with exit status: 7; last lines of its stderr:\n    diverged";
+        assert!(seen.iter().any(|text| text == report), "{seen:#?}");
+    }
+
+    #[test]
+    fn a_stop_request_stops_the_learner_before_the_actors() {
+        let on_term = |name: &str| format!("trap 'echo {name}-stopping >&2; exit 0' TERM; sleep 30 & wait");
+        let plan = Plan {
+            learner: sh("learner", &on_term("learner")),
+            actors: vec![sh("actor", &on_term("actor"))],
+            grace: Duration::from_millis(500),
+        };
+        let (result, seen) = supervise_now(plan, Some(Duration::from_millis(200)));
+        let outcome = result.unwrap();
+        assert!(outcome.learner_status.success(), "{seen:#?}");
+        assert!(outcome.actor_statuses[0].1.unwrap().success(), "{seen:#?}");
+        let learner = seen.iter().position(|text| text == "[learner] learner-stopping").unwrap();
+        let actor = seen.iter().position(|text| text == "[actor] actor-stopping").unwrap();
+        assert!(learner < actor, "{seen:#?}");
+    }
+
+    #[test]
+    fn a_child_that_cannot_start_is_an_error_naming_the_program() {
+        let plan = Plan {
+            learner: sh("learner", "exec sleep 30"),
+            actors: vec![Child { name: "ghost".into(), program: "/nonexistent/actor".into(), args: vec![] }],
+            grace: Duration::from_millis(300),
+        };
+        let started = StdInstant::now();
+        let (result, _) = supervise_now(plan, None);
+        let message = result.unwrap_err().to_string();
+        assert!(message.contains("/nonexistent/actor"), "{message}");
+        assert!(message.contains("No such file or directory"), "{message}");
+        // The learner already started was stopped, not waited on for 30 s.
+        assert!(started.elapsed() < Duration::from_secs(3));
+    }
+
+    #[test]
+    fn the_tail_keeps_the_last_lines_in_order() {
+        let tail = Tail::default();
+        for i in 0..25 {
+            tail.push(format!("line {i}"));
+        }
+        let expected: Vec<String> = (5..25).map(|i| format!("line {i}")).collect();
+        assert_eq!(tail.lines(), expected);
+    }
+
+    #[test]
+    fn forwarding_prefixes_each_line_and_keeps_the_tail() {
+        let runtime = tokio::runtime::Builder::new_current_thread().build().unwrap();
+        let (sink, seen) = capture();
+        let tail = Tail::default();
+        let input: &[u8] = b"first\r\nsecond \xff\nno newline";
+        runtime.block_on(forward(input, "a1".into(), tail.clone(), sink));
+        assert_eq!(*seen.lock().unwrap(), ["[a1] first", "[a1] second \u{fffd}", "[a1] no newline"]);
+        assert_eq!(tail.lines(), ["first", "second \u{fffd}", "no newline"]);
+    }
+}
