@@ -108,6 +108,7 @@ fn train(cli: &Cli) -> anyhow::Result<()> {
     if args.quiet {
         progress = progress.quiet();
     }
+    learner::shutdown::install();
     learner::train::run(&cfg, &mut progress)?;
     Ok(())
 }

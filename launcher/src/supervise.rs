@@ -14,8 +14,9 @@
 //! (actors are not restarted).
 //!
 //! Shutdown, which ends every run:
-//! - when the learner exits, normally or not, every actor still running gets
-//!   SIGTERM, then `grace` to exit, then SIGKILL;
+//! - when the learner exits, every actor still running gets SIGTERM, then
+//!   `grace` to exit, then SIGKILL; after a learner that succeeded (and so
+//!   told its actors to stop) they first get `grace` to exit on their own;
 //! - on SIGINT (Ctrl-C) or SIGTERM to the launcher, the learner is stopped
 //!   first the same way (SIGTERM, `grace`, SIGKILL), so it can finish its
 //!   metrics file, and only then the actors. A second SIGINT or SIGTERM during
@@ -393,6 +394,15 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
     let [learner] = learner;
     if let Some(status) = learner.status().filter(|status| !status.success()) {
         sink(&failure_report("learner", &learner.name, &status, &learner.tail.lines()));
+    }
+    if learner.status().is_some_and(|status| status.success()) {
+        // A learner that finished told its actors to stop: let them finish
+        // (and report) on their own before any signal.
+        tokio::select! {
+            () = wait_all(&mut actors, &sink) => {}
+            () = tokio::time::sleep(plan.grace) => {}
+            why = requests.next() => sink(&format!("launcher: {why}; stopping the actors")),
+        }
     }
     stop(&mut actors, plan.grace, &mut requests, &sink).await;
 

@@ -202,6 +202,10 @@ pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> 
             stopped = StopReason::MaxSeconds;
             break;
         }
+        if crate::shutdown::requested() {
+            stopped = StopReason::Signal;
+            break;
+        }
         if last_connections.elapsed() >= Duration::from_millis(200) {
             weights.update_connections()?;
             last_connections = Instant::now();

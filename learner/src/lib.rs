@@ -11,6 +11,7 @@
 //!   [`distributed`] the learner of a run with actor processes.
 //! - [`metrics`]: EMA, 100-episode mean, the metrics file.
 //! - [`report`]: observers that write the metrics file and progress lines.
+//! - [`shutdown`]: SIGINT/SIGTERM as a clean stop request.
 //!
 //! ```no_run
 //! use learner::{config::{Config, Overrides}, report::Progress, train};
@@ -30,4 +31,5 @@ pub mod inbox;
 pub mod metrics;
 pub mod replay;
 pub mod report;
+pub mod shutdown;
 pub mod train;

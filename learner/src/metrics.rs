@@ -147,6 +147,8 @@ pub enum StopReason {
     UntilEma,
     /// The run's time budget (`max_seconds`) was used.
     MaxSeconds,
+    /// SIGINT or SIGTERM asked it to stop.
+    Signal,
 }
 
 /// The last line of a metrics file.

@@ -120,6 +120,10 @@ pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainEr
             stopped = StopReason::UntilEma;
             break;
         }
+        if crate::shutdown::requested() {
+            stopped = StopReason::Signal;
+            break;
+        }
     }
     let summary = Summary::new(
         cfg.algo.as_str(),

@@ -74,3 +74,82 @@ fn dqn_with_two_actors_reaches_an_ema_of_minus_100_and_cleans_up() {
     assert!(!std::env::temp_dir().join(format!("rl-iceoryx2-{id}")).exists());
     assert!(processes_mentioning(&format!("--run {id}")).is_empty(), "processes of the run still alive");
 }
+
+/// Shared memory of the run whose launcher printed `stderr`, still present.
+fn segments_of(stderr: &str) -> Vec<String> {
+    let prefix = format!("rl_{}_", run_id(stderr));
+    std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&prefix))
+        .collect()
+}
+
+/// Ctrl-C stops the learner first: its metrics file still ends with a
+/// summary, the actors are stopped, and nothing is left behind.
+#[test]
+fn ctrl_c_ends_a_run_cleanly() {
+    let dir = scratch("dist-sigint");
+    let metrics = dir.join("m.jsonl");
+    let child = Command::new(bin("launcher"))
+        .args(["--actors", "2", "--algo", "dqn", "--hidden", "64,64", "-q", "--metrics"])
+        .arg(&metrics)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until episodes are being recorded.
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(&metrics).map(|m| m.lines().count()).unwrap_or(0) < 5 {
+        assert!(start.elapsed().as_secs() < 60, "no episodes within 60 s");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let last = std::fs::read_to_string(&metrics).unwrap().lines().last().unwrap().to_string();
+    let summary: serde_json::Value = serde_json::from_str(&last).unwrap();
+    assert_eq!(summary["summary"]["stopped"], "signal", "{stderr}");
+    assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
+    assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty());
+}
+
+/// Two runs on one machine at the same time: each learns from its own
+/// actors only (it receives no more transitions than its own actors stepped,
+/// and every episode line's actor is one of its own two).
+#[test]
+fn two_runs_at_once_do_not_interfere() {
+    let dir = scratch("dist-two");
+    let spawn = |name: &str, seed: &str| {
+        Command::new(bin("launcher"))
+            .args(["--actors", "2", "--algo", "q", "--episodes", "60", "--seed", seed, "-q", "--metrics"])
+            .arg(dir.join(name))
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn("a.jsonl", "1"), spawn("b.jsonl", "2"));
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    for (name, out) in [("a.jsonl", &a), ("b.jsonl", &b)] {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{name}: {stderr}");
+        let text = std::fs::read_to_string(dir.join(name)).unwrap();
+        let lines: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        let summary = &lines.last().unwrap()["summary"];
+        assert_eq!(summary["episodes"], 60, "{name}");
+        assert_eq!(summary["distributed"]["transitions_rejected"], 0);
+        assert!(lines[..60].iter().all(|e| e["actor"] == 0 || e["actor"] == 1));
+        // The learner received no more than its own actors stepped.
+        let stepped: u64 = stderr
+            .lines()
+            .filter_map(|l| {
+                l.split(": ").nth(1)?.split(' ').next()?.parse::<u64>().ok().filter(|_| l.contains("env steps"))
+            })
+            .sum();
+        let received = summary["distributed"]["transitions_received"].as_u64().unwrap();
+        assert!(received > 0 && received <= stepped, "{name}: received {received}, its actors stepped {stepped}");
+        assert!(segments_of(&stderr).is_empty(), "{name}: shared memory left behind");
+    }
+    assert_ne!(run_id(&String::from_utf8_lossy(&a.stderr)), run_id(&String::from_utf8_lossy(&b.stderr)));
+}
