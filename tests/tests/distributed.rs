@@ -153,3 +153,67 @@ fn two_runs_at_once_do_not_interfere() {
     }
     assert_ne!(run_id(&String::from_utf8_lossy(&a.stderr)), run_id(&String::from_utf8_lossy(&b.stderr)));
 }
+
+/// A peer that publishes garbage into a live run: transitions with a NaN
+/// and with an action out of range (to the learner, posing as actor 1),
+/// weights for another network (to actor 0). Each is rejected and counted,
+/// and the run goes on.
+#[test]
+fn bad_messages_from_a_peer_are_rejected_and_counted() {
+    use iceoryx2::service::port_factory::PortFactory as _;
+    use protocol::ipc::RunSpace;
+    use protocol::{Transition, WeightsHeader};
+
+    let dir = scratch("dist-bad");
+    let metrics = dir.join("m.jsonl");
+    let id = format!("t{}-bad", std::process::id());
+    let learner = Command::new(bin("learner"))
+        .args(["--run", &id, "--actors", "2", "--algo", "dqn", "--hidden", "64,64", "--episodes", "30", "-q"])
+        .arg("--metrics")
+        .arg(&metrics)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let actor = Command::new(bin("actor"))
+        .args(["--run", &id, "--index", "0", "--actors", "2", "--algo", "dqn", "--hidden", "64,64", "--bias", "false"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let space = RunSpace::for_run(&id).unwrap();
+    {
+        let node = space.node("intruder").unwrap();
+        let flow = space.transitions(&node, 1, 2).unwrap();
+        let publisher = flow.samples.publisher_builder().initial_max_slice_len(2).create().unwrap();
+        let nan = Transition { obs_len: 6, reward: f32::NAN, actor: 1, ..Default::default() };
+        let bad_action = Transition { obs_len: 6, action: 9, actor: 1, ..Default::default() };
+        // Until the learner's subscriber is there.
+        let start = std::time::Instant::now();
+        while flow.samples.dynamic_config().number_of_subscribers() == 0 {
+            assert!(start.elapsed().as_secs() < 30, "the learner never subscribed");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        let reached = publisher.loan_slice_uninit(2).unwrap().write_from_slice(&[nan, bad_action]).send().unwrap();
+        assert_eq!(reached, 1, "the learner did not get the injected batch");
+        flow.wakeup.notifier_builder().create().unwrap().notify().unwrap();
+
+        let weights = space.weights(&node, 2).unwrap();
+        let wpub = weights.samples.publisher_builder().initial_max_slice_len(4).create().unwrap();
+        let mut w = wpub.loan_slice_uninit(4).unwrap();
+        *w.user_header_mut() =
+            WeightsHeader { version: u64::MAX / 2, layout_hash: 1, n_params: 4, algo: 3, ..Default::default() };
+        w.write_from_slice(&[0.0; 4]).send().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+    let learner = learner.wait_with_output().unwrap();
+    let actor = actor.wait_with_output().unwrap();
+    space.remove_leftovers();
+    let (lerr, aerr) = (String::from_utf8_lossy(&learner.stderr), String::from_utf8_lossy(&actor.stderr));
+    assert!(learner.status.success(), "{lerr}");
+    let last = std::fs::read_to_string(&metrics).unwrap().lines().last().unwrap().to_string();
+    let summary: serde_json::Value = serde_json::from_str(&last).unwrap();
+    assert_eq!(summary["summary"]["distributed"]["transitions_rejected"], 2, "{lerr}");
+    assert_eq!(summary["summary"]["episodes"], 30, "the run went on");
+    assert_eq!(lerr.matches("rejected a transition").count(), 2, "logged once per reason: {lerr}");
+    assert!(aerr.contains(" 1 refused"), "actor 0 did not refuse the foreign weights: {aerr}");
+}
