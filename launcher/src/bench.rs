@@ -9,6 +9,8 @@
 //!   backward, Adam), with their FLOP rate as a fraction of nalgebra's
 //!   (matrixmultiply's) rate on a 512×512×512 product, the core's practical
 //!   matrix-multiply peak.
+//! - Transport: transitions per second the learner takes in from two actors
+//!   over iceoryx2, and the latency of a DQN weight broadcast.
 //! - Replay memory: bytes per stored Acrobot transition.
 
 use anyhow::Result;
@@ -180,6 +182,19 @@ pub fn run(quick: bool) -> Result<()> {
     let peak = matmul_peak(budget);
     rows.push(row("matmul 512×512×512 (nalgebra)", format!("{peak:.1} GFLOP/s"), "reference peak of this core"));
     rows.extend(network_rows(budget, peak)?);
+    let ingest = crate::bench_transport::ingest_rate(budget, 64)?;
+    rows.push(row(
+        "transport: transitions into the learner",
+        format!("{:.1} M transitions/s", ingest / 1e6),
+        "2 actor threads, batches of 64, checked, no training",
+    ));
+    let dqn_params = Mlp::new(&[6, 256, 256, 3], false, 0.0)?.n_params();
+    let (p50, p99) = crate::bench_transport::broadcast_latency(dqn_params, if quick { 50 } else { 300 })?;
+    rows.push(row(
+        "transport: DQN weights broadcast",
+        format!("p50 {p50:.0} µs, p99 {p99:.0} µs"),
+        format!("{dqn_params} f32 to the later of 2 polling actors"),
+    ));
     let rb = ReplayBuffer::new(1_000_000, 6);
     rows.push(row(
         "replay memory, Acrobot",

@@ -8,6 +8,7 @@
 //! - `launcher bench [--quick]`: the benchmark table.
 
 mod bench;
+mod bench_transport;
 mod run;
 mod supervise;
 
