@@ -214,18 +214,7 @@ pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> 
     let stop = Control { sequence: 1, command: STOP, actor: EVERY_ACTOR, _pad: [0; 2] };
     control.send_copy(stop).map_err(|e| IpcError::port("send stop")(&e))?;
 
-    let mut summary = Summary::new(
-        cfg.algo.as_str(),
-        cfg.env.as_str(),
-        cfg.seed,
-        episode,
-        env_steps,
-        agent.stats().updates,
-        rules.reinitialisations,
-        stopped,
-        &tracker,
-        start.elapsed().as_secs_f64(),
-    );
+    let mut summary = rules.summary(cfg, (episode, env_steps), agent.stats().updates, stopped, &tracker, start);
     summary.distributed = Some(DistributedStats {
         actors: opts.actors,
         transitions_received: inbox.received(),

@@ -125,18 +125,7 @@ pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainEr
             break;
         }
     }
-    let summary = Summary::new(
-        cfg.algo.as_str(),
-        cfg.env.as_str(),
-        cfg.seed,
-        episodes,
-        env_steps,
-        agent.stats().updates,
-        rules.reinitialisations,
-        stopped,
-        &tracker,
-        start.elapsed().as_secs_f64(),
-    );
+    let summary = rules.summary(cfg, (episodes, env_steps), agent.stats().updates, stopped, &tracker, start);
     observer.summary(&summary)?;
     Ok(summary)
 }
@@ -186,5 +175,30 @@ impl Rules {
     /// The EMA reached `until_ema`.
     pub(crate) fn reached_goal(&self, ema: f64) -> bool {
         self.until_ema.is_some_and(|u| ema >= u)
+    }
+
+    /// The summary of a run of `cfg` that played `(episodes, env_steps)`.
+    pub(crate) fn summary(
+        &self,
+        cfg: &Config,
+        (episodes, env_steps): (usize, u64),
+        updates: u64,
+        stopped: StopReason,
+        tracker: &ReturnTracker,
+        start: Instant,
+    ) -> Summary {
+        let (algo, env, elapsed) = (cfg.algo.as_str(), cfg.env.as_str(), start.elapsed().as_secs_f64());
+        Summary::new(
+            algo,
+            env,
+            cfg.seed,
+            episodes,
+            env_steps,
+            updates,
+            self.reinitialisations,
+            stopped,
+            tracker,
+            elapsed,
+        )
     }
 }
