@@ -96,24 +96,26 @@ impl RunSpace {
         actor: usize,
         actors: usize,
     ) -> Result<TransitionFlow, IpcError> {
-        let samples = node
-            .service_builder(&service_name(&format!("{}/{actor}", self.services.transitions))?)
-            .publish_subscribe::<[Transition]>()
-            .max_publishers(2)
-            .max_subscribers(2)
-            .max_nodes(4)
-            .subscriber_max_buffer_size(TRANSITION_QUEUE)
-            .enable_safe_overflow(false)
-            .open_or_create()
-            .map_err(|e| IpcError::port("transitions service")(&e))?;
-        let wakeup = node
-            .service_builder(&service_name(&self.services.transitions)?)
-            .event()
-            .max_notifiers(actors + 1)
-            .max_listeners(2)
-            .max_nodes(actors + 4)
-            .open_or_create()
-            .map_err(|e| IpcError::port("transitions event")(&e))?;
+        let samples_name = service_name(&format!("{}/{actor}", self.services.transitions))?;
+        let samples = open_with_retry("transitions service", || {
+            node.service_builder(&samples_name)
+                .publish_subscribe::<[Transition]>()
+                .max_publishers(2)
+                .max_subscribers(2)
+                .max_nodes(4)
+                .subscriber_max_buffer_size(TRANSITION_QUEUE)
+                .enable_safe_overflow(false)
+                .open_or_create()
+        })?;
+        let wakeup_name = service_name(&self.services.transitions)?;
+        let wakeup = open_with_retry("transitions event", || {
+            node.service_builder(&wakeup_name)
+                .event()
+                .max_notifiers(actors + 1)
+                .max_listeners(2)
+                .max_nodes(actors + 4)
+                .open_or_create()
+        })?;
         Ok(TransitionFlow { samples, wakeup })
     }
 }
@@ -132,18 +134,19 @@ impl RunSpace {
     /// # Errors
     /// iceoryx2 refused the service (e.g. one with other settings exists).
     pub fn weights(&self, node: &Node<ipc::Service>, actors: usize) -> Result<WeightsFlow, IpcError> {
-        let samples = node
-            .service_builder(&service_name(&self.services.weights)?)
-            .publish_subscribe::<[f32]>()
-            .user_header::<WeightsHeader>()
-            .history_size(1)
-            .subscriber_max_buffer_size(1)
-            .enable_safe_overflow(true)
-            .max_publishers(2)
-            .max_subscribers(actors + 2)
-            .max_nodes(actors + 4)
-            .open_or_create()
-            .map_err(|e| IpcError::port("weights service")(&e))?;
+        let samples_name = service_name(&self.services.weights)?;
+        let samples = open_with_retry("weights service", || {
+            node.service_builder(&samples_name)
+                .publish_subscribe::<[f32]>()
+                .user_header::<WeightsHeader>()
+                .history_size(1)
+                .subscriber_max_buffer_size(1)
+                .enable_safe_overflow(true)
+                .max_publishers(2)
+                .max_subscribers(actors + 2)
+                .max_nodes(actors + 4)
+                .open_or_create()
+        })?;
         Ok(WeightsFlow { samples })
     }
 }
@@ -170,16 +173,17 @@ impl RunSpace {
     /// # Errors
     /// iceoryx2 refused the service.
     pub fn episodes(&self, node: &Node<ipc::Service>, actors: usize) -> Result<EpisodeFlow, IpcError> {
-        let samples = node
-            .service_builder(&service_name(&self.services.episodes)?)
-            .publish_subscribe::<EpisodeResult>()
-            .max_publishers(actors + 1)
-            .max_subscribers(2)
-            .max_nodes(actors + 4)
-            .subscriber_max_buffer_size(EPISODE_QUEUE)
-            .enable_safe_overflow(false)
-            .open_or_create()
-            .map_err(|e| IpcError::port("episodes service")(&e))?;
+        let samples_name = service_name(&self.services.episodes)?;
+        let samples = open_with_retry("episodes service", || {
+            node.service_builder(&samples_name)
+                .publish_subscribe::<EpisodeResult>()
+                .max_publishers(actors + 1)
+                .max_subscribers(2)
+                .max_nodes(actors + 4)
+                .subscriber_max_buffer_size(EPISODE_QUEUE)
+                .enable_safe_overflow(false)
+                .open_or_create()
+        })?;
         Ok(EpisodeFlow { samples })
     }
 
@@ -188,18 +192,36 @@ impl RunSpace {
     /// # Errors
     /// iceoryx2 refused the service.
     pub fn control(&self, node: &Node<ipc::Service>, actors: usize) -> Result<ControlFlow, IpcError> {
-        let samples = node
-            .service_builder(&service_name(&self.services.control)?)
-            .publish_subscribe::<Control>()
-            .history_size(1)
-            .subscriber_max_buffer_size(8)
-            .enable_safe_overflow(true)
-            .max_publishers(2)
-            .max_subscribers(actors + 2)
-            .max_nodes(actors + 4)
-            .open_or_create()
-            .map_err(|e| IpcError::port("control service")(&e))?;
+        let samples_name = service_name(&self.services.control)?;
+        let samples = open_with_retry("control service", || {
+            node.service_builder(&samples_name)
+                .publish_subscribe::<Control>()
+                .history_size(1)
+                .subscriber_max_buffer_size(8)
+                .enable_safe_overflow(true)
+                .max_publishers(2)
+                .max_subscribers(actors + 2)
+                .max_nodes(actors + 4)
+                .open_or_create()
+        })?;
         Ok(ControlFlow { samples })
+    }
+}
+
+/// Open or create a service, retrying for a moment: iceoryx2 refuses to open
+/// a service that another process is creating at the same instant (the
+/// learner and the actors start together).
+fn open_with_retry<T, E: std::fmt::Debug>(
+    what: &'static str,
+    mut open: impl FnMut() -> Result<T, E>,
+) -> Result<T, IpcError> {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(5);
+    loop {
+        match open() {
+            Ok(service) => return Ok(service),
+            Err(e) if std::time::Instant::now() >= deadline => return Err(IpcError::port(what)(&e)),
+            Err(_) => std::thread::sleep(std::time::Duration::from_millis(10)),
+        }
     }
 }
 

@@ -169,6 +169,7 @@ fn bad_messages_from_a_peer_are_rejected_and_counted() {
     let id = format!("t{}-bad", std::process::id());
     let learner = Command::new(bin("learner"))
         .args(["--run", &id, "--actors", "2", "--algo", "dqn", "--hidden", "64,64", "--episodes", "30", "-q"])
+        .args(["--idle-timeout", "20"])
         .arg("--metrics")
         .arg(&metrics)
         .stderr(std::process::Stdio::piped())
@@ -209,7 +210,7 @@ fn bad_messages_from_a_peer_are_rejected_and_counted() {
     let actor = actor.wait_with_output().unwrap();
     space.remove_leftovers();
     let (lerr, aerr) = (String::from_utf8_lossy(&learner.stderr), String::from_utf8_lossy(&actor.stderr));
-    assert!(learner.status.success(), "{lerr}");
+    assert!(learner.status.success(), "learner: {lerr}\nactor: {aerr}");
     let last = std::fs::read_to_string(&metrics).unwrap().lines().last().unwrap().to_string();
     let summary: serde_json::Value = serde_json::from_str(&last).unwrap();
     assert_eq!(summary["summary"]["distributed"]["transitions_rejected"], 2, "{lerr}");
