@@ -52,6 +52,9 @@ struct Cli {
     /// Transitions per published batch (run mode).
     #[arg(long, default_value_t = 64)]
     batch: usize,
+    /// More log output (-v info, -vv debug); RUST_LOG overrides.
+    #[arg(short, long, action = clap::ArgAction::Count)]
+    verbose: u8,
 }
 
 fn main() -> std::process::ExitCode {
@@ -65,6 +68,7 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    protocol::logging::init(cli.verbose);
     anyhow::ensure!(cli.envs > 0, "--envs must be at least 1");
     if let Some(run) = cli.run {
         let opts = actor::runtime::ActorOptions {

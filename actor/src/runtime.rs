@@ -135,6 +135,7 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
         std::thread::sleep(Duration::from_millis(2));
     }
     report.weight_updates = 1;
+    tracing::info!(actor = opts.index, envs = opts.envs, "first weights received; stepping");
 
     let k = opts.envs.max(1);
     let mut envs =

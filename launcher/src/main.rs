@@ -39,6 +39,9 @@ struct Cli {
     /// Stop a run with actors after this many seconds.
     #[arg(long)]
     max_seconds: Option<f64>,
+    /// More log output (-v info, -vv debug), passed on to the learner and actors; RUST_LOG overrides.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
     #[command(flatten)]
     train: TrainArgs,
 }
@@ -61,6 +64,7 @@ enum Command {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    protocol::logging::init(cli.verbose);
     match run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
@@ -97,6 +101,7 @@ fn train(cli: &Cli) -> anyhow::Result<()> {
             max_seconds: cli.max_seconds,
             metrics: args.metrics.as_deref(),
             quiet: args.quiet,
+            verbose: cli.verbose,
         };
         return run::run(&cfg, &flags);
     }

@@ -27,6 +27,8 @@ pub struct RunFlags<'a> {
     pub metrics: Option<&'a Path>,
     /// No progress lines.
     pub quiet: bool,
+    /// `-v` count, passed on.
+    pub verbose: u8,
 }
 
 /// A run id unique on this machine: `r<pid>-<seconds>`.
@@ -78,6 +80,8 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     if flags.quiet {
         learner_args.push("--quiet".into());
     }
+    let verbose = (flags.verbose > 0).then(|| format!("-{}", "v".repeat(usize::from(flags.verbose))));
+    learner_args.extend(verbose.clone());
     let hidden = cfg.hidden.iter().map(|h| h.to_string()).collect::<Vec<_>>().join(",");
     let policy = serde_json::to_value(cfg.policy).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
     let actors = (0..flags.actors)
@@ -107,6 +111,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
             if cfg.shared_net {
                 args.push("--shared-net".into());
             }
+            args.extend(verbose.clone());
             Child { name: format!("actor-{i}"), program: actor_bin.clone(), args }
         })
         .collect();
@@ -116,6 +121,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         grace: Duration::from_secs(3),
     };
     eprintln!("launcher: run {id}: learner and {} actors ({} environments each)", flags.actors, flags.envs);
+    tracing::info!(run = %id, config = %config_path.display(), "starting the learner and actors");
     let outcome = supervise::run(plan);
     let space = protocol::ipc::RunSpace::for_run(&id)?;
     let removed = space.remove_leftovers();

@@ -115,6 +115,7 @@ pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> 
         Ok(stats.updates)
     };
     let mut version = broadcast(agent.as_ref(), &mut weights)?;
+    tracing::info!(run = %opts.run, actors = opts.actors, algo = %cfg.algo, n_params, "learner ready; first weights published");
 
     let start = Instant::now();
     let mut tracker = ReturnTracker::new(cfg.ema_alpha);

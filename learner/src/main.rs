@@ -27,12 +27,16 @@ struct Cli {
     /// Fail when no actor has sent a transition for this many seconds.
     #[arg(long, default_value_t = 60.0)]
     idle_timeout: f64,
+    /// More log output (-v info, -vv debug); RUST_LOG overrides.
+    #[arg(short, long, action = clap::ArgAction::Count)]
+    verbose: u8,
     #[command(flatten)]
     train: TrainArgs,
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    protocol::logging::init(cli.verbose);
     learner::shutdown::install();
     match run(&cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,

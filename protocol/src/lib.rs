@@ -9,6 +9,7 @@
 //!   weights sample) and [`Control`].
 //! - [`Services`]: the service names of a run, which carry its id.
 //! - [`ipc`]: the run's own iceoryx2 configuration, and removing what it left.
+//! - [`logging`]: `tracing` for every process, iceoryx2's logs included.
 //! - [`check`]: what a receiver verifies before using a message, and the
 //!   count of what it rejected.
 //!
@@ -27,6 +28,7 @@ pub mod control;
 mod episode;
 mod ids;
 pub mod ipc;
+pub mod logging;
 mod services;
 mod transition;
 mod weights;
