@@ -12,10 +12,9 @@ mod bench_transport;
 mod run;
 mod supervise;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::{Parser, Subcommand};
 use learner::cli::TrainArgs;
-use learner::report::Progress;
 use protocol::EnvId;
 
 /// Train the report's agents on Acrobot-v1: `launcher --actors 0 --algo dqn`.
@@ -105,15 +104,7 @@ fn train(cli: &Cli) -> anyhow::Result<()> {
         };
         return run::run(&cfg, &flags);
     }
-    let mut progress = match &args.metrics {
-        Some(path) => {
-            Progress::new(Some(path)).with_context(|| format!("cannot create metrics file {}", path.display()))?
-        }
-        None => Progress::new(None)?,
-    };
-    if args.quiet {
-        progress = progress.quiet();
-    }
+    let mut progress = args.progress()?;
     learner::shutdown::install();
     learner::train::run(&cfg, &mut progress)?;
     Ok(())

@@ -2,6 +2,7 @@
 //! config file, the metrics file, and every hyperparameter override.
 
 use crate::config::{Config, ConfigError, Overrides};
+use crate::report::Progress;
 use std::path::PathBuf;
 
 /// How to configure and report a training run.
@@ -33,5 +34,18 @@ impl TrainArgs {
             None => Overrides::default(),
         };
         Config::resolve(&[&file, &self.overrides])
+    }
+
+    /// The run's reporter: the metrics file (if any, created now) and the
+    /// progress lines (unless quiet).
+    ///
+    /// # Errors
+    /// The metrics file cannot be created; the message names it.
+    pub fn progress(&self) -> std::io::Result<Progress> {
+        let progress = Progress::new(self.metrics.as_deref()).map_err(|e| {
+            let path = self.metrics.as_deref().map(|p| p.display().to_string()).unwrap_or_default();
+            std::io::Error::new(e.kind(), format!("cannot create metrics file {path}: {e}"))
+        })?;
+        Ok(if self.quiet { progress.quiet() } else { progress })
     }
 }

@@ -3,10 +3,8 @@
 //! memory; without it, it trains in one process, stepping its own
 //! environment, exactly like `launcher --actors 0`.
 
-use anyhow::Context;
 use clap::Parser;
 use learner::cli::TrainArgs;
-use learner::report::Progress;
 
 /// Train one of the report's agents on Acrobot-v1 (or MountainCar-v0): fed by actors (--run) or in this process.
 #[derive(Parser)]
@@ -50,12 +48,7 @@ fn main() -> std::process::ExitCode {
 fn run(cli: &Cli) -> anyhow::Result<()> {
     let args: &TrainArgs = &cli.train;
     let cfg = args.resolve()?;
-    let mut progress = Progress::new(args.metrics.as_deref()).with_context(|| {
-        format!("cannot create metrics file {}", args.metrics.as_deref().unwrap_or_else(|| "".as_ref()).display())
-    })?;
-    if args.quiet {
-        progress = progress.quiet();
-    }
+    let mut progress = args.progress()?;
     match &cli.run {
         Some(run) => {
             let opts = learner::distributed::LearnerOptions {
