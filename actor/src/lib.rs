@@ -1,10 +1,12 @@
 //! The actor role: steps a batch of environments with a behaviour policy and
 //! hands every transition to a sink.
 //!
-//! Today the actor runs standalone (uniformly random actions, or any policy
-//! given as a function); with the distributed runtime its sink publishes
-//! transition batches over shared memory and its policy reads the learner's
-//! latest weights.
+//! - [`runtime`]: the actor process of a run — acts with the learner's latest
+//!   weights ([`weights_client`]), publishes transition batches
+//!   ([`adder`]), and steps only as far as the learner's credit allows
+//!   ([`credit`]).
+//! - [`EnvLoop`]: the same environments stepped standalone, with uniformly
+//!   random actions (for speed checks).
 //!
 //! ```
 //! use actor::{EnvLoop, EpisodeStats};
@@ -17,6 +19,7 @@
 #![warn(missing_docs)]
 
 pub mod adder;
+pub mod credit;
 pub mod runtime;
 pub mod weights_client;
 

@@ -26,7 +26,7 @@ struct Cli {
     #[arg(long, default_value = "acrobot-v1")]
     env: EnvId,
     /// Environments stepped as a batch.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = 4)]
     envs: usize,
     /// Steps of each environment (standalone mode).
     #[arg(long, default_value_t = 10_000)]
@@ -49,6 +49,13 @@ struct Cli {
     /// Behaviour policy of a value-based learner: epsilon-greedy or softmax (run mode).
     #[arg(long, default_value = "epsilon-greedy")]
     policy: PolicyKind,
+    /// Act uniformly at random and need no weights (run mode; for transport benchmarks).
+    #[arg(long)]
+    random_policy: bool,
+    /// At the end, print what the actor did as one JSON line on stdout, with
+    /// every weights publish-to-act latency (run mode; for benchmarks).
+    #[arg(long)]
+    report_json: bool,
     /// Transitions per published batch (run mode).
     #[arg(long, default_value_t = 64)]
     batch: usize,
@@ -83,14 +90,27 @@ fn run(cli: Cli) -> Result<()> {
             bias: cli.bias,
             shared_net: cli.shared_net,
             policy: cli.policy,
+            random: cli.random_policy,
             batch: cli.batch,
             first_weights_timeout: Duration::from_secs(30),
         };
         let r = actor::runtime::run(&opts)?;
         eprintln!(
-            "actor {}: {} env steps, {} episodes, {} weight versions taken, {} refused",
-            opts.index, r.env_steps, r.episodes, r.weight_updates, r.weights_rejected
+            "actor {}: {} env steps, {} episodes, {} weight versions taken, {} refused, {} waits for credit",
+            opts.index, r.env_steps, r.episodes, r.weight_updates, r.weights_rejected, r.credit_waits
         );
+        if cli.report_json {
+            let line = serde_json::json!({
+                "actor": opts.index,
+                "env_steps": r.env_steps,
+                "episodes": r.episodes,
+                "weight_updates": r.weight_updates,
+                "weights_rejected": r.weights_rejected,
+                "credit_waits": r.credit_waits,
+                "weights_latency_ns": r.weights_latency_ns,
+            });
+            println!("{line}");
+        }
         return Ok(());
     }
     let mut lp = actor::EnvLoop::new(cli.env, cli.envs, cli.seed);

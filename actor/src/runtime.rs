@@ -1,10 +1,13 @@
 //! The actor process of a run: K environments stepped as a batch with the
 //! behaviour policy on the latest weights from the learner, every transition
-//! published in batches, every finished episode reported.
+//! published in batches, every finished episode reported, and never more
+//! steps than the learner's credit allows.
 //!
 //! ```text
 //! wait for the first weights
 //! loop:
+//!     while the credit does not cover K more transitions (or, in lockstep, the
+//!           round's weights have not arrived): publish what is batched, block on the wake-up event
 //!     one batched forward pass over the K observations → K actions (ε-greedy / softmax)
 //!     step the K environments; add K transitions (weights version, behaviour probability)
 //!     report finished episodes
@@ -12,10 +15,14 @@
 //! ```
 
 use crate::adder::TransitionPublisher;
+use crate::credit::CreditClient;
 use crate::weights_client::{Poll, WeightsClient};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
 use protocol::control::{EVERY_ACTOR, STOP};
 use protocol::ipc::{IpcError, RunSpace};
-use protocol::{AlgoId, EnvId, EpisodeResult, OBS_MAX, TERMINATED, TRUNCATED, Transition};
+use protocol::{AlgoId, Control, EnvId, EpisodeResult, OBS_MAX, TERMINATED, TRUNCATED, Transition, unix_ns};
+use rand::Rng as _;
 use rlcore::env::{VecEnv, VecStep, make};
 use rlcore::nn::{Mlp, Mode, NnError, Workspace};
 use rlcore::policy::{PolicyKind, epsilon_greedy, softmax_sample};
@@ -48,6 +55,9 @@ pub struct ActorOptions {
     pub shared_net: bool,
     /// The behaviour policy (value agents; policy agents always sample).
     pub policy: PolicyKind,
+    /// Act uniformly at random and never wait for weights (transport
+    /// benchmarks).
+    pub random: bool,
     /// Transitions per published batch.
     pub batch: usize,
     /// How long to wait for the learner's first weights.
@@ -71,8 +81,11 @@ pub enum ActorError {
     Env(#[from] rlcore::env::EnvError),
 }
 
+/// Weight publications whose publish-to-act latency an actor keeps.
+pub const LATENCY_SAMPLES: usize = 4096;
+
 /// What an actor did.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct ActorReport {
     /// Environment steps.
     pub env_steps: u64,
@@ -82,6 +95,27 @@ pub struct ActorReport {
     pub weight_updates: u64,
     /// Weights refused.
     pub weights_rejected: u64,
+    /// Times the actor blocked for lack of credit.
+    pub credit_waits: u64,
+    /// `(sequence, nanoseconds)` from the learner publishing weights to this
+    /// actor acting with them, for the first [`LATENCY_SAMPLES`] taken.
+    pub weights_latency_ns: Vec<(u64, u64)>,
+}
+
+/// The control subscriber, read for a STOP addressed to this actor.
+struct StopWatch {
+    subscriber: Subscriber<ipc::Service, Control, ()>,
+    index: u16,
+}
+
+impl StopWatch {
+    fn requested(&self) -> Result<bool, IpcError> {
+        let mut stop = false;
+        while let Some(c) = self.subscriber.receive().map_err(|e| IpcError::port("receive control")(&e))? {
+            stop |= c.command == STOP && (c.actor == EVERY_ACTOR || c.actor == self.index);
+        }
+        Ok(stop)
+    }
 }
 
 /// Run the actor until the learner says stop.
@@ -100,41 +134,52 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
 
     let space = RunSpace::for_run(&opts.run)?;
     let node = space.node(&format!("actor-{}", opts.index))?;
-    let mut transitions =
-        TransitionPublisher::new(&space.transitions(&node, usize::from(opts.index), opts.actors)?, opts.batch)?;
+    let index = usize::from(opts.index);
+    let mut transitions = TransitionPublisher::new(&space.transitions(&node, index, opts.actors)?, opts.batch)?;
     let episodes_flow = space.episodes(&node, opts.actors)?;
     let episodes =
         episodes_flow.samples.publisher_builder().create().map_err(|e| IpcError::port("episodes publisher")(&e))?;
     let mut weights =
         WeightsClient::new(&space.weights(&node, opts.actors)?, net.layout_hash(), net.n_params(), opts.algo.code())?;
+    let mut credit = CreditClient::new(&space.credit(&node, index)?)?;
     let control_flow = space.control(&node, opts.actors)?;
-    let control =
-        control_flow.samples.subscriber_builder().create().map_err(|e| IpcError::port("control subscriber")(&e))?;
-    let stop_requested = || -> Result<bool, IpcError> {
-        let mut stop = false;
-        while let Some(c) = control.receive().map_err(|e| IpcError::port("receive control")(&e))? {
-            stop |= c.command == STOP && (c.actor == EVERY_ACTOR || c.actor == opts.index);
-        }
-        Ok(stop)
+    let stop = StopWatch {
+        subscriber: control_flow
+            .samples
+            .subscriber_builder()
+            .create()
+            .map_err(|e| IpcError::port("control subscriber")(&e))?,
+        index: opts.index,
     };
 
-    let mut report = ActorReport::default();
-    let deadline = Instant::now() + opts.first_weights_timeout;
-    loop {
+    let mut report = ActorReport { weights_latency_ns: Vec::with_capacity(LATENCY_SAMPLES), ..Default::default() };
+    let take_weights = |weights: &mut WeightsClient, report: &mut ActorReport| -> Result<(), IpcError> {
         match weights.poll()? {
-            Poll::Updated(_) => break,
+            Poll::Updated(_) => {
+                report.weight_updates += 1;
+                if let Some(h) = weights.header()
+                    && report.weights_latency_ns.len() < LATENCY_SAMPLES
+                {
+                    report.weights_latency_ns.push((h.sequence, unix_ns().saturating_sub(h.published_ns)));
+                }
+            }
             Poll::Rejected(_) => report.weights_rejected += 1,
             Poll::Unchanged => {}
         }
-        if stop_requested()? {
+        Ok(())
+    };
+
+    let deadline = Instant::now() + opts.first_weights_timeout;
+    while !opts.random && weights.header().is_none() {
+        take_weights(&mut weights, &mut report)?;
+        if stop.requested()? {
             return Ok(report);
         }
         if Instant::now() >= deadline {
             return Err(ActorError::NoWeights(opts.first_weights_timeout));
         }
-        std::thread::sleep(Duration::from_millis(2));
+        credit.wait(Duration::from_millis(20))?;
     }
-    report.weight_updates = 1;
     tracing::info!(actor = opts.index, envs = opts.envs, "first weights received; stepping");
 
     let k = opts.envs.max(1);
@@ -148,15 +193,38 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
     let mut probs = vec![0.0f32; k];
     let mut scratch = vec![0.0f32; n_actions];
     let mut out = vec![VecStep::default(); k];
+    let mut added = 0u64;
     loop {
+        // Flow control: step only within the learner's grant, and (lockstep)
+        // only with the weights it asked for.
+        loop {
+            let grant = credit.poll()?;
+            if added + k as u64 <= grant.allowance && weights.sequence() >= grant.min_sequence {
+                break;
+            }
+            transitions.flush()?;
+            if stop.requested()? {
+                return Ok(report);
+            }
+            report.credit_waits += 1;
+            credit.wait(Duration::from_millis(100))?;
+            take_weights(&mut weights, &mut report)?;
+        }
+
         let header = weights.header().copied().unwrap_or_default();
-        let q = net.forward(weights.params(), &obs, k, &mut ws, Mode::Eval);
-        for e in 0..k {
-            let values = &q[e * outputs..e * outputs + n_actions];
-            (actions[e], probs[e]) = match kind {
-                PolicyKind::EpsilonGreedy => epsilon_greedy(values, header.epsilon, &mut rng),
-                PolicyKind::Softmax => softmax_sample(values, header.tau, &mut scratch, &mut rng),
-            };
+        if opts.random {
+            for (a, p) in actions.iter_mut().zip(&mut probs) {
+                (*a, *p) = (rng.random_range(0..n_actions), 1.0 / n_actions as f32);
+            }
+        } else {
+            let q = net.forward(weights.params(), &obs, k, &mut ws, Mode::Eval);
+            for e in 0..k {
+                let values = &q[e * outputs..e * outputs + n_actions];
+                (actions[e], probs[e]) = match kind {
+                    PolicyKind::EpsilonGreedy => epsilon_greedy(values, header.epsilon, &mut rng),
+                    PolicyKind::Softmax => softmax_sample(values, header.tau, &mut scratch, &mut rng),
+                };
+            }
         }
         envs.step(&actions, &mut out)?;
         let next = envs.next_obs();
@@ -178,7 +246,6 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
             transitions.add(t)?;
             if step.done() {
                 report.episodes += 1;
-                transitions.flush()?;
                 let r = EpisodeResult {
                     ret: step.episode_return,
                     weights_version: header.version,
@@ -189,14 +256,11 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
                 episodes.send_copy(r).map_err(|e| IpcError::port("send episode")(&e))?;
             }
         }
+        added += k as u64;
         report.env_steps += k as u64;
         obs.copy_from_slice(envs.obs());
-        match weights.poll()? {
-            Poll::Updated(_) => report.weight_updates += 1,
-            Poll::Rejected(_) => report.weights_rejected += 1,
-            Poll::Unchanged => {}
-        }
-        if stop_requested()? {
+        take_weights(&mut weights, &mut report)?;
+        if stop.requested()? {
             transitions.flush()?;
             return Ok(report);
         }

@@ -56,7 +56,7 @@ impl WeightsClient {
         let mut outcome = Poll::Unchanged;
         while let Some(sample) = self.subscriber.receive().map_err(|e| IpcError::port("receive weights")(&e))? {
             let header = *sample.user_header();
-            if self.header.is_some_and(|h| h.version >= header.version) {
+            if self.header.is_some_and(|h| h.sequence >= header.sequence) {
                 continue;
             }
             match check_weights(&header, sample.payload(), self.layout_hash, self.params.len(), self.algo) {
@@ -82,6 +82,11 @@ impl WeightsClient {
     /// Header of the weights acted with, once any arrived.
     pub fn header(&self) -> Option<&WeightsHeader> {
         self.header.as_ref()
+    }
+
+    /// Sequence number of the weights acted with (0 before any).
+    pub fn sequence(&self) -> u64 {
+        self.header.map_or(0, |h| h.sequence)
     }
 
     /// Weights refused, by reason.

@@ -1,27 +1,186 @@
-//! Transport rows of `launcher bench`: transitions per second that the
-//! learner's inbox takes in (checked, not trained on) from two actor threads
-//! publishing batches over iceoryx2, and the latency from publishing DQN's
-//! weights to two actors holding them.
+//! Transport rows of `launcher bench`, measured across processes: this
+//! process plays the learner's side (the real inbox, credit grants and
+//! weights publisher), and real `actor` processes (the binary beside this
+//! one) the other.
+//!
+//! - Ingest: transitions per second the learner's inbox takes in (checked,
+//!   not trained on) from 2 actors stepping Acrobot with a random policy;
+//!   beside it, the transport alone — 2 threads publishing a prepared
+//!   transition, no environment.
+//! - Broadcast: from the learner publishing DQN's weights to the moment the
+//!   last of 2 acting actors acts with them (each actor times it against the
+//!   publish time in the weights header).
+//! - Idle CPU: what an actor held back by credit, and a learner no
+//!   transitions reach, use while they wait.
 
 use actor::adder::TransitionPublisher;
-use actor::weights_client::{Poll, WeightsClient};
-use anyhow::Result;
+use anyhow::{Context, Result, bail};
 use learner::broadcast::WeightsPublisher;
+use learner::grants::CreditGrants;
 use learner::inbox::TransitionInbox;
-use protocol::ipc::RunSpace;
-use protocol::{Transition, WeightsHeader};
+use protocol::control::{EVERY_ACTOR, STOP};
+use protocol::ipc::{IpcError, RunSpace};
+use protocol::{AlgoId, Control, Transition, WeightsHeader, unix_ns};
+use rlcore::nn::Mlp;
+use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// Transitions per second into the learner from two actors, batches of `batch`.
-pub fn ingest_rate(budget: Duration, batch: usize) -> Result<f64> {
-    let space = RunSpace::for_run(&format!("bench{}-ingest", std::process::id()))?;
+/// Credit granted ahead of consumption in the ingest benchmark: the
+/// learner's queue (64 batches of 64) is never overrun.
+const INGEST_SLACK: u64 = 2048;
+
+/// The learner's side of a benchmark run: inbox, credit, weights, stop.
+struct BenchLearner {
+    space: RunSpace,
+    inbox: TransitionInbox,
+    grants: CreditGrants,
+    weights: WeightsPublisher,
+    control: iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, Control, ()>,
+    actors: Vec<Child>,
+    _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
+}
+
+/// The DQN network of Table 1 the actors act with.
+fn dqn_net() -> Result<Mlp> {
+    Ok(Mlp::new(&[6, 256, 256, 3], false, 0.0)?)
+}
+
+impl BenchLearner {
+    /// Ports for `actors` actors of `envs` environments, and the actor
+    /// processes themselves (random policy or DQN's ε-greedy).
+    fn start(name: &str, actors: usize, envs: usize, random: bool) -> Result<BenchLearner> {
+        let space = RunSpace::for_run(&format!("bench{}-{name}", std::process::id()))?;
+        let node = space.node("learner")?;
+        let flows = (0..actors).map(|i| space.transitions(&node, i, actors)).collect::<Result<Vec<_>, _>>()?;
+        let inbox = TransitionInbox::new(&flows, envs, 6, 3)?;
+        let credit = (0..actors).map(|i| space.credit(&node, i)).collect::<Result<Vec<_>, _>>()?;
+        let grants = CreditGrants::new(&credit)?;
+        let net = dqn_net()?;
+        let weights = WeightsPublisher::new(&space.weights(&node, actors)?, net.n_params())?;
+        let control = space
+            .control(&node, actors)?
+            .samples
+            .publisher_builder()
+            .create()
+            .map_err(|e| IpcError::port("control publisher")(&e))?;
+        let actor_bin = crate::run::sibling("actor")?;
+        let run_id = format!("bench{}-{name}", std::process::id());
+        let mut children = Vec::new();
+        for i in 0..actors {
+            let mut cmd = Command::new(&actor_bin);
+            cmd.args(["--run", &run_id, "--index", &i.to_string(), "--actors", &actors.to_string()]);
+            cmd.args(["--envs", &envs.to_string(), "--algo", "dqn", "--hidden", "256,256", "--batch", "64"]);
+            cmd.arg("--report-json");
+            if random {
+                cmd.arg("--random-policy");
+            }
+            cmd.stdout(Stdio::piped()).stderr(Stdio::null()).stdin(Stdio::null());
+            children.push(cmd.spawn().with_context(|| format!("cannot start {}", actor_bin.display()))?);
+        }
+        Ok(BenchLearner { space, inbox, grants, weights, control, actors: children, _node: node })
+    }
+
+    fn publish(&mut self, sequence: u64) -> Result<u64> {
+        let net = dqn_net()?;
+        let params = vec![0.01f32; net.n_params()];
+        let header = WeightsHeader {
+            version: sequence,
+            sequence,
+            published_ns: unix_ns(),
+            layout_hash: net.layout_hash(),
+            n_params: params.len() as u32,
+            epsilon: 0.1,
+            tau: 1.0,
+            algo: AlgoId::Dqn.code(),
+            _pad: [0; 3],
+        };
+        self.weights.publish(header, &params)?;
+        Ok(sequence)
+    }
+
+    /// Consume what arrived; keep every actor `slack` ahead; returns transitions taken.
+    fn pump(&mut self, slack: u64) -> Result<u64> {
+        let before = self.inbox.received();
+        self.inbox.drain(64, |_| {})?;
+        for i in 0..self.actors.len() {
+            let target = self.inbox.consumed(i) + slack;
+            if target >= self.grants.granted(i) + slack / 2 {
+                self.grants.grant(i, target, 0)?;
+            }
+        }
+        Ok(self.inbox.received() - before)
+    }
+
+    /// Stop the actors and collect their JSON reports.
+    fn finish(mut self) -> Result<Vec<serde_json::Value>> {
+        let stop = Control { sequence: 1, command: STOP, actor: EVERY_ACTOR, _pad: [0; 2] };
+        self.control.send_copy(stop).map_err(|e| IpcError::port("send stop")(&e))?;
+        self.grants.wake_all()?;
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let mut reports = Vec::new();
+        for mut child in std::mem::take(&mut self.actors) {
+            while child.try_wait()?.is_none() {
+                self.inbox.drain(usize::MAX, |_| {})?;
+                if Instant::now() >= deadline {
+                    let _ = child.kill();
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            let out = child.wait_with_output()?;
+            let text = String::from_utf8_lossy(&out.stdout);
+            match text.lines().last().map(serde_json::from_str::<serde_json::Value>) {
+                Some(Ok(v)) => reports.push(v),
+                _ => bail!("an actor gave no report ({})", out.status),
+            }
+        }
+        Ok(reports)
+    }
+}
+
+impl Drop for BenchLearner {
+    fn drop(&mut self) {
+        for c in &mut self.actors {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        self.space.remove_leftovers();
+    }
+}
+
+/// Transitions per second into the learner from 2 actor processes with a
+/// random policy, each stepping `envs` Acrobot environments.
+pub fn ingest_processes(budget: Duration, envs: usize) -> Result<f64> {
+    let mut b = BenchLearner::start("ingest", 2, envs, true)?;
+    let warm = Instant::now() + Duration::from_millis(300);
+    b.pump(INGEST_SLACK)?;
+    while Instant::now() < warm {
+        if b.pump(INGEST_SLACK)? == 0 {
+            b.inbox.wait(Duration::from_millis(5))?;
+        }
+    }
+    let (start, mut n) = (Instant::now(), 0u64);
+    while start.elapsed() < budget {
+        let got = b.pump(INGEST_SLACK)?;
+        n += got;
+        if got == 0 {
+            b.inbox.wait(Duration::from_millis(5))?;
+        }
+    }
+    let rate = n as f64 / start.elapsed().as_secs_f64();
+    b.finish()?;
+    Ok(rate)
+}
+
+/// The transport alone: transitions per second into the learner's inbox from
+/// two threads publishing a prepared transition in batches of `batch`.
+pub fn ingest_threads(budget: Duration, batch: usize) -> Result<f64> {
+    let space = RunSpace::for_run(&format!("bench{}-threads", std::process::id()))?;
     let result = (|| -> Result<f64> {
         let node = space.node("learner")?;
         let flows = (0..2).map(|i| space.transitions(&node, i, 2)).collect::<Result<Vec<_>, _>>()?;
-        let mut inbox = TransitionInbox::new(&flows, 6, 3)?;
-        inbox.drain(usize::MAX, |_| {}, |_, _| {})?;
+        let mut inbox = TransitionInbox::new(&flows, 1, 6, 3)?;
         let stop = Arc::new(AtomicBool::new(false));
         let actors: Vec<_> = (0..2)
             .map(|i| {
@@ -37,22 +196,21 @@ pub fn ingest_rate(budget: Duration, batch: usize) -> Result<f64> {
                 })
             })
             .collect();
-        // Warm up, then count for the budget.
         let warm = Instant::now() + Duration::from_millis(100);
         while Instant::now() < warm {
             inbox.wait(Duration::from_millis(5))?;
-            inbox.drain(usize::MAX, |_| {}, |_, _| {})?;
+            inbox.drain(usize::MAX, |_| {})?;
         }
-        let (start, mut n) = (Instant::now(), 0u64);
+        let (start, before) = (Instant::now(), inbox.received());
         while start.elapsed() < budget {
-            inbox.wait(Duration::from_millis(5))?;
-            n += inbox.drain(64, |_| {}, |_, _| {})?;
+            if inbox.drain(64, |_| {})? == 0 {
+                inbox.wait(Duration::from_millis(5))?;
+            }
         }
-        let rate = n as f64 / start.elapsed().as_secs_f64();
+        let rate = (inbox.received() - before) as f64 / start.elapsed().as_secs_f64();
         stop.store(true, Ordering::Relaxed);
-        // Unblock publishers waiting on a full queue, then join them.
         while !actors.iter().all(|a| a.is_finished()) {
-            inbox.drain(usize::MAX, |_| {}, |_, _| {})?;
+            inbox.drain(usize::MAX, |_| {})?;
             std::thread::sleep(Duration::from_millis(1));
         }
         for a in actors {
@@ -64,59 +222,73 @@ pub fn ingest_rate(budget: Duration, batch: usize) -> Result<f64> {
     result
 }
 
-/// Latency (p50, p99, µs) from publishing `n_params` weights to the later of
-/// two polling actors holding them, over `rounds` broadcasts.
-pub fn broadcast_latency(n_params: usize, rounds: usize) -> Result<(f64, f64)> {
-    let space = RunSpace::for_run(&format!("bench{}-weights", std::process::id()))?;
-    let result = (|| -> Result<(f64, f64)> {
-        let node = space.node("learner")?;
-        let mut publisher = WeightsPublisher::new(&space.weights(&node, 2)?, n_params)?;
-        let clock = Instant::now();
-        let stop = Arc::new(AtomicBool::new(false));
-        let receivers: Vec<_> = (0..2)
-            .map(|i| {
-                let (space, stop) = (space.clone(), stop.clone());
-                std::thread::spawn(move || -> Result<Vec<(u64, u64)>> {
-                    let node = space.node(&format!("actor-{i}"))?;
-                    let mut client = WeightsClient::new(&space.weights(&node, 2)?, 7, n_params, 3)?;
-                    let mut seen = Vec::new();
-                    while !stop.load(Ordering::Relaxed) {
-                        if let Poll::Updated(v) = client.poll()? {
-                            // The version carries the publish time in ns since `clock`.
-                            seen.push((v, clock.elapsed().as_nanos() as u64));
-                        }
-                    }
-                    Ok(seen)
-                })
-            })
-            .collect();
-        std::thread::sleep(Duration::from_millis(200));
-        let params = vec![0.5f32; n_params];
-        for _ in 0..rounds {
-            let header = WeightsHeader {
-                version: clock.elapsed().as_nanos() as u64,
-                layout_hash: 7,
-                n_params: n_params as u32,
-                algo: 3,
-                ..Default::default()
-            };
-            publisher.publish(header, &params)?;
-            std::thread::sleep(Duration::from_millis(2));
+/// Latency (p50, p99, µs) from publishing DQN's weights to the moment the
+/// later of 2 acting actor processes acts with them, over `rounds`
+/// broadcasts 5 ms apart.
+pub fn broadcast_latency(rounds: usize) -> Result<(f64, f64)> {
+    let mut b = BenchLearner::start("weights", 2, 4, false)?;
+    b.publish(1)?;
+    let warm = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < warm {
+        b.pump(1024)?;
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    for sequence in 2..rounds as u64 + 2 {
+        b.publish(sequence)?;
+        let next = Instant::now() + Duration::from_millis(5);
+        while Instant::now() < next {
+            b.pump(1024)?;
+            std::thread::sleep(Duration::from_micros(200));
         }
-        std::thread::sleep(Duration::from_millis(50));
-        stop.store(true, Ordering::Relaxed);
-        let mut per_version = std::collections::BTreeMap::<u64, u64>::new();
-        for r in receivers {
-            for (v, at) in r.join().map_err(|_| anyhow::anyhow!("an actor thread panicked"))?? {
-                let e = per_version.entry(v).or_insert(0);
-                *e = (*e).max(at - v);
-            }
+    }
+    let reports = b.finish()?;
+    let mut worst = std::collections::BTreeMap::<u64, (usize, u64)>::new();
+    for r in &reports {
+        for pair in r["weights_latency_ns"].as_array().into_iter().flatten() {
+            let (Some(seq), Some(ns)) = (pair[0].as_u64(), pair[1].as_u64()) else { continue };
+            let e = worst.entry(seq).or_insert((0, 0));
+            *e = (e.0 + 1, e.1.max(ns));
         }
-        let mut lat: Vec<f64> = per_version.values().map(|&ns| ns as f64 / 1e3).collect();
-        lat.sort_by(f64::total_cmp);
-        let pick = |q: f64| lat.get(((lat.len() as f64 - 1.0) * q) as usize).copied().unwrap_or(f64::NAN);
-        Ok((pick(0.5), pick(0.99)))
-    })();
-    space.remove_leftovers();
-    result
+    }
+    // Only versions every actor acted with, the warm-up's first excluded.
+    let mut lat: Vec<f64> = worst
+        .iter()
+        .filter(|&(&s, &(n, _))| s > 1 && n == reports.len())
+        .map(|(_, &(_, ns))| ns as f64 / 1e3)
+        .collect();
+    lat.sort_by(f64::total_cmp);
+    let pick = |q: f64| lat.get(((lat.len() as f64 - 1.0) * q) as usize).copied().unwrap_or(f64::NAN);
+    Ok((pick(0.5), pick(0.99)))
+}
+
+/// Share of a core (%) used by an actor process held back by credit (4
+/// transitions granted every 100 ms) over `window`.
+pub fn held_back_actor_cpu(window: Duration) -> Result<f64> {
+    let mut b = BenchLearner::start("idle", 1, 4, false)?;
+    b.publish(1)?;
+    std::thread::sleep(Duration::from_millis(300));
+    let pid = b.actors[0].id();
+    let (t0, c0) = (Instant::now(), cpu_seconds(pid)?);
+    let mut granted = 0;
+    while t0.elapsed() < window {
+        granted += 4;
+        b.grants.grant(0, granted, 0)?;
+        b.inbox.drain(usize::MAX, |_| {})?;
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let share = 100.0 * (cpu_seconds(pid)? - c0) / t0.elapsed().as_secs_f64();
+    b.finish()?;
+    Ok(share)
+}
+
+/// CPU seconds (user + system) process `pid` has used, from `/proc/<pid>/stat`.
+pub fn cpu_seconds(pid: u32) -> Result<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat"))?;
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let rest = stat.rsplit_once(')').map(|(_, r)| r).context("unexpected /proc stat format")?;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11..13).context("short /proc stat")?.iter().filter_map(|f| f.parse::<f64>().ok()).sum();
+    // SAFETY: sysconf has no preconditions.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    Ok(ticks / hz.max(1.0))
 }

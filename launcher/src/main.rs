@@ -10,6 +10,7 @@
 mod bench;
 mod bench_transport;
 mod run;
+mod status;
 mod supervise;
 
 use anyhow::bail;
@@ -29,15 +30,11 @@ struct Cli {
     /// Actor processes; 0 steps the environment and trains in this process, as the report did.
     #[arg(long, default_value_t = 0)]
     actors: usize,
-    /// Environments each actor steps as a batch.
-    #[arg(long, default_value_t = 4)]
-    envs: usize,
-    /// Learner updates between weight broadcasts to the actors.
-    #[arg(long, default_value_t = 100)]
-    broadcast_every: u64,
-    /// Stop a run with actors after this many seconds.
-    #[arg(long)]
-    max_seconds: Option<f64>,
+    #[command(flatten)]
+    dist: learner::cli::RunArgs,
+    /// Seconds between the launcher's status lines in a run with actors.
+    #[arg(long, default_value_t = 5.0)]
+    status_every: f64,
     /// More log output (-v info, -vv debug), passed on to the learner and actors; RUST_LOG overrides.
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]
     verbose: u8,
@@ -89,15 +86,16 @@ fn train(cli: &Cli) -> anyhow::Result<()> {
     let args: &TrainArgs = &cli.train;
     let cfg = args.resolve()?;
     if cli.actors > 0 {
-        if cli.envs == 0 {
+        if cli.dist.envs == 0 {
             bail!("--envs must be at least 1");
         }
-        learner::distributed::supported(cfg.algo)?;
+        let Ok(status_every) = std::time::Duration::try_from_secs_f64(cli.status_every) else {
+            bail!("--status-every must be a positive number of seconds");
+        };
         let flags = run::RunFlags {
             actors: cli.actors,
-            envs: cli.envs,
-            broadcast_every: cli.broadcast_every.max(1),
-            max_seconds: cli.max_seconds,
+            dist: &cli.dist,
+            status_every,
             metrics: args.metrics.as_deref(),
             quiet: args.quiet,
             verbose: cli.verbose,

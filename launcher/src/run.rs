@@ -7,8 +7,10 @@
 //! act with the learner's weights. The binaries are found beside the
 //! launcher's own.
 
+use crate::status::StatusLine;
 use crate::supervise::{self, Child, Plan};
 use anyhow::{Context, bail};
+use learner::cli::RunArgs;
 use learner::config::Config;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -17,12 +19,10 @@ use std::time::Duration;
 pub struct RunFlags<'a> {
     /// Actor processes.
     pub actors: usize,
-    /// Environments per actor.
-    pub envs: usize,
-    /// Updates between weight broadcasts.
-    pub broadcast_every: u64,
-    /// Stop after this many seconds.
-    pub max_seconds: Option<f64>,
+    /// Environments, broadcasts, credit, lockstep, time limit.
+    pub dist: &'a RunArgs,
+    /// Time between status lines.
+    pub status_every: Duration,
     /// The user's metrics file.
     pub metrics: Option<&'a Path>,
     /// No progress lines.
@@ -38,7 +38,7 @@ fn new_run_id() -> String {
 }
 
 /// A binary that sits beside this one.
-fn sibling(name: &str) -> anyhow::Result<PathBuf> {
+pub(crate) fn sibling(name: &str) -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe().context("cannot find the launcher's own path")?;
     let path = exe.with_file_name(name);
     if !path.is_file() {
@@ -61,25 +61,31 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     std::fs::write(&config_path, toml::to_string(cfg).context("cannot write the run's configuration")?)
         .with_context(|| format!("cannot write {}", config_path.display()))?;
 
+    let dist = flags.dist;
     let mut learner_args = vec![
         "--run".to_string(),
         id.clone(),
         "--actors".into(),
         flags.actors.to_string(),
+        "--envs".into(),
+        dist.envs.to_string(),
         "--broadcast-every".into(),
-        flags.broadcast_every.to_string(),
+        dist.broadcast_every(cfg.algo).to_string(),
+        "--max-ahead".into(),
+        dist.max_ahead(cfg.algo).to_string(),
         "--config".into(),
         config_path.display().to_string(),
     ];
     if let Some(m) = flags.metrics {
         learner_args.extend(["--metrics".into(), m.display().to_string()]);
     }
-    if let Some(s) = flags.max_seconds {
+    if let Some(s) = dist.max_seconds {
         learner_args.extend(["--max-seconds".into(), s.to_string()]);
     }
-    if flags.quiet {
-        learner_args.push("--quiet".into());
+    if let Some(s) = dist.lockstep {
+        learner_args.extend(["--lockstep".into(), s.to_string()]);
     }
+    learner_args.push(if flags.quiet { "--quiet" } else { "--summary-only" }.into());
     let verbose = (flags.verbose > 0).then(|| format!("-{}", "v".repeat(usize::from(flags.verbose))));
     learner_args.extend(verbose.clone());
     let hidden = cfg.hidden.iter().map(|h| h.to_string()).collect::<Vec<_>>().join(",");
@@ -96,7 +102,9 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
                 "--env".into(),
                 cfg.env.to_string(),
                 "--envs".into(),
-                flags.envs.to_string(),
+                dist.envs.to_string(),
+                "--batch".into(),
+                dist.actor_batch(cfg.algo).to_string(),
                 "--seed".into(),
                 cfg.seed.to_string(),
                 "--algo".into(),
@@ -120,9 +128,17 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         actors,
         grace: Duration::from_secs(3),
     };
-    eprintln!("launcher: run {id}: learner and {} actors ({} environments each)", flags.actors, flags.envs);
+    let mode = match dist.lockstep {
+        Some(s) => format!("lockstep rounds of {s} steps per environment"),
+        None => format!("each at most {} transitions ahead of the learner", dist.max_ahead(cfg.algo)),
+    };
+    eprintln!("launcher: run {id}: learner and {} actors ({} environments each, {mode})", flags.actors, dist.envs);
     tracing::info!(run = %id, config = %config_path.display(), "starting the learner and actors");
+    let status = (!flags.quiet).then(|| StatusLine::spawn(&id, flags.actors, flags.status_every));
     let outcome = supervise::run(plan);
+    if let Some(s) = status {
+        s.stop();
+    }
     let space = protocol::ipc::RunSpace::for_run(&id)?;
     let removed = space.remove_leftovers();
     let _ = std::fs::remove_dir_all(&dir);

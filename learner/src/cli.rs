@@ -2,8 +2,11 @@
 //! config file, the metrics file, and every hyperparameter override.
 
 use crate::config::{Config, ConfigError, Overrides};
+use crate::distributed::{LearnerOptions, default_broadcast_every, default_max_ahead};
 use crate::report::Progress;
+use protocol::AlgoId;
 use std::path::PathBuf;
+use std::time::Duration;
 
 /// How to configure and report a training run.
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -17,6 +20,9 @@ pub struct TrainArgs {
     /// Print no progress lines.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Print only the final summary line (the launcher prints its own status lines).
+    #[arg(long, hide = true)]
+    pub summary_only: bool,
     /// Hyperparameters (defaults: the report's Table 1 for the chosen algorithm).
     #[command(flatten)]
     pub overrides: Overrides,
@@ -46,6 +52,69 @@ impl TrainArgs {
             let path = self.metrics.as_deref().map(|p| p.display().to_string()).unwrap_or_default();
             std::io::Error::new(e.kind(), format!("cannot create metrics file {path}: {e}"))
         })?;
-        Ok(if self.quiet { progress.quiet() } else { progress })
+        Ok(if self.quiet {
+            progress.quiet()
+        } else if self.summary_only {
+            progress.summary_only()
+        } else {
+            progress
+        })
+    }
+}
+
+/// The flags of a run with actors, shared by the `launcher` (which passes
+/// them on) and the `learner`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// Environments each actor steps as a batch.
+    #[arg(long, default_value_t = 4)]
+    pub envs: usize,
+    /// Learner updates between weight broadcasts to the actors (ignored with --lockstep) [default: 100 for dqn and dqn-sarsa, 4 for the others].
+    #[arg(long)]
+    pub broadcast_every: Option<u64>,
+    /// Transitions an actor may run ahead of what the learner consumed; it then waits, blocked [default: 256 for dqn and dqn-sarsa, 8 for the others].
+    #[arg(long)]
+    pub max_ahead: Option<u64>,
+    /// Deterministic rounds: every actor plays S steps per environment with the same weights, the learner consumes the round in actor order, then publishes new weights.
+    #[arg(long, value_name = "S", num_args = 0..=1, default_missing_value = "16")]
+    pub lockstep: Option<u64>,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    pub max_seconds: Option<f64>,
+}
+
+impl RunArgs {
+    /// `--max-ahead`, or its default for `algo`.
+    pub fn max_ahead(&self, algo: AlgoId) -> u64 {
+        self.max_ahead.unwrap_or_else(|| default_max_ahead(algo)).max(1)
+    }
+
+    /// `--broadcast-every`, or its default for `algo`.
+    pub fn broadcast_every(&self, algo: AlgoId) -> u64 {
+        self.broadcast_every.unwrap_or_else(|| default_broadcast_every(algo)).max(1)
+    }
+
+    /// Transitions per batch an actor should publish: small enough that its
+    /// credit (or lockstep round) spans a few batches.
+    pub fn actor_batch(&self, algo: AlgoId) -> usize {
+        let span = match self.lockstep {
+            Some(s) => s.max(1) * self.envs as u64,
+            None => self.max_ahead(algo),
+        };
+        (span / 2).clamp(1, 64) as usize
+    }
+
+    /// The learner's options for run `run` of `algo` with `actors` actors.
+    pub fn options(&self, run: &str, actors: usize, algo: AlgoId, idle_timeout: Duration) -> LearnerOptions {
+        LearnerOptions {
+            run: run.to_string(),
+            actors,
+            envs: self.envs,
+            broadcast_every: self.broadcast_every(algo),
+            max_ahead: self.max_ahead(algo),
+            lockstep: self.lockstep.map(|s| s.max(1)),
+            max_seconds: self.max_seconds,
+            idle_timeout,
+        }
     }
 }

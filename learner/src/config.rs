@@ -113,6 +113,11 @@ pub struct Config {
     /// Transitions in memory before the first update (at least one mini-batch is
     /// always waited for).
     pub learning_starts: usize,
+    /// Mini-batch updates per transition stored (Reverb's samples-per-insert
+    /// ratio, divided by the batch size); fractions accumulate, so 0.25 is one
+    /// update every 4 transitions. DQN only: the other agents learn from each
+    /// step (or episode) exactly once.
+    pub updates_per_step: f32,
 
     // --- Policy gradient ---
     /// One network with a policy head and a value head instead of two networks.
@@ -153,6 +158,7 @@ impl Config {
             batch_size: 32,
             target_period: 200,
             learning_starts: 32,
+            updates_per_step: 1.0,
             shared_net: false,
             value_coef: 1.0,
             normalize_returns: false,
@@ -219,6 +225,7 @@ impl Config {
             batch_size,
             target_period,
             learning_starts,
+            updates_per_step,
             shared_net,
             value_coef,
             normalize_returns
@@ -270,6 +277,14 @@ impl Config {
             "learning_starts",
             self.learning_starts.to_string(),
             "at most memory_size",
+        )?;
+        let ups = self.updates_per_step;
+        check(ups > 0.0 && ups <= 64.0, "updates_per_step", ups.to_string(), "in (0, 64]")?;
+        check(
+            ups == 1.0 || matches!(self.algo, AlgoId::Dqn | AlgoId::DqnSarsa),
+            "updates_per_step",
+            ups.to_string(),
+            "1 for this algorithm (only dqn and dqn-sarsa replay transitions)",
         )?;
         check(self.value_coef >= 0.0 && self.value_coef.is_finite(), "value_coef", self.value_coef.to_string(), "≥ 0")?;
         Ok(())
@@ -367,6 +382,9 @@ pub struct Overrides {
     /// Transitions in memory before the first update [default: 32].
     #[arg(long)]
     pub learning_starts: Option<usize>,
+    /// DQN mini-batch updates per transition stored; 0.25 = one every 4 [default: 1].
+    #[arg(long)]
+    pub updates_per_step: Option<f32>,
     /// One network with policy and value heads instead of two [default: two networks].
     #[arg(long, num_args = 0..=1, default_missing_value = "true")]
     pub shared_net: Option<bool>,

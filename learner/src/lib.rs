@@ -6,7 +6,9 @@
 //! - [`agents`]: Q-learning, SARSA, DQN, REINFORCE, MC-A2C, TD(0)-A2C.
 //! - [`replay`]: DQN's replay memory.
 //! - [`inbox`]: transitions arriving from actors over shared memory, checked;
-//!   [`broadcast`] publishes the weights back.
+//!   [`streams`] follows each actor's environments so every agent is fed as
+//!   if it stepped one; [`broadcast`] publishes the weights back; [`grants`]
+//!   paces the actors.
 //! - [`train`]: the single-process loop (`launcher --actors 0`);
 //!   [`distributed`] the learner of a run with actor processes.
 //! - [`metrics`]: EMA, 100-episode mean, the metrics file.
@@ -27,9 +29,11 @@ pub mod broadcast;
 pub mod cli;
 pub mod config;
 pub mod distributed;
+pub mod grants;
 pub mod inbox;
 pub mod metrics;
 pub mod replay;
 pub mod report;
 pub mod shutdown;
+pub mod streams;
 pub mod train;

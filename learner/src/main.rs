@@ -16,12 +16,8 @@ struct Cli {
     /// Actor processes of the run.
     #[arg(long, default_value_t = 1)]
     actors: usize,
-    /// Updates between weight broadcasts to the actors.
-    #[arg(long, default_value_t = 100)]
-    broadcast_every: u64,
-    /// Stop after this many seconds.
-    #[arg(long)]
-    max_seconds: Option<f64>,
+    #[command(flatten)]
+    dist: learner::cli::RunArgs,
     /// Fail when no actor has sent a transition for this many seconds.
     #[arg(long, default_value_t = 60.0)]
     idle_timeout: f64,
@@ -51,13 +47,9 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     let mut progress = args.progress()?;
     match &cli.run {
         Some(run) => {
-            let opts = learner::distributed::LearnerOptions {
-                run: run.clone(),
-                actors: cli.actors,
-                broadcast_every: cli.broadcast_every.max(1),
-                max_seconds: cli.max_seconds,
-                idle_timeout: std::time::Duration::from_secs_f64(cli.idle_timeout),
-            };
+            let idle = std::time::Duration::try_from_secs_f64(cli.idle_timeout)
+                .map_err(|_| anyhow::anyhow!("--idle-timeout must be a positive number of seconds"))?;
+            let opts = cli.dist.options(run, cli.actors, cfg.algo, idle);
             learner::distributed::run(&cfg, &opts, &mut progress)?;
         }
         None => {

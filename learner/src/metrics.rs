@@ -122,6 +122,12 @@ impl ReturnTracker {
         self.ema.unwrap_or(f64::NEG_INFINITY)
     }
 
+    /// The current EMA and mean of the last (up to) 100 returns (`-inf` and
+    /// NaN before any episode).
+    pub fn current(&self) -> (f64, f64) {
+        (self.ema(), if self.window.is_empty() { f64::NAN } else { self.window_sum / self.window.len() as f64 })
+    }
+
     /// When the EMA first reached each of [`THRESHOLDS`].
     pub fn ema_reached(&self) -> &[Option<Milestone>] {
         &self.ema_reached
@@ -204,6 +210,13 @@ pub struct DistributedStats {
     pub lag_avg: f64,
     /// Maximum lag.
     pub lag_max: u64,
+    /// Episodes left out of the metrics because some of their steps were rejected.
+    pub episodes_broken: u64,
+    /// Transitions each actor could run ahead of the learner.
+    pub max_ahead: u64,
+    /// Steps per environment and round, in a `--lockstep` run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lockstep: Option<u64>,
 }
 
 impl Summary {

@@ -13,6 +13,7 @@ pub struct Progress {
     last_print: Option<Instant>,
     every: Duration,
     quiet: bool,
+    summary_only: bool,
 }
 
 impl Progress {
@@ -22,7 +23,13 @@ impl Progress {
     /// The metrics file cannot be created.
     pub fn new(metrics: Option<&Path>) -> std::io::Result<Self> {
         let metrics = metrics.map(MetricsWriter::create).transpose()?;
-        Ok(Progress { metrics, last_print: None, every: Duration::from_secs(2), quiet: false })
+        Ok(Progress { metrics, last_print: None, every: Duration::from_secs(2), quiet: false, summary_only: false })
+    }
+
+    /// Print only the final summary line on stderr.
+    pub fn summary_only(mut self) -> Self {
+        self.summary_only = true;
+        self
     }
 
     /// Print nothing on stderr.
@@ -37,7 +44,7 @@ impl Observer for Progress {
         if let Some(m) = &mut self.metrics {
             m.line(r)?;
         }
-        if !self.quiet && self.last_print.is_none_or(|t| t.elapsed() >= self.every) {
+        if !self.quiet && !self.summary_only && self.last_print.is_none_or(|t| t.elapsed() >= self.every) {
             self.last_print = Some(Instant::now());
             let eps = agent.epsilon.map(|e| format!("  ε {e:.3}")).unwrap_or_default();
             eprintln!(

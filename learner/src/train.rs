@@ -88,6 +88,7 @@ pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainEr
                 next_obs: &next_obs,
                 terminated: out.terminated,
                 truncated: out.truncated,
+                next_action: None,
             });
             if out.done() {
                 break;

@@ -26,17 +26,22 @@ pub enum Rejection {
     /// The weights come from another algorithm.
     #[error("wrong algorithm")]
     Algorithm,
+    /// A transition names another actor than the flow it came on, or an
+    /// environment index the actor does not have.
+    #[error("wrong actor or environment index")]
+    Origin,
 }
 
 impl Rejection {
     /// Every reason, in a fixed order (the index of [`Rejections`]' counters).
-    pub const ALL: [Rejection; 6] = [
+    pub const ALL: [Rejection; 7] = [
         Rejection::NonFinite,
         Rejection::ActionOutOfRange,
         Rejection::ObsSize,
         Rejection::LayoutHash,
         Rejection::ParamCount,
         Rejection::Algorithm,
+        Rejection::Origin,
     ];
 
     fn index(self) -> usize {
@@ -61,6 +66,15 @@ pub fn check_transition(t: &Transition, obs_dim: usize, n_actions: usize) -> Res
         return Err(Rejection::NonFinite);
     }
     Ok(())
+}
+
+/// Check that a transition that came on actor `actor`'s flow says so, and
+/// names one of its `envs` environments.
+///
+/// # Errors
+/// [`Rejection::Origin`].
+pub fn check_origin(t: &Transition, actor: usize, envs: usize) -> Result<(), Rejection> {
+    if usize::from(t.actor) == actor && usize::from(t.env) < envs { Ok(()) } else { Err(Rejection::Origin) }
 }
 
 /// Check a received weights sample against the network the receiver runs.
@@ -131,6 +145,10 @@ mod tests {
         nan.next_obs[5] = f32::NAN;
         assert_eq!(check_transition(&nan, 6, 3), Err(Rejection::NonFinite));
         assert_eq!(check_transition(&Transition { reward: f32::INFINITY, ..good() }, 6, 3), Err(Rejection::NonFinite));
+        let from = Transition { actor: 1, env: 3, ..good() };
+        assert_eq!(check_origin(&from, 1, 4), Ok(()));
+        assert_eq!(check_origin(&from, 0, 4), Err(Rejection::Origin));
+        assert_eq!(check_origin(&from, 1, 3), Err(Rejection::Origin));
     }
 
     #[test]

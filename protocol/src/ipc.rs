@@ -15,7 +15,7 @@
 //! ```
 
 use crate::services::{InvalidRunId, Services};
-use crate::{Control, EpisodeResult, Transition, WeightsHeader};
+use crate::{Control, Credit, EpisodeResult, Status, Transition, WeightsHeader};
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventPortFactory;
@@ -205,6 +205,68 @@ impl RunSpace {
                 .open_or_create()
         })?;
         Ok(ControlFlow { samples })
+    }
+}
+
+/// The credit flow of one actor: the learner's [`Credit`] grants
+/// (`rl/<run>/credit/<i>`, the latest kept), and the event of the same name
+/// that wakes the actor when there is a new grant, new weights it must act
+/// with, or a stop.
+pub struct CreditFlow {
+    /// The publish-subscribe service.
+    pub samples: PortFactory<ipc::Service, Credit, ()>,
+    /// The actor's wake-up event.
+    pub wakeup: EventPortFactory<ipc::Service>,
+}
+
+/// The status flow: the learner's [`Status`] (the latest kept).
+pub struct StatusFlow {
+    /// The publish-subscribe service.
+    pub samples: PortFactory<ipc::Service, Status, ()>,
+}
+
+impl RunSpace {
+    /// Open (or create) actor `actor`'s credit flow.
+    ///
+    /// # Errors
+    /// iceoryx2 refused the service.
+    pub fn credit(&self, node: &Node<ipc::Service>, actor: usize) -> Result<CreditFlow, IpcError> {
+        let name = service_name(&format!("{}/{actor}", self.services.credit))?;
+        let samples = open_with_retry("credit service", || {
+            node.service_builder(&name)
+                .publish_subscribe::<Credit>()
+                .history_size(1)
+                .subscriber_max_buffer_size(1)
+                .enable_safe_overflow(true)
+                .max_publishers(2)
+                .max_subscribers(2)
+                .max_nodes(4)
+                .open_or_create()
+        })?;
+        let wakeup = open_with_retry("credit event", || {
+            node.service_builder(&name).event().max_notifiers(2).max_listeners(2).max_nodes(4).open_or_create()
+        })?;
+        Ok(CreditFlow { samples, wakeup })
+    }
+
+    /// Open (or create) the run's status flow.
+    ///
+    /// # Errors
+    /// iceoryx2 refused the service.
+    pub fn status(&self, node: &Node<ipc::Service>) -> Result<StatusFlow, IpcError> {
+        let name = service_name(&self.services.status)?;
+        let samples = open_with_retry("status service", || {
+            node.service_builder(&name)
+                .publish_subscribe::<Status>()
+                .history_size(1)
+                .subscriber_max_buffer_size(1)
+                .enable_safe_overflow(true)
+                .max_publishers(2)
+                .max_subscribers(4)
+                .max_nodes(8)
+                .open_or_create()
+        })?;
+        Ok(StatusFlow { samples })
     }
 }
 

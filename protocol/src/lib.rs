@@ -6,7 +6,8 @@
 //! - Messages, as `#[repr(C)]` zero-copy types with fixed iceoryx2 type
 //!   names, never serialised: [`Transition`] (published in slices),
 //!   [`EpisodeResult`], [`WeightsHeader`] (the user header of an `[f32]`
-//!   weights sample) and [`Control`].
+//!   weights sample), [`Control`], [`Credit`] (the learner's flow control of
+//!   one actor) and [`Status`] (the learner's view of the run).
 //! - [`Services`]: the service names of a run, which carry its id.
 //! - [`ipc`]: the run's own iceoryx2 configuration, and removing what it left.
 //! - [`logging`]: `tracing` for every process, iceoryx2's logs included.
@@ -25,17 +26,21 @@
 
 pub mod check;
 pub mod control;
+mod credit;
 mod episode;
 mod ids;
 pub mod ipc;
 pub mod logging;
 mod services;
+mod status;
 mod transition;
 mod weights;
 
 pub use control::Control;
+pub use credit::Credit;
 pub use episode::EpisodeResult;
 pub use ids::{AlgoId, EnvId, UnknownId};
 pub use services::{InvalidRunId, Services};
+pub use status::Status;
 pub use transition::{OBS_MAX, TERMINATED, TRUNCATED, Transition};
-pub use weights::WeightsHeader;
+pub use weights::{WeightsHeader, unix_ns};

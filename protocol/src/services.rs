@@ -14,6 +14,11 @@ pub struct Services {
     pub weights: String,
     /// Learner/launcher ↔ actors: `Control`.
     pub control: String,
+    /// Learner → anyone watching: `Status`.
+    pub status: String,
+    /// Learner → actor `i`: `Credit`, as `rl/<run>/credit/<i>`; its event
+    /// service wakes the actor (for credit, weights in lockstep, and stop).
+    pub credit: String,
 }
 
 /// Why a run id was refused.
@@ -40,6 +45,8 @@ impl Services {
             episodes: name("episodes"),
             weights: name("weights"),
             control: name("control"),
+            status: name("status"),
+            credit: name("credit"),
         })
     }
 }

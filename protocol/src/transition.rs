@@ -67,6 +67,11 @@ impl Transition {
         self.flags & TRUNCATED != 0
     }
 
+    /// The step ended the episode (terminated or truncated).
+    pub fn done(&self) -> bool {
+        self.terminated() || self.truncated()
+    }
+
     /// The observation `s` (its used part).
     pub fn obs(&self) -> &[f32] {
         &self.obs[..usize::from(self.obs_len).min(OBS_MAX)]

@@ -4,23 +4,33 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Header of a weights sample, 32 bytes, `#[repr(C)]`.
+/// Header of a weights sample, 48 bytes, `#[repr(C)]`.
 ///
 /// | offset | size | field |
 /// |---|---|---|
 /// | 0 | 8 | `version: u64` |
-/// | 8 | 8 | `layout_hash: u64` |
-/// | 16 | 4 | `n_params: u32` |
-/// | 20 | 4 | `epsilon: f32` |
-/// | 24 | 4 | `tau: f32` |
-/// | 28 | 1 | `algo: u8` ([`crate::AlgoId`] code) |
-/// | 29 | 3 | padding, zero |
+/// | 8 | 8 | `sequence: u64` |
+/// | 16 | 8 | `published_ns: u64` |
+/// | 24 | 8 | `layout_hash: u64` |
+/// | 32 | 4 | `n_params: u32` |
+/// | 36 | 4 | `epsilon: f32` |
+/// | 40 | 4 | `tau: f32` |
+/// | 44 | 1 | `algo: u8` ([`crate::AlgoId`] code) |
+/// | 45 | 3 | padding, zero |
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("rl::WeightsHeader")]
 #[repr(C)]
 pub struct WeightsHeader {
     /// The learner's update count when the weights were taken.
     pub version: u64,
+    /// Publications so far, this one included (1, 2, ...): what makes a
+    /// sample newer than another, even when no update happened in between
+    /// (ε may have moved).
+    pub sequence: u64,
+    /// When the learner published it: nanoseconds since the Unix epoch
+    /// (`CLOCK_REALTIME`, shared by every process of the host), for the
+    /// publish-to-act latency.
+    pub published_ns: u64,
     /// `rlcore::nn::Mlp::layout_hash` of the network the weights belong to.
     pub layout_hash: u64,
     /// Number of `f32` parameters in the payload.
@@ -35,6 +45,12 @@ pub struct WeightsHeader {
     pub _pad: [u8; 3],
 }
 
+/// Nanoseconds since the Unix epoch now (0 if the clock is before it): the
+/// clock [`WeightsHeader::published_ns`] is read from.
+pub fn unix_ns() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -42,16 +58,18 @@ mod tests {
 
     #[test]
     fn layout_is_the_documented_one() {
-        assert_eq!(size_of::<WeightsHeader>(), 32);
+        assert_eq!(size_of::<WeightsHeader>(), 48);
         assert_eq!(
             [
+                offset_of!(WeightsHeader, sequence),
+                offset_of!(WeightsHeader, published_ns),
                 offset_of!(WeightsHeader, layout_hash),
                 offset_of!(WeightsHeader, n_params),
                 offset_of!(WeightsHeader, epsilon),
                 offset_of!(WeightsHeader, tau),
                 offset_of!(WeightsHeader, algo)
             ],
-            [8, 16, 20, 24, 28]
+            [8, 16, 24, 32, 36, 40, 44]
         );
     }
 }

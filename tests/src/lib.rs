@@ -71,3 +71,34 @@ pub fn metrics_without_wall_time(path: &Path) -> Vec<String> {
         })
         .collect()
 }
+
+/// CPU seconds (user + system) that process `pid` has used so far, from
+/// `/proc/<pid>/stat` (clock ticks of 1/100 s, as Linux reports them).
+///
+/// # Panics
+/// If the process does not exist.
+pub fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("process stat");
+    let rest = stat.rsplit_once(')').map(|(_, r)| r).expect("stat format");
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    fields[11..13].iter().map(|f| f.parse::<f64>().expect("tick count")).sum::<f64>() / 100.0
+}
+
+/// Run `launcher` with `args` plus `-q --metrics <dir>/<name>`; returns the
+/// episode lines, the summary and the launcher's stderr.
+///
+/// # Panics
+/// If the launcher fails or the metrics file is not JSON lines.
+pub fn launch(dir: &Path, name: &str, args: &[&str]) -> (Vec<serde_json::Value>, serde_json::Value, String) {
+    let metrics = dir.join(name);
+    let out = Command::new(bin("launcher")).args(args).arg("-q").arg("--metrics").arg(&metrics).output().expect("run");
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "launcher {args:?} failed: {stderr}");
+    let mut lines: Vec<serde_json::Value> = std::fs::read_to_string(&metrics)
+        .expect("metrics file")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("JSON line"))
+        .collect();
+    let summary = lines.pop().expect("a summary line")["summary"].clone();
+    (lines, summary, stderr)
+}

@@ -67,7 +67,7 @@ fn bad_configuration_is_a_clear_error() {
         (vec!["--algo".into(), "ppo".into()], "unknown algorithm 'ppo'"),
         (vec!["--episodes".into(), "3".into()], "no algorithm given"),
         (vec!["--config".into(), "/nonexistent.toml".into()], "cannot read config file /nonexistent.toml"),
-        (vec!["--algo".into(), "reinforce".into(), "--actors".into(), "2".into()], "does not run with actors yet"),
+        (vec!["--algo".into(), "td-a2c".into(), "--updates-per-step".into(), "2".into()], "invalid updates_per_step"),
         (vec!["--algo".into(), "dqn".into(), "--actors".into(), "2".into(), "--envs".into(), "0".into()], "--envs"),
     ];
     for (args, message) in cases {

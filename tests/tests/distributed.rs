@@ -2,7 +2,7 @@
 //! memory learn Acrobot-v1, weights flow to the actors, and the run leaves
 //! nothing behind in /dev/shm or the process table.
 
-use integration_tests::{bin, scratch};
+use integration_tests::{bin, cpu_seconds, launch, metrics_without_wall_time, scratch};
 use std::process::Command;
 
 /// The run id the launcher announces on stderr (`launcher: run <id>: ...`).
@@ -202,7 +202,7 @@ fn bad_messages_from_a_peer_are_rejected_and_counted() {
         let wpub = weights.samples.publisher_builder().initial_max_slice_len(4).create().unwrap();
         let mut w = wpub.loan_slice_uninit(4).unwrap();
         *w.user_header_mut() =
-            WeightsHeader { version: u64::MAX / 2, layout_hash: 1, n_params: 4, algo: 3, ..Default::default() };
+            WeightsHeader { sequence: u64::MAX / 2, layout_hash: 1, n_params: 4, algo: 3, ..Default::default() };
         w.write_from_slice(&[0.0; 4]).send().unwrap();
         std::thread::sleep(std::time::Duration::from_millis(500));
     }
@@ -217,4 +217,128 @@ fn bad_messages_from_a_peer_are_rejected_and_counted() {
     assert_eq!(summary["summary"]["episodes"], 30, "the run went on");
     assert_eq!(lerr.matches("rejected a transition").count(), 2, "logged once per reason: {lerr}");
     assert!(aerr.contains(" 1 refused"), "actor 0 did not refuse the foreign weights: {aerr}");
+}
+
+/// `--lockstep`: two runs with one seed, at the same time (so with different
+/// timings), write the same metrics file, wall times aside; both actors
+/// play, and every round's episodes were played with one weights version
+/// per actor.
+#[test]
+fn lockstep_runs_repeat_exactly() {
+    let dir = scratch("dist-lockstep");
+    let args =
+        ["--actors", "2", "--algo", "dqn", "--hidden", "64,64", "--episodes", "60", "--seed", "3", "--lockstep", "8"];
+    let spawn = |name: &str| {
+        Command::new(bin("launcher"))
+            .args(args)
+            .args(["-q", "--metrics"])
+            .arg(dir.join(name))
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn("a.jsonl"), spawn("b.jsonl"));
+    for out in [a.wait_with_output().unwrap(), b.wait_with_output().unwrap()] {
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let (a, b) = (metrics_without_wall_time(&dir.join("a.jsonl")), metrics_without_wall_time(&dir.join("b.jsonl")));
+    assert_eq!(a.len(), 61);
+    assert_eq!(a, b, "lockstep runs differ");
+    let c = launch(&dir, "c.jsonl", &args).1;
+    assert_eq!(c["distributed"]["lockstep"], 8);
+    assert_eq!(c["updates"], serde_json::from_str::<serde_json::Value>(&a[60]).unwrap()["summary"]["updates"]);
+    let actors: std::collections::BTreeSet<String> =
+        a[..60].iter().map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["actor"].to_string()).collect();
+    assert_eq!(actors.len(), 2, "both actors played: {actors:?}");
+}
+
+/// Every algorithm of the single-process mode runs with actors, each fed as
+/// it must be: the Monte-Carlo agents one update per whole episode, SARSA
+/// and TD(0)-A2C one update per step.
+#[test]
+fn every_algorithm_runs_with_actors() {
+    let dir = scratch("dist-algos");
+    for algo in ["q", "sarsa", "dqn-sarsa", "reinforce", "mc-a2c", "td-a2c"] {
+        let (episodes, summary, stderr) = launch(
+            &dir,
+            &format!("{algo}.jsonl"),
+            &["--actors", "2", "--algo", algo, "--hidden", "32", "--episodes", "12"],
+        );
+        assert_eq!(episodes.len(), 12, "{algo}: {stderr}");
+        assert_eq!(summary["distributed"]["transitions_rejected"], 0, "{algo}");
+        let (updates, steps) = (summary["updates"].as_u64().unwrap(), summary["env_steps"].as_u64().unwrap());
+        match algo {
+            // One update per finished episode, made of that episode's steps only.
+            "reinforce" | "mc-a2c" => assert_eq!(updates, 12, "{algo}"),
+            // One per step, except the (at most 8) steps still waiting for their a'.
+            "sarsa" => assert!(updates <= steps && updates + 8 >= steps, "{algo}: {updates} updates, {steps} steps"),
+            "q" | "td-a2c" => assert_eq!(updates, steps, "{algo}"),
+            _ => assert!(updates > 0, "{algo}"),
+        }
+        assert!(episodes.iter().all(|e| e["actor"] == 0 || e["actor"] == 1), "{algo}");
+    }
+}
+
+/// Nobody spins: a learner that no transitions reach, and an actor held
+/// back by a slow learner (8 updates of a 512×512 network per transition),
+/// each use under 5 % of a core while they wait.
+#[test]
+fn waiting_processes_do_not_spin() {
+    let id = format!("t{}-idle", std::process::id());
+    let learner = Command::new(bin("learner"))
+        .args(["--run", &id, "--actors", "1", "--algo", "dqn", "--quiet", "--idle-timeout", "30"])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let (pid, before) = (learner.id(), cpu_seconds(learner.id()));
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let idle_learner = (cpu_seconds(pid) - before) / 2.0;
+    let _ = Command::new("kill").args(["-TERM", &pid.to_string()]).status();
+    let _ = learner.wait_with_output();
+
+    let id = format!("t{}-held", std::process::id());
+    let mut slow = Command::new(bin("learner"))
+        .args(["--run", &id, "--actors", "1", "--algo", "dqn", "--hidden", "512,512", "--updates-per-step", "8"])
+        .args(["--learning-starts", "32", "--quiet", "--idle-timeout", "30"])
+        .spawn()
+        .unwrap();
+    let mut actor = Command::new(bin("actor"))
+        .args(["--run", &id, "--index", "0", "--actors", "1", "--algo", "dqn", "--hidden", "512,512", "--batch", "16"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let (pid, before) = (actor.id(), cpu_seconds(actor.id()));
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let held_actor = (cpu_seconds(pid) - before) / 2.0;
+    let _ = Command::new("kill").args(["-TERM", &slow.id().to_string()]).status();
+    let _ = slow.wait();
+    let _ = actor.kill();
+    let _ = actor.wait();
+    for run in [format!("t{}-idle", std::process::id()), id] {
+        protocol::ipc::RunSpace::for_run(&run).unwrap().remove_leftovers();
+    }
+    assert!(idle_learner < 0.05, "an idle learner used {:.1} % of a core", 100.0 * idle_learner);
+    assert!(held_actor < 0.05, "a held-back actor used {:.1} % of a core", 100.0 * held_actor);
+}
+
+/// TD(0)-A2C with 2 actors, in lockstep so that the outcome is the same on
+/// every run (asynchronous TD(0)-A2C learns too, but whether a seed's policy
+/// collapses first depends on timing). Measured: EMA −100 at episode 50
+/// (5.8 k env steps, 0.6 s) on seed 3; budget 150 episodes.
+#[test]
+fn td_a2c_with_two_actors_reaches_an_ema_of_minus_100() {
+    let dir = scratch("dist-td-a2c");
+    let (episodes, summary, stderr) = launch(
+        &dir,
+        "m.jsonl",
+        &["--actors", "2", "--algo", "td-a2c", "--hidden", "128,128", "--seed", "3", "--lockstep", "2"]
+            .into_iter()
+            .chain(["--episodes", "150", "--until-ema", "-100", "--max-seconds", "120"])
+            .collect::<Vec<_>>(),
+    );
+    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}\n{stderr}");
+    let dist = &summary["distributed"];
+    assert!(dist["lag_max"].as_u64().unwrap() <= 2 * 2 * 4, "lockstep lag beyond one round: {dist}");
+    assert!(episodes.iter().any(|e| e["actor"] == 0) && episodes.iter().any(|e| e["actor"] == 1));
 }

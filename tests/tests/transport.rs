@@ -3,7 +3,7 @@
 //! counts what must not be trained on (a NaN, an action out of range).
 
 use actor::adder::TransitionPublisher;
-use learner::inbox::TransitionInbox;
+use learner::inbox::{Arrival, TransitionInbox};
 use protocol::check::Rejection;
 use protocol::ipc::RunSpace;
 use protocol::{TERMINATED, Transition};
@@ -14,10 +14,10 @@ fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
     let space = RunSpace::for_run(&format!("t{}-transport", std::process::id())).unwrap();
     {
         let (actor_node, learner_node) = (space.node("actor-0").unwrap(), space.node("learner").unwrap());
-        let mut inbox = TransitionInbox::new(&[space.transitions(&learner_node, 0, 1).unwrap()], 6, 3).unwrap();
+        let mut inbox = TransitionInbox::new(&[space.transitions(&learner_node, 0, 1).unwrap()], 1, 6, 3).unwrap();
         let mut publisher = TransitionPublisher::new(&space.transitions(&actor_node, 0, 1).unwrap(), 64).unwrap();
         // Attach the subscriber before the first batch (iceoryx2 connects lazily).
-        assert_eq!(inbox.drain(usize::MAX, |_| {}, |_, _| {}).unwrap(), 0);
+        assert_eq!(inbox.drain(usize::MAX, |_| {}).unwrap(), 0);
 
         for i in 0..1000u64 {
             let mut t = Transition {
@@ -41,11 +41,15 @@ fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
         assert!(inbox.wait(Duration::from_secs(5)).unwrap() >= 1, "no wake-up from the actor");
         let mut seen = Vec::new();
         let mut first = Vec::new();
-        let accepted = inbox
-            .drain(usize::MAX, |t| seen.push(t.weights_version), |why, t| first.push((why, t.weights_version)))
+        inbox
+            .drain(usize::MAX, |a| match a {
+                Arrival::Accepted(t) => seen.push(t.weights_version),
+                Arrival::Rejected { t, why, first: true } => first.push((why, t.weights_version)),
+                Arrival::Rejected { .. } => {}
+            })
             .unwrap();
         assert_eq!(inbox.received(), 1000);
-        assert_eq!(accepted, 988);
+        assert_eq!(seen.len(), 988);
         assert!(seen.windows(2).all(|w| w[0] < w[1]), "arrival order kept");
         assert!(!seen.contains(&100) && !seen.contains(&250));
         assert_eq!(inbox.rejections().count(Rejection::ActionOutOfRange), 4);
@@ -75,6 +79,7 @@ fn weights_reach_late_actors_and_bad_weights_are_refused() {
         let n = 1000;
         let header = |version, layout_hash| WeightsHeader {
             version,
+            sequence: version,
             layout_hash,
             n_params: n as u32,
             algo: 3,

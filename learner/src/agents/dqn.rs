@@ -3,6 +3,7 @@
 //!
 //! ```text
 //! store (s, a, r, s', terminated) in the replay memory D
+//! (updates_per_step times, 1 by default:)
 //! sample a mini-batch of B transitions from D
 //! y_j = r_j + γ · (1 − terminated_j) · max_a' Q̂(s'_j, a')      (Q̂: target network)
 //! θ ← θ − α ∇θ mean_j (Q(s_j, a_j; θ) − y_j)²
@@ -37,6 +38,9 @@ pub struct Dqn {
     target_period: u64,
     learning_starts: usize,
     sarsa_target: bool,
+    updates_per_step: f32,
+    /// Updates owed to the ratio and not yet taken (fractional).
+    owed: f32,
 }
 
 impl Dqn {
@@ -59,6 +63,8 @@ impl Dqn {
             target_period: cfg.target_period as u64,
             learning_starts: cfg.learning_starts.max(cfg.batch_size),
             sarsa_target: cfg.algo == AlgoId::DqnSarsa,
+            updates_per_step: cfg.updates_per_step,
+            owed: 0.0,
         })
     }
 
@@ -110,7 +116,11 @@ impl Agent for Dqn {
     fn observe(&mut self, t: &Transition<'_>) {
         self.replay.push(t.obs, t.action as u8, t.reward, t.next_obs, t.terminated);
         if self.replay.len() >= self.learning_starts {
-            self.learn();
+            self.owed += self.updates_per_step;
+            while self.owed >= 1.0 {
+                self.learn();
+                self.owed -= 1.0;
+            }
         }
     }
 

@@ -63,4 +63,8 @@ impl Agent for McA2c {
     fn behaviour_net(&self) -> (&Mlp, &[f32]) {
         self.base.ac.behaviour_net()
     }
+
+    fn feed(&self) -> super::Feed {
+        super::Feed::Episodes
+    }
 }

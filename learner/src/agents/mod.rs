@@ -51,6 +51,11 @@ pub struct Transition<'a> {
     pub terminated: bool,
     /// The episode hit its time limit at `s'` (which still has a value).
     pub truncated: bool,
+    /// `a'`, the action actually taken at `s'`, when the step comes from a
+    /// recorded stream (an actor's): SARSA's target uses it. `None` when the
+    /// agent itself will choose the next action (one process), or the
+    /// episode ended.
+    pub next_action: Option<usize>,
 }
 
 impl Transition<'_> {
@@ -66,6 +71,21 @@ impl Transition<'_> {
 /// tail) forms its targets here.
 pub fn td_target(reward: f32, gamma: f32, terminated: bool, next_value: f32) -> f32 {
     if terminated { reward } else { reward + gamma * next_value }
+}
+
+/// How an agent must be fed when its steps come from many environments at
+/// once (a run with actors), so that it sees what it would see stepping one
+/// environment itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feed {
+    /// Each step on its own, in arrival order (Q-learning, DQN, TD(0)-A2C).
+    Steps,
+    /// Each step once the same environment's next action is known, passed as
+    /// [`Transition::next_action`] (SARSA).
+    StepsWithNextAction,
+    /// Whole episodes, each environment's steps in order, when it ends
+    /// (the Monte-Carlo agents).
+    Episodes,
 }
 
 /// What an agent reports about itself.
@@ -99,6 +119,10 @@ pub trait Agent: Send {
     /// The network the behaviour policy reads and its parameters: what the
     /// learner broadcasts to actors (the Q-network, or the policy network).
     fn behaviour_net(&self) -> (&Mlp, &[f32]);
+    /// How interleaved streams of steps must be fed to [`Agent::observe`].
+    fn feed(&self) -> Feed {
+        Feed::Steps
+    }
 }
 
 /// The random streams an agent draws from.
@@ -160,6 +184,7 @@ mod tests {
                     next_obs: &next,
                     terminated: false,
                     truncated: i == 4,
+                    next_action: None,
                 });
             }
             agent.end_episode(1);

@@ -64,4 +64,8 @@ impl Agent for Reinforce {
     fn behaviour_net(&self) -> (&Mlp, &[f32]) {
         self.base.ac.behaviour_net()
     }
+
+    fn feed(&self) -> super::Feed {
+        super::Feed::Episodes
+    }
 }

@@ -9,7 +9,8 @@
 //! ```
 //!
 //! When the episode is truncated, `a'` is drawn for the target only (the next
-//! episode starts from a reset).
+//! episode starts from a reset). Fed by actors, `a'` is the action the actor
+//! actually took next in that environment ([`Transition::next_action`]).
 
 use super::value::ValueAgent;
 use super::{Agent, AgentStats, Transition, td_target};
@@ -52,8 +53,11 @@ impl Agent for Sarsa {
         } else {
             let base = &mut self.base;
             let q_next = base.q.values(t.next_obs, 1);
-            let a_next = base.explore.select(q_next, &mut base.streams.act);
-            self.next_action = (!t.truncated).then_some(a_next);
+            let a_next = match t.next_action {
+                Some(a) if a < q_next.len() => a,
+                _ => base.explore.select(q_next, &mut base.streams.act),
+            };
+            self.next_action = (!t.truncated && t.next_action.is_none()).then_some(a_next);
             q_next[a_next]
         };
         let y = td_target(t.reward, self.base.gamma, t.terminated, q_next_a);
@@ -75,5 +79,9 @@ impl Agent for Sarsa {
 
     fn behaviour_net(&self) -> (&Mlp, &[f32]) {
         self.base.behaviour_net()
+    }
+
+    fn feed(&self) -> super::Feed {
+        super::Feed::StepsWithNextAction
     }
 }

@@ -84,6 +84,7 @@ mod tests {
             next_obs: &next,
             terminated,
             truncated,
+            next_action: None,
         };
         let v_next = agent.0.ac.value(&next);
         assert!(v_next.abs() > 1e-6, "the check needs V(s') ≠ 0");

@@ -1,0 +1,202 @@
+//! One learner, many environments: the steps of every actor's environments
+//! arrive interleaved. [`EpisodeStreams`] follows each environment (an
+//! `(actor, env)` pair) on its own — its episode's return and length, and
+//! whatever the agent's [`Feed`] needs held back — so that every agent sees
+//! what it would see stepping a single environment itself:
+//!
+//! | feed | a step is passed on |
+//! |---|---|
+//! | [`Feed::Steps`] | at once |
+//! | [`Feed::StepsWithNextAction`] | when the same environment's next step arrives (with its action as `a'`), or at once if it ends the episode |
+//! | [`Feed::Episodes`] | with the rest of its episode, in order, when the episode ends |
+//!
+//! The episode metrics of a run with actors come from here, in the order
+//! the learner consumed the steps, which is what makes `--lockstep` runs
+//! reproducible.
+
+use crate::agents::{Feed, Transition as Step};
+use protocol::Transition;
+
+/// An episode that ended, as the learner saw it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Finished {
+    /// The actor that played it.
+    pub actor: u16,
+    /// Its environment within that actor.
+    pub env: u16,
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Steps.
+    pub length: u32,
+    /// Weights version its last action was chosen with.
+    pub weights_version: u64,
+}
+
+#[derive(Debug, Default, Clone)]
+struct Stream {
+    ret: f64,
+    length: u32,
+    /// Steps of this episode were rejected: its return is not the episode's.
+    broken: bool,
+    /// Held back until the next step's action is known.
+    pending: Option<Transition>,
+    /// The episode so far ([`Feed::Episodes`]).
+    episode: Vec<Transition>,
+}
+
+/// Every environment of a run, followed separately.
+pub struct EpisodeStreams {
+    feed: Feed,
+    envs: usize,
+    streams: Vec<Stream>,
+    broken_episodes: u64,
+}
+
+/// The agent's view of a wire transition.
+pub fn step(t: &Transition, next_action: Option<usize>) -> Step<'_> {
+    Step {
+        obs: t.obs(),
+        action: t.action as usize,
+        reward: t.reward,
+        next_obs: t.next_obs(),
+        terminated: t.terminated(),
+        truncated: t.truncated(),
+        next_action,
+    }
+}
+
+impl EpisodeStreams {
+    /// Streams for `actors` actors of `envs` environments each, fed as `feed`.
+    pub fn new(feed: Feed, actors: usize, envs: usize) -> Self {
+        EpisodeStreams { feed, envs, streams: vec![Stream::default(); actors * envs], broken_episodes: 0 }
+    }
+
+    fn index(&self, t: &Transition) -> usize {
+        usize::from(t.actor) * self.envs + usize::from(t.env)
+    }
+
+    /// Take one checked step (its actor and env already validated against the
+    /// run's sizes); `learn` receives the steps to learn from now, in order.
+    /// Returns the episode it ended, if it ended one that was received whole.
+    pub fn push(&mut self, t: &Transition, mut learn: impl FnMut(&Step<'_>)) -> Option<Finished> {
+        let i = self.index(t);
+        let feed = self.feed;
+        let s = &mut self.streams[i];
+        s.ret += f64::from(t.reward);
+        s.length += 1;
+        match feed {
+            Feed::Steps => learn(&step(t, None)),
+            Feed::StepsWithNextAction => {
+                if let Some(prev) = s.pending.take() {
+                    learn(&step(&prev, Some(t.action as usize)));
+                }
+                if t.done() {
+                    learn(&step(t, None));
+                } else {
+                    s.pending = Some(*t);
+                }
+            }
+            Feed::Episodes => {
+                s.episode.push(*t);
+                if t.done() {
+                    if !s.broken {
+                        for prev in &s.episode {
+                            learn(&step(prev, None));
+                        }
+                    }
+                    s.episode.clear();
+                }
+            }
+        }
+        if !t.done() {
+            return None;
+        }
+        let finished =
+            Finished { actor: t.actor, env: t.env, ret: s.ret, length: s.length, weights_version: t.weights_version };
+        let broken = std::mem::take(&mut s.broken);
+        (s.ret, s.length) = (0.0, 0);
+        if broken {
+            self.broken_episodes += 1;
+            None
+        } else {
+            Some(finished)
+        }
+    }
+
+    /// A step of environment `(actor, env)` was rejected: forget what is held
+    /// back of its episode, and do not report that episode.
+    pub fn reject(&mut self, actor: u16, env: u16) {
+        let i = usize::from(actor) * self.envs + usize::from(env);
+        if let Some(s) = self.streams.get_mut(i) {
+            s.broken = true;
+            s.pending = None;
+            s.episode.clear();
+        }
+    }
+
+    /// Episodes not reported because some of their steps were rejected.
+    pub fn broken_episodes(&self) -> u64 {
+        self.broken_episodes
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::{TERMINATED, TRUNCATED};
+
+    fn t(actor: u16, env: u16, action: u32, flags: u8) -> Transition {
+        Transition { actor, env, action, reward: -1.0, flags, obs_len: 6, ..Transition::default() }
+    }
+
+    /// Steps of two environments, interleaved: (env, action, flags).
+    fn interleaved() -> Vec<Transition> {
+        vec![t(0, 0, 0, 0), t(0, 1, 1, 0), t(0, 0, 2, 0), t(0, 1, 0, TRUNCATED), t(0, 0, 1, TERMINATED)]
+    }
+
+    /// A learned step: (env, action, a').
+    type Learned = (u16, u32, Option<usize>);
+
+    fn run(feed: Feed) -> (Vec<Learned>, Vec<Finished>) {
+        let mut streams = EpisodeStreams::new(feed, 1, 2);
+        let (mut learned, mut finished) = (Vec::new(), Vec::new());
+        for x in interleaved() {
+            // Tag each learned step by its reward-free identity: (env via obs[0], action, a').
+            let mut y = x;
+            y.obs[0] = f32::from(x.env);
+            finished.extend(streams.push(&y, |s| learned.push((s.obs[0] as u16, s.action as u32, s.next_action))));
+        }
+        (learned, finished)
+    }
+
+    #[test]
+    fn steps_pass_at_once_and_episodes_are_counted_per_environment() {
+        let (learned, finished) = run(Feed::Steps);
+        assert_eq!(learned.len(), 5);
+        assert_eq!(finished.iter().map(|f| (f.env, f.length, f.ret)).collect::<Vec<_>>(), [(1, 2, -2.0), (0, 3, -3.0)]);
+    }
+
+    #[test]
+    fn sarsa_gets_the_next_action_of_the_same_environment() {
+        let (learned, _) = run(Feed::StepsWithNextAction);
+        assert_eq!(learned, [(0, 0, Some(2)), (1, 1, Some(0)), (1, 0, None), (0, 2, Some(1)), (0, 1, None)]);
+    }
+
+    #[test]
+    fn monte_carlo_agents_get_whole_episodes_in_order() {
+        let (learned, _) = run(Feed::Episodes);
+        assert_eq!(learned, [(1, 1, None), (1, 0, None), (0, 0, None), (0, 2, None), (0, 1, None)]);
+    }
+
+    #[test]
+    fn an_episode_with_a_rejected_step_is_neither_learned_whole_nor_reported() {
+        let mut streams = EpisodeStreams::new(Feed::Episodes, 1, 2);
+        let mut learned = 0;
+        assert!(streams.push(&t(0, 0, 0, 0), |_| learned += 1).is_none());
+        streams.reject(0, 0);
+        assert!(streams.push(&t(0, 0, 0, TERMINATED), |_| learned += 1).is_none());
+        assert_eq!((learned, streams.broken_episodes()), (0, 1));
+        assert!(streams.push(&t(0, 0, 0, TERMINATED), |_| learned += 1).is_some());
+        assert_eq!(learned, 1);
+    }
+}
