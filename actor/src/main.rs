@@ -52,6 +52,9 @@ struct Cli {
     /// Act uniformly at random and need no weights (run mode; for transport benchmarks).
     #[arg(long)]
     random_policy: bool,
+    /// With --random-policy: publish the first observations over and over without stepping (transport benchmark).
+    #[arg(long, hide = true)]
+    synthetic: bool,
     /// At the end, print what the actor did as one JSON line on stdout, with
     /// every weights publish-to-act latency (run mode; for benchmarks).
     #[arg(long)]
@@ -91,6 +94,7 @@ fn run(cli: Cli) -> Result<()> {
             shared_net: cli.shared_net,
             policy: cli.policy,
             random: cli.random_policy,
+            synthetic: cli.synthetic,
             batch: cli.batch,
             first_weights_timeout: Duration::from_secs(30),
         };

@@ -58,6 +58,10 @@ pub struct ActorOptions {
     /// Act uniformly at random and never wait for weights (transport
     /// benchmarks).
     pub random: bool,
+    /// With `random`: do not step the environments either; publish the
+    /// first observations over and over (the transport alone, for
+    /// benchmarks).
+    pub synthetic: bool,
     /// Transitions per published batch.
     pub batch: usize,
     /// How long to wait for the learner's first weights.
@@ -226,7 +230,9 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
                 };
             }
         }
-        envs.step(&actions, &mut out)?;
+        if !(opts.random && opts.synthetic) {
+            envs.step(&actions, &mut out)?;
+        }
         let next = envs.next_obs();
         for (e, step) in out.iter().enumerate() {
             let mut t = Transition {

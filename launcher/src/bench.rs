@@ -13,6 +13,7 @@
 //!   over iceoryx2, and the latency of a DQN weight broadcast.
 //! - Replay memory: bytes per stored Acrobot transition.
 
+use crate::bench_transport::BenchPolicy;
 use anyhow::Result;
 use learner::agents::{Agent, Transition};
 use learner::config::Config;
@@ -183,17 +184,18 @@ pub fn run(quick: bool) -> Result<()> {
     let peak = matmul_peak(budget);
     rows.push(row("matmul 512×512×512 (nalgebra)", format!("{peak:.1} GFLOP/s"), "reference peak of this core"));
     rows.extend(network_rows(budget, peak)?);
-    let ingest = crate::bench_transport::ingest_processes(budget.max(Duration::from_secs(1)), 16)?;
+    let window = budget.max(Duration::from_secs(1));
+    let ingest = crate::bench_transport::ingest_processes(window, 16, 64, BenchPolicy::Random)?;
     rows.push(row(
         "transport: transitions into the learner",
         format!("{:.1} M transitions/s", ingest / 1e6),
-        "2 actor processes, 16 Acrobot envs each, random policy; checked, no training",
+        "2 actor processes stepping 16 Acrobot envs each, random policy, batches of 64; checked, no training",
     ));
-    let alone = crate::bench_transport::ingest_threads(budget, 64)?;
+    let alone = crate::bench_transport::ingest_processes(window, 16, 256, BenchPolicy::Synthetic)?;
     rows.push(row(
         "transport alone",
         format!("{:.1} M transitions/s", alone / 1e6),
-        format!("2 threads publishing a prepared transition, batches of 64 ({:.1}× the above)", alone / ingest),
+        format!("the same 2 processes without stepping, batches of 256 ({:.1}× the above)", alone / ingest),
     ));
     let dqn_params = Mlp::new(&[6, 256, 256, 3], false, 0.0)?.n_params();
     let (p50, p99) = crate::bench_transport::broadcast_latency(if quick { 100 } else { 400 })?;
@@ -202,11 +204,12 @@ pub fn run(quick: bool) -> Result<()> {
         format!("p50 {p50:.0} µs, p99 {p99:.0} µs"),
         format!("{dqn_params} f32, until the later of 2 acting actor processes acts with them"),
     ));
-    let held = crate::bench_transport::held_back_actor_cpu(Duration::from_secs(if quick { 1 } else { 3 }))?;
+    let (held, delivered) =
+        crate::bench_transport::held_back_actor_cpu(Duration::from_secs(if quick { 1 } else { 3 }))?;
     rows.push(row(
         "idle: actor held back by credit",
         format!("{held:.1} % of a core"),
-        "4 transitions granted every 100 ms",
+        format!("4 transitions granted every 100 ms; it delivered {delivered}"),
     ));
     let rb = ReplayBuffer::new(1_000_000, 6);
     rows.push(row(

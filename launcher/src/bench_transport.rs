@@ -5,26 +5,23 @@
 //!
 //! - Ingest: transitions per second the learner's inbox takes in (checked,
 //!   not trained on) from 2 actors stepping Acrobot with a random policy;
-//!   beside it, the transport alone — 2 threads publishing a prepared
-//!   transition, no environment.
+//!   beside it, the transport alone — the same actors publishing their
+//!   first observations over and over, without stepping.
 //! - Broadcast: from the learner publishing DQN's weights to the moment the
 //!   last of 2 acting actors acts with them (each actor times it against the
 //!   publish time in the weights header).
 //! - Idle CPU: what an actor held back by credit, and a learner no
 //!   transitions reach, use while they wait.
 
-use actor::adder::TransitionPublisher;
 use anyhow::{Context, Result, bail};
 use learner::broadcast::WeightsPublisher;
 use learner::grants::CreditGrants;
 use learner::inbox::TransitionInbox;
 use protocol::control::{EVERY_ACTOR, STOP};
 use protocol::ipc::{IpcError, RunSpace};
-use protocol::{AlgoId, Control, Transition, WeightsHeader, unix_ns};
+use protocol::{AlgoId, Control, WeightsHeader, unix_ns};
 use rlcore::nn::Mlp;
 use std::process::{Child, Command, Stdio};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// Credit granted ahead of consumption in the ingest benchmark: the
@@ -33,13 +30,35 @@ const INGEST_SLACK: u64 = 2048;
 
 /// The learner's side of a benchmark run: inbox, credit, weights, stop.
 struct BenchLearner {
-    space: RunSpace,
     inbox: TransitionInbox,
     grants: CreditGrants,
     weights: WeightsPublisher,
     control: iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, Control, ()>,
     actors: Vec<Child>,
+    last_connections: Instant,
     _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
+    /// Last, so that it goes after every port (fields drop in order).
+    _space: SpaceGuard,
+}
+
+/// Removes a benchmark run's shared memory when dropped.
+struct SpaceGuard(RunSpace);
+
+impl Drop for SpaceGuard {
+    fn drop(&mut self) {
+        self.0.remove_leftovers();
+    }
+}
+
+/// How the benchmark's actors act.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BenchPolicy {
+    /// ε-greedy on DQN's network (the weights the benchmark publishes).
+    Dqn,
+    /// Uniformly random actions, stepping Acrobot.
+    Random,
+    /// Random actions, no stepping: the transport alone.
+    Synthetic,
 }
 
 /// The DQN network of Table 1 the actors act with.
@@ -50,7 +69,7 @@ fn dqn_net() -> Result<Mlp> {
 impl BenchLearner {
     /// Ports for `actors` actors of `envs` environments, and the actor
     /// processes themselves (random policy or DQN's ε-greedy).
-    fn start(name: &str, actors: usize, envs: usize, random: bool) -> Result<BenchLearner> {
+    fn start(name: &str, actors: usize, envs: usize, batch: usize, policy: BenchPolicy) -> Result<BenchLearner> {
         let space = RunSpace::for_run(&format!("bench{}-{name}", std::process::id()))?;
         let node = space.node("learner")?;
         let flows = (0..actors).map(|i| space.transitions(&node, i, actors)).collect::<Result<Vec<_>, _>>()?;
@@ -71,15 +90,39 @@ impl BenchLearner {
         for i in 0..actors {
             let mut cmd = Command::new(&actor_bin);
             cmd.args(["--run", &run_id, "--index", &i.to_string(), "--actors", &actors.to_string()]);
-            cmd.args(["--envs", &envs.to_string(), "--algo", "dqn", "--hidden", "256,256", "--batch", "64"]);
+            cmd.args([
+                "--envs",
+                &envs.to_string(),
+                "--algo",
+                "dqn",
+                "--hidden",
+                "256,256",
+                "--batch",
+                &batch.to_string(),
+            ]);
             cmd.arg("--report-json");
-            if random {
-                cmd.arg("--random-policy");
+            match policy {
+                BenchPolicy::Dqn => {}
+                BenchPolicy::Random => {
+                    cmd.arg("--random-policy");
+                }
+                BenchPolicy::Synthetic => {
+                    cmd.args(["--random-policy", "--synthetic"]);
+                }
             }
             cmd.stdout(Stdio::piped()).stderr(Stdio::null()).stdin(Stdio::null());
             children.push(cmd.spawn().with_context(|| format!("cannot start {}", actor_bin.display()))?);
         }
-        Ok(BenchLearner { space, inbox, grants, weights, control, actors: children, _node: node })
+        Ok(BenchLearner {
+            inbox,
+            grants,
+            weights,
+            control,
+            actors: children,
+            last_connections: Instant::now(),
+            _node: node,
+            _space: SpaceGuard(space),
+        })
     }
 
     fn publish(&mut self, sequence: u64) -> Result<u64> {
@@ -102,6 +145,12 @@ impl BenchLearner {
 
     /// Consume what arrived; keep every actor `slack` ahead; returns transitions taken.
     fn pump(&mut self, slack: u64) -> Result<u64> {
+        if self.last_connections.elapsed() >= Duration::from_millis(50) {
+            // Actors that connected since hear the latest grant and weights.
+            self.grants.update_connections()?;
+            self.weights.update_connections()?;
+            self.last_connections = Instant::now();
+        }
         let before = self.inbox.received();
         self.inbox.drain(64, |_| {})?;
         for i in 0..self.actors.len() {
@@ -145,14 +194,14 @@ impl Drop for BenchLearner {
             let _ = c.kill();
             let _ = c.wait();
         }
-        self.space.remove_leftovers();
     }
 }
 
 /// Transitions per second into the learner from 2 actor processes with a
-/// random policy, each stepping `envs` Acrobot environments.
-pub fn ingest_processes(budget: Duration, envs: usize) -> Result<f64> {
-    let mut b = BenchLearner::start("ingest", 2, envs, true)?;
+/// random policy and `envs` Acrobot environments each (stepping them, or
+/// not: `policy`), publishing batches of `batch`.
+pub fn ingest_processes(budget: Duration, envs: usize, batch: usize, policy: BenchPolicy) -> Result<f64> {
+    let mut b = BenchLearner::start("ingest", 2, envs, batch, policy)?;
     let warm = Instant::now() + Duration::from_millis(300);
     b.pump(INGEST_SLACK)?;
     while Instant::now() < warm {
@@ -173,60 +222,11 @@ pub fn ingest_processes(budget: Duration, envs: usize) -> Result<f64> {
     Ok(rate)
 }
 
-/// The transport alone: transitions per second into the learner's inbox from
-/// two threads publishing a prepared transition in batches of `batch`.
-pub fn ingest_threads(budget: Duration, batch: usize) -> Result<f64> {
-    let space = RunSpace::for_run(&format!("bench{}-threads", std::process::id()))?;
-    let result = (|| -> Result<f64> {
-        let node = space.node("learner")?;
-        let flows = (0..2).map(|i| space.transitions(&node, i, 2)).collect::<Result<Vec<_>, _>>()?;
-        let mut inbox = TransitionInbox::new(&flows, 1, 6, 3)?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let actors: Vec<_> = (0..2)
-            .map(|i| {
-                let (space, stop) = (space.clone(), stop.clone());
-                std::thread::spawn(move || -> Result<()> {
-                    let node = space.node(&format!("actor-{i}"))?;
-                    let mut publisher = TransitionPublisher::new(&space.transitions(&node, i, 2)?, batch)?;
-                    let t = Transition { obs_len: 6, action: 1, reward: -1.0, actor: i as u16, ..Default::default() };
-                    while !stop.load(Ordering::Relaxed) {
-                        publisher.add(t)?;
-                    }
-                    Ok(())
-                })
-            })
-            .collect();
-        let warm = Instant::now() + Duration::from_millis(100);
-        while Instant::now() < warm {
-            inbox.wait(Duration::from_millis(5))?;
-            inbox.drain(usize::MAX, |_| {})?;
-        }
-        let (start, before) = (Instant::now(), inbox.received());
-        while start.elapsed() < budget {
-            if inbox.drain(64, |_| {})? == 0 {
-                inbox.wait(Duration::from_millis(5))?;
-            }
-        }
-        let rate = (inbox.received() - before) as f64 / start.elapsed().as_secs_f64();
-        stop.store(true, Ordering::Relaxed);
-        while !actors.iter().all(|a| a.is_finished()) {
-            inbox.drain(usize::MAX, |_| {})?;
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        for a in actors {
-            a.join().map_err(|_| anyhow::anyhow!("an actor thread panicked"))??;
-        }
-        Ok(rate)
-    })();
-    space.remove_leftovers();
-    result
-}
-
 /// Latency (p50, p99, µs) from publishing DQN's weights to the moment the
 /// later of 2 acting actor processes acts with them, over `rounds`
 /// broadcasts 5 ms apart.
 pub fn broadcast_latency(rounds: usize) -> Result<(f64, f64)> {
-    let mut b = BenchLearner::start("weights", 2, 4, false)?;
+    let mut b = BenchLearner::start("weights", 2, 4, 64, BenchPolicy::Dqn)?;
     b.publish(1)?;
     let warm = Instant::now() + Duration::from_millis(300);
     while Instant::now() < warm {
@@ -262,11 +262,17 @@ pub fn broadcast_latency(rounds: usize) -> Result<(f64, f64)> {
 }
 
 /// Share of a core (%) used by an actor process held back by credit (4
-/// transitions granted every 100 ms) over `window`.
-pub fn held_back_actor_cpu(window: Duration) -> Result<f64> {
-    let mut b = BenchLearner::start("idle", 1, 4, false)?;
+/// transitions granted every 100 ms) over `window`, and the transitions it
+/// delivered meanwhile.
+pub fn held_back_actor_cpu(window: Duration) -> Result<(f64, u64)> {
+    let mut b = BenchLearner::start("idle", 1, 4, 4, BenchPolicy::Dqn)?;
     b.publish(1)?;
-    std::thread::sleep(Duration::from_millis(300));
+    let connect = Instant::now() + Duration::from_millis(500);
+    while Instant::now() < connect {
+        b.grants.update_connections()?;
+        b.weights.update_connections()?;
+        std::thread::sleep(Duration::from_millis(50));
+    }
     let pid = b.actors[0].id();
     let (t0, c0) = (Instant::now(), cpu_seconds(pid)?);
     let mut granted = 0;
@@ -277,8 +283,11 @@ pub fn held_back_actor_cpu(window: Duration) -> Result<f64> {
         std::thread::sleep(Duration::from_millis(100));
     }
     let share = 100.0 * (cpu_seconds(pid)? - c0) / t0.elapsed().as_secs_f64();
+    b.inbox.wait(Duration::from_millis(50))?;
+    b.inbox.drain(usize::MAX, |_| {})?;
+    let delivered = b.inbox.received();
     b.finish()?;
-    Ok(share)
+    Ok((share, delivered))
 }
 
 /// CPU seconds (user + system) process `pid` has used, from `/proc/<pid>/stat`.

@@ -69,10 +69,10 @@ pub struct RunArgs {
     /// Environments each actor steps as a batch.
     #[arg(long, default_value_t = 4)]
     pub envs: usize,
-    /// Learner updates between weight broadcasts to the actors (ignored with --lockstep) [default: 100 for dqn and dqn-sarsa, 4 for the others].
+    /// Learner updates between weight broadcasts to the actors (ignored with --lockstep) [default: 25 for dqn and dqn-sarsa, 4 for the others].
     #[arg(long)]
     pub broadcast_every: Option<u64>,
-    /// Transitions an actor may run ahead of what the learner consumed; it then waits, blocked [default: 256 for dqn and dqn-sarsa, 8 for the others].
+    /// Transitions an actor may run ahead of what the learner consumed; it then waits, blocked [default: 32 for dqn and dqn-sarsa, 8 for the others].
     #[arg(long)]
     pub max_ahead: Option<u64>,
     /// Deterministic rounds: every actor plays S steps per environment with the same weights, the learner consumes the round in actor order, then publishes new weights.

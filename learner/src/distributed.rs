@@ -67,23 +67,25 @@ pub struct LearnerOptions {
 }
 
 /// The default of `--max-ahead` for `algo`. DQN learns off-policy from
-/// replay and can take slack. The other agents learn from each step as it
-/// comes, with the policy that chose it: measured on TD(0)-A2C, a lag of
-/// about 30 updates (32 ahead, weights every update) made the policy
-/// collapse on two seeds of three, while 8 ahead (lag ≈ 9) learned on all.
+/// replay and can take some slack: 32 ahead with weights every 25 updates
+/// (mean lag ≈ 44) reached an EMA of −100 in fewer episodes on three seeds
+/// of three than 256 with 100 (lag ≈ 300). The other agents learn from each
+/// step as it comes, with the policy that chose it: on TD(0)-A2C a lag of
+/// about 30 updates made the policy collapse on two seeds of three, while 8
+/// ahead (lag ≈ 9) learned on all.
 pub fn default_max_ahead(algo: AlgoId) -> u64 {
     match algo {
-        AlgoId::Dqn | AlgoId::DqnSarsa => 256,
+        AlgoId::Dqn | AlgoId::DqnSarsa => 32,
         _ => 8,
     }
 }
 
-/// The default of `--broadcast-every` for `algo`: DQN's actors act
-/// ε-greedily on a network that changes slowly; the on-policy agents need
-/// the learner's current policy (TD(0)-A2C did not learn with 100).
+/// The default of `--broadcast-every` for `algo` (see [`default_max_ahead`]):
+/// the on-policy agents need the learner's current policy (TD(0)-A2C did
+/// not learn with 100).
 pub fn default_broadcast_every(algo: AlgoId) -> u64 {
     match algo {
-        AlgoId::Dqn | AlgoId::DqnSarsa => 100,
+        AlgoId::Dqn | AlgoId::DqnSarsa => 25,
         _ => 4,
     }
 }

@@ -1,10 +1,12 @@
-//! What the learner and the launcher tell actors, and actors' heartbeats.
+//! What the learner tells actors: stop. (`HEARTBEAT` is reserved; nothing
+//! sends it yet: the learner's `Status` and the launcher's process
+//! supervision tell who is alive.)
 
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Stop stepping, publish what is buffered, and exit.
 pub const STOP: u32 = 1;
-/// "I am alive" (from an actor; `actor` says who).
+/// Reserved: "I am alive" (from an actor; `actor` says who). Not sent yet.
 pub const HEARTBEAT: u32 = 2;
 
 /// A control message, 16 bytes, `#[repr(C)]`.
