@@ -2,14 +2,16 @@
 //! environments produce into batches and publishes each full batch as one
 //! `[Transition]` sample, then wakes the learner.
 //!
-//! Delivery is lossless: when the learner's queue is full, `flush` waits
-//! (iceoryx2's `RetryUntilDelivered`), which is what holds a fast actor back.
+//! Delivery is lossless (iceoryx2's `RetryUntilDelivered`); the learner's
+//! credit keeps the queue from filling. With a recording attached, each
+//! batch is also appended to it, as one chunk, before it is published.
 
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use protocol::Transition;
 use protocol::ipc::{IpcError, TransitionFlow};
+use protocol::recording::{RecordingError, RecordingWriter};
 
 /// Batches and publishes transitions.
 pub struct TransitionPublisher {
@@ -18,6 +20,18 @@ pub struct TransitionPublisher {
     batch: Vec<Transition>,
     batch_size: usize,
     published: u64,
+    recording: Option<RecordingWriter>,
+}
+
+/// Why a batch could not be handed on.
+#[derive(Debug, thiserror::Error)]
+pub enum AdderError {
+    /// Publishing failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// Writing the recording failed.
+    #[error(transparent)]
+    Recording(#[from] RecordingError),
 }
 
 impl TransitionPublisher {
@@ -35,25 +49,46 @@ impl TransitionPublisher {
             .map_err(|e| IpcError::port("transitions publisher")(&e))?;
         let notifier =
             flow.wakeup.notifier_builder().create().map_err(|e| IpcError::port("transitions notifier")(&e))?;
-        Ok(TransitionPublisher { publisher, notifier, batch: Vec::with_capacity(batch_size), batch_size, published: 0 })
+        Ok(TransitionPublisher {
+            publisher,
+            notifier,
+            batch: Vec::with_capacity(batch_size),
+            batch_size,
+            published: 0,
+            recording: None,
+        })
+    }
+
+    /// Also append every batch to `recording`.
+    pub fn record_to(&mut self, recording: RecordingWriter) {
+        self.recording = Some(recording);
+    }
+
+    /// The recording, if any (to sync it at the end).
+    pub fn recording(&self) -> Option<&RecordingWriter> {
+        self.recording.as_ref()
     }
 
     /// Add one transition; publishes when the batch is full.
     ///
     /// # Errors
     /// Sending failed.
-    pub fn add(&mut self, t: Transition) -> Result<(), IpcError> {
+    pub fn add(&mut self, t: Transition) -> Result<(), AdderError> {
         self.batch.push(t);
         if self.batch.len() >= self.batch_size { self.flush() } else { Ok(()) }
     }
 
-    /// Publish whatever is batched (nothing if empty) and wake the learner.
+    /// Publish whatever is batched (nothing if empty; recorded first, if
+    /// recording) and wake the learner.
     ///
     /// # Errors
     /// Sending failed.
-    pub fn flush(&mut self) -> Result<(), IpcError> {
+    pub fn flush(&mut self) -> Result<(), AdderError> {
         if self.batch.is_empty() {
             return Ok(());
+        }
+        if let Some(r) = &mut self.recording {
+            r.append(&self.batch)?;
         }
         let sample = self
             .publisher

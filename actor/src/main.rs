@@ -59,6 +59,9 @@ struct Cli {
     /// every weights publish-to-act latency (run mode; for benchmarks).
     #[arg(long)]
     report_json: bool,
+    /// Also write every published transition to DIR/actor-<index>.tdat (run mode).
+    #[arg(long, value_name = "DIR")]
+    record: Option<std::path::PathBuf>,
     /// Transitions per published batch (run mode).
     #[arg(long, default_value_t = 64)]
     batch: usize,
@@ -95,6 +98,7 @@ fn run(cli: Cli) -> Result<()> {
             policy: cli.policy,
             random: cli.random_policy,
             synthetic: cli.synthetic,
+            record: cli.record,
             batch: cli.batch,
             first_weights_timeout: Duration::from_secs(30),
         };

@@ -21,6 +21,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use protocol::control::{EVERY_ACTOR, STOP};
 use protocol::ipc::{IpcError, RunSpace};
+use protocol::recording::{RecordingHeader, RecordingWriter};
 use protocol::{AlgoId, Control, EnvId, EpisodeResult, OBS_MAX, TERMINATED, TRUNCATED, Transition, unix_ns};
 use rand::Rng as _;
 use rlcore::env::{VecEnv, VecStep, make};
@@ -64,6 +65,8 @@ pub struct ActorOptions {
     pub synthetic: bool,
     /// Transitions per published batch.
     pub batch: usize,
+    /// Also write every published transition to `<dir>/actor-<index>.tdat`.
+    pub record: Option<std::path::PathBuf>,
     /// How long to wait for the learner's first weights.
     pub first_weights_timeout: Duration,
 }
@@ -74,6 +77,12 @@ pub enum ActorError {
     /// Shared memory failed.
     #[error(transparent)]
     Ipc(#[from] IpcError),
+    /// Publishing or recording a batch failed.
+    #[error(transparent)]
+    Adder(#[from] crate::adder::AdderError),
+    /// The recording could not be created.
+    #[error(transparent)]
+    Recording(#[from] protocol::recording::RecordingError),
     /// The network shape is invalid.
     #[error(transparent)]
     Network(#[from] NnError),
@@ -140,6 +149,14 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
     let node = space.node(&format!("actor-{}", opts.index))?;
     let index = usize::from(opts.index);
     let mut transitions = TransitionPublisher::new(&space.transitions(&node, index, opts.actors)?, opts.batch)?;
+    if let Some(dir) = &opts.record {
+        let path = recording_path(dir, opts.index);
+        std::fs::create_dir_all(dir)
+            .map_err(|source| protocol::recording::RecordingError::Io { path: dir.clone(), source })?;
+        let header = RecordingHeader::new(opts.env, (obs_dim, n_actions), opts.algo, opts.seed, opts.index);
+        transitions.record_to(RecordingWriter::create(&path, &header)?);
+        tracing::info!(path = %path.display(), "recording every transition");
+    }
     let episodes_flow = space.episodes(&node, opts.actors)?;
     let episodes =
         episodes_flow.samples.publisher_builder().create().map_err(|e| IpcError::port("episodes publisher")(&e))?;
@@ -208,7 +225,7 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
             }
             transitions.flush()?;
             if stop.requested()? {
-                return Ok(report);
+                return finish(&transitions, report);
             }
             report.credit_waits += 1;
             credit.wait(Duration::from_millis(100))?;
@@ -268,7 +285,20 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
         take_weights(&mut weights, &mut report)?;
         if stop.requested()? {
             transitions.flush()?;
-            return Ok(report);
+            return finish(&transitions, report);
         }
     }
+}
+
+/// Where actor `index` records in `dir`: `actor-<index>.tdat`.
+pub fn recording_path(dir: &std::path::Path, index: u16) -> std::path::PathBuf {
+    dir.join(format!("actor-{index}.tdat"))
+}
+
+/// The actor stopped: make its recording durable.
+fn finish(transitions: &TransitionPublisher, report: ActorReport) -> Result<ActorReport, ActorError> {
+    if let Some(r) = transitions.recording() {
+        r.sync()?;
+    }
+    Ok(report)
 }

@@ -32,6 +32,9 @@ struct Cli {
     actors: usize,
     #[command(flatten)]
     dist: learner::cli::RunArgs,
+    /// Every actor also writes what it publishes to DIR/actor-<i>.tdat (see protocol::recording).
+    #[arg(long, value_name = "DIR")]
+    record: Option<std::path::PathBuf>,
     /// Seconds between the launcher's status lines in a run with actors.
     #[arg(long, default_value_t = 5.0)]
     status_every: f64,
@@ -49,6 +52,24 @@ enum Command {
         /// acrobot-v1 or mountaincar-v0.
         #[arg(long, default_value = "acrobot-v1")]
         env: EnvId,
+    },
+    /// Play a saved policy greedily and print its mean ± std return.
+    Eval {
+        /// A policy file (`learner --save FILE`).
+        #[arg(long, value_name = "FILE")]
+        weights: std::path::PathBuf,
+        /// The environment [default: the one the policy was trained on].
+        #[arg(long)]
+        env: Option<EnvId>,
+        /// Episodes to play.
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        /// Seed of the start states.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Print one JSON line instead of text.
+        #[arg(long)]
+        json: bool,
     },
     /// Print how fast each stage runs on this machine.
     Bench {
@@ -78,6 +99,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Some(Command::Bench { quick }) => bench::run(quick),
+        Some(Command::Eval { weights, env, episodes, seed, json }) => eval(&weights, env, episodes, seed, json),
         None => train(&cli),
     }
 }
@@ -92,7 +114,15 @@ fn train(cli: &Cli) -> anyhow::Result<()> {
         let Ok(status_every) = std::time::Duration::try_from_secs_f64(cli.status_every) else {
             bail!("--status-every must be a positive number of seconds");
         };
+        let record = match &cli.record {
+            Some(dir) => {
+                std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+                Some(std::fs::canonicalize(dir)?)
+            }
+            None => None,
+        };
         let flags = run::RunFlags {
+            record: record.as_deref(),
             actors: cli.actors,
             dist: &cli.dist,
             status_every,
@@ -102,8 +132,48 @@ fn train(cli: &Cli) -> anyhow::Result<()> {
         };
         return run::run(&cfg, &flags);
     }
+    if cli.record.is_some() {
+        bail!("--record needs actors (--actors 1 or more): the actors write the recordings");
+    }
     let mut progress = args.progress()?;
     learner::shutdown::install();
     learner::train::run(&cfg, &mut progress)?;
+    Ok(())
+}
+
+/// `launcher eval`: the greedy policy of a saved network, over `episodes`.
+fn eval(weights: &std::path::Path, env: Option<EnvId>, episodes: usize, seed: u64, json: bool) -> anyhow::Result<()> {
+    let policy = learner::policy_file::SavedPolicy::load(weights)?;
+    let trained_on: EnvId = policy
+        .env
+        .parse()
+        .map_err(|_| anyhow::anyhow!("{}: unknown environment '{}'", weights.display(), policy.env))?;
+    let env = env.unwrap_or(trained_on);
+    if env != trained_on {
+        bail!("{}: a policy for {trained_on}, not {env}", weights.display());
+    }
+    if episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let net = policy.network()?;
+    let returns = policy.evaluate(&net, env, episodes, seed)?;
+    let n = returns.len() as f64;
+    let mean = returns.iter().sum::<f64>() / n;
+    let std = (returns.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n).sqrt();
+    if json {
+        let line = serde_json::json!({
+            "weights": weights.display().to_string(), "algo": policy.algo, "env": env.to_string(),
+            "episodes": episodes, "seed": seed, "mean": mean, "std": std,
+            "min": returns.iter().copied().fold(f64::INFINITY, f64::min),
+            "max": returns.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        });
+        println!("{line}");
+    } else {
+        println!(
+            "{}: {} on {env}, greedy: return {mean:.1} ± {std:.1} over {episodes} episodes (seed {seed})",
+            weights.display(),
+            policy.algo
+        );
+    }
     Ok(())
 }

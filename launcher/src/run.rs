@@ -19,6 +19,8 @@ use std::time::Duration;
 pub struct RunFlags<'a> {
     /// Actor processes.
     pub actors: usize,
+    /// Where the actors record, if they do.
+    pub record: Option<&'a Path>,
     /// Environments, broadcasts, credit, lockstep, time limit.
     pub dist: &'a RunArgs,
     /// Time between status lines.
@@ -118,6 +120,9 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
             ];
             if cfg.shared_net {
                 args.push("--shared-net".into());
+            }
+            if let Some(dir) = flags.record {
+                args.extend(["--record".into(), dir.display().to_string()]);
             }
             args.extend(verbose.clone());
             Child { name: format!("actor-{i}"), program: actor_bin.clone(), args }

@@ -11,6 +11,8 @@
 //!   paces the actors.
 //! - [`train`]: the single-process loop (`launcher --actors 0`);
 //!   [`distributed`] the learner of a run with actor processes.
+//! - [`offline`]: learning from recorded transitions with no actors, and
+//!   inspecting recordings; [`policy_file`] the trained policy on disk.
 //! - [`metrics`]: EMA, 100-episode mean, the metrics file.
 //! - [`report`]: observers that write the metrics file and progress lines.
 //! - [`shutdown`]: SIGINT/SIGTERM as a clean stop request.
@@ -32,6 +34,8 @@ pub mod distributed;
 pub mod grants;
 pub mod inbox;
 pub mod metrics;
+pub mod offline;
+pub mod policy_file;
 pub mod replay;
 pub mod report;
 pub mod shutdown;

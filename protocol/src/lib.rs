@@ -11,6 +11,8 @@
 //! - [`Services`]: the service names of a run, which carry its id.
 //! - [`ipc`]: the run's own iceoryx2 configuration, and removing what it left.
 //! - [`logging`]: `tracing` for every process, iceoryx2's logs included.
+//! - [`recording`]: the `.tdat` file of recorded transitions, its writer
+//!   and its damage-tolerant reader.
 //! - [`check`]: what a receiver verifies before using a message, and the
 //!   count of what it rejected.
 //!
@@ -31,6 +33,7 @@ mod episode;
 mod ids;
 pub mod ipc;
 pub mod logging;
+pub mod recording;
 mod services;
 mod status;
 mod transition;

@@ -102,6 +102,27 @@ impl Dqn {
     pub fn replay(&self) -> &ReplayBuffer {
         &self.replay
     }
+
+    /// Store a step in the replay memory without learning from it (offline
+    /// learning fills the memory first, then only updates).
+    pub fn remember(&mut self, t: &Transition<'_>) {
+        self.replay.push(t.obs, t.action as u8, t.reward, t.next_obs, t.terminated);
+    }
+
+    /// One update on a mini-batch from the replay memory, if it holds one;
+    /// returns whether it did.
+    pub fn learn_step(&mut self) -> bool {
+        if self.replay.len() < self.batch_size {
+            return false;
+        }
+        self.learn();
+        true
+    }
+
+    /// The Q-network's greedy action for `obs`.
+    pub fn greedy_action(&mut self, obs: &[f32]) -> usize {
+        self.base.greedy(obs)
+    }
 }
 
 impl Agent for Dqn {
@@ -114,7 +135,7 @@ impl Agent for Dqn {
     }
 
     fn observe(&mut self, t: &Transition<'_>) {
-        self.replay.push(t.obs, t.action as u8, t.reward, t.next_obs, t.terminated);
+        self.remember(t);
         if self.replay.len() >= self.learning_starts {
             self.owed += self.updates_per_step;
             while self.owed >= 1.0 {

@@ -1,0 +1,574 @@
+//! Recorded transitions: the `.tdat` file an actor writes with `--record`
+//! (one per actor, `actor-<i>.tdat`), and its reader.
+//!
+//! The file is a short preamble, a header, then chunks, each one batch of
+//! transitions as the actor published it. Every part carries its length and
+//! a CRC32, so a file cut short by a crash keeps every whole chunk (the
+//! reader reports the torn tail), and a damaged chunk is found, named by its
+//! byte offset, and with `skip_corrupt` skipped to the next good one.
+//!
+//! ```text
+//! preamble  8 B   "RLTDAT" (6 bytes), format version u16 LE (= 1)
+//! header          length u32 LE, CRC32 u32 LE of the body, body = bincode(RecordingHeader)
+//! chunk*          "CHNK" (4 bytes), length u32 LE, CRC32 u32 LE of the body,
+//!                 body = bincode(Vec<Record>)
+//! ```
+//!
+//! bincode 2 with `config::standard().with_fixed_int_encoding()`:
+//! little-endian, fixed-width integers, a `String` or `Vec` as a u64 length
+//! and its items, a struct as its fields in order, an array as its items.
+//! A [`Record`] is therefore 74 bytes; the exact layout is in
+//! `protocol/README.md`.
+//!
+//! ```
+//! use protocol::recording::{RecordingHeader, RecordingReader, RecordingWriter};
+//! let path = std::env::temp_dir().join(format!("doc-{}.tdat", std::process::id()));
+//! let header = RecordingHeader::new(protocol::EnvId::AcrobotV1, (6, 3), protocol::AlgoId::Dqn, 1, 0);
+//! let mut w = RecordingWriter::create(&path, &header).unwrap();
+//! w.append(&[protocol::Transition { obs_len: 6, ..Default::default() }]).unwrap();
+//! drop(w);
+//! let mut r = RecordingReader::open(&path).unwrap();
+//! assert_eq!(r.header().env, "acrobot-v1");
+//! assert_eq!(r.next_chunk(false).unwrap().unwrap().len(), 1);
+//! assert!(r.next_chunk(false).unwrap().is_none());
+//! # std::fs::remove_file(&path).unwrap();
+//! ```
+
+use crate::{AlgoId, EnvId, OBS_MAX, Transition};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The first six bytes of every recording.
+pub const MAGIC: [u8; 6] = *b"RLTDAT";
+/// The format version this code writes and reads.
+pub const FORMAT_VERSION: u16 = 1;
+/// The first four bytes of every chunk.
+pub const CHUNK_MAGIC: [u8; 4] = *b"CHNK";
+/// Bytes of a chunk's frame before its body.
+pub const CHUNK_FRAME: usize = 12;
+/// The largest body a chunk may have (larger lengths are corruption).
+pub const MAX_CHUNK: usize = 16 << 20;
+
+fn config() -> impl bincode::config::Config {
+    bincode::config::standard().with_fixed_int_encoding()
+}
+
+/// What a recording is of.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RecordingHeader {
+    /// Environment spelling (`acrobot-v1`).
+    pub env: String,
+    /// Observation size.
+    pub obs_dim: u8,
+    /// Number of actions.
+    pub n_actions: u8,
+    /// The algorithm the actor acted for (`dqn`).
+    pub algo: String,
+    /// The run seed.
+    pub seed: u64,
+    /// The actor that wrote it.
+    pub actor: u16,
+    /// Seconds since the Unix epoch when the file was created.
+    pub created_unix_s: u64,
+}
+
+impl RecordingHeader {
+    /// A header for actor `actor` of a run of `algo` on `env` (whose
+    /// observations and actions number `(obs_dim, n_actions)`) with `seed`,
+    /// made now.
+    pub fn new(env: EnvId, (obs_dim, n_actions): (usize, usize), algo: AlgoId, seed: u64, actor: u16) -> Self {
+        RecordingHeader {
+            env: env.to_string(),
+            obs_dim: obs_dim as u8,
+            n_actions: n_actions as u8,
+            algo: algo.to_string(),
+            seed,
+            actor,
+            created_unix_s: crate::unix_ns() / 1_000_000_000,
+        }
+    }
+}
+
+/// One transition as recorded: [`Transition`]'s fields, in this order.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    /// Weights version the action was chosen with.
+    pub weights_version: u64,
+    /// `s` (the first `obs_len` values used).
+    pub obs: [f32; OBS_MAX],
+    /// `s'`.
+    pub next_obs: [f32; OBS_MAX],
+    /// `r`.
+    pub reward: f32,
+    /// Behaviour policy's probability of the action.
+    pub behaviour_prob: f32,
+    /// `a`.
+    pub action: u32,
+    /// Actor index.
+    pub actor: u16,
+    /// Environment index within the actor.
+    pub env: u16,
+    /// Bit 0 terminated, bit 1 truncated.
+    pub flags: u8,
+    /// Used observation values.
+    pub obs_len: u8,
+}
+
+impl From<&Transition> for Record {
+    fn from(t: &Transition) -> Self {
+        Record {
+            weights_version: t.weights_version,
+            obs: t.obs,
+            next_obs: t.next_obs,
+            reward: t.reward,
+            behaviour_prob: t.behaviour_prob,
+            action: t.action,
+            actor: t.actor,
+            env: t.env,
+            flags: t.flags,
+            obs_len: t.obs_len,
+        }
+    }
+}
+
+impl From<&Record> for Transition {
+    fn from(r: &Record) -> Self {
+        Transition {
+            weights_version: r.weights_version,
+            obs: r.obs,
+            next_obs: r.next_obs,
+            reward: r.reward,
+            behaviour_prob: r.behaviour_prob,
+            action: r.action,
+            actor: r.actor,
+            env: r.env,
+            flags: r.flags,
+            obs_len: r.obs_len,
+            ..Transition::default()
+        }
+    }
+}
+
+/// Why a recording cannot be written or read. Every message names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// Reading or writing failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file does not start with `RLTDAT`.
+    #[error("{path}: not a transitions recording (wrong magic bytes)")]
+    BadMagic {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A format version this code does not know.
+    #[error("{path}: recording format version {version}, this program reads version {FORMAT_VERSION}")]
+    UnknownVersion {
+        /// The file.
+        path: PathBuf,
+        /// The version found.
+        version: u16,
+    },
+    /// The file ends inside its preamble or header.
+    #[error("{path}: truncated header ({len} bytes)")]
+    TruncatedHeader {
+        /// The file.
+        path: PathBuf,
+        /// The file's length.
+        len: usize,
+    },
+    /// The header fails its CRC or does not decode.
+    #[error("{path}: corrupt header")]
+    CorruptHeader {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A chunk fails its check (and corrupt chunks are not to be skipped).
+    #[error("{path}: corrupt chunk at byte offset {offset} ({why}); --skip-corrupt skips it")]
+    CorruptChunk {
+        /// The file.
+        path: PathBuf,
+        /// Where the chunk starts.
+        offset: usize,
+        /// What is wrong.
+        why: &'static str,
+    },
+    /// The recording is of another environment than the one asked for.
+    #[error("{path}: a recording of {found}, not {expected}")]
+    WrongEnv {
+        /// The file.
+        path: PathBuf,
+        /// Its environment.
+        found: String,
+        /// The one asked for.
+        expected: String,
+    },
+}
+
+/// Damage a reader found and stepped over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Damage {
+    /// The file ends inside a chunk (a writer killed mid-write): `bytes`
+    /// from `offset` on were ignored.
+    TornTail {
+        /// Where the partial chunk starts.
+        offset: usize,
+        /// Its bytes.
+        bytes: usize,
+    },
+    /// A chunk failed its check and was skipped (`skip_corrupt`).
+    Corrupt {
+        /// Where it starts.
+        offset: usize,
+        /// Bytes skipped to the next good chunk (or the end).
+        skipped: usize,
+    },
+}
+
+impl std::fmt::Display for Damage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Damage::TornTail { offset, bytes } => write!(f, "torn tail: {bytes} bytes from offset {offset} ignored"),
+            Damage::Corrupt { offset, skipped } => {
+                write!(f, "corrupt chunk at offset {offset}: {skipped} bytes skipped")
+            }
+        }
+    }
+}
+
+/// Appends chunks to a recording.
+pub struct RecordingWriter {
+    path: PathBuf,
+    file: std::fs::File,
+    records: Vec<Record>,
+    buf: Vec<u8>,
+    transitions: u64,
+}
+
+impl RecordingWriter {
+    /// Create (or truncate) `path` and write its preamble and header.
+    ///
+    /// # Errors
+    /// The file cannot be created or written.
+    pub fn create(path: &Path, header: &RecordingHeader) -> Result<Self, RecordingError> {
+        let io = |source| RecordingError::Io { path: path.to_path_buf(), source };
+        let body = bincode::serde::encode_to_vec(header, config())
+            .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string())))?;
+        let mut head = Vec::with_capacity(16 + body.len());
+        head.extend_from_slice(&MAGIC);
+        head.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        head.extend_from_slice(&(body.len() as u32).to_le_bytes());
+        head.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
+        head.extend_from_slice(&body);
+        let mut file = std::fs::File::create(path).map_err(io)?;
+        file.write_all(&head).map_err(io)?;
+        Ok(RecordingWriter { path: path.to_path_buf(), file, records: Vec::new(), buf: Vec::new(), transitions: 0 })
+    }
+
+    /// Append one chunk holding `batch` (one write).
+    ///
+    /// # Errors
+    /// Writing failed.
+    pub fn append(&mut self, batch: &[Transition]) -> Result<(), RecordingError> {
+        let io = |source| RecordingError::Io { path: self.path.clone(), source };
+        self.records.clear();
+        self.records.extend(batch.iter().map(Record::from));
+        self.buf.clear();
+        self.buf.extend_from_slice(&CHUNK_MAGIC);
+        self.buf.extend_from_slice(&[0; 8]);
+        bincode::serde::encode_into_std_write(&self.records, &mut self.buf, config())
+            .map_err(|e| io(std::io::Error::other(e.to_string())))?;
+        let body_len = self.buf.len() - CHUNK_FRAME;
+        let crc = crc32fast::hash(&self.buf[CHUNK_FRAME..]);
+        self.buf[4..8].copy_from_slice(&(body_len as u32).to_le_bytes());
+        self.buf[8..12].copy_from_slice(&crc.to_le_bytes());
+        self.file.write_all(&self.buf).map_err(io)?;
+        self.transitions += batch.len() as u64;
+        Ok(())
+    }
+
+    /// Transitions written so far.
+    pub fn transitions(&self) -> u64 {
+        self.transitions
+    }
+
+    /// Flush the file to disk.
+    ///
+    /// # Errors
+    /// `fsync` failed.
+    pub fn sync(&self) -> Result<(), RecordingError> {
+        self.file.sync_data().map_err(|source| RecordingError::Io { path: self.path.clone(), source })
+    }
+}
+
+/// Reads a recording chunk by chunk.
+pub struct RecordingReader {
+    path: PathBuf,
+    data: Vec<u8>,
+    pos: usize,
+    header: RecordingHeader,
+    damage: Vec<Damage>,
+}
+
+fn u32_at(data: &[u8], at: usize) -> Option<u32> {
+    data.get(at..at + 4).and_then(|b| b.try_into().ok()).map(u32::from_le_bytes)
+}
+
+impl RecordingReader {
+    /// Open `path` and check its preamble and header.
+    ///
+    /// # Errors
+    /// It cannot be read, is not a recording, has an unknown version, or a
+    /// truncated or corrupt header.
+    pub fn open(path: &Path) -> Result<Self, RecordingError> {
+        let data = std::fs::read(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
+        Self::from_bytes(path, data)
+    }
+
+    /// Read a recording held in memory (`path` names it in messages).
+    ///
+    /// # Errors
+    /// As [`RecordingReader::open`].
+    pub fn from_bytes(path: &Path, data: Vec<u8>) -> Result<Self, RecordingError> {
+        let path = path.to_path_buf();
+        if data.len() < MAGIC.len() {
+            return Err(if MAGIC.starts_with(&data) {
+                RecordingError::TruncatedHeader { path, len: data.len() }
+            } else {
+                RecordingError::BadMagic { path }
+            });
+        }
+        if data[..MAGIC.len()] != MAGIC {
+            return Err(RecordingError::BadMagic { path });
+        }
+        let truncated = |path: PathBuf, len| RecordingError::TruncatedHeader { path, len };
+        let Some(version) = data.get(6..8).map(|b| u16::from_le_bytes([b[0], b[1]])) else {
+            return Err(truncated(path, data.len()));
+        };
+        if version != FORMAT_VERSION {
+            return Err(RecordingError::UnknownVersion { path, version });
+        }
+        let (Some(len), Some(crc)) = (u32_at(&data, 8), u32_at(&data, 12)) else {
+            return Err(truncated(path, data.len()));
+        };
+        let Some(body) = data.get(16..16 + len as usize) else { return Err(truncated(path, data.len())) };
+        if crc32fast::hash(body) != crc {
+            return Err(RecordingError::CorruptHeader { path });
+        }
+        let Ok((header, used)) = bincode::serde::decode_from_slice::<RecordingHeader, _>(body, config()) else {
+            return Err(RecordingError::CorruptHeader { path });
+        };
+        if used != body.len() {
+            return Err(RecordingError::CorruptHeader { path });
+        }
+        let pos = 16 + len as usize;
+        Ok(RecordingReader { path, data, pos, header, damage: Vec::new() })
+    }
+
+    /// What the recording is of.
+    pub fn header(&self) -> &RecordingHeader {
+        &self.header
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Check the recording is of `env`.
+    ///
+    /// # Errors
+    /// [`RecordingError::WrongEnv`].
+    pub fn expect_env(&self, env: EnvId) -> Result<(), RecordingError> {
+        if self.header.env == env.as_str() {
+            Ok(())
+        } else {
+            Err(RecordingError::WrongEnv {
+                path: self.path.clone(),
+                found: self.header.env.clone(),
+                expected: env.to_string(),
+            })
+        }
+    }
+
+    /// Damage found so far (a torn tail, skipped chunks).
+    pub fn damage(&self) -> &[Damage] {
+        &self.damage
+    }
+
+    /// The chunk at `at`, if it is whole and sound: its transitions and its
+    /// length; `Err(why)` if it is damaged, `Ok(None)` if it is cut short.
+    fn chunk_at(&self, at: usize) -> Result<Option<(Vec<Transition>, usize)>, &'static str> {
+        let rest = &self.data[at..];
+        if rest.len() < CHUNK_FRAME {
+            return if CHUNK_MAGIC.starts_with(&rest[..rest.len().min(4)]) { Ok(None) } else { Err("bad chunk magic") };
+        }
+        if rest[..4] != CHUNK_MAGIC {
+            return Err("bad chunk magic");
+        }
+        let len = u32_at(rest, 4).unwrap_or(u32::MAX) as usize;
+        if len > MAX_CHUNK {
+            return Err("impossible length");
+        }
+        let Some(body) = rest.get(CHUNK_FRAME..CHUNK_FRAME + len) else { return Ok(None) };
+        if crc32fast::hash(body) != u32_at(rest, 8).unwrap_or(0) {
+            return Err("CRC mismatch");
+        }
+        match bincode::serde::decode_from_slice::<Vec<Record>, _>(body, config()) {
+            Ok((records, used)) if used == len => {
+                Ok(Some((records.iter().map(Transition::from).collect(), CHUNK_FRAME + len)))
+            }
+            _ => Err("undecodable body"),
+        }
+    }
+
+    /// The next chunk's transitions; `None` at the end (a torn tail is
+    /// recorded as [`Damage::TornTail`]). A damaged chunk is an error, or
+    /// with `skip_corrupt` recorded as [`Damage::Corrupt`] and skipped to the
+    /// next sound chunk.
+    ///
+    /// # Errors
+    /// [`RecordingError::CorruptChunk`] (without `skip_corrupt`).
+    pub fn next_chunk(&mut self, skip_corrupt: bool) -> Result<Option<Vec<Transition>>, RecordingError> {
+        loop {
+            if self.pos >= self.data.len() {
+                return Ok(None);
+            }
+            let at = self.pos;
+            match self.chunk_at(at) {
+                Ok(Some((transitions, len))) => {
+                    self.pos += len;
+                    return Ok(Some(transitions));
+                }
+                Ok(None) => {
+                    self.damage.push(Damage::TornTail { offset: at, bytes: self.data.len() - at });
+                    self.pos = self.data.len();
+                    return Ok(None);
+                }
+                Err(why) if !skip_corrupt => {
+                    return Err(RecordingError::CorruptChunk { path: self.path.clone(), offset: at, why });
+                }
+                Err(_) => {
+                    // Resynchronise on the next chunk magic that starts a sound chunk.
+                    let mut next = at + 1;
+                    while next < self.data.len() {
+                        if self.data[next..].starts_with(&CHUNK_MAGIC) && matches!(self.chunk_at(next), Ok(Some(_))) {
+                            break;
+                        }
+                        next += 1;
+                    }
+                    self.damage.push(Damage::Corrupt { offset: at, skipped: next - at });
+                    self.pos = next;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::TERMINATED;
+
+    fn batch(first: u64, n: usize) -> Vec<Transition> {
+        (0..n as u64)
+            .map(|i| Transition {
+                weights_version: first + i,
+                obs_len: 6,
+                action: (i % 3) as u32,
+                reward: -1.0,
+                flags: if i + 1 == n as u64 { TERMINATED } else { 0 },
+                ..Default::default()
+            })
+            .collect()
+    }
+
+    fn recording(chunks: usize) -> (PathBuf, Vec<u8>) {
+        let path = std::env::temp_dir().join(format!("rec-test-{}-{chunks}.tdat", std::process::id()));
+        let mut w =
+            RecordingWriter::create(&path, &RecordingHeader::new(EnvId::AcrobotV1, (6, 3), AlgoId::Dqn, 7, 1)).unwrap();
+        for c in 0..chunks {
+            w.append(&batch(100 * c as u64, 10)).unwrap();
+        }
+        drop(w);
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        (path, bytes)
+    }
+
+    fn read_all(path: &Path, data: Vec<u8>, skip: bool) -> Result<(Vec<u64>, Vec<Damage>), RecordingError> {
+        let mut r = RecordingReader::from_bytes(path, data)?;
+        let mut versions = Vec::new();
+        while let Some(chunk) = r.next_chunk(skip)? {
+            versions.extend(chunk.iter().map(|t| t.weights_version));
+        }
+        Ok((versions, r.damage().to_vec()))
+    }
+
+    #[test]
+    fn a_record_is_74_bytes() {
+        let one = bincode::serde::encode_to_vec(Record::from(&batch(0, 1)[0]), config()).unwrap();
+        assert_eq!(one.len(), 74);
+    }
+
+    #[test]
+    fn what_is_written_is_read_back() {
+        let (path, data) = recording(3);
+        let r = RecordingReader::from_bytes(&path, data.clone()).unwrap();
+        assert_eq!((r.header().env.as_str(), r.header().seed, r.header().actor), ("acrobot-v1", 7, 1));
+        assert!(r.expect_env(EnvId::MountainCarV0).unwrap_err().to_string().contains("not mountaincar-v0"));
+        let (versions, damage) = read_all(&path, data, false).unwrap();
+        assert_eq!(versions.len(), 30);
+        assert_eq!(&versions[10..12], &[100, 101]);
+        assert!(damage.is_empty());
+    }
+
+    #[test]
+    fn a_torn_tail_keeps_every_whole_chunk() {
+        let (path, data) = recording(3);
+        for cut in [data.len() - 1, data.len() - 300, data.len() - 759] {
+            let (versions, damage) = read_all(&path, data[..cut].to_vec(), false).unwrap();
+            assert_eq!(versions.len(), 20, "cut at {cut}");
+            assert!(matches!(damage[..], [Damage::TornTail { .. }]), "cut at {cut}: {damage:?}");
+        }
+    }
+
+    #[test]
+    fn a_corrupt_chunk_is_named_or_skipped() {
+        let (path, mut data) = recording(3);
+        // Flip a byte inside the middle one of three equal chunks.
+        let (head, chunk_len) = (header_len(&data), (data.len() - header_len(&data)) / 3);
+        data[head + chunk_len + 40] ^= 0xff;
+        let err = read_all(&path, data.clone(), false).unwrap_err().to_string();
+        assert!(err.contains(&format!("offset {}", head + chunk_len)), "{err}");
+        assert!(err.contains("CRC mismatch"), "{err}");
+        let (versions, damage) = read_all(&path, data, true).unwrap();
+        assert_eq!(versions.len(), 20);
+        assert_eq!(damage, [Damage::Corrupt { offset: head + chunk_len, skipped: chunk_len }]);
+    }
+
+    fn header_len(data: &[u8]) -> usize {
+        16 + u32_at(data, 8).unwrap() as usize
+    }
+
+    #[test]
+    fn bad_preambles_are_clear_errors() {
+        let (path, data) = recording(1);
+        let msg = |d: Vec<u8>| RecordingReader::from_bytes(&path, d).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(msg(b"PK\x03\x04 not ours".to_vec()).contains("wrong magic"));
+        let mut v2 = data.clone();
+        v2[6] = 2;
+        assert!(msg(v2).contains("format version 2"));
+        assert!(msg(data[..11].to_vec()).contains("truncated header"));
+        assert!(msg(data[..3].to_vec()).contains("truncated header"));
+        let mut bad = data.clone();
+        bad[20] ^= 1;
+        assert!(msg(bad).contains("corrupt header"));
+    }
+}

@@ -1,0 +1,180 @@
+//! Recordings and the learner standalone, through the real binaries: actors
+//! record with `--record`, `learner inspect` reads the files,
+//! `learner --from-recording` trains a DQN on them with no actors, and
+//! `launcher eval` plays the saved policy. Damaged and foreign files get one
+//! clear line naming the file, never a panic.
+
+use integration_tests::{bin, scratch};
+use protocol::recording::{RecordingHeader, RecordingWriter};
+use protocol::{AlgoId, EnvId, TERMINATED, Transition};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn learner(args: &[&str], files: &[PathBuf]) -> Output {
+    Command::new(bin("learner")).args(args).args(files).output().unwrap()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Measured: a lockstep DQN run of 300 episodes (≈ 46 k transitions, its
+/// episodes' mean return about −150) is enough for 20 000 offline updates to
+/// give a greedy policy of about −85 over 100 episodes. Lockstep makes the
+/// recording, and so the whole test, the same on every run.
+#[test]
+fn a_recorded_dqn_run_teaches_an_offline_dqn() {
+    let dir = scratch("offline-learn");
+    let rec = dir.join("rec");
+    let out = Command::new(bin("launcher"))
+        .args(["--actors", "2", "--algo", "dqn", "--episodes", "300", "--seed", "1", "--lockstep", "8", "-q"])
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let files = vec![rec.join("actor-0.tdat"), rec.join("actor-1.tdat")];
+
+    let inspect = learner(&["inspect"], &files);
+    let text = String::from_utf8_lossy(&inspect.stdout);
+    assert!(inspect.status.success(), "{}", stderr(&inspect));
+    assert_eq!(text.matches("acrobot-v1 (6 observations, 3 actions), algo dqn, seed 1").count(), 2, "{text}");
+    assert_eq!(text.matches("no damage").count(), 2, "{text}");
+    let episodes: u64 = text
+        .lines()
+        .filter_map(|l| l.split(", ").find(|p| p.ends_with(" episodes"))?.split(' ').next()?.parse::<u64>().ok())
+        .sum();
+    assert!((300..=310).contains(&episodes), "episodes in the recordings: {episodes}\n{text}");
+
+    let policy = dir.join("dqn.rlp");
+    let train = Command::new(bin("learner"))
+        .args(["--algo", "dqn", "--seed", "1", "--updates", "20000", "--eval-episodes", "0", "-q", "--save"])
+        .arg(&policy)
+        .arg("--from-recording")
+        .args(&files)
+        .output()
+        .unwrap();
+    assert!(train.status.success(), "{}", stderr(&train));
+
+    let eval = Command::new(bin("launcher"))
+        .args(["eval", "--episodes", "100", "--seed", "5", "--json", "--weights"])
+        .arg(&policy)
+        .output()
+        .unwrap();
+    assert!(eval.status.success(), "{}", stderr(&eval));
+    let v: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
+    assert!(v["mean"].as_f64().unwrap() >= -100.0, "offline DQN's greedy policy: {v}");
+    assert_eq!(v["episodes"], 100);
+}
+
+/// A small valid recording of `env`, with `episodes` episodes of 10 steps.
+fn write_recording(path: &Path, env: EnvId, episodes: usize, poison: impl Fn(usize, &mut Transition)) {
+    let (obs_dim, n_actions) = if env == EnvId::AcrobotV1 { (6, 3) } else { (2, 3) };
+    let mut w =
+        RecordingWriter::create(path, &RecordingHeader::new(env, (obs_dim, n_actions), AlgoId::Dqn, 1, 0)).unwrap();
+    for e in 0..episodes {
+        let batch: Vec<Transition> = (0..10)
+            .map(|i| {
+                let mut t = Transition {
+                    obs_len: obs_dim as u8,
+                    action: (i % 3) as u32,
+                    reward: -1.0,
+                    flags: if i == 9 { TERMINATED } else { 0 },
+                    ..Default::default()
+                };
+                t.obs[0] = i as f32 / 10.0;
+                t.next_obs[0] = (i + 1) as f32 / 10.0;
+                poison(e * 10 + i, &mut t);
+                t
+            })
+            .collect();
+        w.append(&batch).unwrap();
+    }
+}
+
+fn offline(files: &[PathBuf], extra: &[&str]) -> Output {
+    Command::new(bin("learner"))
+        .args(["--algo", "dqn", "--hidden", "16", "--updates", "50", "--eval-episodes", "1", "-q"])
+        .args(extra)
+        .arg("--from-recording")
+        .args(files)
+        .output()
+        .unwrap()
+}
+
+/// Wrong magic, unknown version, another environment, a truncated header:
+/// exit code ≠ 0 and one line naming the file and the reason.
+#[test]
+fn foreign_and_broken_files_are_refused_with_the_reason() {
+    let dir = scratch("offline-bad");
+    let good = dir.join("good.tdat");
+    write_recording(&good, EnvId::AcrobotV1, 3, |_, _| {});
+    let bytes = std::fs::read(&good).unwrap();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("magic.tdat", b"GIF89a not a recording at all".to_vec(), "wrong magic bytes"),
+        ("version.tdat", [&bytes[..6], &[9, 0], &bytes[8..]].concat(), "format version 9"),
+        ("short.tdat", bytes[..12].to_vec(), "truncated header"),
+        ("empty.tdat", Vec::new(), "truncated header"),
+    ];
+    for (name, data, reason) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, data).unwrap();
+        let out = offline(std::slice::from_ref(&path), &[]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(&path.display().to_string()) && err.contains(reason), "{name}: {err}");
+        assert_eq!(err.lines().count(), 1, "{name}: one line: {err}");
+    }
+    let car = dir.join("car.tdat");
+    write_recording(&car, EnvId::MountainCarV0, 2, |_, _| {});
+    let err = stderr(&offline(&[car], &[]));
+    assert!(err.contains("car.tdat: a recording of mountaincar-v0, not acrobot-v1"), "{err}");
+    let missing = dir.join("missing.tdat");
+    assert!(stderr(&offline(&[missing], &[])).contains("missing.tdat: No such file"));
+}
+
+/// A corrupt chunk in the middle is an error naming the file and byte
+/// offset; with --skip-corrupt it is skipped, reported, and the rest used. A
+/// torn tail (a writer killed mid-chunk) keeps every whole chunk. NaN and
+/// out-of-range actions in a recording are rejected and counted.
+#[test]
+fn damage_is_found_named_and_skipped_on_request() {
+    let dir = scratch("offline-damage");
+    let path = dir.join("r.tdat");
+    write_recording(&path, EnvId::AcrobotV1, 5, |_, _| {});
+    let mut bytes = std::fs::read(&path).unwrap();
+    let header = 16 + u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
+    let chunk = (bytes.len() - header) / 5;
+    bytes[header + 2 * chunk + 50] ^= 0x55;
+    std::fs::write(&path, &bytes).unwrap();
+
+    let out = offline(std::slice::from_ref(&path), &[]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("corrupt chunk at byte offset {}", header + 2 * chunk)), "{err}");
+    let out = offline(std::slice::from_ref(&path), &["--skip-corrupt"]);
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains(&format!("corrupt chunk at offset {}: {chunk} bytes skipped", header + 2 * chunk)), "{err}");
+    assert!(err.contains(" 40 transitions"), "four chunks of ten used: {err}");
+
+    let torn = dir.join("torn.tdat");
+    std::fs::write(&torn, &std::fs::read(&path).unwrap()[..bytes.len() - chunk / 2]).unwrap();
+    let inspect = learner(&["inspect"], &[torn]);
+    let text = String::from_utf8_lossy(&inspect.stdout);
+    assert!(inspect.status.success());
+    assert!(text.contains("3 chunks, 30 transitions"), "{text}");
+    assert!(text.contains("torn tail") && text.contains("corrupt chunk"), "{text}");
+
+    let poisoned = dir.join("poisoned.tdat");
+    write_recording(&poisoned, EnvId::AcrobotV1, 3, |i, t| match i {
+        3 => t.reward = f32::NAN,
+        7 => t.next_obs[2] = f32::INFINITY,
+        15 => t.action = 3,
+        _ => {}
+    });
+    let out = offline(&[poisoned], &[]);
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("3 transitions rejected") && err.contains(" 27 transitions"), "{err}");
+}
