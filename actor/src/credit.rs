@@ -16,6 +16,8 @@ pub struct CreditClient {
     subscriber: Subscriber<ipc::Service, Credit, ()>,
     listener: Listener<ipc::Service>,
     grant: Credit,
+    /// The `consumed` of the first grant: where this actor's count starts.
+    base: Option<u64>,
 }
 
 impl CreditClient {
@@ -27,7 +29,7 @@ impl CreditClient {
         let subscriber =
             flow.samples.subscriber_builder().create().map_err(|e| IpcError::port("credit subscriber")(&e))?;
         let listener = flow.wakeup.listener_builder().create().map_err(|e| IpcError::port("credit listener")(&e))?;
-        Ok(CreditClient { subscriber, listener, grant: Credit::default() })
+        Ok(CreditClient { subscriber, listener, grant: Credit::default(), base: None })
     }
 
     /// Take the latest grant, if one arrived; returns the one in force.
@@ -38,11 +40,18 @@ impl CreditClient {
     pub fn poll(&mut self) -> Result<Credit, IpcError> {
         while let Some(sample) = self.subscriber.receive().map_err(|e| IpcError::port("receive credit")(&e))? {
             let c = *sample.payload();
+            self.base.get_or_insert(c.consumed);
             if c.allowance >= self.grant.allowance {
                 self.grant = c;
             }
         }
         Ok(self.grant)
+    }
+
+    /// Where this actor's count of published transitions starts: the
+    /// learner's `consumed` in the first grant it saw (0 before any).
+    pub fn base(&self) -> u64 {
+        self.base.unwrap_or(0)
     }
 
     /// Block until the learner wakes this actor, `timeout` passes, or a

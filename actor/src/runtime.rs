@@ -220,7 +220,7 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
         // only with the weights it asked for.
         loop {
             let grant = credit.poll()?;
-            if added + k as u64 <= grant.allowance && weights.sequence() >= grant.min_sequence {
+            if credit.base() + added + k as u64 <= grant.allowance && weights.sequence() >= grant.min_sequence {
                 break;
             }
             transitions.flush()?;

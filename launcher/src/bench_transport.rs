@@ -156,7 +156,7 @@ impl BenchLearner {
         for i in 0..self.actors.len() {
             let target = self.inbox.consumed(i) + slack;
             if target >= self.grants.granted(i) + slack / 2 {
-                self.grants.grant(i, target, 0)?;
+                self.grants.grant(i, target, 0, self.inbox.consumed(i))?;
             }
         }
         Ok(self.inbox.received() - before)
@@ -278,7 +278,7 @@ pub fn held_back_actor_cpu(window: Duration) -> Result<(f64, u64)> {
     let mut granted = 0;
     while t0.elapsed() < window {
         granted += 4;
-        b.grants.grant(0, granted, 0)?;
+        b.grants.grant(0, granted, 0, b.inbox.consumed(0))?;
         b.inbox.drain(usize::MAX, |_| {})?;
         std::thread::sleep(Duration::from_millis(100));
     }

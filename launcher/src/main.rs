@@ -35,6 +35,12 @@ struct Cli {
     /// Every actor also writes what it publishes to DIR/actor-<i>.tdat (see protocol::recording).
     #[arg(long, value_name = "DIR")]
     record: Option<std::path::PathBuf>,
+    /// Times a failed actor is restarted (each after twice the last delay) before the run goes on without it.
+    #[arg(long, default_value_t = 3)]
+    max_restarts: u32,
+    /// Seconds before a failed actor's first restart.
+    #[arg(long, default_value_t = 1.0)]
+    restart_backoff: f64,
     /// Seconds between the launcher's status lines in a run with actors.
     #[arg(long, default_value_t = 5.0)]
     status_every: f64,
@@ -121,7 +127,12 @@ fn train(cli: &Cli) -> anyhow::Result<()> {
             }
             None => None,
         };
+        let Ok(restart_backoff) = std::time::Duration::try_from_secs_f64(cli.restart_backoff) else {
+            bail!("--restart-backoff must be a number of seconds ≥ 0");
+        };
         let flags = run::RunFlags {
+            max_restarts: cli.max_restarts,
+            restart_backoff,
             record: record.as_deref(),
             actors: cli.actors,
             dist: &cli.dist,

@@ -25,6 +25,10 @@ pub struct RunFlags<'a> {
     pub dist: &'a RunArgs,
     /// Time between status lines.
     pub status_every: Duration,
+    /// Restarts allowed per failed actor.
+    pub max_restarts: u32,
+    /// Delay before an actor's first restart.
+    pub restart_backoff: Duration,
     /// The user's metrics file.
     pub metrics: Option<&'a Path>,
     /// No progress lines.
@@ -132,6 +136,8 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         learner: Child { name: "learner".into(), program: learner_bin, args: learner_args },
         actors,
         grace: Duration::from_secs(3),
+        max_restarts: flags.max_restarts,
+        backoff: flags.restart_backoff,
     };
     let mode = match dist.lockstep {
         Some(s) => format!("lockstep rounds of {s} steps per environment"),
@@ -150,8 +156,9 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     let outcome = outcome?;
     let failed_actors: Vec<_> =
         outcome.actor_statuses.iter().filter(|(_, s)| s.is_none_or(|s| !s.success() && s.code().is_some())).collect();
+    let restarts: u32 = outcome.restarts.iter().sum();
     eprintln!(
-        "launcher: run {id} ended: learner {}; {} of {} actors ended with an error; {removed} shared-memory segments removed",
+        "launcher: run {id} ended: learner {}; {} of {} actors ended with an error; {restarts} actor restarts; {removed} shared-memory segments removed",
         outcome.learner_status,
         failed_actors.len(),
         outcome.actor_statuses.len()

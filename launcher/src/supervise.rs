@@ -9,9 +9,12 @@
 //! children in the order below; the signals the launcher sends go to the
 //! child's whole group, so whatever a child started itself is stopped with it.
 //!
-//! While the learner runs, an actor that exits is reaped; if it failed, it is
-//! reported with the tail of its stderr and the run goes on with the others
-//! (actors are not restarted).
+//! While the learner runs, an actor that exits is reaped; if it failed (a
+//! non-zero exit, or killed by a signal), it is reported with the tail of
+//! its stderr and restarted after `backoff`, doubling with each restart of
+//! that actor, up to `max_restarts` times; then the run goes on without it,
+//! with a message saying so. The restarted actor reconnects to the running
+//! learner by itself (same run, same index).
 //!
 //! Shutdown, which ends every run:
 //! - when the learner exits, every actor still running gets SIGTERM, then
@@ -62,6 +65,10 @@ pub struct Plan {
     pub actors: Vec<Child>,
     /// Time given to a child between SIGTERM and SIGKILL.
     pub grace: Duration,
+    /// Restarts allowed per actor.
+    pub max_restarts: u32,
+    /// Delay before an actor's first restart (doubled for each further one).
+    pub backoff: Duration,
 }
 
 /// How every child ended.
@@ -71,6 +78,8 @@ pub struct Outcome {
     /// In the order of [`Plan::actors`]; `None` if the status could not be
     /// read (the OS error was printed).
     pub actor_statuses: Vec<(String, Option<ExitStatus>)>,
+    /// Restarts, per actor, in the same order.
+    pub restarts: Vec<u32>,
 }
 
 /// Runs `plan` to the end (see the module documentation) on a current-thread
@@ -367,6 +376,8 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
         }
     }
 
+    let mut restarts = vec![0u32; actors.len()];
+    let mut pending: Vec<Option<Instant>> = vec![None; actors.len()];
     let learner_exited = loop {
         tokio::select! {
             waited = learner[0].process.wait() => break Some(waited),
@@ -376,6 +387,27 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
                 actor.drain(Instant::now() + DRAIN).await;
                 if let Some(status) = actor.status().filter(|status| !status.success()) {
                     sink(&failure_report("actor", &actor.name, &status, &actor.tail.lines()));
+                    if restarts[i] < plan.max_restarts {
+                        let delay = plan.backoff * 2u32.saturating_pow(restarts[i]);
+                        sink(&format!(
+                            "launcher: restarting {} in {:.1} s (restart {} of at most {})",
+                            actor.name, delay.as_secs_f64(), restarts[i] + 1, plan.max_restarts
+                        ));
+                        pending[i] = Some(Instant::now() + delay);
+                    } else {
+                        sink(&format!(
+                            "launcher: {} failed after {} restarts; giving up on it (--max-restarts {}), the run goes on without it",
+                            actor.name, restarts[i], plan.max_restarts
+                        ));
+                    }
+                }
+            }
+            i = next_restart(&pending) => {
+                pending[i] = None;
+                restarts[i] += 1;
+                match Running::spawn(&plan.actors[i], &sink) {
+                    Ok(running) => actors[i] = running,
+                    Err(e) => sink(&format!("launcher: {e:#}")),
                 }
             }
             why = requests.next() => {
@@ -410,7 +442,21 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
     Ok(Outcome {
         learner_status,
         actor_statuses: actors.iter().map(|actor| (actor.name.clone(), actor.status())).collect(),
+        restarts,
     })
+}
+
+/// Resolves when the earliest pending restart is due, with its actor's
+/// index; never if none is pending.
+async fn next_restart(pending: &[Option<Instant>]) -> usize {
+    let due = pending.iter().enumerate().filter_map(|(i, at)| at.map(|at| (i, at))).min_by_key(|&(_, at)| at);
+    match due {
+        Some((i, at)) => {
+            tokio::time::sleep_until(at).await;
+            i
+        }
+        None => std::future::pending().await,
+    }
 }
 
 #[cfg(test)]
@@ -449,6 +495,8 @@ mod tests {
             learner: sh("learner", "sleep 0.2"),
             actors: vec![sh("sleeper", "exec sleep 30"), sh("stubborn", "trap '' TERM; sleep 30")],
             grace: Duration::from_millis(300),
+            max_restarts: 0,
+            backoff: Duration::ZERO,
         };
         let started = StdInstant::now();
         let (result, _) = supervise_now(plan, None);
@@ -470,6 +518,8 @@ mod tests {
             learner: sh("learner", "sleep 0.3; echo learner-done >&2"),
             actors: vec![sh("bad", "echo hi >&2; echo boom >&2; exit 3"), sh("good", "exit 0")],
             grace: Duration::from_millis(300),
+            max_restarts: 0,
+            backoff: Duration::ZERO,
         };
         let (result, seen) = supervise_now(plan, None);
         let outcome = result.unwrap();
@@ -489,11 +539,36 @@ mod tests {
     }
 
     #[test]
+    fn a_failing_actor_is_restarted_with_backoff_until_the_limit() {
+        // The actor fails at once, every time; the learner outlives 2 restarts
+        // (after 0.1 s, then 0.2 s) but not a third.
+        let plan = Plan {
+            learner: sh("learner", "sleep 1.2"),
+            actors: vec![sh("flaky", "echo up >&2; exit 4")],
+            grace: Duration::from_millis(300),
+            max_restarts: 2,
+            backoff: Duration::from_millis(100),
+        };
+        let started = StdInstant::now();
+        let (result, seen) = supervise_now(plan, None);
+        let outcome = result.unwrap();
+        assert!(outcome.learner_status.success());
+        assert_eq!(outcome.restarts, [2]);
+        assert_eq!(seen.iter().filter(|t| *t == "[flaky] up").count(), 3, "{seen:#?}");
+        assert!(seen.iter().any(|t| t == "launcher: restarting flaky in 0.1 s (restart 1 of at most 2)"), "{seen:#?}");
+        assert!(seen.iter().any(|t| t == "launcher: restarting flaky in 0.2 s (restart 2 of at most 2)"), "{seen:#?}");
+        assert!(seen.iter().any(|t| t.starts_with("launcher: flaky failed after 2 restarts; giving up")), "{seen:#?}");
+        assert!(started.elapsed() >= Duration::from_millis(1200));
+    }
+
+    #[test]
     fn a_failed_learner_is_reported_and_the_actors_stopped() {
         let plan = Plan {
             learner: sh("learner", "echo diverged >&2; sleep 0.1; exit 7"),
             actors: vec![sh("sleeper", "exec sleep 30")],
             grace: Duration::from_millis(300),
+            max_restarts: 0,
+            backoff: Duration::ZERO,
         };
         let (result, seen) = supervise_now(plan, None);
         let outcome = result.unwrap();
@@ -510,6 +585,8 @@ mod tests {
             learner: sh("learner", &on_term("learner")),
             actors: vec![sh("actor", &on_term("actor"))],
             grace: Duration::from_millis(500),
+            max_restarts: 0,
+            backoff: Duration::ZERO,
         };
         let (result, seen) = supervise_now(plan, Some(Duration::from_millis(200)));
         let outcome = result.unwrap();
@@ -526,6 +603,8 @@ mod tests {
             learner: sh("learner", "exec sleep 30"),
             actors: vec![Child { name: "ghost".into(), program: "/nonexistent/actor".into(), args: vec![] }],
             grace: Duration::from_millis(300),
+            max_restarts: 0,
+            backoff: Duration::ZERO,
         };
         let started = StdInstant::now();
         let (result, _) = supervise_now(plan, None);

@@ -301,7 +301,7 @@ pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> 
     let first_grant = round.unwrap_or(opts.max_ahead.max(opts.envs as u64));
     let sequence = run.broadcast()?;
     for i in 0..opts.actors {
-        grants.grant(i, first_grant, sequence)?;
+        grants.grant(i, first_grant, sequence, 0)?;
     }
     tracing::info!(run = %opts.run, actors = opts.actors, algo = %cfg.algo, n_params, lockstep = ?opts.lockstep,
         "learner ready; first weights published");
@@ -344,7 +344,7 @@ pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> 
                 for i in 0..opts.actors {
                     let target = inbox.consumed(i) + slack;
                     if target >= grants.granted(i) + slack / 2 {
-                        grants.grant(i, target, 0)?;
+                        grants.grant(i, target, 0, inbox.consumed(i))?;
                     }
                 }
                 if run.stopped.is_none() {
@@ -370,7 +370,7 @@ pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> 
                 let sequence = run.broadcast()?;
                 rounds += 1;
                 for i in 0..opts.actors {
-                    grants.grant(i, rounds * per_actor, sequence)?;
+                    grants.grant(i, rounds * per_actor, sequence, inbox.consumed(i))?;
                 }
             }
         }

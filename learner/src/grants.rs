@@ -36,14 +36,15 @@ impl CreditGrants {
         Ok(CreditGrants { granted: vec![0; publishers.len()], publishers, notifiers })
     }
 
-    /// Let actor `actor` publish up to `allowance` transitions in all, acting
-    /// with weights of sequence `min_sequence` or newer; wakes it.
+    /// Let actor `actor`, from which `consumed` transitions were taken, publish
+    /// up to `allowance` transitions in all, acting with weights of sequence
+    /// `min_sequence` or newer; wakes it.
     ///
     /// # Errors
     /// Sending failed.
-    pub fn grant(&mut self, actor: usize, allowance: u64, min_sequence: u64) -> Result<(), IpcError> {
+    pub fn grant(&mut self, actor: usize, allowance: u64, min_sequence: u64, consumed: u64) -> Result<(), IpcError> {
         let (Some(p), Some(n)) = (self.publishers.get(actor), self.notifiers.get(actor)) else { return Ok(()) };
-        p.send_copy(Credit { allowance, min_sequence }).map_err(|e| IpcError::port("send credit")(&e))?;
+        p.send_copy(Credit { allowance, min_sequence, consumed }).map_err(|e| IpcError::port("send credit")(&e))?;
         n.notify().map_err(|e| IpcError::port("wake an actor")(&e))?;
         self.granted[actor] = allowance;
         Ok(())

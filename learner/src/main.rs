@@ -93,15 +93,19 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 eprintln!("learner: {}: {} transitions rejected", f.path.display(), f.rejected.total());
             }
         }
-        let (mean, std) = mean_std(&r.eval_returns);
+        let eval = if r.eval_returns.is_empty() {
+            "not evaluated".to_string()
+        } else {
+            let (mean, std) = mean_std(&r.eval_returns);
+            format!("greedy return {mean:.1} ± {std:.1} over {} episodes", r.eval_returns.len())
+        };
         eprintln!(
-            "done: {} from {} recordings: {} transitions, {} updates in {:.1} s; greedy return {mean:.1} ± {std:.1} over {} episodes{}",
+            "done: {} from {} recordings: {} transitions, {} updates in {:.1} s; {eval}{}",
             cfg.algo,
             r.files.len(),
             r.transitions,
             r.updates,
             r.train_s,
-            r.eval_returns.len(),
             cli.save.as_ref().map(|p| format!("; saved to {}", p.display())).unwrap_or_default()
         );
         return Ok(());

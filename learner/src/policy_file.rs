@@ -63,7 +63,7 @@ pub enum PolicyFileError {
 }
 
 fn config() -> impl bincode::config::Config {
-    bincode::config::standard().with_fixed_int_encoding()
+    bincode::config::standard().with_fixed_int_encoding().with_limit::<{ 256 << 20 }>()
 }
 
 impl SavedPolicy {

@@ -50,8 +50,11 @@ pub const CHUNK_FRAME: usize = 12;
 /// The largest body a chunk may have (larger lengths are corruption).
 pub const MAX_CHUNK: usize = 16 << 20;
 
+/// bincode's settings. The limit makes a corrupt length (a string or vector
+/// "of 2⁶⁴ items" whose CRC happens to match) an error instead of a huge
+/// allocation: the fuzzer found that one.
 fn config() -> impl bincode::config::Config {
-    bincode::config::standard().with_fixed_int_encoding()
+    bincode::config::standard().with_fixed_int_encoding().with_limit::<MAX_CHUNK>()
 }
 
 /// What a recording is of.

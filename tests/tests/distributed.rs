@@ -342,3 +342,55 @@ fn td_a2c_with_two_actors_reaches_an_ema_of_minus_100() {
     assert!(dist["lag_max"].as_u64().unwrap() <= 2 * 2 * 4, "lockstep lag beyond one round: {dist}");
     assert!(episodes.iter().any(|e| e["actor"] == 0) && episodes.iter().any(|e| e["actor"] == 1));
 }
+
+/// The pid of the child of `parent` whose command line mentions `needle`.
+fn child_of(parent: u32, needle: &str) -> Option<u32> {
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|entry| {
+        let pid: u32 = entry.file_name().to_str()?.parse().ok()?;
+        let stat = std::fs::read_to_string(entry.path().join("stat")).ok()?;
+        let ppid: u32 = stat.rsplit_once(')')?.1.split_whitespace().nth(1)?.parse().ok()?;
+        let cmd = String::from_utf8_lossy(&std::fs::read(entry.path().join("cmdline")).ok()?).replace('\0', " ");
+        (ppid == parent && cmd.contains(needle)).then_some(pid)
+    })
+}
+
+/// An actor killed with SIGKILL mid-run: the learner keeps training, the
+/// launcher restarts the actor, which reconnects to the running learner by
+/// itself and plays again, and the run still reaches an EMA of −100 and
+/// leaves nothing behind.
+#[test]
+fn a_killed_actor_is_restarted_and_the_run_reaches_its_goal() {
+    let dir = scratch("dist-kill-actor");
+    let metrics = dir.join("m.jsonl");
+    let launcher = Command::new(bin("launcher"))
+        .args(["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "1500", "--until-ema", "-100"])
+        .args(["--restart-backoff", "0.5", "--max-seconds", "240", "-q", "--metrics"])
+        .arg(&metrics)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = || std::fs::read_to_string(&metrics).map(|m| m.lines().count()).unwrap_or(0);
+    let start = std::time::Instant::now();
+    while lines() < 60 {
+        assert!(start.elapsed().as_secs() < 120, "no episodes within 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let victim = child_of(launcher.id(), "--index 0").expect("actor 0 is running");
+    assert!(Command::new("kill").args(["-KILL", &victim.to_string()]).status().unwrap().success());
+    let killed_at = lines();
+
+    let out = launcher.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("actor actor-0 exited with signal: 9"), "{stderr}");
+    assert!(stderr.contains("launcher: restarting actor-0 in 0.5 s (restart 1 of at most 3)"), "{stderr}");
+    assert!(stderr.contains("1 actor restarts"), "{stderr}");
+    let episodes: Vec<serde_json::Value> =
+        std::fs::read_to_string(&metrics).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let summary = &episodes.last().unwrap()["summary"];
+    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
+    let replayed = episodes[killed_at + 20..episodes.len() - 1].iter().filter(|e| e["actor"] == 0).count();
+    assert!(replayed > 10, "the restarted actor 0 played {replayed} episodes");
+    assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
+    assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty(), "processes left behind");
+}

@@ -18,10 +18,11 @@ fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
-/// Measured: a lockstep DQN run of 300 episodes (≈ 46 k transitions, its
-/// episodes' mean return about −150) is enough for 20 000 offline updates to
-/// give a greedy policy of about −85 over 100 episodes. Lockstep makes the
-/// recording, and so the whole test, the same on every run.
+/// Measured: a lockstep DQN run of 300 episodes (42.5 k transitions, its
+/// episodes' mean return −139) is enough for 30 000 offline updates to give
+/// a greedy policy of −80.5 ± 16.8 over 100 episodes (20 000 gave −94.8).
+/// Lockstep makes the recording, and so the whole test, the same on every
+/// run.
 #[test]
 fn a_recorded_dqn_run_teaches_an_offline_dqn() {
     let dir = scratch("offline-learn");
@@ -48,7 +49,7 @@ fn a_recorded_dqn_run_teaches_an_offline_dqn() {
 
     let policy = dir.join("dqn.rlp");
     let train = Command::new(bin("learner"))
-        .args(["--algo", "dqn", "--seed", "1", "--updates", "20000", "--eval-episodes", "0", "-q", "--save"])
+        .args(["--algo", "dqn", "--seed", "1", "--updates", "30000", "--eval-episodes", "0", "-q", "--save"])
         .arg(&policy)
         .arg("--from-recording")
         .args(&files)
