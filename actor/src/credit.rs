@@ -18,6 +18,8 @@ pub struct CreditClient {
     grant: Credit,
     /// The `consumed` of the first grant: where this actor's count starts.
     base: Option<u64>,
+    /// A grant's `consumed` went back: a new learner took over.
+    new_learner: bool,
 }
 
 impl CreditClient {
@@ -29,7 +31,7 @@ impl CreditClient {
         let subscriber =
             flow.samples.subscriber_builder().create().map_err(|e| IpcError::port("credit subscriber")(&e))?;
         let listener = flow.wakeup.listener_builder().create().map_err(|e| IpcError::port("credit listener")(&e))?;
-        Ok(CreditClient { subscriber, listener, grant: Credit::default(), base: None })
+        Ok(CreditClient { subscriber, listener, grant: Credit::default(), base: None, new_learner: false })
     }
 
     /// Take the latest grant, if one arrived; returns the one in force.
@@ -41,11 +43,20 @@ impl CreditClient {
         while let Some(sample) = self.subscriber.receive().map_err(|e| IpcError::port("receive credit")(&e))? {
             let c = *sample.payload();
             self.base.get_or_insert(c.consumed);
-            if c.allowance >= self.grant.allowance {
+            if c.consumed < self.grant.consumed {
+                // A restarted learner counts from 0: start counting afresh under it.
+                (self.grant, self.base, self.new_learner) = (c, Some(c.consumed), true);
+            } else if c.allowance >= self.grant.allowance {
                 self.grant = c;
             }
         }
         Ok(self.grant)
+    }
+
+    /// Whether a new learner took over since the last call (the actor then
+    /// counts its transitions from [`CreditClient::base`] again).
+    pub fn take_new_learner(&mut self) -> bool {
+        std::mem::take(&mut self.new_learner)
     }
 
     /// Where this actor's count of published transitions starts: the

@@ -59,7 +59,7 @@ struct Cli {
     /// every weights publish-to-act latency (run mode; for benchmarks).
     #[arg(long)]
     report_json: bool,
-    /// Also write every published transition to DIR/actor-<index>.tdat (run mode).
+    /// Also write every published transition to `DIR/actor-<index>.tdat` (run mode).
     #[arg(long, value_name = "DIR")]
     record: Option<std::path::PathBuf>,
     /// Transitions per published batch (run mode).

@@ -220,6 +220,10 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
         // only with the weights it asked for.
         loop {
             let grant = credit.poll()?;
+            if credit.take_new_learner() {
+                tracing::info!(actor = opts.index, "a new learner took over; counting credit afresh");
+                added = 0;
+            }
             if credit.base() + added + k as u64 <= grant.allowance && weights.sequence() >= grant.min_sequence {
                 break;
             }

@@ -32,7 +32,7 @@ struct Cli {
     actors: usize,
     #[command(flatten)]
     dist: learner::cli::RunArgs,
-    /// Every actor also writes what it publishes to DIR/actor-<i>.tdat (see protocol::recording).
+    /// Every actor also writes what it publishes to `DIR/actor-<i>.tdat` (see protocol::recording).
     #[arg(long, value_name = "DIR")]
     record: Option<std::path::PathBuf>,
     /// Times a failed actor is restarted (each after twice the last delay) before the run goes on without it.
@@ -131,6 +131,7 @@ fn train(cli: &Cli) -> anyhow::Result<()> {
             bail!("--restart-backoff must be a number of seconds ≥ 0");
         };
         let flags = run::RunFlags {
+            checkpoints: &args.checkpoints,
             max_restarts: cli.max_restarts,
             restart_backoff,
             record: record.as_deref(),
@@ -146,9 +147,10 @@ fn train(cli: &Cli) -> anyhow::Result<()> {
     if cli.record.is_some() {
         bail!("--record needs actors (--actors 1 or more): the actors write the recordings");
     }
-    let mut progress = args.progress()?;
+    let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
+    let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;
     learner::shutdown::install();
-    learner::train::run(&cfg, &mut progress)?;
+    learner::train::run_with(&cfg, &mut progress, checkpointing.as_ref(), resumed)?;
     Ok(())
 }
 

@@ -21,6 +21,8 @@ pub struct RunFlags<'a> {
     pub actors: usize,
     /// Where the actors record, if they do.
     pub record: Option<&'a Path>,
+    /// Checkpointing of the learner.
+    pub checkpoints: &'a learner::cli::CheckpointArgs,
     /// Environments, broadcasts, credit, lockstep, time limit.
     pub dist: &'a RunArgs,
     /// Time between status lines.
@@ -132,7 +134,28 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
             Child { name: format!("actor-{i}"), program: actor_bin.clone(), args }
         })
         .collect();
+    // Checkpoints: where the user asked, or in the run's directory, so a
+    // learner that dies can always be restarted from its last one.
+    let ck = &flags.checkpoints;
+    let ckpt_dir = ck.checkpoint_dir.clone().unwrap_or_else(|| dir.join("checkpoints"));
+    learner_args.extend([
+        "--checkpoint-dir".into(),
+        ckpt_dir.display().to_string(),
+        "--checkpoint-every".into(),
+        ck.checkpoint_every.to_string(),
+        "--checkpoint-keep".into(),
+        ck.checkpoint_keep.to_string(),
+    ]);
+    if ck.checkpoint_no_replay {
+        learner_args.push("--checkpoint-no-replay".into());
+    }
+    let mut resume_args = learner_args.clone();
+    resume_args.push("--resume".into());
+    if ck.resume {
+        learner_args.push("--resume".into());
+    }
     let plan = Plan {
+        learner_resume: Some(Child { name: "learner".into(), program: learner_bin.clone(), args: resume_args }),
         learner: Child { name: "learner".into(), program: learner_bin, args: learner_args },
         actors,
         grace: Duration::from_secs(3),
@@ -158,8 +181,9 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         outcome.actor_statuses.iter().filter(|(_, s)| s.is_none_or(|s| !s.success() && s.code().is_some())).collect();
     let restarts: u32 = outcome.restarts.iter().sum();
     eprintln!(
-        "launcher: run {id} ended: learner {}; {} of {} actors ended with an error; {restarts} actor restarts; {removed} shared-memory segments removed",
+        "launcher: run {id} ended: learner {} ({} restarts); {} of {} actors ended with an error; {restarts} actor restarts; {removed} shared-memory segments removed",
         outcome.learner_status,
+        outcome.learner_restarts,
         failed_actors.len(),
         outcome.actor_statuses.len()
     );

@@ -65,8 +65,11 @@ pub struct Plan {
     pub actors: Vec<Child>,
     /// Time given to a child between SIGTERM and SIGKILL.
     pub grace: Duration,
-    /// Restarts allowed per actor.
+    /// Restarts allowed per actor, and for the learner.
     pub max_restarts: u32,
+    /// How to restart a learner that failed: from its last checkpoint
+    /// (`None`: a failed learner ends the run).
+    pub learner_resume: Option<Child>,
     /// Delay before an actor's first restart (doubled for each further one).
     pub backoff: Duration,
 }
@@ -80,6 +83,8 @@ pub struct Outcome {
     pub actor_statuses: Vec<(String, Option<ExitStatus>)>,
     /// Restarts, per actor, in the same order.
     pub restarts: Vec<u32>,
+    /// Restarts of the learner.
+    pub learner_restarts: u32,
 }
 
 /// Runs `plan` to the end (see the module documentation) on a current-thread
@@ -378,9 +383,34 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
 
     let mut restarts = vec![0u32; actors.len()];
     let mut pending: Vec<Option<Instant>> = vec![None; actors.len()];
+    let mut learner_restarts = 0u32;
     let learner_exited = loop {
         tokio::select! {
-            waited = learner[0].process.wait() => break Some(waited),
+            waited = learner[0].process.wait() => {
+                learner[0].record(waited, &sink);
+                learner[0].drain(Instant::now() + DRAIN).await;
+                let failed = learner[0].status().is_none_or(|status| !status.success());
+                let Some(resume) = plan.learner_resume.as_ref().filter(|_| failed && learner_restarts < plan.max_restarts) else {
+                    break true;
+                };
+                if let Some(status) = learner[0].status() {
+                    sink(&failure_report("learner", &learner[0].name, &status, &learner[0].tail.lines()));
+                }
+                let delay = plan.backoff * 2u32.saturating_pow(learner_restarts);
+                learner_restarts += 1;
+                sink(&format!(
+                    "launcher: restarting the learner from its last checkpoint in {:.1} s (restart {learner_restarts} of at most {}); the actors keep running",
+                    delay.as_secs_f64(), plan.max_restarts
+                ));
+                tokio::select! {
+                    () = tokio::time::sleep(delay) => {}
+                    why = requests.next() => {
+                        sink(&format!("launcher: {why}; stopping the actors"));
+                        break true;
+                    }
+                }
+                learner[0] = Running::spawn(resume, &sink)?;
+            }
             (i, waited) = first_exit(&mut actors) => {
                 let actor = &mut actors[i];
                 actor.record(waited, &sink);
@@ -412,16 +442,12 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
             }
             why = requests.next() => {
                 sink(&format!("launcher: {why}; stopping the learner, then the actors"));
-                break None;
+                break false;
             }
         }
     };
-    match learner_exited {
-        Some(waited) => {
-            learner[0].record(waited, &sink);
-            learner[0].drain(Instant::now() + DRAIN).await;
-        }
-        None => stop(&mut learner, plan.grace, &mut requests, &sink).await,
+    if !learner_exited {
+        stop(&mut learner, plan.grace, &mut requests, &sink).await;
     }
     let [learner] = learner;
     if let Some(status) = learner.status().filter(|status| !status.success()) {
@@ -443,6 +469,7 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
         learner_status,
         actor_statuses: actors.iter().map(|actor| (actor.name.clone(), actor.status())).collect(),
         restarts,
+        learner_restarts,
     })
 }
 
@@ -496,6 +523,7 @@ mod tests {
             actors: vec![sh("sleeper", "exec sleep 30"), sh("stubborn", "trap '' TERM; sleep 30")],
             grace: Duration::from_millis(300),
             max_restarts: 0,
+            learner_resume: None,
             backoff: Duration::ZERO,
         };
         let started = StdInstant::now();
@@ -519,6 +547,7 @@ mod tests {
             actors: vec![sh("bad", "echo hi >&2; echo boom >&2; exit 3"), sh("good", "exit 0")],
             grace: Duration::from_millis(300),
             max_restarts: 0,
+            learner_resume: None,
             backoff: Duration::ZERO,
         };
         let (result, seen) = supervise_now(plan, None);
@@ -547,6 +576,7 @@ mod tests {
             actors: vec![sh("flaky", "echo up >&2; exit 4")],
             grace: Duration::from_millis(300),
             max_restarts: 2,
+            learner_resume: None,
             backoff: Duration::from_millis(100),
         };
         let started = StdInstant::now();
@@ -562,12 +592,35 @@ mod tests {
     }
 
     #[test]
+    fn a_failed_learner_is_restarted_with_its_resume_command_while_the_actors_run() {
+        let plan = Plan {
+            learner: sh("learner", "echo crashing >&2; kill -9 $$"),
+            actors: vec![sh("actor", "trap 'exit 0' TERM; sleep 30 & wait")],
+            grace: Duration::from_millis(300),
+            max_restarts: 2,
+            learner_resume: Some(sh("learner", "echo resumed >&2; sleep 0.2")),
+            backoff: Duration::from_millis(50),
+        };
+        let (result, seen) = supervise_now(plan, None);
+        let outcome = result.unwrap();
+        assert!(outcome.learner_status.success(), "{seen:#?}");
+        assert_eq!(outcome.learner_restarts, 1);
+        assert!(
+            seen.iter().any(|t| t.starts_with("launcher: restarting the learner from its last checkpoint in 0.1 s"))
+        );
+        assert!(seen.iter().any(|t| t == "[learner] resumed"), "{seen:#?}");
+        // The actor was never restarted: it ran through and was stopped at the end.
+        assert_eq!(outcome.restarts, [0]);
+    }
+
+    #[test]
     fn a_failed_learner_is_reported_and_the_actors_stopped() {
         let plan = Plan {
             learner: sh("learner", "echo diverged >&2; sleep 0.1; exit 7"),
             actors: vec![sh("sleeper", "exec sleep 30")],
             grace: Duration::from_millis(300),
             max_restarts: 0,
+            learner_resume: None,
             backoff: Duration::ZERO,
         };
         let (result, seen) = supervise_now(plan, None);
@@ -586,6 +639,7 @@ mod tests {
             actors: vec![sh("actor", &on_term("actor"))],
             grace: Duration::from_millis(500),
             max_restarts: 0,
+            learner_resume: None,
             backoff: Duration::ZERO,
         };
         let (result, seen) = supervise_now(plan, Some(Duration::from_millis(200)));
@@ -604,6 +658,7 @@ mod tests {
             actors: vec![Child { name: "ghost".into(), program: "/nonexistent/actor".into(), args: vec![] }],
             grace: Duration::from_millis(300),
             max_restarts: 0,
+            learner_resume: None,
             backoff: Duration::ZERO,
         };
         let started = StdInstant::now();

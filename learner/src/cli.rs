@@ -1,11 +1,12 @@
 //! The training flags shared by the `launcher` and `learner` binaries: the
 //! config file, the metrics file, and every hyperparameter override.
 
+use crate::checkpoint::{Checkpoint, CheckpointDir, CheckpointError, Checkpointing};
 use crate::config::{Config, ConfigError, Overrides};
 use crate::distributed::{LearnerOptions, default_broadcast_every, default_max_ahead};
 use crate::report::Progress;
 use protocol::AlgoId;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// How to configure and report a training run.
@@ -26,6 +27,60 @@ pub struct TrainArgs {
     /// Hyperparameters (defaults: the report's Table 1 for the chosen algorithm).
     #[command(flatten)]
     pub overrides: Overrides,
+    /// Checkpoints and resuming.
+    #[command(flatten)]
+    pub checkpoints: CheckpointArgs,
+}
+
+/// Where and how often a run checkpoints, and whether it resumes.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct CheckpointArgs {
+    /// Write checkpoints to DIR (every --checkpoint-every updates, and when the run stops).
+    #[arg(long, value_name = "DIR")]
+    pub checkpoint_dir: Option<PathBuf>,
+    /// Updates between checkpoints (taken at the next episode end).
+    #[arg(long, default_value_t = 10_000)]
+    pub checkpoint_every: u64,
+    /// Checkpoints kept (the newest).
+    #[arg(long, default_value_t = 3)]
+    pub checkpoint_keep: usize,
+    /// Leave DQN's replay memory out of checkpoints (smaller; a resumed run refills it).
+    #[arg(long)]
+    pub checkpoint_no_replay: bool,
+    /// Continue from the newest checkpoint in --checkpoint-dir (episode numbering, EMA and metrics file continue).
+    #[arg(long, requires = "checkpoint_dir")]
+    pub resume: bool,
+}
+
+impl CheckpointArgs {
+    /// The checkpointing these flags ask for, and with `--resume` the
+    /// checkpoint to continue from (none yet: start from the beginning).
+    ///
+    /// # Errors
+    /// The directory cannot be created, or its newest checkpoint is of another configuration.
+    pub fn open(&self, cfg: &Config) -> Result<(Option<Checkpointing>, Option<Checkpoint>), CheckpointError> {
+        let Some(dir) = &self.checkpoint_dir else { return Ok((None, None)) };
+        let dir = CheckpointDir::new(dir, self.checkpoint_keep)?;
+        let resumed = if self.resume {
+            match dir.latest(cfg)? {
+                Some((path, c)) => {
+                    eprintln!("resuming from {} (episode {}, {} env steps)", path.display(), c.episode, c.env_steps);
+                    Some(c)
+                }
+                None => {
+                    eprintln!(
+                        "no checkpoint in {} yet: starting from the beginning",
+                        self.checkpoint_dir.as_deref().unwrap_or(Path::new("")).display()
+                    );
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        let every = self.checkpoint_every.max(1);
+        Ok((Some(Checkpointing { dir, every, replay: !self.checkpoint_no_replay }), resumed))
+    }
 }
 
 impl TrainArgs {
@@ -42,13 +97,14 @@ impl TrainArgs {
         Config::resolve(&[&file, &self.overrides])
     }
 
-    /// The run's reporter: the metrics file (if any, created now) and the
-    /// progress lines (unless quiet).
+    /// The run's reporter: the metrics file (if any, created now; or, when
+    /// resuming after `episodes` episodes, cut back to them and continued)
+    /// and the progress lines (unless quiet).
     ///
     /// # Errors
     /// The metrics file cannot be created; the message names it.
-    pub fn progress(&self) -> std::io::Result<Progress> {
-        let progress = Progress::new(self.metrics.as_deref()).map_err(|e| {
+    pub fn progress(&self, resuming_after: Option<usize>) -> std::io::Result<Progress> {
+        let progress = Progress::new(self.metrics.as_deref(), resuming_after).map_err(|e| {
             let path = self.metrics.as_deref().map(|p| p.display().to_string()).unwrap_or_default();
             std::io::Error::new(e.kind(), format!("cannot create metrics file {path}: {e}"))
         })?;

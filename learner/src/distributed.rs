@@ -24,6 +24,7 @@
 
 use crate::agents::{self, Agent, Feed};
 use crate::broadcast::WeightsPublisher;
+use crate::checkpoint::{Checkpoint, Checkpointing};
 use crate::config::Config;
 use crate::grants::CreditGrants;
 use crate::inbox::{Arrival, TransitionInbox};
@@ -126,6 +127,13 @@ struct Learning<'a> {
     lag: (u64, u64, u64),
     stopped: Option<StopReason>,
     error: Option<DistributedError>,
+    ckpt: Option<&'a Checkpointing>,
+    /// Update count at the last checkpoint.
+    saved_at: u64,
+    /// Weights sequence numbers start here: the learner's start time in µs
+    /// since the epoch, so that a restarted learner's weights are newer than
+    /// any its predecessor published (it published far fewer than one per µs).
+    sequence_base: u64,
 }
 
 impl Learning<'_> {
@@ -135,7 +143,7 @@ impl Learning<'_> {
         let stats = self.agent.stats();
         let header = WeightsHeader {
             version: stats.updates,
-            sequence: self.weights.published() + 1,
+            sequence: self.sequence_base + self.weights.published() + 1,
             published_ns: unix_ns(),
             layout_hash: net.layout_hash(),
             n_params: params.len() as u32,
@@ -217,6 +225,30 @@ impl Learning<'_> {
         } else if self.episode >= self.cfg.episodes {
             self.stopped = Some(StopReason::Episodes);
         }
+        if self.ckpt.is_some_and(|c| self.agent.stats().updates >= self.saved_at + c.every) {
+            self.checkpoint()?;
+        }
+        Ok(())
+    }
+
+    /// Write a checkpoint, if the run checkpoints.
+    fn checkpoint(&mut self) -> Result<(), DistributedError> {
+        let Some(ck) = self.ckpt else { return Ok(()) };
+        let mut state = rlcore::state::State::default();
+        self.agent.save(&mut state, ck.replay);
+        let c = Checkpoint {
+            config: self.cfg.clone(),
+            episode: self.episode,
+            env_steps: self.env_steps,
+            wall_s: self.start.elapsed().as_secs_f64(),
+            lag: self.lag,
+            tracker: self.tracker.clone(),
+            rules: self.rules.clone(),
+            weights_sequence: self.weights.published(),
+            state,
+        };
+        ck.dir.save(&c).map_err(TrainError::from)?;
+        self.saved_at = self.agent.stats().updates;
         Ok(())
     }
 
@@ -256,6 +288,23 @@ impl Learning<'_> {
 /// # Errors
 /// See [`DistributedError`].
 pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> Result<Summary, DistributedError> {
+    run_with(cfg, opts, observer, None, None)
+}
+
+/// [`run`], checkpointing as `ckpt` says, and continuing from `resumed` if
+/// given. The actors may be the ones the previous learner had (a learner
+/// restarted after a crash): the episodes they are in the middle of are not
+/// counted, since their beginnings were consumed by the learner that died.
+///
+/// # Errors
+/// See [`DistributedError`].
+pub fn run_with(
+    cfg: &Config,
+    opts: &LearnerOptions,
+    observer: &mut dyn Observer,
+    ckpt: Option<&Checkpointing>,
+    resumed: Option<Checkpoint>,
+) -> Result<Summary, DistributedError> {
     if opts.actors == 0 || opts.envs == 0 {
         return Err(DistributedError::Options("a run needs at least one actor with at least one environment".into()));
     }
@@ -279,10 +328,14 @@ pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> 
     let status: Publisher<ipc::Service, Status, ()> =
         status_flow.samples.publisher_builder().create().map_err(|e| IpcError::port("status publisher")(&e))?;
 
+    let mut streams = EpisodeStreams::new(feed, opts.actors, opts.envs);
+    if resumed.is_some() {
+        streams.break_all();
+    }
     let mut run = Learning {
         cfg,
         agent,
-        streams: EpisodeStreams::new(feed, opts.actors, opts.envs),
+        streams,
         weights,
         observer,
         tracker: ReturnTracker::new(cfg.ema_alpha),
@@ -296,7 +349,17 @@ pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> 
         lag: (u64::MAX, 0, 0),
         stopped: None,
         error: None,
+        ckpt,
+        saved_at: 0,
+        sequence_base: unix_ns() / 1_000,
     };
+    if let Some(c) = resumed {
+        run.agent.load(&c.state).map_err(TrainError::from)?;
+        (run.tracker, run.rules, run.episode, run.env_steps, run.lag) =
+            (c.tracker, c.rules, c.episode, c.env_steps, c.lag);
+        run.start -= Duration::from_secs_f64(c.wall_s.max(0.0));
+        run.saved_at = run.agent.stats().updates;
+    }
     let round = opts.lockstep.map(|s| s.max(1) * opts.envs as u64);
     let first_grant = round.unwrap_or(opts.max_ahead.max(opts.envs as u64));
     let sequence = run.broadcast()?;
@@ -381,6 +444,7 @@ pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> 
     grants.wake_all()?;
     status.send_copy(run.status(&inbox)).map_err(|e| IpcError::port("send status")(&e))?;
 
+    run.checkpoint()?;
     let updates = run.agent.stats().updates;
     let stopped = run.stopped.unwrap_or(StopReason::Episodes);
     let mut summary = run.rules.summary(cfg, (run.episode, run.env_steps), updates, stopped, &run.tracker, run.start);

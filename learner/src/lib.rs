@@ -12,25 +12,29 @@
 //! - [`train`]: the single-process loop (`launcher --actors 0`);
 //!   [`distributed`] the learner of a run with actor processes.
 //! - [`offline`]: learning from recorded transitions with no actors, and
-//!   inspecting recordings; [`policy_file`] the trained policy on disk.
+//!   inspecting recordings; [`policy_file`] the trained policy on disk;
+//!   [`export`] the same as `safetensors` for PyTorch.
 //! - [`metrics`]: EMA, 100-episode mean, the metrics file.
 //! - [`report`]: observers that write the metrics file and progress lines.
 //! - [`shutdown`]: SIGINT/SIGTERM as a clean stop request.
+//! - [`checkpoint`]: the run's state on disk, to resume it.
 //!
 //! ```no_run
 //! use learner::{config::{Config, Overrides}, report::Progress, train};
 //! let flags = Overrides { algo: Some(protocol::AlgoId::Dqn), episodes: Some(300), ..Default::default() };
 //! let cfg = Config::resolve(&[&flags]).unwrap();
-//! let summary = train::run(&cfg, &mut Progress::new(None).unwrap()).unwrap();
+//! let summary = train::run(&cfg, &mut Progress::new(None, None).unwrap()).unwrap();
 //! println!("best EMA {}", summary.best_ema);
 //! ```
 #![warn(missing_docs)]
 
 pub mod agents;
 pub mod broadcast;
+pub mod checkpoint;
 pub mod cli;
 pub mod config;
 pub mod distributed;
+pub mod export;
 pub mod grants;
 pub mod inbox;
 pub mod metrics;

@@ -54,6 +54,15 @@ enum Command {
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
+    /// Write a saved policy (--save FILE) as safetensors, for PyTorch (tensor names in learner/src/export.rs).
+    Export {
+        /// The policy file.
+        #[arg(long, value_name = "FILE")]
+        policy: PathBuf,
+        /// The .safetensors file to write.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
 }
 
 fn main() -> std::process::ExitCode {
@@ -70,8 +79,21 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(cli: &Cli) -> anyhow::Result<()> {
-    if let Some(Command::Inspect { files }) = &cli.command {
-        return inspect(files);
+    match &cli.command {
+        Some(Command::Inspect { files }) => return inspect(files),
+        Some(Command::Export { policy, out }) => {
+            let saved = learner::policy_file::SavedPolicy::load(policy)?;
+            let bytes = learner::export::to_safetensors(&saved)?;
+            std::fs::write(out, bytes).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+            eprintln!(
+                "learner: wrote {} ({} parameters, {} layers)",
+                out.display(),
+                saved.params.len(),
+                saved.layer_sizes.len() - 1
+            );
+            return Ok(());
+        }
+        None => {}
     }
     let args: &TrainArgs = &cli.train;
     if !cli.from_recording.is_empty() {
@@ -111,16 +133,17 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         return Ok(());
     }
     let cfg = args.resolve()?;
-    let mut progress = args.progress()?;
+    let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
+    let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;
     match &cli.run {
         Some(run) => {
             let idle = std::time::Duration::try_from_secs_f64(cli.idle_timeout)
                 .map_err(|_| anyhow::anyhow!("--idle-timeout must be a positive number of seconds"))?;
             let opts = cli.dist.options(run, cli.actors, cfg.algo, idle);
-            learner::distributed::run(&cfg, &opts, &mut progress)?;
+            learner::distributed::run_with(&cfg, &opts, &mut progress, checkpointing.as_ref(), resumed)?;
         }
         None => {
-            learner::train::run(&cfg, &mut progress)?;
+            learner::train::run_with(&cfg, &mut progress, checkpointing.as_ref(), resumed)?;
         }
     }
     Ok(())

@@ -50,7 +50,7 @@ pub struct EpisodeRecord {
 }
 
 /// When a statistic first reached a threshold.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Milestone {
     /// The episode.
     pub episode: usize,
@@ -61,7 +61,7 @@ pub struct Milestone {
 }
 
 /// The EMA and 100-episode window over a stream of returns.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct ReturnTracker {
     alpha: f64,
     ema: Option<f64>,
@@ -267,6 +267,35 @@ impl MetricsWriter {
     /// The file cannot be created.
     pub fn create(path: &Path) -> std::io::Result<Self> {
         Ok(MetricsWriter { out: BufWriter::new(File::create(path)?) })
+    }
+
+    /// Continue the file of a run resumed after `episodes` episodes: keep its
+    /// lines of episodes 1 to `episodes` (a line after them, or the summary,
+    /// was written after the checkpoint and is dropped), then append.
+    ///
+    /// # Errors
+    /// The file cannot be read or rewritten.
+    pub fn resume(path: &Path, episodes: usize) -> std::io::Result<Self> {
+        let text = match std::fs::read_to_string(path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+            Err(e) => return Err(e),
+        };
+        let mut kept = String::new();
+        for line in text.lines() {
+            let episode = serde_json::from_str::<serde_json::Value>(line)
+                .ok()
+                .and_then(|v| v.get("episode").and_then(serde_json::Value::as_u64));
+            if episode.is_some_and(|e| e as usize <= episodes) {
+                kept.push_str(line);
+                kept.push('\n');
+            }
+        }
+        let tmp = path.with_extension("resume.tmp");
+        std::fs::write(&tmp, kept)?;
+        std::fs::rename(&tmp, path)?;
+        let file = std::fs::OpenOptions::new().append(true).open(path)?;
+        Ok(MetricsWriter { out: BufWriter::new(file) })
     }
 
     /// Append one JSON line.

@@ -108,6 +108,46 @@ impl ReplayBuffer {
         self.capacity
     }
 
+    /// Store the whole memory under `key` (checkpoints).
+    pub fn save(&self, s: &mut rlcore::state::State, key: &str) {
+        s.put_u64(&format!("{key}.len"), self.len as u64);
+        s.put_u64(&format!("{key}.next"), self.next as u64);
+        s.put_f32s(&format!("{key}.obs"), &self.obs);
+        s.put_f32s(&format!("{key}.next_obs"), &self.next_obs);
+        s.put_bytes(&format!("{key}.actions"), &self.actions);
+        s.put_f32s(&format!("{key}.rewards"), &self.rewards);
+        s.put_bytes(&format!("{key}.terminated"), &self.terminated);
+    }
+
+    /// Restore what [`ReplayBuffer::save`] stored (same capacity and
+    /// observation size).
+    ///
+    /// # Errors
+    /// A part is missing or of another size.
+    pub fn load(&mut self, s: &rlcore::state::State, key: &str) -> Result<(), rlcore::state::StateError> {
+        use rlcore::state::StateError;
+        let bytes = |name: &str, out: &mut Vec<u8>| -> Result<(), StateError> {
+            let k = format!("{key}.{name}");
+            let v = s.get_bytes(&k)?;
+            if v.len() != out.len() {
+                return Err(StateError::Length { key: k, found: v.len(), expected: out.len() });
+            }
+            out.copy_from_slice(v);
+            Ok(())
+        };
+        bytes("actions", &mut self.actions)?;
+        bytes("terminated", &mut self.terminated)?;
+        s.get_f32s_into(&format!("{key}.obs"), &mut self.obs)?;
+        s.get_f32s_into(&format!("{key}.next_obs"), &mut self.next_obs)?;
+        s.get_f32s_into(&format!("{key}.rewards"), &mut self.rewards)?;
+        let (len, next) = (s.get_u64(&format!("{key}.len"))? as usize, s.get_u64(&format!("{key}.next"))? as usize);
+        if len > self.capacity || next >= self.capacity.max(1) {
+            return Err(StateError::Length { key: format!("{key}.len"), found: len, expected: self.capacity });
+        }
+        (self.len, self.next) = (len, next);
+        Ok(())
+    }
+
     /// Bytes of storage per transition.
     pub fn bytes_per_transition(&self) -> usize {
         2 * self.obs_dim * size_of::<f32>() + size_of::<u8>() + size_of::<f32>() + size_of::<u8>()

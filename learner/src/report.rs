@@ -17,12 +17,17 @@ pub struct Progress {
 }
 
 impl Progress {
-    /// Report to `metrics` (a JSON-lines file, created now) and to stderr.
+    /// Report to `metrics` (a JSON-lines file, created now; or, when resuming
+    /// after `episodes` episodes, cut back to their lines and appended to)
+    /// and to stderr.
     ///
     /// # Errors
     /// The metrics file cannot be created.
-    pub fn new(metrics: Option<&Path>) -> std::io::Result<Self> {
-        let metrics = metrics.map(MetricsWriter::create).transpose()?;
+    pub fn new(metrics: Option<&Path>, resuming_after: Option<usize>) -> std::io::Result<Self> {
+        let metrics = match resuming_after {
+            Some(episodes) => metrics.map(|p| MetricsWriter::resume(p, episodes)).transpose()?,
+            None => metrics.map(MetricsWriter::create).transpose()?,
+        };
         Ok(Progress { metrics, last_print: None, every: Duration::from_secs(2), quiet: false, summary_only: false })
     }
 

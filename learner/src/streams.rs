@@ -123,6 +123,15 @@ impl EpisodeStreams {
         }
     }
 
+    /// Treat every environment as in the middle of an episode whose start
+    /// was not seen (a learner resumed while the actors played on): none of
+    /// those episodes is learned whole or reported.
+    pub fn break_all(&mut self) {
+        for s in &mut self.streams {
+            s.broken = true;
+        }
+    }
+
     /// A step of environment `(actor, env)` was rejected: forget what is held
     /// back of its episode, and do not report that episode.
     pub fn reject(&mut self, actor: u16, env: u16) {

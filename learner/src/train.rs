@@ -16,13 +16,15 @@
 //! The environment draws from `derive_seed(seed, "env", 0)`, the agent from
 //! its own streams, so a seed and a config fix every number of the run.
 
-use crate::agents::{self, AgentStats, Transition};
+use crate::agents::{self, Agent, AgentStats, Transition};
+use crate::checkpoint::{Checkpoint, CheckpointError, Checkpointing};
 use crate::config::Config;
 use crate::metrics::{EpisodeRecord, Milestone, ReturnTracker, StopReason, Summary};
 use rlcore::env::EnvError;
 use rlcore::nn::NnError;
-use rlcore::rng::{derive_seed, seeded};
-use std::time::Instant;
+use rlcore::rng::{Rng, derive_seed, seeded};
+use rlcore::state::{State, get_rng, put_rng};
+use std::time::{Duration, Instant};
 
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]
@@ -36,6 +38,12 @@ pub enum TrainError {
     /// Reporting failed (e.g. the metrics file could not be written).
     #[error("cannot write metrics: {0}")]
     Report(#[from] std::io::Error),
+    /// A checkpoint could not be written.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    /// A checkpoint does not fit this run.
+    #[error("cannot resume: {0}")]
+    Resume(#[from] rlcore::state::StateError),
 }
 
 /// Receives what a run reports.
@@ -58,6 +66,22 @@ pub trait Observer {
 /// # Errors
 /// See [`TrainError`].
 pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainError> {
+    run_with(cfg, observer, None, None)
+}
+
+/// [`run`], checkpointing as `ckpt` says, and continuing from `resumed` if
+/// given (the agent, the environment's stream, the counters, the EMA and the
+/// rules exactly as they were: the rest of the run is the one it would have
+/// been).
+///
+/// # Errors
+/// See [`TrainError`].
+pub fn run_with(
+    cfg: &Config,
+    observer: &mut dyn Observer,
+    ckpt: Option<&Checkpointing>,
+    resumed: Option<Checkpoint>,
+) -> Result<Summary, TrainError> {
     rlcore::nn::flush_denormals();
     let mut env = rlcore::env::make(cfg.env);
     let mut env_rng = seeded(derive_seed(cfg.seed, "env", 0));
@@ -66,13 +90,42 @@ pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainEr
     let mut obs = vec![0.0f32; obs_dim];
     let mut next_obs = vec![0.0f32; obs_dim];
     let mut tracker = ReturnTracker::new(cfg.ema_alpha);
-    let start = Instant::now();
+    let mut start = Instant::now();
     let mut env_steps = 0u64;
     let mut rules = Rules::new(cfg);
     let mut stopped = StopReason::Episodes;
     let mut episodes = 0;
+    if let Some(c) = resumed {
+        agent.load(&c.state)?;
+        env_rng = get_rng(&c.state, "env.rng")?;
+        (tracker, rules, episodes, env_steps) = (c.tracker, c.rules, c.episode, c.env_steps);
+        start -= Duration::from_secs_f64(c.wall_s.max(0.0));
+    }
+    let mut saved_at = agent.stats().updates;
+    let save = |agent: &dyn Agent,
+                env_rng: &Rng,
+                (episode, env_steps): (usize, u64),
+                tracker: &ReturnTracker,
+                rules: &Rules| {
+        let Some(ck) = ckpt else { return Ok(()) };
+        let mut state = State::default();
+        agent.save(&mut state, ck.replay);
+        put_rng(&mut state, "env.rng", env_rng);
+        let c = Checkpoint {
+            config: cfg.clone(),
+            episode,
+            env_steps,
+            wall_s: start.elapsed().as_secs_f64(),
+            lag: (0, 0, 0),
+            tracker: tracker.clone(),
+            rules: rules.clone(),
+            weights_sequence: 0,
+            state,
+        };
+        ck.dir.save(&c).map(|_| ())
+    };
 
-    for episode in 1..=cfg.episodes {
+    for episode in episodes + 1..=cfg.episodes {
         env.reset(&mut env_rng, &mut obs);
         let (mut ret, mut length) = (0.0f64, 0u32);
         loop {
@@ -125,7 +178,12 @@ pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainEr
             stopped = StopReason::Signal;
             break;
         }
+        if ckpt.is_some_and(|c| agent.stats().updates >= saved_at + c.every) {
+            save(agent.as_ref(), &env_rng, (episodes, env_steps), &tracker, &rules)?;
+            saved_at = agent.stats().updates;
+        }
     }
+    save(agent.as_ref(), &env_rng, (episodes, env_steps), &tracker, &rules)?;
     let summary = rules.summary(cfg, (episodes, env_steps), agent.stats().updates, stopped, &tracker, start);
     observer.summary(&summary)?;
     Ok(summary)
@@ -135,7 +193,8 @@ pub fn run(cfg: &Config, observer: &mut dyn Observer) -> Result<Summary, TrainEr
 /// `reinit_after` episodes after the last (re-)initialisation, the EMA is
 /// still below `reinit_below` (checked once per initialisation), and stop
 /// when the EMA reaches `until_ema`.
-pub(crate) struct Rules {
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Rules {
     reinit_after: usize,
     reinit_below: f64,
     until_ema: Option<f64>,
@@ -146,7 +205,8 @@ pub(crate) struct Rules {
 }
 
 impl Rules {
-    pub(crate) fn new(cfg: &Config) -> Self {
+    /// The rules of `cfg`, before any episode.
+    pub fn new(cfg: &Config) -> Self {
         Rules {
             reinit_after: cfg.reinit_after,
             reinit_below: cfg.reinit_below,
@@ -158,7 +218,7 @@ impl Rules {
     }
 
     /// An episode ended with this EMA: must the weights be re-initialised?
-    pub(crate) fn reinitialise_now(&mut self, ema: f64) -> bool {
+    pub fn reinitialise_now(&mut self, ema: f64) -> bool {
         self.since_init += 1;
         if self.learned || self.since_init != self.reinit_after {
             return false;
@@ -174,12 +234,12 @@ impl Rules {
     }
 
     /// The EMA reached `until_ema`.
-    pub(crate) fn reached_goal(&self, ema: f64) -> bool {
+    pub fn reached_goal(&self, ema: f64) -> bool {
         self.until_ema.is_some_and(|u| ema >= u)
     }
 
     /// The summary of a run of `cfg` that played `(episodes, env_steps)`.
-    pub(crate) fn summary(
+    pub fn summary(
         &self,
         cfg: &Config,
         (episodes, env_steps): (usize, u64),

@@ -493,7 +493,10 @@ mod tests {
     }
 
     fn recording(chunks: usize) -> (PathBuf, Vec<u8>) {
-        let path = std::env::temp_dir().join(format!("rec-test-{}-{chunks}.tdat", std::process::id()));
+        // A file of its own per call: the tests run in parallel.
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!("rec-test-{}-{n}.tdat", std::process::id()));
         let mut w =
             RecordingWriter::create(&path, &RecordingHeader::new(EnvId::AcrobotV1, (6, 3), AlgoId::Dqn, 7, 1)).unwrap();
         for c in 0..chunks {

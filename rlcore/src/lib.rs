@@ -8,9 +8,11 @@
 //!   buffer ([`nn::Mlp`]), losses, and Adam ([`nn::Adam`]).
 //! - [`policy`]: ε-greedy and softmax action selection.
 //! - [`rng`]: the named generator ([`rng::Rng`], ChaCha8) and seed derivation.
+//! - [`state`]: named persistent state (networks, optimisers, random streams) for checkpoints.
 #![warn(missing_docs)]
 
 pub mod env;
 pub mod nn;
 pub mod policy;
 pub mod rng;
+pub mod state;

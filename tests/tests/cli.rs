@@ -116,3 +116,46 @@ fn environment_driver_speaks_json_lines() {
     assert!(lines[5].get("error").is_some());
     assert_eq!(lines[6]["obs"].as_array().unwrap().len(), 6);
 }
+
+/// A run stopped and resumed from its checkpoint is the run it would have
+/// been: the metrics file of 60 + 60 episodes equals, wall times aside, the
+/// one of 120 episodes in one go (weights, target network, Adam, ε, replay
+/// memory and every random stream were all restored).
+#[test]
+fn a_resumed_run_continues_exactly() {
+    let dir = scratch("resume");
+    let base = ["--actors", "0", "--algo", "dqn", "--hidden", "64,64", "--seed", "4", "-q"];
+    let run = |episodes: &str, metrics: &str, extra: &[&str]| {
+        let out = launcher()
+            .args(base)
+            .args(["--episodes", episodes, "--metrics"])
+            .arg(dir.join(metrics))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    run("120", "whole.jsonl", &[]);
+    let ckpt = dir.join("ckpt");
+    let ckpt_arg = ckpt.display().to_string();
+    run("60", "parts.jsonl", &["--checkpoint-dir", &ckpt_arg, "--checkpoint-every", "2000", "--checkpoint-keep", "2"]);
+    let kept = std::fs::read_dir(&ckpt).unwrap().count();
+    assert!((1..=2).contains(&kept), "{kept} checkpoints kept");
+    let said = run("120", "parts.jsonl", &["--checkpoint-dir", &ckpt_arg, "--resume"]);
+    assert!(said.contains("resuming from") && said.contains("(episode 60,"), "{said}");
+    let (whole, parts) =
+        (metrics_without_wall_time(&dir.join("whole.jsonl")), metrics_without_wall_time(&dir.join("parts.jsonl")));
+    assert_eq!(whole.len(), 121);
+    assert_eq!(whole, parts, "the resumed run differs");
+
+    // Another configuration in the same directory is refused, naming the key.
+    let out = launcher()
+        .args(["--actors", "0", "--algo", "dqn", "--hidden", "32", "--episodes", "5", "--resume", "--checkpoint-dir"])
+        .arg(&ckpt)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("made with another configuration (hidden = [64,64]"), "{err}");
+}

@@ -394,3 +394,47 @@ fn a_killed_actor_is_restarted_and_the_run_reaches_its_goal() {
     assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
     assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty(), "processes left behind");
 }
+
+/// The learner killed with SIGKILL mid-run: the launcher restarts it from
+/// its last checkpoint, the actors (never restarted) reconnect to it by
+/// themselves, and training reaches its goal; the metrics file numbers the
+/// episodes 1, 2, ... without a gap or a repeat; nothing is left behind.
+#[test]
+fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_reaches_its_goal() {
+    let dir = scratch("dist-kill-learner");
+    let metrics = dir.join("m.jsonl");
+    let launcher = Command::new(bin("launcher"))
+        .args(["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "1500", "--until-ema", "-100"])
+        .args(["--checkpoint-every", "3000", "--restart-backoff", "0.5", "--max-seconds", "300", "-q", "--metrics"])
+        .arg(&metrics)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = || std::fs::read_to_string(&metrics).map(|m| m.lines().count()).unwrap_or(0);
+    let start = std::time::Instant::now();
+    while lines() < 150 {
+        assert!(start.elapsed().as_secs() < 120, "no episodes within 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let victim = child_of(launcher.id(), "learner").expect("the learner is running");
+    let actors_before: Vec<u32> = (0..2).filter_map(|i| child_of(launcher.id(), &format!("--index {i}"))).collect();
+    assert!(Command::new("kill").args(["-KILL", &victim.to_string()]).status().unwrap().success());
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let actors_after: Vec<u32> = (0..2).filter_map(|i| child_of(launcher.id(), &format!("--index {i}"))).collect();
+    assert_eq!(actors_before, actors_after, "the actors were not restarted");
+
+    let out = launcher.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("launcher: restarting the learner from its last checkpoint"), "{stderr}");
+    assert!(stderr.contains("resuming from"), "{stderr}");
+    assert!(stderr.contains("(1 restarts)"), "{stderr}");
+    let episodes: Vec<serde_json::Value> =
+        std::fs::read_to_string(&metrics).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let summary = &episodes.last().unwrap()["summary"];
+    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
+    let numbers: Vec<u64> = episodes[..episodes.len() - 1].iter().map(|e| e["episode"].as_u64().unwrap()).collect();
+    assert!(numbers.iter().enumerate().all(|(i, &n)| n == i as u64 + 1), "episodes not numbered 1, 2, ...");
+    assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
+    assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty(), "processes left behind");
+}

@@ -158,6 +158,26 @@ impl ActorCritic {
         self.actor.lr()
     }
 
+    /// Store the networks under `key`.
+    pub fn save(&self, s: &mut rlcore::state::State, key: &str) {
+        self.actor.save(s, &format!("{key}.actor"));
+        if let Some(c) = &self.critic {
+            c.save(s, &format!("{key}.critic"));
+        }
+    }
+
+    /// Restore what [`ActorCritic::save`] stored.
+    ///
+    /// # Errors
+    /// A part is missing or of another size.
+    pub fn load(&mut self, s: &rlcore::state::State, key: &str) -> Result<(), rlcore::state::StateError> {
+        self.actor.load(s, &format!("{key}.actor"))?;
+        match &mut self.critic {
+            Some(c) => c.load(s, &format!("{key}.critic")),
+            None => Ok(()),
+        }
+    }
+
     /// Multiply every network's learning rate by `factor`.
     pub fn decay_lr(&mut self, factor: f32) {
         self.actor.decay_lr(factor);
@@ -213,6 +233,21 @@ impl PolicyAgent {
     /// Counters and schedules.
     pub fn stats(&self) -> AgentStats {
         AgentStats { updates: self.ac.updates(), epsilon: None, lr: self.ac.lr() }
+    }
+
+    /// Store the networks and random streams under `agent.`.
+    pub fn save(&self, s: &mut rlcore::state::State) {
+        self.ac.save(s, "agent.ac");
+        self.streams.save(s, "agent.rng");
+    }
+
+    /// Restore what [`PolicyAgent::save`] stored.
+    ///
+    /// # Errors
+    /// A part is missing or of another size.
+    pub fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
+        self.ac.load(s, "agent.ac")?;
+        self.streams.load(s, "agent.rng")
     }
 }
 

@@ -161,4 +161,23 @@ impl Agent for Dqn {
     fn behaviour_net(&self) -> (&Mlp, &[f32]) {
         self.base.behaviour_net()
     }
+
+    fn save(&self, s: &mut rlcore::state::State, replay: bool) {
+        self.base.save(s);
+        s.put_f32s("agent.target", &self.target_params);
+        s.put_f64("agent.owed", f64::from(self.owed));
+        if replay {
+            self.replay.save(s, "agent.replay");
+        }
+    }
+
+    fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
+        self.base.load(s)?;
+        s.get_f32s_into("agent.target", &mut self.target_params)?;
+        self.owed = s.get_f64("agent.owed")? as f32;
+        if s.has("agent.replay.len") {
+            self.replay.load(s, "agent.replay")?;
+        }
+        Ok(())
+    }
 }

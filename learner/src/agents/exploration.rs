@@ -46,6 +46,21 @@ impl Exploration {
     }
 
     /// ε, for an ε-greedy policy.
+    /// Store ε under `key`.
+    pub fn save(&self, s: &mut rlcore::state::State, key: &str) {
+        s.put_f64(&format!("{key}.epsilon"), f64::from(self.epsilon));
+    }
+
+    /// Restore what [`Exploration::save`] stored under `key`.
+    ///
+    /// # Errors
+    /// It is missing.
+    pub fn load(&mut self, s: &rlcore::state::State, key: &str) -> Result<(), rlcore::state::StateError> {
+        self.epsilon = s.get_f64(&format!("{key}.epsilon"))? as f32;
+        Ok(())
+    }
+
+    /// The current ε (ε-greedy only).
     pub fn epsilon(&self) -> Option<f32> {
         (self.kind == PolicyKind::EpsilonGreedy).then_some(self.epsilon)
     }

@@ -64,6 +64,14 @@ impl Agent for McA2c {
         self.base.ac.behaviour_net()
     }
 
+    fn save(&self, s: &mut rlcore::state::State, _replay: bool) {
+        self.base.save(s);
+    }
+
+    fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
+        self.base.load(s)
+    }
+
     fn feed(&self) -> super::Feed {
         super::Feed::Episodes
     }

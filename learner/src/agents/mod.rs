@@ -34,6 +34,7 @@ use crate::config::Config;
 use protocol::AlgoId;
 use rlcore::nn::{Mlp, NnError};
 use rlcore::rng::{Rng, derive_seed, seeded};
+use rlcore::state::{State, StateError, get_rng, put_rng};
 
 /// One environment step as an agent sees it: `(s, a, r, s')` and how the
 /// episode stands after it.
@@ -123,6 +124,15 @@ pub trait Agent: Send {
     fn feed(&self) -> Feed {
         Feed::Steps
     }
+    /// Store everything needed to continue exactly (networks, optimisers,
+    /// schedules, random streams; DQN's replay memory when `replay`) under
+    /// `agent.`. Called between episodes.
+    fn save(&self, s: &mut State, replay: bool);
+    /// Restore what [`Agent::save`] stored.
+    ///
+    /// # Errors
+    /// A part is missing or does not fit this agent's networks.
+    fn load(&mut self, s: &State) -> Result<(), StateError>;
 }
 
 /// The random streams an agent draws from.
@@ -136,6 +146,17 @@ pub(crate) struct Streams {
 impl Streams {
     pub(crate) fn new(seed: u64) -> Self {
         Streams { act: seeded(derive_seed(seed, "agent", 0)), init: seeded(derive_seed(seed, "init", 0)) }
+    }
+
+    pub(crate) fn save(&self, s: &mut State, key: &str) {
+        put_rng(s, &format!("{key}.act"), &self.act);
+        put_rng(s, &format!("{key}.init"), &self.init);
+    }
+
+    pub(crate) fn load(&mut self, s: &State, key: &str) -> Result<(), StateError> {
+        self.act = get_rng(s, &format!("{key}.act"))?;
+        self.init = get_rng(s, &format!("{key}.init"))?;
+        Ok(())
     }
 }
 

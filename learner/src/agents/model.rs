@@ -4,6 +4,7 @@
 use crate::config::Config;
 use rlcore::nn::{Adam, AdamConfig, Init, Mlp, Mode, NnError, Workspace};
 use rlcore::rng::Rng;
+use rlcore::state::{State, StateError};
 
 /// A trainable network.
 pub struct Model {
@@ -70,5 +71,22 @@ impl Model {
     /// Gradient steps taken over the model's life (re-initialisations included).
     pub fn updates(&self) -> u64 {
         self.updates
+    }
+
+    /// Store parameters, optimiser state and update count under `key`.
+    pub fn save(&self, s: &mut State, key: &str) {
+        s.put_f32s(&format!("{key}.params"), &self.params);
+        s.put_u64(&format!("{key}.updates"), self.updates);
+        self.opt.save(s, &format!("{key}.adam"));
+    }
+
+    /// Restore what [`Model::save`] stored under `key`.
+    ///
+    /// # Errors
+    /// A part is missing or of another size (another network).
+    pub fn load(&mut self, s: &State, key: &str) -> Result<(), StateError> {
+        s.get_f32s_into(&format!("{key}.params"), &mut self.params)?;
+        self.updates = s.get_u64(&format!("{key}.updates"))?;
+        self.opt.load(s, &format!("{key}.adam"))
     }
 }

@@ -57,4 +57,12 @@ impl Agent for QLearning {
     fn behaviour_net(&self) -> (&Mlp, &[f32]) {
         self.0.behaviour_net()
     }
+
+    fn save(&self, s: &mut rlcore::state::State, _replay: bool) {
+        self.0.save(s);
+    }
+
+    fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
+        self.0.load(s)
+    }
 }

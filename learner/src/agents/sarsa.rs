@@ -81,6 +81,14 @@ impl Agent for Sarsa {
         self.base.behaviour_net()
     }
 
+    fn save(&self, s: &mut rlcore::state::State, _replay: bool) {
+        self.base.save(s);
+    }
+
+    fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
+        self.base.load(s)
+    }
+
     fn feed(&self) -> super::Feed {
         super::Feed::StepsWithNextAction
     }

@@ -61,6 +61,14 @@ impl Agent for TdA2c {
     fn behaviour_net(&self) -> (&Mlp, &[f32]) {
         self.0.ac.behaviour_net()
     }
+
+    fn save(&self, s: &mut rlcore::state::State, _replay: bool) {
+        self.0.save(s);
+    }
+
+    fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
+        self.0.load(s)
+    }
 }
 
 #[cfg(test)]

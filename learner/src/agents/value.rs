@@ -138,4 +138,21 @@ impl ValueAgent {
     pub fn behaviour_net(&self) -> (&rlcore::nn::Mlp, &[f32]) {
         (&self.q.model.net, &self.q.model.params)
     }
+
+    /// Store the Q-network, ε and the random streams under `agent.`.
+    pub fn save(&self, s: &mut rlcore::state::State) {
+        self.q.model.save(s, "agent.q");
+        self.explore.save(s, "agent.explore");
+        self.streams.save(s, "agent.rng");
+    }
+
+    /// Restore what [`ValueAgent::save`] stored.
+    ///
+    /// # Errors
+    /// A part is missing or of another size.
+    pub fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
+        self.q.model.load(s, "agent.q")?;
+        self.explore.load(s, "agent.explore")?;
+        self.streams.load(s, "agent.rng")
+    }
 }

@@ -84,6 +84,18 @@ impl Adam {
         self.t
     }
 
+    /// Learning rate, first and second moments, steps (for checkpoints).
+    pub fn parts(&self) -> (f32, &[f32], &[f32], u64) {
+        (self.lr, &self.m, &self.v, self.t)
+    }
+
+    /// Set the learning rate and step count; the moments to fill (for
+    /// restoring a checkpoint).
+    pub fn moments_mut(&mut self, lr: f32, t: u64) -> (&mut [f32], &mut [f32]) {
+        (self.lr, self.t) = (lr, t);
+        (&mut self.m, &mut self.v)
+    }
+
     /// Forget the moments and the step count, and restore the initial
     /// learning rate (used when the weights are re-initialised).
     pub fn reset(&mut self) {

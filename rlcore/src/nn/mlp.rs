@@ -11,7 +11,8 @@ pub struct Layer {
     pub fan_in: usize,
     /// Output width.
     pub fan_out: usize,
-    /// Offset of the row-major `fan_out × fan_in` weight matrix.
+    /// Offset of the `fan_out × fan_in` weight matrix, column-major
+    /// (`W[o][i]` at `weight + i·fan_out + o`).
     pub weight: usize,
     /// Offset of the `fan_out` biases, when the network has biases.
     pub bias: Option<usize>,

@@ -1,0 +1,273 @@
+//! Checkpoints: everything a run needs to continue where it was — the
+//! agent's networks, target network, optimiser moments, ε and learning
+//! rate, random streams (and DQN's replay memory), the episode and step
+//! counters, the EMA and re-initialisation rules — written between episodes
+//! every `--checkpoint-every` updates and when the run stops (its goal,
+//! Ctrl-C, SIGTERM).
+//!
+//! ```text
+//! <dir>/ckpt-<episode, 9 digits>.rlck:
+//!     magic "RLCKPT01" (8 bytes), length u64 LE, CRC32 u32 LE of the body,
+//!     body = bincode 2 (standard, fixed-width integers) of Checkpoint
+//! ```
+//!
+//! Each is written atomically (a temporary file, `fsync`, rename, `fsync` of
+//! the directory) and the newest `keep` are kept. On resume the newest that
+//! reads back sound is used; a damaged newer one is reported and skipped.
+//! With `--resume` and no checkpoint yet, the run starts from the beginning.
+
+use crate::config::Config;
+use crate::metrics::ReturnTracker;
+use crate::train::Rules;
+use rlcore::state::State;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The first bytes of a checkpoint file.
+pub const MAGIC: [u8; 8] = *b"RLCKPT01";
+
+/// A run's state between two episodes.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// The run's configuration.
+    pub config: Config,
+    /// Episodes finished.
+    pub episode: usize,
+    /// Environment steps (or transitions consumed) so far.
+    pub env_steps: u64,
+    /// Seconds of training before the checkpoint (wall times continue from it).
+    pub wall_s: f64,
+    /// Policy lag so far (min, sum, max; runs with actors).
+    pub lag: (u64, u64, u64),
+    /// EMA, 100-episode window and milestones.
+    pub tracker: ReturnTracker,
+    /// The re-initialisation rule's progress.
+    pub rules: Rules,
+    /// Weights publications so far (runs with actors).
+    pub weights_sequence: u64,
+    /// Agent (`agent.*`) and, in one process, the environment's stream (`env.rng`).
+    pub state: State,
+}
+
+/// Why a checkpoint cannot be written or used.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// Reading or writing failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// The checkpoint is of another run.
+    #[error(
+        "{path}: made with another configuration ({key} = {theirs}, this run has {ours}); use another --checkpoint-dir"
+    )]
+    Mismatch {
+        /// The file.
+        path: PathBuf,
+        /// The first key that differs.
+        key: String,
+        /// Its value in the checkpoint.
+        theirs: String,
+        /// Its value in this run.
+        ours: String,
+    },
+    /// The agent's state does not fit.
+    #[error("{path}: {source}")]
+    State {
+        /// The file.
+        path: PathBuf,
+        /// What does not fit.
+        source: rlcore::state::StateError,
+    },
+}
+
+fn config() -> impl bincode::config::Config {
+    bincode::config::standard().with_fixed_int_encoding().with_limit::<{ 1 << 30 }>()
+}
+
+/// A directory of checkpoints.
+#[derive(Debug, Clone)]
+pub struct CheckpointDir {
+    dir: PathBuf,
+    keep: usize,
+}
+
+impl CheckpointDir {
+    /// Checkpoints in `dir` (created now), keeping the newest `keep`.
+    ///
+    /// # Errors
+    /// The directory cannot be created.
+    pub fn new(dir: &Path, keep: usize) -> Result<Self, CheckpointError> {
+        std::fs::create_dir_all(dir).map_err(|source| CheckpointError::Io { path: dir.to_path_buf(), source })?;
+        Ok(CheckpointDir { dir: dir.to_path_buf(), keep: keep.max(1) })
+    }
+
+    fn files(&self) -> Vec<PathBuf> {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&self.dir)
+            .map(|d| {
+                d.flatten()
+                    .map(|e| e.path())
+                    .filter(|p| {
+                        p.file_name()
+                            .and_then(|n| n.to_str())
+                            .is_some_and(|n| n.starts_with("ckpt-") && n.ends_with(".rlck"))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        files.sort();
+        files
+    }
+
+    /// Write `c` atomically and drop the oldest beyond `keep`; returns its path.
+    ///
+    /// # Errors
+    /// Writing failed (the previous checkpoints are untouched).
+    pub fn save(&self, c: &Checkpoint) -> Result<PathBuf, CheckpointError> {
+        let path = self.dir.join(format!("ckpt-{:09}.rlck", c.episode));
+        let io = |source| CheckpointError::Io { path: path.clone(), source };
+        let body = bincode::serde::encode_to_vec(c, config()).map_err(|e| io(std::io::Error::other(e.to_string())))?;
+        let tmp = self.dir.join(format!(".ckpt-{}.tmp", std::process::id()));
+        let mut file = std::fs::File::create(&tmp).map_err(io)?;
+        file.write_all(&MAGIC).map_err(io)?;
+        file.write_all(&(body.len() as u64).to_le_bytes()).map_err(io)?;
+        file.write_all(&crc32fast::hash(&body).to_le_bytes()).map_err(io)?;
+        file.write_all(&body).map_err(io)?;
+        file.sync_all().map_err(io)?;
+        std::fs::rename(&tmp, &path).map_err(io)?;
+        if let Ok(d) = std::fs::File::open(&self.dir) {
+            let _ = d.sync_all();
+        }
+        let files = self.files();
+        for old in &files[..files.len().saturating_sub(self.keep)] {
+            let _ = std::fs::remove_file(old);
+        }
+        Ok(path)
+    }
+
+    /// Read one checkpoint file.
+    ///
+    /// # Errors
+    /// It cannot be read, or is not a sound checkpoint.
+    pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
+        let bad = |why: &str| CheckpointError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::new(std::io::ErrorKind::InvalidData, why.to_string()),
+        };
+        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })?;
+        if bytes.len() < 20 || bytes[..8] != MAGIC {
+            return Err(bad("not a checkpoint (wrong magic bytes or truncated)"));
+        }
+        let len = u64::from_le_bytes(bytes[8..16].try_into().unwrap_or_default()) as usize;
+        let crc = u32::from_le_bytes(bytes[16..20].try_into().unwrap_or_default());
+        let body = bytes.get(20..20usize.saturating_add(len)).ok_or_else(|| bad("truncated checkpoint"))?;
+        if crc32fast::hash(body) != crc {
+            return Err(bad("damaged checkpoint (CRC mismatch)"));
+        }
+        bincode::serde::decode_from_slice(body, config()).map(|(c, _)| c).map_err(|_| bad("damaged checkpoint"))
+    }
+
+    /// The newest sound checkpoint, if any (damaged newer ones are logged and
+    /// skipped), checked against `cfg`.
+    ///
+    /// # Errors
+    /// The newest sound checkpoint belongs to another configuration.
+    pub fn latest(&self, cfg: &Config) -> Result<Option<(PathBuf, Checkpoint)>, CheckpointError> {
+        for path in self.files().into_iter().rev() {
+            match Self::read(&path) {
+                Ok(c) => {
+                    compatible(&path, &c.config, cfg)?;
+                    return Ok(Some((path, c)));
+                }
+                Err(e) => tracing::warn!("skipping checkpoint: {e}"),
+            }
+        }
+        Ok(None)
+    }
+}
+
+/// The checkpoint's configuration is this run's, except for when to stop.
+fn compatible(path: &Path, theirs: &Config, ours: &Config) -> Result<(), CheckpointError> {
+    let (a, b) = (serde_json::to_value(theirs).unwrap_or_default(), serde_json::to_value(ours).unwrap_or_default());
+    let (Some(a), Some(b)) = (a.as_object(), b.as_object()) else { return Ok(()) };
+    for (key, value) in a {
+        if matches!(key.as_str(), "episodes" | "until_ema") {
+            continue;
+        }
+        if b.get(key) != Some(value) {
+            return Err(CheckpointError::Mismatch {
+                path: path.to_path_buf(),
+                key: key.clone(),
+                theirs: value.to_string(),
+                ours: b.get(key).map(|v| v.to_string()).unwrap_or_default(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// How a run checkpoints.
+#[derive(Debug, Clone)]
+pub struct Checkpointing {
+    /// Where.
+    pub dir: CheckpointDir,
+    /// Updates between checkpoints (at the next episode end).
+    pub every: u64,
+    /// Include DQN's replay memory.
+    pub replay: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::AlgoId;
+
+    fn checkpoint(cfg: &Config, episode: usize) -> Checkpoint {
+        let mut state = State::default();
+        state.put_f32s("agent.w", &[1.5, -2.0]);
+        Checkpoint {
+            config: cfg.clone(),
+            episode,
+            env_steps: 10 * episode as u64,
+            wall_s: 1.0,
+            lag: (0, 0, 0),
+            tracker: ReturnTracker::new(0.05),
+            rules: Rules::new(cfg),
+            weights_sequence: 0,
+            state,
+        }
+    }
+
+    #[test]
+    fn the_newest_sound_checkpoint_is_used_and_old_ones_pruned() {
+        let dir = std::env::temp_dir().join(format!("ckpt-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let cfg = Config::defaults(AlgoId::Dqn);
+        let ckpts = CheckpointDir::new(&dir, 2).unwrap();
+        for e in [10, 20, 30] {
+            ckpts.save(&checkpoint(&cfg, e)).unwrap();
+        }
+        assert_eq!(ckpts.files().len(), 2, "kept the newest two");
+        let (path, c) = ckpts.latest(&cfg).unwrap().unwrap();
+        assert_eq!((c.episode, c.state.get_f32s("agent.w").unwrap()), (30, &[1.5, -2.0][..]));
+        // A damaged newest one falls back to the one before.
+        let mut bytes = std::fs::read(&path).unwrap();
+        let n = bytes.len();
+        bytes[n - 1] ^= 1;
+        std::fs::write(&path, bytes).unwrap();
+        assert_eq!(ckpts.latest(&cfg).unwrap().unwrap().1.episode, 20);
+        // Another configuration is refused, naming the key.
+        let mut other = cfg.clone();
+        other.lr = 0.5;
+        let err = ckpts.latest(&other).unwrap_err().to_string();
+        assert!(err.contains("lr = "), "{err}");
+        let mut longer = cfg.clone();
+        longer.episodes = 99_999;
+        assert!(ckpts.latest(&longer).is_ok(), "only when to stop may change");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
