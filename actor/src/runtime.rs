@@ -294,9 +294,15 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
     }
 }
 
-/// Where actor `index` records in `dir`: `actor-<index>.tdat`.
+/// Where actor `index` records in `dir`: `actor-<index>.tdat`, or, if that
+/// exists (an actor restarted after a crash), `actor-<index>.1.tdat`,
+/// `actor-<index>.2.tdat`, ...: a recording is never overwritten.
 pub fn recording_path(dir: &std::path::Path, index: u16) -> std::path::PathBuf {
-    dir.join(format!("actor-{index}.tdat"))
+    let first = dir.join(format!("actor-{index}.tdat"));
+    if !first.exists() {
+        return first;
+    }
+    (1..).map(|n| dir.join(format!("actor-{index}.{n}.tdat"))).find(|p| !p.exists()).unwrap_or(first)
 }
 
 /// The actor stopped: make its recording durable.

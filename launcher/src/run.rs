@@ -45,6 +45,38 @@ fn new_run_id() -> String {
     format!("r{}-{}", std::process::id(), secs % 1_000_000)
 }
 
+/// Remove what runs whose launcher died (killed, or the machine lost power)
+/// left in `/dev/shm` and the temporary directory: their run ids are
+/// `r<pid>-<seconds>`, and a run is dead when no launcher has that pid.
+/// Returns the runs cleaned.
+pub(crate) fn clean_dead_runs() -> Vec<String> {
+    let alive = |pid: u32| {
+        std::fs::read(format!("/proc/{pid}/cmdline")).is_ok_and(|cmd| {
+            String::from_utf8_lossy(&cmd).split('\0').next().is_some_and(|exe| exe.ends_with("launcher"))
+        })
+    };
+    let mut runs: Vec<String> = std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let run = name.strip_prefix("rl_")?.split('_').next()?.to_string();
+            let pid: u32 = run.strip_prefix('r')?.split('-').next()?.parse().ok()?;
+            (pid != std::process::id() && !alive(pid)).then_some(run)
+        })
+        .collect();
+    runs.sort();
+    runs.dedup();
+    for run in &runs {
+        if let Ok(space) = protocol::ipc::RunSpace::for_run(run) {
+            space.remove_leftovers();
+        }
+        let _ = std::fs::remove_dir_all(std::env::temp_dir().join(format!("rl-run-{run}")));
+    }
+    runs
+}
+
 /// A binary that sits beside this one.
 pub(crate) fn sibling(name: &str) -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe().context("cannot find the launcher's own path")?;
@@ -62,6 +94,10 @@ pub(crate) fn sibling(name: &str) -> anyhow::Result<PathBuf> {
 /// A binary is missing, a process cannot start, or the learner failed.
 pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     let (learner_bin, actor_bin) = (sibling("learner")?, sibling("actor")?);
+    let dead = clean_dead_runs();
+    if !dead.is_empty() {
+        eprintln!("launcher: removed the shared memory of {} dead runs ({})", dead.len(), dead.join(", "));
+    }
     let id = new_run_id();
     let dir = std::env::temp_dir().join(format!("rl-run-{id}"));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;

@@ -438,3 +438,20 @@ fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_reaches_its_goal() {
     assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
     assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty(), "processes left behind");
 }
+
+/// What a run whose launcher died left in /dev/shm is removed when the next
+/// run starts.
+#[test]
+fn leftovers_of_dead_runs_are_removed_at_start() {
+    let mut dead = Command::new("true").spawn().unwrap();
+    let pid = dead.id();
+    dead.wait().unwrap();
+    let leftover = std::path::PathBuf::from(format!("/dev/shm/rl_r{pid}-1_leftover"));
+    std::fs::write(&leftover, b"left by a killed run").unwrap();
+    let dir = scratch("dist-dead-runs");
+    let (_, summary, stderr) =
+        launch(&dir, "m.jsonl", &["--actors", "1", "--algo", "q", "--hidden", "16", "--episodes", "3"]);
+    assert_eq!(summary["episodes"], 3);
+    assert!(!leftover.exists(), "the dead run's segment is still there: {stderr}");
+    assert!(stderr.contains(&format!("r{pid}-1")), "{stderr}");
+}
