@@ -66,7 +66,9 @@ impl WeightsClient {
                     outcome = Poll::Updated(header.version);
                 }
                 Err(why) => {
-                    self.rejections.record(why);
+                    if self.rejections.record(why) {
+                        tracing::warn!("refused weights from the learner ({why}); counting further ones silently");
+                    }
                     outcome = Poll::Rejected(why);
                 }
             }
