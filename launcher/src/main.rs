@@ -9,6 +9,8 @@
 
 mod bench;
 mod bench_transport;
+mod experiment;
+mod figure;
 mod run;
 mod status;
 mod supervise;
@@ -77,6 +79,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Train every configuration of an experiment file several times and draw mean ± std of the EMA (PNG).
+    Experiment {
+        /// The experiment file (experiments/*.toml).
+        #[arg(long, value_name = "FILE")]
+        config: std::path::PathBuf,
+        /// Runs per configuration (seeds 1, 2, ...) [default: the file's, else 4].
+        #[arg(long)]
+        runs: Option<u64>,
+        /// Episodes per run [default: the file's, else 1000].
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Where the metrics and the figure go (default: runs/NAME, NAME the file name without .toml).
+        #[arg(long, value_name = "DIR")]
+        out: Option<std::path::PathBuf>,
+    },
     /// Print how fast each stage runs on this machine.
     Bench {
         /// Shorter measurements (the whole table in well under a minute).
@@ -106,6 +123,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Some(Command::Bench { quick }) => bench::run(quick),
         Some(Command::Eval { weights, env, episodes, seed, json }) => eval(&weights, env, episodes, seed, json),
+        Some(Command::Experiment { config, runs, episodes, out }) => {
+            let mut exp = experiment::Experiment::load(&config)?;
+            exp.runs = runs.unwrap_or(exp.runs).max(1);
+            exp.episodes = episodes.unwrap_or(exp.episodes).max(1);
+            let stem =
+                config.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into());
+            let out = out.unwrap_or_else(|| std::path::Path::new("runs").join(&stem));
+            let png = experiment::run(&exp, &out, &stem)?;
+            eprintln!("experiment: figure {}", png.display());
+            Ok(())
+        }
         None => train(&cli),
     }
 }
