@@ -37,7 +37,7 @@ struct Cli {
     /// Every actor also writes what it publishes to `DIR/actor-<i>.tdat` (see protocol::recording).
     #[arg(long, value_name = "DIR")]
     record: Option<std::path::PathBuf>,
-    /// Times a failed actor is restarted (each after twice the last delay) before the run goes on without it.
+    /// Times a failed actor, or the learner (from its last checkpoint), is restarted, each after twice the last delay; then an actor is given up on, a learner ends the run.
     #[arg(long, default_value_t = 3)]
     max_restarts: u32,
     /// Seconds before a failed actor's first restart.
