@@ -75,6 +75,20 @@ fn dqn_with_two_actors_reaches_an_ema_of_minus_100_and_cleans_up() {
     assert!(processes_mentioning(&format!("--run {id}")).is_empty(), "processes of the run still alive");
 }
 
+/// Lines of a metrics file being written (0 before it exists).
+fn lines_of(path: &std::path::Path) -> usize {
+    std::fs::read_to_string(path).map(|m| m.lines().count()).unwrap_or(0)
+}
+
+/// Block until a metrics file being written has `n` lines (at most 120 s).
+fn wait_for_lines(path: &std::path::Path, n: usize) {
+    let start = std::time::Instant::now();
+    while lines_of(path) < n {
+        assert!(start.elapsed().as_secs() < 120, "fewer than {n} episodes within 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+}
+
 /// Shared memory of the run whose launcher printed `stderr`, still present.
 fn segments_of(stderr: &str) -> Vec<String> {
     let prefix = format!("rl_{}_", run_id(stderr));
@@ -99,11 +113,7 @@ fn ctrl_c_ends_a_run_cleanly() {
         .spawn()
         .unwrap();
     // Wait until episodes are being recorded.
-    let start = std::time::Instant::now();
-    while std::fs::read_to_string(&metrics).map(|m| m.lines().count()).unwrap_or(0) < 5 {
-        assert!(start.elapsed().as_secs() < 60, "no episodes within 60 s");
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    }
+    wait_for_lines(&metrics, 5);
     let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
     assert!(status.success());
     let out = child.wait_with_output().unwrap();
@@ -369,15 +379,10 @@ fn a_killed_actor_is_restarted_and_the_run_reaches_its_goal() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let lines = || std::fs::read_to_string(&metrics).map(|m| m.lines().count()).unwrap_or(0);
-    let start = std::time::Instant::now();
-    while lines() < 60 {
-        assert!(start.elapsed().as_secs() < 120, "no episodes within 120 s");
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    }
+    wait_for_lines(&metrics, 60);
     let victim = child_of(launcher.id(), "--index 0").expect("actor 0 is running");
     assert!(Command::new("kill").args(["-KILL", &victim.to_string()]).status().unwrap().success());
-    let killed_at = lines();
+    let killed_at = lines_of(&metrics);
 
     let out = launcher.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -410,12 +415,7 @@ fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_reaches_its_goal() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let lines = || std::fs::read_to_string(&metrics).map(|m| m.lines().count()).unwrap_or(0);
-    let start = std::time::Instant::now();
-    while lines() < 150 {
-        assert!(start.elapsed().as_secs() < 120, "no episodes within 120 s");
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    }
+    wait_for_lines(&metrics, 150);
     let victim = child_of(launcher.id(), "learner").expect("the learner is running");
     let actors_before: Vec<u32> = (0..2).filter_map(|i| child_of(launcher.id(), &format!("--index {i}"))).collect();
     assert!(Command::new("kill").args(["-KILL", &victim.to_string()]).status().unwrap().success());
