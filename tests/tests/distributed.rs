@@ -89,6 +89,25 @@ fn wait_for_lines(path: &std::path::Path, n: usize) {
     }
 }
 
+/// Wait for a launcher run to end, and check it succeeded, its EMA reached
+/// −100, and nothing of it is left in /dev/shm or the process table; returns
+/// its episode lines (the summary left off) and its stderr.
+fn reached_its_goal_leaving_nothing(
+    launcher: std::process::Child,
+    metrics: &std::path::Path,
+) -> (Vec<serde_json::Value>, String) {
+    let out = launcher.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{stderr}");
+    let mut episodes: Vec<serde_json::Value> =
+        std::fs::read_to_string(metrics).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let summary = episodes.pop().unwrap()["summary"].clone();
+    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
+    assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
+    assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty(), "processes left behind");
+    (episodes, stderr)
+}
+
 /// Shared memory of the run whose launcher printed `stderr`, still present.
 fn segments_of(stderr: &str) -> Vec<String> {
     let prefix = format!("rl_{}_", run_id(stderr));
@@ -384,20 +403,12 @@ fn a_killed_actor_is_restarted_and_the_run_reaches_its_goal() {
     assert!(Command::new("kill").args(["-KILL", &victim.to_string()]).status().unwrap().success());
     let killed_at = lines_of(&metrics);
 
-    let out = launcher.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
+    let (episodes, stderr) = reached_its_goal_leaving_nothing(launcher, &metrics);
     assert!(stderr.contains("actor actor-0 exited with signal: 9"), "{stderr}");
     assert!(stderr.contains("launcher: restarting actor-0 in 0.5 s (restart 1 of at most 3)"), "{stderr}");
     assert!(stderr.contains("1 actor restarts"), "{stderr}");
-    let episodes: Vec<serde_json::Value> =
-        std::fs::read_to_string(&metrics).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    let summary = &episodes.last().unwrap()["summary"];
-    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
-    let replayed = episodes[killed_at + 20..episodes.len() - 1].iter().filter(|e| e["actor"] == 0).count();
+    let replayed = episodes[killed_at + 20..].iter().filter(|e| e["actor"] == 0).count();
     assert!(replayed > 10, "the restarted actor 0 played {replayed} episodes");
-    assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
-    assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty(), "processes left behind");
 }
 
 /// The learner killed with SIGKILL mid-run: the launcher restarts it from
@@ -423,20 +434,12 @@ fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_reaches_its_goal() {
     let actors_after: Vec<u32> = (0..2).filter_map(|i| child_of(launcher.id(), &format!("--index {i}"))).collect();
     assert_eq!(actors_before, actors_after, "the actors were not restarted");
 
-    let out = launcher.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
+    let (episodes, stderr) = reached_its_goal_leaving_nothing(launcher, &metrics);
     assert!(stderr.contains("launcher: restarting the learner from its last checkpoint"), "{stderr}");
     assert!(stderr.contains("resuming from"), "{stderr}");
     assert!(stderr.contains("(1 restarts)"), "{stderr}");
-    let episodes: Vec<serde_json::Value> =
-        std::fs::read_to_string(&metrics).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    let summary = &episodes.last().unwrap()["summary"];
-    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
-    let numbers: Vec<u64> = episodes[..episodes.len() - 1].iter().map(|e| e["episode"].as_u64().unwrap()).collect();
+    let numbers: Vec<u64> = episodes.iter().map(|e| e["episode"].as_u64().unwrap()).collect();
     assert!(numbers.iter().enumerate().all(|(i, &n)| n == i as u64 + 1), "episodes not numbered 1, 2, ...");
-    assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
-    assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty(), "processes left behind");
 }
 
 /// What a run whose launcher died left in /dev/shm is removed when the next
