@@ -195,7 +195,7 @@ fn compatible(path: &Path, theirs: &Config, ours: &Config) -> Result<(), Checkpo
     let (a, b) = (serde_json::to_value(theirs).unwrap_or_default(), serde_json::to_value(ours).unwrap_or_default());
     let (Some(a), Some(b)) = (a.as_object(), b.as_object()) else { return Ok(()) };
     for (key, value) in a {
-        if matches!(key.as_str(), "episodes" | "until_ema") {
+        if matches!(key.as_str(), "episodes" | "until_ema" | "until_mean100") {
             continue;
         }
         if b.get(key) != Some(value) {

@@ -3,7 +3,10 @@
 //!
 //! A run's [`Config`] is built in three layers, later ones winning:
 //!
-//! 1. [`Config::defaults`] for the algorithm (Table 1 of the report);
+//! 1. the preset's defaults for the algorithm: [`Config::defaults`] (Table 1
+//!    of the report, `--preset table1`, the default) or [`Config::tuned`]
+//!    (`--preset tuned`, settings found here to reach a 100-episode mean of
+//!    −100 in few env steps);
 //! 2. a TOML file (`--config FILE`) holding any subset of the keys of
 //!    [`Overrides`] (snake_case, e.g. `target_period = 200`);
 //! 3. command-line flags (the same names, kebab-case: `--target-period 200`).
@@ -45,6 +48,28 @@ impl std::str::FromStr for Loss {
     }
 }
 
+/// Where a run's defaults come from, before the file and the flags.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// Table 1 of the report ([`Config::defaults`]).
+    #[default]
+    Table1,
+    /// Settings tuned here for the benchmark's goal ([`Config::tuned`]).
+    Tuned,
+}
+
+impl std::str::FromStr for Preset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "table1" | "table-1" => Ok(Preset::Table1),
+            "tuned" => Ok(Preset::Tuned),
+            _ => Err(format!("unknown preset '{s}' (expected table1 or tuned)")),
+        }
+    }
+}
+
 /// The complete, validated configuration of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Config {
@@ -60,6 +85,11 @@ pub struct Config {
     pub episodes: usize,
     /// Stop early once the EMA of returns reaches this value.
     pub until_ema: Option<f64>,
+    /// Stop early once the mean return of the last 100 episodes (a full
+    /// window) reaches this value: the benchmark's goal, as Stable-Baselines3
+    /// and rl-zoo report `ep_rew_mean`.
+    #[serde(default)]
+    pub until_mean100: Option<f64>,
     /// Smoothing factor α of the EMA of returns: `ema ← (1−α)·ema + α·G`,
     /// starting at the first return.
     pub ema_alpha: f64,
@@ -137,6 +167,7 @@ impl Config {
             seed: 1,
             episodes: 1000,
             until_ema: None,
+            until_mean100: None,
             ema_alpha: 0.05,
             reinit_after: 150,
             reinit_below: -490.0,
@@ -177,14 +208,70 @@ impl Config {
         }
     }
 
-    /// Defaults for the algorithm the layers name (the last one naming it
-    /// wins), with every layer applied in order, then validated.
+    /// Settings tuned on this machine for the benchmark's goal: a 100-episode
+    /// mean return of −100 on Acrobot-v1 in as few env steps as we found
+    /// (`launcher bench` measures them; the sweep is in docs/performance.md).
+    /// Every change from Table 1 is listed here:
+    ///
+    /// - Q-learning and SARSA: one hidden layer of 64, Huber loss, α = 10⁻³
+    ///   decayed by 0.99 per episode, ε = 0.1 decayed by 0.95 per episode
+    ///   from the first. Q-learning reaches the goal on about two seeds in
+    ///   three within 10 k steps; SARSA rarely does.
+    /// - DQN: 64×64, Huber loss, α = 10⁻³, mini-batches of 64, a memory of
+    ///   50 000 filled with 1000 transitions before the first update, C = 250,
+    ///   ε decayed by 0.95 per episode from the first.
+    /// - REINFORCE: one hidden layer of 64, α = 5·10⁻³ (it rarely reaches the
+    ///   goal in 1000 episodes).
+    /// - MC-A2C: one hidden layer of 128, α = 10⁻².
+    /// - TD(0)-A2C: one hidden layer of 64 (Table 1's α = 10⁻³).
+    pub fn tuned(algo: AlgoId) -> Config {
+        let base = Config::defaults(algo);
+        let value_agent = Config {
+            hidden: vec![64],
+            loss: Loss::Huber,
+            lr: 1e-3,
+            lr_decay: 0.99,
+            epsilon: 0.1,
+            epsilon_decay: 0.95,
+            epsilon_decay_start: 0,
+            ..base.clone()
+        };
+        match algo {
+            AlgoId::Q | AlgoId::Sarsa => value_agent,
+            AlgoId::Dqn | AlgoId::DqnSarsa => Config {
+                hidden: vec![64, 64],
+                lr_decay: 1.0,
+                epsilon: 0.3,
+                batch_size: 64,
+                memory_size: 50_000,
+                learning_starts: 1000,
+                target_period: 250,
+                ..value_agent
+            },
+            AlgoId::Reinforce => Config { hidden: vec![64], lr: 5e-3, ..base },
+            AlgoId::McA2c => Config { hidden: vec![128], lr: 1e-2, ..base },
+            AlgoId::TdA2c => Config { hidden: vec![64], ..base },
+        }
+    }
+
+    /// The defaults of `preset` for `algo`.
+    pub fn preset(algo: AlgoId, preset: Preset) -> Config {
+        match preset {
+            Preset::Table1 => Config::defaults(algo),
+            Preset::Tuned => Config::tuned(algo),
+        }
+    }
+
+    /// Defaults for the algorithm and preset the layers name (for each, the
+    /// last one naming it wins), with every layer applied in order, then
+    /// validated.
     ///
     /// # Errors
     /// No layer names an algorithm, or a value is out of range.
     pub fn resolve(layers: &[&Overrides]) -> Result<Config, ConfigError> {
         let algo = layers.iter().rev().find_map(|o| o.algo).ok_or(ConfigError::NoAlgorithm)?;
-        let mut cfg = Config::defaults(algo);
+        let preset = layers.iter().rev().find_map(|o| o.preset).unwrap_or_default();
+        let mut cfg = Config::preset(algo, preset);
         for o in layers {
             cfg.apply(o);
         }
@@ -230,7 +317,7 @@ impl Config {
             value_coef,
             normalize_returns
         );
-        set_opt!(until_ema, max_grad_norm);
+        set_opt!(until_ema, until_mean100, max_grad_norm);
     }
 
     /// Check every value's range.
@@ -245,8 +332,10 @@ impl Config {
         check(self.episodes > 0, "episodes", self.episodes.to_string(), "at least 1")?;
         check(self.ema_alpha > 0.0 && self.ema_alpha <= 1.0, "ema_alpha", self.ema_alpha.to_string(), "in (0, 1]")?;
         check(self.reinit_below.is_finite(), "reinit_below", self.reinit_below.to_string(), "a finite number")?;
-        if let Some(u) = self.until_ema {
-            check(u.is_finite(), "until_ema", u.to_string(), "a finite number")?;
+        for (key, u) in [("until_ema", self.until_ema), ("until_mean100", self.until_mean100)] {
+            if let Some(u) = u {
+                check(u.is_finite(), key, u.to_string(), "a finite number")?;
+            }
         }
         check(
             !self.hidden.is_empty() && !self.hidden.contains(&0) && self.hidden.iter().all(|&h| h <= 65_536),
@@ -307,6 +396,9 @@ pub struct Overrides {
     /// Algorithm: q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c.
     #[arg(long)]
     pub algo: Option<AlgoId>,
+    /// Defaults to start from: table1 (the report's Table 1) or tuned (settings that reach a 100-episode mean of -100 in few env steps; see docs/performance.md) [default: table1].
+    #[arg(long)]
+    pub preset: Option<Preset>,
     /// Environment: acrobot-v1 or mountaincar-v0 [default: acrobot-v1].
     #[arg(long)]
     pub env: Option<EnvId>,
@@ -319,6 +411,9 @@ pub struct Overrides {
     /// Stop once the EMA of returns reaches this (e.g. -75).
     #[arg(long, allow_hyphen_values = true)]
     pub until_ema: Option<f64>,
+    /// Stop once the mean return of the last 100 episodes reaches this (e.g. -100).
+    #[arg(long, allow_hyphen_values = true)]
+    pub until_mean100: Option<f64>,
     /// EMA smoothing factor α in ema ← (1−α)·ema + α·return [default: 0.05].
     #[arg(long)]
     pub ema_alpha: Option<f64>,
@@ -465,6 +560,20 @@ mod tests {
         for &algo in AlgoId::ALL {
             Config::defaults(algo).validate().unwrap();
         }
+    }
+
+    #[test]
+    fn a_preset_sets_the_defaults_and_later_layers_still_win() {
+        for &algo in AlgoId::ALL {
+            Config::tuned(algo).validate().unwrap();
+        }
+        let file: Overrides = toml::from_str("algo = \"dqn\"\npreset = \"tuned\"").unwrap();
+        let flags = Overrides { batch_size: Some(16), ..Overrides::default() };
+        let cfg = Config::resolve(&[&file, &flags]).unwrap();
+        assert_eq!((cfg.hidden.clone(), cfg.target_period, cfg.batch_size), (vec![64, 64], 250, 16));
+        let table1 = Config::resolve(&[&Overrides { algo: Some(AlgoId::Dqn), ..Overrides::default() }]).unwrap();
+        assert_eq!(table1, Config::defaults(AlgoId::Dqn));
+        assert!(toml::from_str::<Overrides>("preset = \"fast\"").is_err());
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //!     grant each actor up to consumed + max_ahead
 //!     nothing arrived: block on the wake-up event
 //! each episode that ends: end_episode (ε, α); metrics; re-init rule; goal
-//! until episodes, until_ema or max_seconds; then publish STOP and wake the actors
+//! until episodes, until_ema, until_mean100 or max_seconds; then publish STOP and wake the actors
 //! ```
 //!
 //! In lockstep every actor plays each round with the same weights and the
@@ -220,8 +220,8 @@ impl Learning<'_> {
                 self.broadcast()?;
             }
         }
-        if self.rules.reached_goal(ema) {
-            self.stopped = Some(StopReason::UntilEma);
+        if let Some(goal) = self.rules.reached_goal(&self.tracker) {
+            self.stopped = Some(goal);
         } else if self.episode >= self.cfg.episodes {
             self.stopped = Some(StopReason::Episodes);
         }

@@ -128,6 +128,11 @@ impl ReturnTracker {
         (self.ema(), if self.window.is_empty() { f64::NAN } else { self.window_sum / self.window.len() as f64 })
     }
 
+    /// The mean of the last 100 returns, once there have been 100.
+    pub fn full_mean100(&self) -> Option<f64> {
+        (self.window.len() == 100).then(|| self.window_sum / 100.0)
+    }
+
     /// When the EMA first reached each of [`THRESHOLDS`].
     pub fn ema_reached(&self) -> &[Option<Milestone>] {
         &self.ema_reached
@@ -151,6 +156,8 @@ pub enum StopReason {
     Episodes,
     /// The EMA reached `until_ema`.
     UntilEma,
+    /// The 100-episode mean reached `until_mean100`.
+    UntilMean100,
     /// The run's time budget (`max_seconds`) was used.
     MaxSeconds,
     /// SIGINT or SIGTERM asked it to stop.

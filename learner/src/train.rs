@@ -10,7 +10,7 @@
 //!     agent.end_episode()                    (ε and α schedules)
 //!     ema ← (1−α)·ema + α·return
 //!     re-initialise if, reinit_after episodes after the last initialisation, ema < reinit_below
-//!     stop if ema ≥ until_ema
+//!     stop if ema ≥ until_ema or the 100-episode mean ≥ until_mean100
 //! ```
 //!
 //! The environment draws from `derive_seed(seed, "env", 0)`, the agent from
@@ -170,8 +170,8 @@ pub fn run_with(
         if rules.reinitialise_now(ema) {
             agent.reinitialise();
         }
-        if rules.reached_goal(ema) {
-            stopped = StopReason::UntilEma;
+        if let Some(goal) = rules.reached_goal(&tracker) {
+            stopped = goal;
             break;
         }
         if crate::shutdown::requested() {
@@ -192,12 +192,14 @@ pub fn run_with(
 /// The report's rules applied after every episode: re-initialise when,
 /// `reinit_after` episodes after the last (re-)initialisation, the EMA is
 /// still below `reinit_below` (checked once per initialisation), and stop
-/// when the EMA reaches `until_ema`.
+/// when the EMA reaches `until_ema` or the 100-episode mean `until_mean100`.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Rules {
     reinit_after: usize,
     reinit_below: f64,
     until_ema: Option<f64>,
+    #[serde(default)]
+    until_mean100: Option<f64>,
     since_init: usize,
     learned: bool,
     /// Re-initialisations so far.
@@ -211,6 +213,7 @@ impl Rules {
             reinit_after: cfg.reinit_after,
             reinit_below: cfg.reinit_below,
             until_ema: cfg.until_ema,
+            until_mean100: cfg.until_mean100,
             since_init: 0,
             learned: false,
             reinitialisations: 0,
@@ -233,9 +236,16 @@ impl Rules {
         }
     }
 
-    /// The EMA reached `until_ema`.
-    pub fn reached_goal(&self, ema: f64) -> bool {
-        self.until_ema.is_some_and(|u| ema >= u)
+    /// Which goal the returns so far reached, if any: `until_ema`, then
+    /// `until_mean100`.
+    pub fn reached_goal(&self, tracker: &ReturnTracker) -> Option<StopReason> {
+        if self.until_ema.is_some_and(|u| tracker.ema() >= u) {
+            Some(StopReason::UntilEma)
+        } else if self.until_mean100.is_some_and(|u| tracker.full_mean100().is_some_and(|m| m >= u)) {
+            Some(StopReason::UntilMean100)
+        } else {
+            None
+        }
     }
 
     /// The summary of a run of `cfg` that played `(episodes, env_steps)`.

@@ -69,6 +69,8 @@ fn bad_configuration_is_a_clear_error() {
         (vec!["--config".into(), "/nonexistent.toml".into()], "cannot read config file /nonexistent.toml"),
         (vec!["--algo".into(), "td-a2c".into(), "--updates-per-step".into(), "2".into()], "invalid updates_per_step"),
         (vec!["--algo".into(), "dqn".into(), "--actors".into(), "2".into(), "--envs".into(), "0".into()], "--envs"),
+        (vec!["--algo".into(), "dqn".into(), "--preset".into(), "fast".into()], "unknown preset 'fast'"),
+        (vec!["--algo".into(), "dqn".into(), "--until-mean100".into(), "NaN".into()], "invalid until_mean100"),
     ];
     for (args, message) in cases {
         let out = launcher().args(&args).output().unwrap();
@@ -158,4 +160,34 @@ fn a_resumed_run_continues_exactly() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("made with another configuration (hidden = [64,64]"), "{err}");
+}
+
+/// The tuned presets of the benchmark, one process, fixed seeds: TD(0)-A2C
+/// reaches a 100-episode mean of −100 within 200 episodes (measured: 107 on
+/// seed 2) and DQN within 400 (measured: about 250 on seed 1), and the run
+/// stops right there, on `--until-mean100`.
+#[test]
+fn tuned_presets_reach_the_benchmark_goal_and_stop_there() {
+    let dir = scratch("tuned");
+    for (algo, seed, within) in [("td-a2c", "2", 200), ("dqn", "1", 400)] {
+        let path = dir.join(format!("{algo}.jsonl"));
+        let out = launcher()
+            .args(["--algo", algo, "--preset", "tuned", "--seed", seed, "--until-mean100", "-100", "-q"])
+            .arg("--metrics")
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{algo}: {}", String::from_utf8_lossy(&out.stderr));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        let summary = &lines[lines.len() - 1]["summary"];
+        assert_eq!(summary["stopped"], "until-mean100", "{algo}: {summary}");
+        let episodes = summary["episodes"].as_u64().unwrap();
+        assert!((100..=within).contains(&episodes), "{algo}: {episodes} episodes");
+        assert_eq!(summary["mean100_reached"]["-100"]["episode"].as_u64(), Some(episodes), "{algo}: {summary}");
+        let last = &lines[lines.len() - 2];
+        assert!(last["mean100"].as_f64().unwrap() >= -100.0, "{algo}: {last}");
+        let before = &lines[lines.len() - 3];
+        assert!(before["mean100"].as_f64().unwrap() < -100.0 || episodes == 100, "{algo}: it went on past the goal");
+    }
 }
