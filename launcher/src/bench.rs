@@ -3,7 +3,9 @@
 //! are against baselines measured in the same run.
 //!
 //! - Environment: Acrobot-v1 steps per second, one environment and a batch of
-//!   64 with random actions, on one core.
+//!   64 with random actions, on one core; beside them Gymnasium's, measured
+//!   by `scripts/gymnasium_speed.py` in the same run when `python3` has
+//!   gymnasium (optional).
 //! - Networks: DQN forward passes (batch 1 and 32) and full training updates
 //!   (256×256 and 512×512 hidden, batch 32: online and target forward,
 //!   backward, Adam), with their FLOP rate as a fraction of nalgebra's
@@ -12,6 +14,9 @@
 //! - Transport: transitions per second the learner takes in from two actors
 //!   over iceoryx2, and the latency of a DQN weight broadcast.
 //! - Replay memory: bytes per stored Acrobot transition.
+//! - End to end ([`crate::bench_end_to_end`]): wall seconds and env steps
+//!   until the 100-episode mean reaches −100, per agent and preset, in one
+//!   process and with two actors.
 
 use crate::bench_transport::BenchPolicy;
 use anyhow::Result;
@@ -92,7 +97,31 @@ fn env_rows(budget: Duration) -> Vec<Row> {
         format!("{:.2} M steps/s", batched / 1e6),
         "random actions, one core",
     ));
+    rows.push(match gymnasium_rate(budget) {
+        Some((rate, version)) => row(
+            format!("Gymnasium {version} Acrobot-v1, 1 env (Python)"),
+            format!("{:.1} k steps/s", rate / 1e3),
+            format!("scripts/gymnasium_speed.py, this run; the Rust env is {:.0}× faster", single / rate),
+        ),
+        None => row("Gymnasium Acrobot-v1 (Python)", "not measured", "python3 with gymnasium not found (optional)"),
+    });
     rows
+}
+
+/// Gymnasium's Acrobot-v1 steps per second and version, from
+/// `scripts/gymnasium_speed.py` run by `python3` for `budget`; `None` when
+/// Python or gymnasium is missing.
+fn gymnasium_rate(budget: Duration) -> Option<(f64, String)> {
+    const SCRIPT: &str = include_str!("../../scripts/gymnasium_speed.py");
+    let out = std::process::Command::new("python3")
+        .args(["-c", SCRIPT, &budget.as_secs_f64().to_string()])
+        .stderr(std::process::Stdio::null())
+        .output()
+        .ok()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let mut words = text.split_whitespace();
+    let rate = words.next()?.parse::<f64>().ok().filter(|r| *r > 0.0)?;
+    Some((rate, words.next().unwrap_or("?").to_string()))
 }
 
 /// GFLOP/s of nalgebra's (matrixmultiply's) 512³ product: the reference peak.
@@ -174,11 +203,52 @@ fn network_rows(budget: Duration, peak: f64) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
-/// Print the benchmark table; `quick` shortens every measurement.
+/// Which parts of the benchmark to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Part {
+    /// Environment, networks, transport, replay.
+    Stages,
+    /// Wall time and env steps to the goal, per agent.
+    EndToEnd,
+}
+
+/// Print the benchmark tables; `quick` shortens every measurement and runs
+/// only the tuned presets end to end; `only` picks one part.
 ///
 /// # Errors
-/// A network could not be built.
-pub fn run(quick: bool) -> Result<()> {
+/// A network could not be built, or a run failed.
+pub fn run(quick: bool, only: Option<Part>) -> Result<()> {
+    if only != Some(Part::EndToEnd) {
+        stages(quick)?;
+    }
+    if only != Some(Part::Stages) {
+        end_to_end(quick)?;
+    }
+    Ok(())
+}
+
+/// The end-to-end table: tuned presets (and with the full bench, Table 1)
+/// of every agent, with `--actors 0` and `--actors 2`.
+fn end_to_end(quick: bool) -> Result<()> {
+    use crate::bench_end_to_end::{AGENTS, Case};
+    use learner::config::Preset;
+    let presets: &[Preset] = if quick { &[Preset::Tuned] } else { &[Preset::Tuned, Preset::Table1] };
+    let (episodes, budget) = if quick { (1000, Duration::from_secs(10)) } else { (1000, Duration::from_secs(45)) };
+    let mut cases = Vec::new();
+    for &preset in presets {
+        for algo in AGENTS {
+            for actors in [0, 2] {
+                cases.push(Case { algo, preset, actors });
+            }
+        }
+    }
+    let rows = crate::bench_end_to_end::measure(&cases, episodes, budget)?;
+    crate::bench_end_to_end::print(&rows, episodes, budget);
+    Ok(())
+}
+
+/// The table of stages.
+fn stages(quick: bool) -> Result<()> {
     let budget = if quick { Duration::from_millis(300) } else { Duration::from_secs(2) };
     let mut rows = env_rows(budget);
     let peak = matmul_peak(budget);

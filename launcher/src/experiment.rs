@@ -236,11 +236,16 @@ pub fn run(exp: &Experiment, out: &Path, stem: &str) -> anyhow::Result<PathBuf> 
     Ok(png)
 }
 
+/// The summary (last line) of a metrics file, if it has one.
+pub(crate) fn summary_of(path: &Path) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut line: serde_json::Value = serde_json::from_str(text.lines().last()?).ok()?;
+    line.get_mut("summary").map(serde_json::Value::take)
+}
+
 /// The episode at which a run's EMA first reached `threshold` (its summary says).
 fn first_reached(path: &Path, threshold: &str) -> Option<u64> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let summary: serde_json::Value = serde_json::from_str(text.lines().last()?).ok()?;
-    summary["summary"]["ema_reached"][threshold]["episode"].as_u64()
+    summary_of(path)?["ema_reached"][threshold]["episode"].as_u64()
 }
 
 /// The EMA after each episode of a metrics file.

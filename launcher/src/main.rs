@@ -5,9 +5,10 @@
 //!   processes over shared memory.
 //! - `launcher --actors 0 --algo dqn [flags]`: train in this process.
 //! - `launcher env --env acrobot-v1`: JSON-lines environment driver.
-//! - `launcher bench [--quick]`: the benchmark table.
+//! - `launcher bench [--quick] [--only stages|end-to-end]`: the benchmark tables.
 
 mod bench;
+mod bench_end_to_end;
 mod bench_transport;
 mod experiment;
 mod figure;
@@ -94,11 +95,14 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<std::path::PathBuf>,
     },
-    /// Print how fast each stage runs on this machine.
+    /// Print how fast each stage runs on this machine, then the wall time and env steps each agent takes to a 100-episode mean of -100 (tuned and Table-1 presets, one process and 2 actors, median of 3 seeds).
     Bench {
-        /// Shorter measurements (the whole table in well under a minute).
+        /// Shorter measurements, and only the tuned presets end to end (all in about a minute).
         #[arg(long)]
         quick: bool,
+        /// Run one part only.
+        #[arg(long, value_enum)]
+        only: Option<bench::Part>,
     },
 }
 
@@ -121,7 +125,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             rlcore::env::driver::run(env, stdin.lock(), std::io::stdout().lock())?;
             Ok(())
         }
-        Some(Command::Bench { quick }) => bench::run(quick),
+        Some(Command::Bench { quick, only }) => bench::run(quick, only),
         Some(Command::Eval { weights, env, episodes, seed, json }) => eval(&weights, env, episodes, seed, json),
         Some(Command::Experiment { config, runs, episodes, out }) => {
             let mut exp = experiment::Experiment::load(&config)?;

@@ -1,0 +1,242 @@
+//! End-to-end rows of `launcher bench`: wall seconds and env steps until the
+//! 100-episode mean return first reaches −100 on Acrobot-v1, per agent and
+//! preset, with `--actors 0` (one process) and `--actors 2` (a learner and
+//! two actor processes over iceoryx2); the median of seeds 1, 2 and 3.
+//!
+//! Each run is this launcher again, as a user would type it:
+//! `launcher --actors N --algo A --preset P --seed S --until-mean100 -100
+//! --episodes E --metrics F -q`. Its time is the learner's clock when the
+//! goal was reached (the metrics file's milestone); the whole command's wall
+//! time, process start-up included, is shown beside it. A run that misses the
+//! goal within its episodes, or is stopped (SIGINT) at its time budget, has
+//! no time: a median exists only when at least two of the three runs got
+//! there.
+//!
+//! The peers are the figures of `../shared/notes/gymnasium-classic-control.md`
+//! (Stable-Baselines3 with rl-zoo's tuned settings, measured on this machine
+//! kind, not in this run): A2C about 10 s and 47 k env steps, DQN about
+//! 175 s and 38 k env steps.
+
+use anyhow::{Context, Result};
+use learner::config::Preset;
+use protocol::AlgoId;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// The goal: the 100-episode mean return of SB3's and rl-zoo's reports.
+const GOAL: &str = "-100";
+
+/// Seeds of every case; the row is their median.
+const SEEDS: [u64; 3] = [1, 2, 3];
+
+/// Stable-Baselines3 A2C (rl-zoo's tuned settings) on this machine kind: the
+/// best peer in wall time — seconds and env steps to the goal.
+pub const SB3_A2C: (f64, u64) = (10.0, 47_000);
+
+/// One line of the table: an agent, its preset, and how many actors.
+#[derive(Debug, Clone, Copy)]
+pub struct Case {
+    /// The agent.
+    pub algo: AlgoId,
+    /// Table 1 or tuned.
+    pub preset: Preset,
+    /// Actor processes (0: one process).
+    pub actors: usize,
+}
+
+/// What one run gave.
+#[derive(Debug, Clone, Copy)]
+struct Outcome {
+    /// Learner seconds and env steps when the goal was reached.
+    reached: Option<(f64, u64)>,
+    /// Seconds of the whole command.
+    command_s: f64,
+}
+
+/// The agents of the report, in its order.
+pub const AGENTS: [AlgoId; 6] =
+    [AlgoId::Q, AlgoId::Sarsa, AlgoId::Dqn, AlgoId::Reinforce, AlgoId::McA2c, AlgoId::TdA2c];
+
+fn preset_name(p: Preset) -> &'static str {
+    match p {
+        Preset::Table1 => "table1",
+        Preset::Tuned => "tuned",
+    }
+}
+
+/// The flags of one run of `case` (`seed` as given, "S" for the table).
+fn arguments(case: Case, seed: &str, episodes: usize) -> Vec<String> {
+    let actors = case.actors.to_string();
+    let episodes = episodes.to_string();
+    let preset = preset_name(case.preset);
+    let flags = ["--actors", &actors, "--algo", case.algo.as_str(), "--preset", preset, "--seed", seed];
+    let goal = ["--until-mean100", GOAL, "--episodes", &episodes];
+    flags.iter().chain(&goal).map(|s| (*s).to_string()).collect()
+}
+
+/// The command of a case as the table prints it (seed S).
+pub fn command_line(case: Case, episodes: usize) -> String {
+    format!("launcher {}", arguments(case, "S", episodes).join(" "))
+}
+
+/// Run one seed of a case; stopped with SIGINT (a clean stop, summary
+/// written) once `budget` has passed.
+fn run_once(case: Case, seed: u64, episodes: usize, budget: Duration, dir: &Path) -> Result<Outcome> {
+    let metrics = dir.join(format!("{}-{}-{}-{seed}.jsonl", case.algo.as_str(), preset_name(case.preset), case.actors));
+    let exe = std::env::current_exe().context("cannot find the launcher's own path")?;
+    let start = Instant::now();
+    let mut child = std::process::Command::new(exe)
+        .args(arguments(case, &seed.to_string(), episodes))
+        .arg("-q")
+        .arg("--metrics")
+        .arg(&metrics)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .context("cannot start a benchmark run")?;
+    let mut interrupted = false;
+    let status = loop {
+        if let Some(status) = child.try_wait()? {
+            break status;
+        }
+        let elapsed = start.elapsed();
+        if elapsed >= budget && !interrupted {
+            if let Some(pid) = child.id().try_into().ok().filter(|&p: &libc::pid_t| p > 0) {
+                // SAFETY: kill(2) on our own child's pid has no memory effects.
+                unsafe { libc::kill(pid, libc::SIGINT) };
+            }
+            interrupted = true;
+        } else if elapsed >= budget + Duration::from_secs(30) {
+            child.kill()?;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let command_s = start.elapsed().as_secs_f64();
+    if !status.success() && !interrupted {
+        anyhow::bail!("`launcher {}` failed ({status})", arguments(case, &seed.to_string(), episodes).join(" "));
+    }
+    let summary =
+        crate::experiment::summary_of(&metrics).with_context(|| format!("{}: no summary line", metrics.display()))?;
+    let _ = std::fs::remove_file(&metrics);
+    let goal = &summary["mean100_reached"][GOAL];
+    let reached = goal["wall_s"].as_f64().zip(goal["env_steps"].as_u64());
+    Ok(Outcome { reached, command_s })
+}
+
+/// The median of three, a missing value counting as larger than any.
+fn median(mut v: Vec<Option<f64>>) -> Option<f64> {
+    v.sort_by(|a, b| match (a, b) {
+        (Some(x), Some(y)) => x.total_cmp(y),
+        (Some(_), None) => std::cmp::Ordering::Less,
+        (None, Some(_)) => std::cmp::Ordering::Greater,
+        (None, None) => std::cmp::Ordering::Equal,
+    });
+    v.get(v.len() / 2).copied().flatten()
+}
+
+/// A row of the end-to-end table.
+pub struct Row {
+    /// The case.
+    pub case: Case,
+    /// Median learner seconds to the goal.
+    pub wall_s: Option<f64>,
+    /// Median env steps to the goal.
+    pub env_steps: Option<f64>,
+    /// Median seconds of the whole command.
+    pub command_s: f64,
+    /// Runs (of three) that reached the goal.
+    pub reached: usize,
+}
+
+/// Measure `cases`, each over three seeds, printing progress to stderr.
+///
+/// # Errors
+/// A run failed to start, failed, or wrote no summary.
+pub fn measure(cases: &[Case], episodes: usize, budget: Duration) -> Result<Vec<Row>> {
+    let dir: PathBuf = std::env::temp_dir().join(format!("rl-bench-e2e-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let mut rows = Vec::new();
+    for (i, &case) in cases.iter().enumerate() {
+        let outcomes =
+            SEEDS.iter().map(|&seed| run_once(case, seed, episodes, budget, &dir)).collect::<Result<Vec<_>>>()?;
+        let row = Row {
+            case,
+            wall_s: median(outcomes.iter().map(|o| o.reached.map(|r| r.0)).collect()),
+            env_steps: median(outcomes.iter().map(|o| o.reached.map(|r| r.1 as f64)).collect()),
+            command_s: median(outcomes.iter().map(|o| Some(o.command_s)).collect()).unwrap_or(f64::NAN),
+            reached: outcomes.iter().filter(|o| o.reached.is_some()).count(),
+        };
+        eprintln!("bench: end to end {}/{}: {}", i + 1, cases.len(), command_line(case, episodes));
+        rows.push(row);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(rows)
+}
+
+/// Print `rows` as a table, with each row's ratios to the best peer's wall
+/// time and env steps (SB3 A2C, [`SB3_A2C`]).
+pub fn print(rows: &[Row], episodes: usize, budget: Duration) {
+    println!();
+    println!(
+        "end to end: until the 100-episode mean return first reaches {GOAL} (median of seeds 1, 2, 3; \
+         runs capped at {episodes} episodes and {:.0} s)",
+        budget.as_secs_f64()
+    );
+    println!(
+        "{:<10} {:<7} {:>6}  {:>9}  {:>9}  {:>7}  {:>9}  {:>8}  {:>8}  command (seed S)",
+        "agent", "preset", "actors", "to goal", "env steps", "reached", "command", "speed-up", "steps"
+    );
+    for r in rows {
+        let (wall, steps, speedup, step_ratio) = match (r.wall_s, r.env_steps) {
+            (Some(w), Some(s)) => (
+                format!("{w:.2} s"),
+                format!("{:.1} k", s / 1e3),
+                format!("{:.0}×", SB3_A2C.0 / w.max(1e-9)),
+                format!("{:.2}×", s / SB3_A2C.1 as f64),
+            ),
+            _ => ("—".into(), "—".into(), "—".into(), "—".into()),
+        };
+        println!(
+            "{:<10} {:<7} {:>6}  {:>9}  {:>9}  {:>7}  {:>9}  {:>8}  {:>8}  {}",
+            r.case.algo.as_str(),
+            preset_name(r.case.preset),
+            r.case.actors,
+            wall,
+            steps,
+            format!("{}/3", r.reached),
+            format!("{:.2} s", r.command_s),
+            speedup,
+            step_ratio,
+            command_line(r.case, episodes)
+        );
+    }
+    println!(
+        "speed-up: SB3 A2C's {:.0} s over the time to goal; steps: env steps over SB3 A2C's {} k (under 1 = fewer). \
+         Peers from ../shared/notes/gymnasium-classic-control.md (this machine kind, not this run): \
+         SB3 A2C {:.0} s / 36–47 k env steps, SB3 DQN about 175 s / 31–38 k.",
+        SB3_A2C.0,
+        SB3_A2C.1 / 1000,
+        SB3_A2C.0
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_median_of_three_counts_a_miss_as_largest() {
+        assert_eq!(median(vec![Some(3.0), Some(1.0), Some(2.0)]), Some(2.0));
+        assert_eq!(median(vec![None, Some(5.0), Some(1.0)]), Some(5.0));
+        assert_eq!(median(vec![None, None, Some(1.0)]), None);
+    }
+
+    #[test]
+    fn the_printed_command_is_the_one_run() {
+        let case = Case { algo: AlgoId::TdA2c, preset: Preset::Tuned, actors: 2 };
+        assert_eq!(
+            command_line(case, 1000),
+            "launcher --actors 2 --algo td-a2c --preset tuned --seed S --until-mean100 -100 --episodes 1000"
+        );
+    }
+}
