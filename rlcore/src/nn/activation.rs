@@ -9,11 +9,13 @@ pub fn relu_forward(x: &mut [f32]) {
 }
 
 /// `dy ← dy · 1[y > 0]`, given the ReLU's output `y`.
+///
+/// Written as a select with an unconditional store, so that it vectorises (a
+/// conditional store compiled to a branch per element: a fifth of a small
+/// DQN update's time).
 pub fn relu_backward(y: &[f32], dy: &mut [f32]) {
     for (d, &v) in dy.iter_mut().zip(y) {
-        if v <= 0.0 {
-            *d = 0.0;
-        }
+        *d = if v <= 0.0 { 0.0 } else { *d };
     }
 }
 
