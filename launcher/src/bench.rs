@@ -7,8 +7,8 @@
 //!   by `scripts/gymnasium_speed.py` in the same run when `python3` has
 //!   gymnasium (optional).
 //! - Networks: DQN forward passes (batch 1 and 32) and full training updates
-//!   (256×256 and 512×512 hidden, batch 32: online and target forward,
-//!   backward, Adam), with their FLOP rate as a fraction of nalgebra's
+//!   (256×256 and 512×512 hidden, batch 32, and `--preset tuned`'s 64×64,
+//!   batch 64: online and target forward, backward, Adam), with their FLOP rate as a fraction of nalgebra's
 //!   (matrixmultiply's) rate on a 512×512×512 product, the core's practical
 //!   matrix-multiply peak.
 //! - Transport: transitions per second the learner takes in from two actors
@@ -167,9 +167,10 @@ fn network_rows(budget: Duration, peak: f64) -> Result<Vec<Row>> {
             format!("{:.2} M observations/s", per_sec * batch as f64 / 1e6),
         ));
     }
-    for hidden in [256usize, 512] {
-        let mut cfg = Config::defaults(AlgoId::Dqn);
-        cfg.hidden = vec![hidden, hidden];
+    let table1 = |hidden: usize| Config { hidden: vec![hidden, hidden], ..Config::defaults(AlgoId::Dqn) };
+    let cases = [("", table1(256)), ("", table1(512)), (" (--preset tuned)", Config::tuned(AlgoId::Dqn))];
+    for (label, cfg) in cases {
+        let (hidden, batch) = (cfg.hidden.clone(), cfg.batch_size);
         let mut agent = learner::agents::dqn::Dqn::new(&cfg, 6, 3)?;
         let mut rng = seeded(3);
         let mut obs = [0.0f32; 6];
@@ -191,11 +192,13 @@ fn network_rows(budget: Duration, peak: f64) -> Result<Vec<Row>> {
                 });
             }
         };
-        feed(&mut agent, 200);
+        feed(&mut agent, (cfg.learning_starts.max(cfg.batch_size) + 200) as u64);
         let per_sec = rate(budget, |n| feed(&mut agent, n));
-        let gflops = per_sec * dqn_update_flops(&[6, hidden, hidden, 3], 32) / 1e9;
+        let sizes: Vec<usize> = std::iter::once(6).chain(hidden.iter().copied()).chain([3]).collect();
+        let gflops = per_sec * dqn_update_flops(&sizes, batch) / 1e9;
+        let shape = hidden.iter().map(usize::to_string).collect::<Vec<_>>().join("×");
         rows.push(row(
-            format!("DQN update {hidden}×{hidden}, batch 32"),
+            format!("DQN update {shape}, batch {batch}{label}"),
             format!("{per_sec:.0} updates/s"),
             format!("{gflops:.1} GFLOP/s = {:.0} % of the matmul peak", 100.0 * gflops / peak),
         ));

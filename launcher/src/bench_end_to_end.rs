@@ -183,10 +183,19 @@ pub fn print(rows: &[Row], episodes: usize, budget: Duration) {
         budget.as_secs_f64()
     );
     println!(
-        "{:<10} {:<7} {:>6}  {:>9}  {:>9}  {:>7}  {:>9}  {:>8}  {:>8}  command (seed S)",
-        "agent", "preset", "actors", "to goal", "env steps", "reached", "command", "speed-up", "steps"
+        "{:<10} {:<7} {:>6}  {:>9}  {:>9}  {:>7}  {:>9}  {:>8}  {:>8}  {:>8}  command (seed S)",
+        "agent", "preset", "actors", "to goal", "env steps", "reached", "command", "speed-up", "steps", "vs tbl 1"
     );
     for r in rows {
+        // The same agent and actors with Table 1, measured in this run.
+        let table1 = rows
+            .iter()
+            .find(|t| t.case.preset == Preset::Table1 && t.case.algo == r.case.algo && t.case.actors == r.case.actors)
+            .and_then(|t| t.wall_s);
+        let vs_table1 = match (r.case.preset, r.wall_s, table1) {
+            (Preset::Tuned, Some(w), Some(t)) => format!("{:.0}×", t / w.max(1e-9)),
+            _ => "—".into(),
+        };
         let (wall, steps, speedup, step_ratio) = match (r.wall_s, r.env_steps) {
             (Some(w), Some(s)) => (
                 format!("{w:.2} s"),
@@ -197,7 +206,7 @@ pub fn print(rows: &[Row], episodes: usize, budget: Duration) {
             _ => ("—".into(), "—".into(), "—".into(), "—".into()),
         };
         println!(
-            "{:<10} {:<7} {:>6}  {:>9}  {:>9}  {:>7}  {:>9}  {:>8}  {:>8}  {}",
+            "{:<10} {:<7} {:>6}  {:>9}  {:>9}  {:>7}  {:>9}  {:>8}  {:>8}  {:>8}  {}",
             r.case.algo.as_str(),
             preset_name(r.case.preset),
             r.case.actors,
@@ -207,11 +216,13 @@ pub fn print(rows: &[Row], episodes: usize, budget: Duration) {
             format!("{:.2} s", r.command_s),
             speedup,
             step_ratio,
+            vs_table1,
             command_line(r.case, episodes)
         );
     }
     println!(
-        "speed-up: SB3 A2C's {:.0} s over the time to goal; steps: env steps over SB3 A2C's {} k (under 1 = fewer). \
+        "speed-up: SB3 A2C's {:.0} s over the time to goal; steps: env steps over SB3 A2C's {} k (under 1 = fewer); \
+         vs tbl 1: the Table-1 row's time to goal over this one's, both measured in this run. \
          Peers from ../shared/notes/gymnasium-classic-control.md (this machine kind, not this run): \
          SB3 A2C {:.0} s / 36–47 k env steps, SB3 DQN about 175 s / 31–38 k.",
         SB3_A2C.0,
