@@ -173,6 +173,11 @@ pub fn measure(cases: &[Case], episodes: usize, budget: Duration) -> Result<Vec<
     Ok(rows)
 }
 
+/// A ratio as the table prints it: whole numbers from 10 on, else one decimal.
+fn times(ratio: f64) -> String {
+    if ratio >= 10.0 { format!("{ratio:.0}×") } else { format!("{ratio:.1}×") }
+}
+
 /// Print `rows` as a table, with each row's ratios to the best peer's wall
 /// time and env steps (SB3 A2C, [`SB3_A2C`]).
 pub fn print(rows: &[Row], episodes: usize, budget: Duration) {
@@ -193,14 +198,14 @@ pub fn print(rows: &[Row], episodes: usize, budget: Duration) {
             .find(|t| t.case.preset == Preset::Table1 && t.case.algo == r.case.algo && t.case.actors == r.case.actors)
             .and_then(|t| t.wall_s);
         let vs_table1 = match (r.case.preset, r.wall_s, table1) {
-            (Preset::Tuned, Some(w), Some(t)) => format!("{:.0}×", t / w.max(1e-9)),
+            (Preset::Tuned, Some(w), Some(t)) => times(t / w.max(1e-9)),
             _ => "—".into(),
         };
         let (wall, steps, speedup, step_ratio) = match (r.wall_s, r.env_steps) {
             (Some(w), Some(s)) => (
                 format!("{w:.2} s"),
                 format!("{:.1} k", s / 1e3),
-                format!("{:.0}×", SB3_A2C.0 / w.max(1e-9)),
+                times(SB3_A2C.0 / w.max(1e-9)),
                 format!("{:.2}×", s / SB3_A2C.1 as f64),
             ),
             _ => ("—".into(), "—".into(), "—".into(), "—".into()),
