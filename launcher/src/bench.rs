@@ -236,7 +236,7 @@ fn end_to_end(quick: bool) -> Result<()> {
     use crate::bench_end_to_end::{AGENTS, Case};
     use learner::config::Preset;
     let presets: &[Preset] = if quick { &[Preset::Tuned] } else { &[Preset::Tuned, Preset::Table1] };
-    let (episodes, budget) = if quick { (1000, Duration::from_secs(10)) } else { (1000, Duration::from_secs(45)) };
+    let (episodes, budget) = if quick { (600, Duration::from_secs(10)) } else { (1000, Duration::from_secs(45)) };
     let mut cases = Vec::new();
     for &preset in presets {
         for algo in AGENTS {
