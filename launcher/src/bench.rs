@@ -8,9 +8,9 @@
 //!   gymnasium (optional).
 //! - Networks: DQN forward passes (batch 1 and 32) and full training updates
 //!   (256×256 and 512×512 hidden, batch 32, and `--preset tuned`'s 64×64,
-//!   batch 64: online and target forward, backward, Adam), with their FLOP rate as a fraction of nalgebra's
-//!   (matrixmultiply's) rate on a 512×512×512 product, the core's practical
-//!   matrix-multiply peak.
+//!   batch 64: online and target forward, backward, Adam), with their FLOP
+//!   rate as a fraction of nalgebra's (matrixmultiply's) rate on a
+//!   512×512×512 product, the core's practical matrix-multiply peak.
 //! - Transport: transitions per second the learner takes in from two actors
 //!   over iceoryx2, and the latency of a DQN weight broadcast.
 //! - Replay memory: bytes per stored Acrobot transition.

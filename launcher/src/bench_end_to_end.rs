@@ -57,18 +57,11 @@ struct Outcome {
 pub const AGENTS: [AlgoId; 6] =
     [AlgoId::Q, AlgoId::Sarsa, AlgoId::Dqn, AlgoId::Reinforce, AlgoId::McA2c, AlgoId::TdA2c];
 
-fn preset_name(p: Preset) -> &'static str {
-    match p {
-        Preset::Table1 => "table1",
-        Preset::Tuned => "tuned",
-    }
-}
-
 /// The flags of one run of `case` (`seed` as given, "S" for the table).
 fn arguments(case: Case, seed: &str, episodes: usize) -> Vec<String> {
     let actors = case.actors.to_string();
     let episodes = episodes.to_string();
-    let preset = preset_name(case.preset);
+    let preset = case.preset.as_str();
     let flags = ["--actors", &actors, "--algo", case.algo.as_str(), "--preset", preset, "--seed", seed];
     let goal = ["--until-mean100", GOAL, "--episodes", &episodes];
     flags.iter().chain(&goal).map(|s| (*s).to_string()).collect()
@@ -82,7 +75,7 @@ pub fn command_line(case: Case, episodes: usize) -> String {
 /// Run one seed of a case; stopped with SIGINT (a clean stop, summary
 /// written) once `budget` has passed.
 fn run_once(case: Case, seed: u64, episodes: usize, budget: Duration, dir: &Path) -> Result<Outcome> {
-    let metrics = dir.join(format!("{}-{}-{}-{seed}.jsonl", case.algo.as_str(), preset_name(case.preset), case.actors));
+    let metrics = dir.join(format!("{}-{}-{}-{seed}.jsonl", case.algo.as_str(), case.preset.as_str(), case.actors));
     let exe = std::env::current_exe().context("cannot find the launcher's own path")?;
     let start = Instant::now();
     let mut child = std::process::Command::new(exe)
@@ -124,14 +117,10 @@ fn run_once(case: Case, seed: u64, episodes: usize, budget: Duration, dir: &Path
 }
 
 /// The median of three, a missing value counting as larger than any.
-fn median(mut v: Vec<Option<f64>>) -> Option<f64> {
-    v.sort_by(|a, b| match (a, b) {
-        (Some(x), Some(y)) => x.total_cmp(y),
-        (Some(_), None) => std::cmp::Ordering::Less,
-        (None, Some(_)) => std::cmp::Ordering::Greater,
-        (None, None) => std::cmp::Ordering::Equal,
-    });
-    v.get(v.len() / 2).copied().flatten()
+fn median(v: Vec<Option<f64>>) -> Option<f64> {
+    let mut v: Vec<f64> = v.into_iter().map(|x| x.unwrap_or(f64::INFINITY)).collect();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().filter(|m| m.is_finite())
 }
 
 /// A row of the end-to-end table.
@@ -213,7 +202,7 @@ pub fn print(rows: &[Row], episodes: usize, budget: Duration) {
         println!(
             "{:<10} {:<7} {:>6}  {:>9}  {:>9}  {:>7}  {:>9}  {:>8}  {:>8}  {:>8}  {}",
             r.case.algo.as_str(),
-            preset_name(r.case.preset),
+            r.case.preset.as_str(),
             r.case.actors,
             wall,
             steps,

@@ -59,6 +59,16 @@ pub enum Preset {
     Tuned,
 }
 
+impl Preset {
+    /// The name `--preset` takes.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Preset::Table1 => "table1",
+            Preset::Tuned => "tuned",
+        }
+    }
+}
+
 impl std::str::FromStr for Preset {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
