@@ -224,7 +224,7 @@ pub fn run(exp: &Experiment, out: &Path, stem: &str) -> anyhow::Result<PathBuf> 
             if eps.is_empty() {
                 return format!("0 of {}", runs.len());
             }
-            let (mean, std) = crate::figure::stats(&eps);
+            let (mean, std) = rlcore::stats::mean_std(&eps);
             format!("{} of {}: {mean:.0} ± {std:.0}", eps.len(), runs.len())
         };
         let line = format!("| {name} | {} | {m:.1} ± {s:.1} | {} | {} |", runs.len(), reached("-100"), reached("-75"));

@@ -34,12 +34,7 @@ fn font() -> bool {
     })
 }
 
-/// Mean and (population) standard deviation of `xs` (NaN if empty).
-pub fn stats(xs: &[f64]) -> (f64, f64) {
-    let n = xs.len() as f64;
-    let mean = xs.iter().sum::<f64>() / n;
-    (mean, (xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n).sqrt())
-}
+use rlcore::stats::mean_std as stats;
 
 /// Per episode, the mean and std of the runs that got that far.
 pub fn mean_std(runs: &[Vec<f64>]) -> Vec<(f64, f64)> {

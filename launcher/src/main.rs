@@ -17,7 +17,7 @@ mod status;
 mod supervise;
 
 use anyhow::bail;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use learner::cli::TrainArgs;
 use protocol::EnvId;
 
@@ -107,9 +107,13 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
     protocol::logging::init(cli.verbose);
-    match run(cli) {
+    match run(cli, &matches) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("launcher: {e:#}");
@@ -118,7 +122,20 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
+/// Flags that only a run with actors uses: with `--actors 0` they are an
+/// error naming the flag, never ignored.
+const ACTOR_FLAGS: &[(&str, &str)] = &[
+    ("envs", "--envs"),
+    ("broadcast_every", "--broadcast-every"),
+    ("max_ahead", "--max-ahead"),
+    ("lockstep", "--lockstep"),
+    ("record", "--record"),
+    ("max_restarts", "--max-restarts"),
+    ("restart_backoff", "--restart-backoff"),
+    ("status_every", "--status-every"),
+];
+
+fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     match cli.command {
         Some(Command::Env { env }) => {
             let stdin = std::io::stdin();
@@ -138,12 +155,20 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             eprintln!("experiment: figure {}", png.display());
             Ok(())
         }
-        None => train(&cli),
+        None => train(&cli, matches),
     }
 }
 
-fn train(cli: &Cli) -> anyhow::Result<()> {
+fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     let args: &TrainArgs = &cli.train;
+    if cli.actors == 0 {
+        for (id, flag) in ACTOR_FLAGS {
+            if matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine) {
+                bail!("{flag} does nothing with --actors 0 (training in this process): only a run with actors uses it");
+            }
+        }
+    }
+    let outputs = args.outputs().map_err(anyhow::Error::msg)?;
     let cfg = args.resolve()?;
     if cli.actors > 0 {
         if cli.dist.envs == 0 {
@@ -171,19 +196,40 @@ fn train(cli: &Cli) -> anyhow::Result<()> {
             dist: &cli.dist,
             status_every,
             metrics: args.metrics.as_deref(),
+            keep: learner_keep_flags(args)?,
             quiet: args.quiet,
             verbose: cli.verbose,
         };
-        return run::run(&cfg, &flags);
+        run::run(&cfg, &flags)?;
+    } else {
+        let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
+        let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;
+        learner::shutdown::install();
+        learner::train::run_with(&cfg, &mut progress, &outputs, checkpointing.as_ref(), resumed)?;
     }
-    if cli.record.is_some() {
-        bail!("--record needs actors (--actors 1 or more): the actors write the recordings");
+    if !args.quiet {
+        learner::report::saved(&outputs);
     }
-    let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
-    let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;
-    learner::shutdown::install();
-    learner::train::run_with(&cfg, &mut progress, checkpointing.as_ref(), resumed)?;
     Ok(())
+}
+
+/// `--save`, `--eval-every`, `--eval-episodes` and `--max-seconds` as the
+/// learner of a run with actors takes them (the policy's path made absolute).
+fn learner_keep_flags(args: &TrainArgs) -> anyhow::Result<Vec<String>> {
+    let mut flags = Vec::new();
+    if let Some(save) = &args.save {
+        flags.extend(["--save".to_string(), std::path::absolute(save)?.display().to_string()]);
+    }
+    if let Some(n) = args.eval_every {
+        flags.extend(["--eval-every".to_string(), n.to_string()]);
+    }
+    if let Some(m) = args.eval_episodes {
+        flags.extend(["--eval-episodes".to_string(), m.to_string()]);
+    }
+    if let Some(s) = args.max_seconds {
+        flags.extend(["--max-seconds".to_string(), s.to_string()]);
+    }
+    Ok(flags)
 }
 
 /// `launcher eval`: the greedy policy of a saved network, over `episodes`.
@@ -202,9 +248,7 @@ fn eval(weights: &std::path::Path, env: Option<EnvId>, episodes: usize, seed: u6
     }
     let net = policy.network()?;
     let returns = policy.evaluate(&net, env, episodes, seed)?;
-    let n = returns.len() as f64;
-    let mean = returns.iter().sum::<f64>() / n;
-    let std = (returns.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n).sqrt();
+    let (mean, std) = rlcore::stats::mean_std(&returns);
     if json {
         let line = serde_json::json!({
             "weights": weights.display().to_string(), "algo": policy.algo, "env": env.to_string(),

@@ -23,7 +23,7 @@ pub struct RunFlags<'a> {
     pub record: Option<&'a Path>,
     /// Checkpointing of the learner.
     pub checkpoints: &'a learner::cli::CheckpointArgs,
-    /// Environments, broadcasts, credit, lockstep, time limit.
+    /// Environments, broadcasts, credit, lockstep.
     pub dist: &'a RunArgs,
     /// Time between status lines.
     pub status_every: Duration,
@@ -33,6 +33,9 @@ pub struct RunFlags<'a> {
     pub restart_backoff: Duration,
     /// The user's metrics file.
     pub metrics: Option<&'a Path>,
+    /// The learner's flags for what the run keeps and how long it runs
+    /// (`--save`, `--eval-every`, `--eval-episodes`, `--max-seconds`), passed on as they are.
+    pub keep: Vec<String>,
     /// No progress lines.
     pub quiet: bool,
     /// `-v` count, passed on.
@@ -123,9 +126,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     if let Some(m) = flags.metrics {
         learner_args.extend(["--metrics".into(), m.display().to_string()]);
     }
-    if let Some(s) = dist.max_seconds {
-        learner_args.extend(["--max-seconds".into(), s.to_string()]);
-    }
+    learner_args.extend(flags.keep.iter().cloned());
     if let Some(s) = dist.lockstep {
         learner_args.extend(["--lockstep".into(), s.to_string()]);
     }

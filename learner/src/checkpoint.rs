@@ -7,7 +7,7 @@
 //!
 //! ```text
 //! <dir>/ckpt-<episode, 9 digits>.rlck:
-//!     magic "RLCKPT01" (8 bytes), length u64 LE, CRC32 u32 LE of the body,
+//!     magic "RLCKPT02" (8 bytes), length u64 LE, CRC32 u32 LE of the body,
 //!     body = bincode 2 (standard, fixed-width integers) of Checkpoint
 //! ```
 //!
@@ -18,14 +18,17 @@
 
 use crate::config::Config;
 use crate::metrics::ReturnTracker;
-use crate::train::Rules;
+use crate::session::Rules;
 use rlcore::state::State;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The first bytes of a checkpoint file.
-pub const MAGIC: [u8; 8] = *b"RLCKPT01";
+///
+/// Version 02: the best evaluation mean replaced the weights sequence
+/// (a version-01 checkpoint is refused as not a checkpoint of this program).
+pub const MAGIC: [u8; 8] = *b"RLCKPT02";
 
 /// A run's state between two episodes.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -44,8 +47,8 @@ pub struct Checkpoint {
     pub tracker: ReturnTracker,
     /// The re-initialisation rule's progress.
     pub rules: Rules,
-    /// Weights publications so far (runs with actors).
-    pub weights_sequence: u64,
+    /// The best mean of the periodic greedy evaluation so far (`--eval-every`).
+    pub best_eval: Option<f64>,
     /// Agent (`agent.*`) and, in one process, the environment's stream (`env.rng`).
     pub state: State,
 }
@@ -237,7 +240,7 @@ mod tests {
             lag: (0, 0, 0),
             tracker: ReturnTracker::new(0.05),
             rules: Rules::new(cfg),
-            weights_sequence: 0,
+            best_eval: None,
             state,
         }
     }

@@ -5,9 +5,13 @@ use crate::checkpoint::{Checkpoint, CheckpointDir, CheckpointError, Checkpointin
 use crate::config::{Config, ConfigError, Overrides};
 use crate::distributed::{LearnerOptions, default_broadcast_every, default_max_ahead};
 use crate::report::Progress;
+use crate::session::{EvalEvery, Outputs};
 use protocol::AlgoId;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+
+/// Greedy episodes per periodic evaluation when `--eval-episodes` is not given.
+pub const DEFAULT_EVAL_EPISODES: u64 = 10;
 
 /// How to configure and report a training run.
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -18,6 +22,18 @@ pub struct TrainArgs {
     /// Write one JSON line per episode, then a summary line, to FILE.
     #[arg(long, value_name = "FILE")]
     pub metrics: Option<PathBuf>,
+    /// Save the final policy to FILE when the run ends (written atomically; play it with `launcher eval --weights FILE`, export it with `learner export`).
+    #[arg(long, value_name = "FILE")]
+    pub save: Option<PathBuf>,
+    /// Every N episodes, play --eval-episodes greedy episodes from start states of their own, write an {"eval": ...} line to the metrics file, and with --save keep the best policy so far as FILE.best.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub eval_every: Option<u64>,
+    /// Greedy episodes per evaluation [default: 10 with --eval-every; 100 at the end of `learner --from-recording`, where 0 skips it].
+    #[arg(long, value_name = "M")]
+    pub eval_episodes: Option<u64>,
+    /// Stop after this many seconds of training.
+    #[arg(long, value_name = "SECONDS")]
+    pub max_seconds: Option<f64>,
     /// Print no progress lines.
     #[arg(long, short)]
     pub quiet: bool,
@@ -97,6 +113,45 @@ impl TrainArgs {
         Config::resolve(&[&file, &self.overrides])
     }
 
+    /// What the run keeps besides its metrics: `--save`, `--eval-every`
+    /// (with `--eval-episodes`), `--max-seconds`.
+    ///
+    /// # Errors
+    /// `--eval-episodes` without `--eval-every`, a time limit that is not a
+    /// positive number of seconds, or a `--save` path in no directory.
+    pub fn outputs(&self) -> Result<Outputs, String> {
+        if self.eval_episodes.is_some() && self.eval_every.is_none() {
+            return Err("--eval-episodes needs --eval-every N (evaluate every N episodes)".into());
+        }
+        if self.eval_episodes == Some(0) {
+            return Err("--eval-episodes must be at least 1 with --eval-every".into());
+        }
+        if self.max_seconds.is_some_and(|s| !(s > 0.0 && s.is_finite())) {
+            return Err("--max-seconds must be a positive number of seconds".into());
+        }
+        if let Some(save) = &self.save {
+            // Fail now, not after training.
+            let dir = match save.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            if !dir.is_dir() {
+                return Err(format!("--save {}: the directory {} does not exist", save.display(), dir.display()));
+            }
+            if save.is_dir() {
+                return Err(format!("--save {}: is a directory; give a file name", save.display()));
+            }
+        }
+        Ok(Outputs {
+            save: self.save.clone(),
+            eval: self.eval_every.map(|every| EvalEvery {
+                every: every as usize,
+                episodes: self.eval_episodes.unwrap_or(DEFAULT_EVAL_EPISODES) as usize,
+            }),
+            max_seconds: self.max_seconds,
+        })
+    }
+
     /// The run's reporter: the metrics file (if any, created now; or, when
     /// resuming after `episodes` episodes, cut back to them and continued)
     /// and the progress lines (unless quiet).
@@ -134,9 +189,6 @@ pub struct RunArgs {
     /// Deterministic rounds: every actor plays S steps per environment with the same weights, the learner consumes the round in actor order, then publishes new weights.
     #[arg(long, value_name = "S", num_args = 0..=1, default_missing_value = "16")]
     pub lockstep: Option<u64>,
-    /// Stop after this many seconds.
-    #[arg(long)]
-    pub max_seconds: Option<f64>,
 }
 
 impl RunArgs {
@@ -169,7 +221,6 @@ impl RunArgs {
             broadcast_every: self.broadcast_every(algo),
             max_ahead: self.max_ahead(algo),
             lockstep: self.lockstep.map(|s| s.max(1)),
-            max_seconds: self.max_seconds,
             idle_timeout,
         }
     }

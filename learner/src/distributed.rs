@@ -14,23 +14,24 @@
 //!     every broadcast_every updates: publish weights
 //!     grant each actor up to consumed + max_ahead
 //!     nothing arrived: block on the wake-up event
-//! each episode that ends: end_episode (ε, α); metrics; re-init rule; goal
-//! until episodes, until_ema, until_mean100 or max_seconds; then publish STOP and wake the actors
+//! each episode that ends: the session's bookkeeping (crate::session); fresh weights if re-initialised
+//! until the session stops (episodes, until_ema, until_mean100, max_seconds, a signal);
+//! then publish STOP, wake the actors, and finish the session (checkpoint, --save, summary)
 //! ```
 //!
 //! In lockstep every actor plays each round with the same weights and the
 //! learner consumes the round in actor order, so a seed gives the same
 //! metrics file (wall times aside) on every run.
 
-use crate::agents::{self, Agent, Feed};
+use crate::agents::{self, Feed};
 use crate::broadcast::WeightsPublisher;
 use crate::checkpoint::{Checkpoint, Checkpointing};
 use crate::config::Config;
 use crate::grants::CreditGrants;
 use crate::inbox::{Arrival, TransitionInbox};
-use crate::metrics::{DistributedStats, EpisodeRecord, Milestone, ReturnTracker, StopReason, Summary};
+use crate::metrics::{DistributedStats, Summary};
+use crate::session::{EpisodeEnd, Observer, Outputs, Session, TrainError};
 use crate::streams::{EpisodeStreams, Finished};
-use crate::train::{Observer, Rules, TrainError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use protocol::control::{EVERY_ACTOR, STOP};
@@ -61,8 +62,6 @@ pub struct LearnerOptions {
     pub max_ahead: u64,
     /// `Some(S)`: lockstep rounds of S steps per environment.
     pub lockstep: Option<u64>,
-    /// Stop after this many seconds, if set.
-    pub max_seconds: Option<f64>,
     /// Give up when no transition has arrived for this long (dead actors).
     pub idle_timeout: Duration,
 }
@@ -108,39 +107,31 @@ pub enum DistributedError {
     Options(String),
 }
 
-/// The state of one run: the agent, what it is fed, the metrics, the weights.
-struct Learning<'a> {
-    cfg: &'a Config,
-    agent: Box<dyn Agent>,
+/// The learner of a run: its session (agent, metrics, rules), what feeds
+/// the agent, and the weights it broadcasts.
+struct FedLearner<'a> {
+    session: Session<'a>,
     streams: EpisodeStreams,
     weights: WeightsPublisher,
-    observer: &'a mut dyn Observer,
-    tracker: ReturnTracker,
-    rules: Rules,
-    start: Instant,
     lockstep: bool,
     broadcast_every: u64,
     /// Update count of the weights last broadcast.
     version: u64,
-    episode: usize,
-    env_steps: u64,
-    lag: (u64, u64, u64),
-    stopped: Option<StopReason>,
     error: Option<DistributedError>,
-    ckpt: Option<&'a Checkpointing>,
-    /// Update count at the last checkpoint.
-    saved_at: u64,
     /// Weights sequence numbers start here: the learner's start time in µs
     /// since the epoch, so that a restarted learner's weights are newer than
     /// any its predecessor published (it published far fewer than one per µs).
     sequence_base: u64,
 }
 
-impl Learning<'_> {
+/// A learner with actors keeps nothing of its own in a checkpoint.
+fn no_extra_state(_: &mut rlcore::state::State) {}
+
+impl FedLearner<'_> {
     /// Publish the current weights; returns their sequence number.
     fn broadcast(&mut self) -> Result<u64, IpcError> {
-        let (net, params) = self.agent.behaviour_net();
-        let stats = self.agent.stats();
+        let (net, params) = self.session.agent.behaviour_net();
+        let stats = self.session.agent.stats();
         let header = WeightsHeader {
             version: stats.updates,
             sequence: self.sequence_base + self.weights.published() + 1,
@@ -148,8 +139,8 @@ impl Learning<'_> {
             layout_hash: net.layout_hash(),
             n_params: params.len() as u32,
             epsilon: stats.epsilon.unwrap_or(0.0),
-            tau: self.cfg.tau,
-            algo: self.cfg.algo.code(),
+            tau: self.session.config().tau,
+            algo: self.session.config().algo.code(),
             _pad: [0; 3],
         };
         self.weights.publish(header, params)?;
@@ -159,16 +150,16 @@ impl Learning<'_> {
 
     /// Take one received transition.
     fn consume(&mut self, arrival: Arrival<'_>) {
-        if self.stopped.is_some() || self.error.is_some() {
+        if self.session.stopped().is_some() || self.error.is_some() {
             return;
         }
         match arrival {
             Arrival::Accepted(t) => {
-                self.env_steps += 1;
-                let agent = &mut self.agent;
+                self.session.count_step();
+                let agent = &mut self.session.agent;
                 let finished = self.streams.push(t, |step| agent.observe(step));
                 if !self.lockstep
-                    && self.agent.stats().updates >= self.version + self.broadcast_every
+                    && self.session.agent.stats().updates >= self.version + self.broadcast_every
                     && let Err(e) = self.broadcast()
                 {
                     self.error = Some(e.into());
@@ -193,88 +184,27 @@ impl Learning<'_> {
         }
     }
 
-    /// An episode ended: schedules, metrics, the report's rules.
+    /// An episode ended: the session's bookkeeping, and fresh weights out at
+    /// once if they were re-initialised.
     fn episode_ended(&mut self, f: Finished) -> Result<(), DistributedError> {
-        self.episode += 1;
-        self.agent.end_episode(self.episode);
-        let lag = self.agent.stats().updates.saturating_sub(f.weights_version);
-        self.lag = (self.lag.0.min(lag), self.lag.1 + lag, self.lag.2.max(lag));
-        let wall_s = self.start.elapsed().as_secs_f64();
-        let (ema, mean100) =
-            self.tracker.record(f.ret, Milestone { episode: self.episode, env_steps: self.env_steps, wall_s });
-        let record = EpisodeRecord {
-            episode: self.episode,
-            ret: f.ret,
-            length: f.length,
-            ema,
-            mean100,
-            env_steps: self.env_steps,
-            wall_s,
-            actor: Some(f.actor),
-            weights_version: Some(f.weights_version),
-        };
-        self.observer.episode(&record, &self.agent.stats()).map_err(TrainError::from)?;
-        if self.rules.reinitialise_now(ema) {
-            self.agent.reinitialise();
-            if !self.lockstep {
-                self.broadcast()?;
-            }
-        }
-        if let Some(goal) = self.rules.reached_goal(&self.tracker) {
-            self.stopped = Some(goal);
-        } else if self.episode >= self.cfg.episodes {
-            self.stopped = Some(StopReason::Episodes);
-        }
-        if self.ckpt.is_some_and(|c| self.agent.stats().updates >= self.saved_at + c.every) {
-            self.checkpoint()?;
+        let end = EpisodeEnd { ret: f.ret, length: f.length, played_by: Some((f.actor, f.weights_version)) };
+        if self.session.end_episode(end, &no_extra_state)? && !self.lockstep {
+            self.broadcast()?;
         }
         Ok(())
-    }
-
-    /// Write a checkpoint, if the run checkpoints.
-    fn checkpoint(&mut self) -> Result<(), DistributedError> {
-        let Some(ck) = self.ckpt else { return Ok(()) };
-        let mut state = rlcore::state::State::default();
-        self.agent.save(&mut state, ck.replay);
-        let c = Checkpoint {
-            config: self.cfg.clone(),
-            episode: self.episode,
-            env_steps: self.env_steps,
-            wall_s: self.start.elapsed().as_secs_f64(),
-            lag: self.lag,
-            tracker: self.tracker.clone(),
-            rules: self.rules.clone(),
-            weights_sequence: self.weights.published(),
-            state,
-        };
-        ck.dir.save(&c).map_err(TrainError::from)?;
-        self.saved_at = self.agent.stats().updates;
-        Ok(())
-    }
-
-    /// Stop for the wall-clock limit or a signal, if either applies.
-    fn check_clock_and_signals(&mut self, max_seconds: Option<f64>) {
-        if self.stopped.is_none() {
-            if max_seconds.is_some_and(|m| self.start.elapsed().as_secs_f64() >= m) {
-                self.stopped = Some(StopReason::MaxSeconds);
-            } else if crate::shutdown::requested() {
-                self.stopped = Some(StopReason::Signal);
-            }
-        }
     }
 
     fn status(&self, inbox: &TransitionInbox) -> Status {
-        let mean_lag = if self.episode == 0 { 0.0 } else { self.lag.1 as f64 / self.episode as f64 };
-        let (ema, mean100) = if self.episode == 0 { (f64::NAN, f64::NAN) } else { self.tracker.current() };
+        let (ema, mean100) = self.session.returns();
         Status {
-            elapsed_s: self.start.elapsed().as_secs_f64(),
-            episodes: self.episode as u64,
-            env_steps: self.env_steps,
-            updates: self.agent.stats().updates,
+            elapsed_s: self.session.elapsed_s(),
+            episodes: self.session.episodes() as u64,
+            env_steps: self.session.env_steps(),
+            updates: self.session.agent.stats().updates,
             ema,
             mean100,
             rejected: inbox.rejections().total(),
-            lag_avg: mean_lag,
+            lag_avg: self.session.lag().1,
         }
     }
 
@@ -288,10 +218,11 @@ impl Learning<'_> {
 /// # Errors
 /// See [`DistributedError`].
 pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> Result<Summary, DistributedError> {
-    run_with(cfg, opts, observer, None, None)
+    run_with(cfg, opts, observer, &Outputs::default(), None, None)
 }
 
-/// [`run`], checkpointing as `ckpt` says, and continuing from `resumed` if
+/// [`run`], keeping `outputs` (the policy, periodic evaluations, the time
+/// limit), checkpointing as `ckpt` says, and continuing from `resumed` if
 /// given. The actors may be the ones the previous learner had (a learner
 /// restarted after a crash): the episodes they are in the middle of are not
 /// counted, since their beginnings were consumed by the learner that died.
@@ -302,6 +233,7 @@ pub fn run_with(
     cfg: &Config,
     opts: &LearnerOptions,
     observer: &mut dyn Observer,
+    outputs: &Outputs,
     ckpt: Option<&Checkpointing>,
     resumed: Option<Checkpoint>,
 ) -> Result<Summary, DistributedError> {
@@ -332,33 +264,18 @@ pub fn run_with(
     if resumed.is_some() {
         streams.break_all();
     }
-    let mut run = Learning {
-        cfg,
-        agent,
+    let mut run = FedLearner {
+        session: Session::new(cfg, agent, n_actions, observer, outputs, ckpt),
         streams,
         weights,
-        observer,
-        tracker: ReturnTracker::new(cfg.ema_alpha),
-        rules: Rules::new(cfg),
-        start: Instant::now(),
         lockstep: opts.lockstep.is_some(),
         broadcast_every: opts.broadcast_every.max(1),
         version: 0,
-        episode: 0,
-        env_steps: 0,
-        lag: (u64::MAX, 0, 0),
-        stopped: None,
         error: None,
-        ckpt,
-        saved_at: 0,
         sequence_base: unix_ns() / 1_000,
     };
     if let Some(c) = resumed {
-        run.agent.load(&c.state).map_err(TrainError::from)?;
-        (run.tracker, run.rules, run.episode, run.env_steps, run.lag) =
-            (c.tracker, c.rules, c.episode, c.env_steps, c.lag);
-        run.start -= Duration::from_secs_f64(c.wall_s.max(0.0));
-        run.saved_at = run.agent.stats().updates;
+        run.session.resume(c)?;
     }
     let round = opts.lockstep.map(|s| s.max(1) * opts.envs as u64);
     let first_grant = round.unwrap_or(opts.max_ahead.max(opts.envs as u64));
@@ -384,8 +301,8 @@ pub fn run_with(
         }
     };
     let mut housekeeping =
-        |run: &mut Learning<'_>, inbox: &TransitionInbox, grants: &CreditGrants| -> Result<(), IpcError> {
-            run.check_clock_and_signals(opts.max_seconds);
+        |run: &mut FedLearner<'_>, inbox: &TransitionInbox, grants: &CreditGrants| -> Result<(), IpcError> {
+            run.session.check_clock_and_signals();
             if last_status.elapsed() >= STATUS_EVERY {
                 status.send_copy(run.status(inbox)).map_err(|e| IpcError::port("send status")(&e))?;
                 last_status = Instant::now();
@@ -401,7 +318,7 @@ pub fn run_with(
     match round {
         None => {
             let slack = opts.max_ahead.max(opts.envs as u64);
-            while run.stopped.is_none() {
+            while run.session.stopped().is_none() {
                 let taken = inbox.drain(DRAIN_BATCHES, |a| run.consume(a))?;
                 run.failed()?;
                 for i in 0..opts.actors {
@@ -410,7 +327,7 @@ pub fn run_with(
                         grants.grant(i, target, 0, inbox.consumed(i))?;
                     }
                 }
-                if run.stopped.is_none() {
+                if run.session.stopped().is_none() {
                     idle(&inbox, taken > 0)?;
                 }
                 housekeeping(&mut run, &inbox, &grants)?;
@@ -418,13 +335,13 @@ pub fn run_with(
         }
         Some(per_actor) => {
             let mut rounds = 1u64;
-            'rounds: while run.stopped.is_none() {
+            'rounds: while run.session.stopped().is_none() {
                 for i in 0..opts.actors {
                     while inbox.consumed(i) < rounds * per_actor {
                         let taken = inbox.take(i, |a| run.consume(a))?;
                         run.failed()?;
                         housekeeping(&mut run, &inbox, &grants)?;
-                        if run.stopped.is_some() {
+                        if run.session.stopped().is_some() {
                             break 'rounds;
                         }
                         idle(&inbox, taken.is_some())?;
@@ -444,23 +361,18 @@ pub fn run_with(
     grants.wake_all()?;
     status.send_copy(run.status(&inbox)).map_err(|e| IpcError::port("send status")(&e))?;
 
-    run.checkpoint()?;
-    let updates = run.agent.stats().updates;
-    let stopped = run.stopped.unwrap_or(StopReason::Episodes);
-    let mut summary = run.rules.summary(cfg, (run.episode, run.env_steps), updates, stopped, &run.tracker, run.start);
-    let episodes = run.episode;
-    summary.distributed = Some(DistributedStats {
+    let (lag_min, lag_avg, lag_max) = run.session.lag();
+    let stats = DistributedStats {
         actors: opts.actors,
         transitions_received: inbox.received(),
         transitions_rejected: inbox.rejections().total(),
         broadcasts: run.weights.published(),
-        lag_min: if episodes == 0 { 0 } else { run.lag.0 },
-        lag_avg: if episodes == 0 { 0.0 } else { run.lag.1 as f64 / episodes as f64 },
-        lag_max: run.lag.2,
+        lag_min,
+        lag_avg,
+        lag_max,
         episodes_broken: run.streams.broken_episodes(),
         max_ahead: if round.is_some() { 0 } else { opts.max_ahead },
         lockstep: opts.lockstep,
-    });
-    run.observer.summary(&summary).map_err(TrainError::from)?;
-    Ok(summary)
+    };
+    Ok(run.session.finish(&no_extra_state, Some(stats))?)
 }

@@ -10,7 +10,9 @@
 //!   if it stepped one; [`broadcast`] publishes the weights back; [`grants`]
 //!   paces the actors.
 //! - [`train`]: the single-process loop (`launcher --actors 0`);
-//!   [`distributed`] the learner of a run with actor processes.
+//!   [`distributed`] the learner of a run with actor processes; both keep
+//!   their books in one [`session::Session`] (metrics, the report's rules,
+//!   periodic evaluation, checkpoints, the saved policy).
 //! - [`offline`]: learning from recorded transitions with no actors, and
 //!   inspecting recordings; [`policy_file`] the trained policy on disk;
 //!   [`export`] the same as `safetensors` for PyTorch.
@@ -42,6 +44,7 @@ pub mod offline;
 pub mod policy_file;
 pub mod replay;
 pub mod report;
+pub mod session;
 pub mod shutdown;
 pub mod streams;
 pub mod train;

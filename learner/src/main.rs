@@ -3,7 +3,7 @@
 //! memory; without it, it trains in one process, stepping its own
 //! environment, exactly like `launcher --actors 0`.
 
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches, Parser};
 use learner::cli::TrainArgs;
 use std::path::PathBuf;
 
@@ -22,15 +22,9 @@ struct Cli {
     /// Mini-batch updates when learning from recordings [default: one per recorded transition].
     #[arg(long)]
     updates: Option<u64>,
-    /// Save the trained policy to FILE (for `launcher eval --weights FILE`).
-    #[arg(long, value_name = "FILE")]
-    save: Option<PathBuf>,
     /// Skip corrupt chunks of a recording (counted and reported) instead of failing.
     #[arg(long)]
     skip_corrupt: bool,
-    /// Greedy evaluation episodes after learning from recordings.
-    #[arg(long, default_value_t = 100)]
-    eval_episodes: usize,
     /// Actor processes of the run.
     #[arg(long, default_value_t = 1)]
     actors: usize,
@@ -66,10 +60,14 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
     protocol::logging::init(cli.verbose);
     learner::shutdown::install();
-    match run(&cli) {
+    match run(&cli, &matches) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("learner: {e:#}");
@@ -78,7 +76,110 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-fn run(cli: &Cli) -> anyhow::Result<()> {
+/// How the learner was asked to train.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// `--from-recording`: recorded transitions, no actors.
+    Offline,
+    /// `--run ID`: fed by actor processes.
+    WithActors,
+    /// Neither: stepping its own environment.
+    OneProcess,
+}
+
+/// Flags that do nothing in some mode, and why: given in that mode they are
+/// an error naming the flag, never ignored.
+const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
+    (
+        "updates",
+        "--updates",
+        &[Mode::WithActors, Mode::OneProcess],
+        "it counts updates of learning from recordings (--from-recording)",
+    ),
+    (
+        "skip_corrupt",
+        "--skip-corrupt",
+        &[Mode::WithActors, Mode::OneProcess],
+        "it applies to recordings (--from-recording)",
+    ),
+    ("episodes", "--episodes", &[Mode::Offline], "learning from recordings plays no episodes; set --updates"),
+    ("until_ema", "--until-ema", &[Mode::Offline], "learning from recordings plays no episodes to average"),
+    ("until_mean100", "--until-mean100", &[Mode::Offline], "learning from recordings plays no episodes to average"),
+    ("ema_alpha", "--ema-alpha", &[Mode::Offline], "learning from recordings plays no episodes to average"),
+    (
+        "reinit_after",
+        "--reinit-after",
+        &[Mode::Offline],
+        "the re-initialisation rule watches episodes, and learning from recordings plays none",
+    ),
+    (
+        "reinit_below",
+        "--reinit-below",
+        &[Mode::Offline],
+        "the re-initialisation rule watches episodes, and learning from recordings plays none",
+    ),
+    ("metrics", "--metrics", &[Mode::Offline], "learning from recordings writes no per-episode metrics"),
+    (
+        "eval_every",
+        "--eval-every",
+        &[Mode::Offline],
+        "learning from recordings evaluates once at the end (--eval-episodes)",
+    ),
+    ("max_seconds", "--max-seconds", &[Mode::Offline], "learning from recordings runs --updates updates"),
+    ("checkpoint_dir", "--checkpoint-dir", &[Mode::Offline], "learning from recordings does not checkpoint"),
+    ("checkpoint_every", "--checkpoint-every", &[Mode::Offline], "learning from recordings does not checkpoint"),
+    ("checkpoint_keep", "--checkpoint-keep", &[Mode::Offline], "learning from recordings does not checkpoint"),
+    (
+        "checkpoint_no_replay",
+        "--checkpoint-no-replay",
+        &[Mode::Offline],
+        "learning from recordings does not checkpoint",
+    ),
+    ("resume", "--resume", &[Mode::Offline], "learning from recordings does not checkpoint"),
+    ("actors", "--actors", &[Mode::Offline, Mode::OneProcess], "only a learner of a run (--run ID) has actors"),
+    (
+        "envs",
+        "--envs",
+        &[Mode::Offline, Mode::OneProcess],
+        "only a learner of a run (--run ID) has actors with environments",
+    ),
+    (
+        "broadcast_every",
+        "--broadcast-every",
+        &[Mode::Offline, Mode::OneProcess],
+        "only a learner of a run (--run ID) broadcasts weights",
+    ),
+    ("max_ahead", "--max-ahead", &[Mode::Offline, Mode::OneProcess], "only a learner of a run (--run ID) paces actors"),
+    (
+        "lockstep",
+        "--lockstep",
+        &[Mode::Offline, Mode::OneProcess],
+        "only a learner of a run (--run ID) has actors to keep in step",
+    ),
+    (
+        "idle_timeout",
+        "--idle-timeout",
+        &[Mode::Offline, Mode::OneProcess],
+        "only a learner of a run (--run ID) waits for actors",
+    ),
+];
+
+/// The first flag given on the command line that does nothing in `mode`.
+fn refuse_meaningless(matches: &clap::ArgMatches, mode: Mode) -> anyhow::Result<()> {
+    let named = match mode {
+        Mode::Offline => "with --from-recording",
+        Mode::WithActors => "with --run",
+        Mode::OneProcess => "in a single-process run (no --run, no --from-recording)",
+    };
+    for (id, flag, modes, why) in MEANINGLESS {
+        if modes.contains(&mode) && matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine) {
+            anyhow::bail!("{flag} does nothing {named}: {why}");
+        }
+    }
+    Ok(())
+}
+
+fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     match &cli.command {
         Some(Command::Inspect { files }) => return inspect(files),
         Some(Command::Export { policy, out }) => {
@@ -96,14 +197,20 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         None => {}
     }
     let args: &TrainArgs = &cli.train;
-    if !cli.from_recording.is_empty() {
+    let mode = match (&cli.run, cli.from_recording.is_empty()) {
+        (_, false) => Mode::Offline,
+        (Some(_), true) => Mode::WithActors,
+        (None, true) => Mode::OneProcess,
+    };
+    refuse_meaningless(matches, mode)?;
+    if mode == Mode::Offline {
         let cfg = args.resolve()?;
         let opts = learner::offline::OfflineOptions {
             files: cli.from_recording.clone(),
             updates: cli.updates,
             skip_corrupt: cli.skip_corrupt,
-            save: cli.save.clone(),
-            eval_episodes: cli.eval_episodes,
+            save: args.save.clone(),
+            eval_episodes: args.eval_episodes.unwrap_or(100) as usize,
             progress: !args.quiet,
         };
         let r = learner::offline::train(&cfg, &opts)?;
@@ -118,7 +225,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         let eval = if r.eval_returns.is_empty() {
             "not evaluated".to_string()
         } else {
-            let (mean, std) = mean_std(&r.eval_returns);
+            let (mean, std) = rlcore::stats::mean_std(&r.eval_returns);
             format!("greedy return {mean:.1} ± {std:.1} over {} episodes", r.eval_returns.len())
         };
         eprintln!(
@@ -128,10 +235,11 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             r.transitions,
             r.updates,
             r.train_s,
-            cli.save.as_ref().map(|p| format!("; saved to {}", p.display())).unwrap_or_default()
+            args.save.as_ref().map(|p| format!("; saved to {}", p.display())).unwrap_or_default()
         );
         return Ok(());
     }
+    let outputs = args.outputs().map_err(anyhow::Error::msg)?;
     let cfg = args.resolve()?;
     let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
     let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;
@@ -140,20 +248,16 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             let idle = std::time::Duration::try_from_secs_f64(cli.idle_timeout)
                 .map_err(|_| anyhow::anyhow!("--idle-timeout must be a positive number of seconds"))?;
             let opts = cli.dist.options(run, cli.actors, cfg.algo, idle);
-            learner::distributed::run_with(&cfg, &opts, &mut progress, checkpointing.as_ref(), resumed)?;
+            learner::distributed::run_with(&cfg, &opts, &mut progress, &outputs, checkpointing.as_ref(), resumed)?;
         }
         None => {
-            learner::train::run_with(&cfg, &mut progress, checkpointing.as_ref(), resumed)?;
+            learner::train::run_with(&cfg, &mut progress, &outputs, checkpointing.as_ref(), resumed)?;
         }
     }
+    if !args.quiet && !args.summary_only {
+        learner::report::saved(&outputs);
+    }
     Ok(())
-}
-
-/// Mean and (population) standard deviation.
-fn mean_std(xs: &[f64]) -> (f64, f64) {
-    let n = xs.len().max(1) as f64;
-    let mean = xs.iter().sum::<f64>() / n;
-    (mean, (xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n).sqrt())
 }
 
 /// `learner inspect FILE...`: one block per file.

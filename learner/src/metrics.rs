@@ -10,8 +10,9 @@
 //!   counts as having reached a threshold only once it spans 100 episodes.
 //!
 //! # Metrics file
-//! JSON lines: one [`EpisodeRecord`] per episode, then `{"summary": ...}`
-//! ([`Summary`]). Nothing but `wall_s` depends on the machine's speed, so two
+//! JSON lines: one [`EpisodeRecord`] per episode, with `--eval-every` an
+//! `{"eval": ...}` line ([`EvalRecord`]) after every N-th, then
+//! `{"summary": ...}` ([`Summary`]). Nothing but `wall_s` depends on the machine's speed, so two
 //! runs with one seed and config agree byte for byte once `wall_s` is removed.
 
 use serde::Serialize;
@@ -146,6 +147,24 @@ impl ReturnTracker {
     fn milestones(m: &[Option<Milestone>]) -> BTreeMap<String, Option<Milestone>> {
         THRESHOLDS.iter().zip(m).map(|(t, m)| (format!("{t}"), *m)).collect()
     }
+}
+
+/// One periodic greedy evaluation (`--eval-every`), written to the metrics
+/// file as `{"eval": ...}`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvalRecord {
+    /// Training episodes finished when it was taken.
+    pub episode: usize,
+    /// Environment steps by then.
+    pub env_steps: u64,
+    /// Greedy episodes played.
+    pub episodes: usize,
+    /// Their mean return.
+    pub mean: f64,
+    /// Their standard deviation (population).
+    pub std: f64,
+    /// The best mean of the run so far (with `--save FILE`, kept as `FILE.best`).
+    pub best: bool,
 }
 
 /// Why a run stopped.
@@ -290,9 +309,9 @@ impl MetricsWriter {
         };
         let mut kept = String::new();
         for line in text.lines() {
-            let episode = serde_json::from_str::<serde_json::Value>(line)
-                .ok()
-                .and_then(|v| v.get("episode").and_then(serde_json::Value::as_u64));
+            let episode = serde_json::from_str::<serde_json::Value>(line).ok().and_then(|v| {
+                v.get("episode").or_else(|| v.get("eval").and_then(|e| e.get("episode"))).and_then(|e| e.as_u64())
+            });
             if episode.is_some_and(|e| e as usize <= episodes) {
                 kept.push_str(line);
                 kept.push('\n');
@@ -313,6 +332,18 @@ impl MetricsWriter {
         serde_json::to_writer(&mut self.out, value)?;
         self.out.write_all(b"\n")?;
         self.out.flush()
+    }
+
+    /// Append an evaluation line `{"eval": ...}`.
+    ///
+    /// # Errors
+    /// Writing failed.
+    pub fn eval(&mut self, eval: &EvalRecord) -> std::io::Result<()> {
+        #[derive(Serialize)]
+        struct Wrapped<'a> {
+            eval: &'a EvalRecord,
+        }
+        self.line(&Wrapped { eval })
     }
 
     /// Append the summary line `{"summary": ...}`.

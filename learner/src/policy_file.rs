@@ -14,7 +14,7 @@ use crate::agents::Agent;
 use protocol::{AlgoId, EnvId};
 use rlcore::env::EnvError;
 use rlcore::nn::{Mlp, Mode, NnError, Workspace, argmax};
-use rlcore::rng::{derive_seed, seeded};
+use rlcore::rng::{Rng, derive_seed, seeded};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -157,13 +157,20 @@ impl SavedPolicy {
     /// # Errors
     /// The environment refused an action (a network with too many outputs).
     pub fn evaluate(&self, net: &Mlp, env: EnvId, episodes: usize, seed: u64) -> Result<Vec<f64>, EnvError> {
+        self.evaluate_from(net, env, episodes, &mut seeded(derive_seed(seed, "eval", 0)))
+    }
+
+    /// [`SavedPolicy::evaluate`] with start states drawn from `rng`.
+    ///
+    /// # Errors
+    /// The environment refused an action (a network with too many outputs).
+    pub fn evaluate_from(&self, net: &Mlp, env: EnvId, episodes: usize, rng: &mut Rng) -> Result<Vec<f64>, EnvError> {
         let mut e = rlcore::env::make(env);
-        let mut rng = seeded(derive_seed(seed, "eval", 0));
         let (mut obs, mut next) = (vec![0.0f32; e.obs_dim()], vec![0.0f32; e.obs_dim()]);
         let mut ws = Workspace::default();
         let mut returns = Vec::with_capacity(episodes);
         for _ in 0..episodes {
-            e.reset(&mut rng, &mut obs);
+            e.reset(rng, &mut obs);
             let mut ret = 0.0;
             loop {
                 let out = e.step(self.greedy(net, &obs, &mut ws), &mut next)?;

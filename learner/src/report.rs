@@ -2,8 +2,8 @@
 //! stderr (at most one every two seconds, and one at the end).
 
 use crate::agents::AgentStats;
-use crate::metrics::{EpisodeRecord, MetricsWriter, Summary};
-use crate::train::Observer;
+use crate::metrics::{EpisodeRecord, EvalRecord, MetricsWriter, Summary};
+use crate::session::{Observer, Outputs, best_path};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -60,6 +60,24 @@ impl Observer for Progress {
         Ok(())
     }
 
+    fn eval(&mut self, r: &EvalRecord) -> std::io::Result<()> {
+        if let Some(m) = &mut self.metrics {
+            m.eval(r)?;
+        }
+        if !self.quiet && !self.summary_only {
+            eprintln!(
+                "eval after episode {} ({} env steps): greedy return {:.1} ± {:.1} over {} episodes{}",
+                r.episode,
+                r.env_steps,
+                r.mean,
+                r.std,
+                r.episodes,
+                if r.best { " (best so far)" } else { "" }
+            );
+        }
+        Ok(())
+    }
+
     fn summary(&mut self, s: &Summary) -> std::io::Result<()> {
         if let Some(m) = &mut self.metrics {
             m.summary(s)?;
@@ -89,4 +107,21 @@ impl Observer for Progress {
         }
         Ok(())
     }
+}
+
+/// Say on stderr where the run's policy went (`--save`), and its best one
+/// (`--eval-every` with `--save`).
+pub fn saved(outputs: &Outputs) {
+    let Some(save) = &outputs.save else { return };
+    let best = best_path(save);
+    let best = if outputs.eval.is_some() && best.exists() {
+        format!("; the best evaluated one as {}", best.display())
+    } else {
+        String::new()
+    };
+    eprintln!(
+        "saved the final policy to {}{best}; play it with `launcher eval --weights {}`",
+        save.display(),
+        save.display()
+    );
 }

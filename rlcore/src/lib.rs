@@ -9,6 +9,7 @@
 //! - [`policy`]: ε-greedy and softmax action selection.
 //! - [`rng`]: the named generator ([`rng::Rng`], ChaCha8) and seed derivation.
 //! - [`state`]: named persistent state (networks, optimisers, random streams) for checkpoints.
+//! - [`stats`]: mean ± standard deviation.
 #![warn(missing_docs)]
 
 pub mod env;
@@ -16,3 +17,4 @@ pub mod nn;
 pub mod policy;
 pub mod rng;
 pub mod state;
+pub mod stats;
