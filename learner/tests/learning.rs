@@ -1,6 +1,8 @@
 //! Learning outcomes on Acrobot-v1 with fixed seeds: what each agent must
 //! reach, within an episode budget measured on this project's machines and
-//! given some slack (the run stops as soon as the goal is met).
+//! given some slack (the run stops as soon as the goal is met). The runs are
+//! capped above their budget, so a goal met late is reported as late, and the
+//! run must have stopped for its goal rather than for the episode cap.
 //!
 //! | agent | config | seed | goal | measured | budget |
 //! |---|---|---|---|---|---|
@@ -14,7 +16,7 @@
 
 use learner::agents::AgentStats;
 use learner::config::{Config, Overrides};
-use learner::metrics::{EpisodeRecord, Summary};
+use learner::metrics::{EpisodeRecord, StopReason, Summary};
 use learner::train::{self, Observer};
 use protocol::AlgoId;
 
@@ -44,12 +46,14 @@ fn dqn_reaches_an_ema_of_minus_100() {
     let (s, _) = train(Overrides {
         algo: Some(AlgoId::Dqn),
         seed: Some(1),
-        episodes: Some(520),
+        episodes: Some(600),
         until_ema: Some(-100.0),
         ..Overrides::default()
     });
-    let reached = s.ema_reached["-100"].expect("DQN did not reach an EMA of -100 within 520 episodes");
-    assert!(reached.episode <= 520);
+    let reached = s.ema_reached["-100"].expect("DQN did not reach an EMA of -100 within 600 episodes");
+    assert!(reached.episode <= 520, "DQN reached an EMA of -100 only at episode {} (budget 520)", reached.episode);
+    assert_eq!(s.stopped, StopReason::UntilEma);
+    assert_eq!(s.episodes, reached.episode, "the run stops at the episode that meets the goal");
     assert!(s.final_ema >= -100.0);
 }
 
@@ -68,6 +72,7 @@ fn td_a2c_reaches_an_ema_of_minus_100() {
         "TD(0)-A2C did not reach an EMA of -100 within 200 episodes (final {})",
         s.final_ema
     );
+    assert_eq!(s.stopped, StopReason::UntilEma);
 }
 
 /// Mean return of `episodes` episodes of uniformly random actions.

@@ -98,11 +98,6 @@ impl Dqn {
         }
     }
 
-    /// The replay memory.
-    pub fn replay(&self) -> &ReplayBuffer {
-        &self.replay
-    }
-
     /// Store a step in the replay memory without learning from it (offline
     /// learning fills the memory first, then only updates).
     pub fn remember(&mut self, t: &Transition<'_>) {
@@ -117,11 +112,6 @@ impl Dqn {
         }
         self.learn();
         true
-    }
-
-    /// The Q-network's greedy action for `obs`.
-    pub fn greedy_action(&mut self, obs: &[f32]) -> usize {
-        self.base.greedy(obs)
     }
 }
 

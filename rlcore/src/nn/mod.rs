@@ -1,5 +1,7 @@
-//! Small dense neural networks on nalgebra, with every parameter in one flat
-//! `f32` buffer.
+//! Small dense neural networks with every parameter in one flat `f32` buffer,
+//! on this crate's own allocation-free matrix kernels (`kernels`, with AVX2
+//! and AVX-512 paths on x86-64); nalgebra serves only as the tests' and the
+//! benchmark's reference product.
 //!
 //! # Parameter layout
 //!
@@ -9,7 +11,7 @@
 //!
 //! | what | shape | order | length |
 //! |---|---|---|---|
-//! | weight `W_l` | `n_{l+1} × n_l` | column-major: `W[o][i]` at `weight + i·n_{l+1} + o` (nalgebra's order; the transpose of PyTorch's row-major `Linear.weight`) | `n_{l+1}·n_l` |
+//! | weight `W_l` | `n_{l+1} × n_l` | column-major: `W[o][i]` at `weight + i·n_{l+1} + o` (the transpose of PyTorch's row-major `Linear.weight`) | `n_{l+1}·n_l` |
 //! | bias `b_l` (only with biases) | `n_{l+1}` | | `n_{l+1}` |
 //!
 //! Offsets are in [`Layer`]. Because the buffer is one slice, a weight broadcast
