@@ -16,16 +16,17 @@
 //! network, valued by the target network, `y_j = r_j + γ Q̂(s'_j, a'_j)`.
 //! Transitions that were truncated bootstrap like any non-terminal one.
 
-use super::value::ValueAgent;
-use super::{Agent, AgentStats, Transition, td_target};
+use super::value::ValueCore;
+use super::{Agent, Core, Transition, td_target};
 use crate::config::Config;
 use crate::replay::{Minibatch, ReplayBuffer};
 use protocol::AlgoId;
-use rlcore::nn::{Mlp, Mode, NnError, Workspace};
+use rlcore::nn::{Mode, NnError, Workspace};
+use rlcore::state::{State, StateError};
 
 /// The DQN agent.
 pub struct Dqn {
-    base: ValueAgent,
+    core: ValueCore,
     /// θ⁻, the target network's parameters (unused when C = 1).
     target_params: Vec<f32>,
     target_ws: Workspace,
@@ -49,10 +50,10 @@ impl Dqn {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        let base = ValueAgent::new(cfg, obs_dim, n_actions)?;
+        let core = ValueCore::new(cfg, obs_dim, n_actions)?;
         Ok(Dqn {
-            target_params: base.q.model.params.clone(),
-            base,
+            target_params: core.q.model.params.clone(),
+            core,
             target_ws: Workspace::default(),
             online_next_ws: Workspace::default(),
             replay: ReplayBuffer::new(cfg.memory_size, obs_dim),
@@ -71,16 +72,16 @@ impl Dqn {
     /// One update on a mini-batch from the replay memory.
     fn learn(&mut self) {
         let (b, n) = (self.batch_size, self.n_actions);
-        let base = &mut self.base;
-        self.replay.sample(&mut self.batch, b, &mut base.streams.act);
-        let net = &base.q.model.net;
-        let target_params = if self.target_period > 1 { &self.target_params } else { &base.q.model.params };
+        let core = &mut self.core;
+        self.replay.sample(&mut self.batch, b, &mut core.rngs.act);
+        let net = &core.q.model.net;
+        let target_params = if self.target_period > 1 { &self.target_params } else { &core.q.model.params };
         let q_next = net.forward(target_params, &self.batch.next_obs, b, &mut self.target_ws, Mode::Eval);
         if self.sarsa_target {
             let q_online =
-                net.forward(&base.q.model.params, &self.batch.next_obs, b, &mut self.online_next_ws, Mode::Eval);
+                net.forward(&core.q.model.params, &self.batch.next_obs, b, &mut self.online_next_ws, Mode::Eval);
             for j in 0..b {
-                let a_next = base.explore.select(&q_online[j * n..(j + 1) * n], &mut base.streams.act);
+                let a_next = core.explore.select(&q_online[j * n..(j + 1) * n], &mut core.rngs.act);
                 self.td_targets[j] = q_next[j * n + a_next];
             }
         } else {
@@ -90,11 +91,11 @@ impl Dqn {
         }
         for j in 0..b {
             let terminated = self.batch.terminated[j] != 0.0;
-            self.td_targets[j] = td_target(self.batch.rewards[j], base.gamma, terminated, self.td_targets[j]);
+            self.td_targets[j] = td_target(self.batch.rewards[j], core.gamma, terminated, self.td_targets[j]);
         }
-        base.q.fit(&self.batch.obs, &self.batch.actions, &self.td_targets, &mut base.streams.act);
-        if self.target_period > 1 && base.q.model.updates().is_multiple_of(self.target_period) {
-            self.target_params.copy_from_slice(&base.q.model.params);
+        core.q.fit(&self.batch.obs, &self.batch.actions, &self.td_targets, &mut core.rngs.act);
+        if self.target_period > 1 && core.q.model.updates().is_multiple_of(self.target_period) {
+            self.target_params.copy_from_slice(&core.q.model.params);
         }
     }
 
@@ -116,12 +117,12 @@ impl Dqn {
 }
 
 impl Agent for Dqn {
-    fn act(&mut self, obs: &[f32]) -> usize {
-        self.base.act(obs)
+    fn core(&self) -> &dyn Core {
+        &self.core
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> usize {
-        self.base.greedy(obs)
+    fn core_mut(&mut self) -> &mut dyn Core {
+        &mut self.core
     }
 
     fn observe(&mut self, t: &Transition<'_>) {
@@ -135,25 +136,16 @@ impl Agent for Dqn {
         }
     }
 
-    fn end_episode(&mut self, episode: usize) {
-        self.base.end_episode(episode);
-    }
-
+    /// Fresh online weights, copied to the target network.
     fn reinitialise(&mut self) {
-        self.base.reinitialise();
-        self.target_params.copy_from_slice(&self.base.q.model.params);
+        self.core.reinitialise();
+        self.target_params.copy_from_slice(&self.core.q.model.params);
     }
 
-    fn stats(&self) -> AgentStats {
-        self.base.stats()
-    }
-
-    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
-        self.base.behaviour_net()
-    }
-
-    fn save(&self, s: &mut rlcore::state::State, replay: bool) {
-        self.base.save(s);
+    /// The core's parts, `agent.target`, `agent.owed`, and with `replay` the
+    /// replay memory under `agent.replay`.
+    fn save(&self, s: &mut State, replay: bool) {
+        self.core.save(s);
         s.put_f32s("agent.target", &self.target_params);
         s.put_f64("agent.owed", f64::from(self.owed));
         if replay {
@@ -161,8 +153,10 @@ impl Agent for Dqn {
         }
     }
 
-    fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
-        self.base.load(s)?;
+    /// Restore what [`Agent::save`] stored; the replay memory only if it was
+    /// saved (otherwise it is refilled as the run goes on).
+    fn load(&mut self, s: &State) -> Result<(), StateError> {
+        self.core.load(s)?;
         s.get_f32s_into("agent.target", &mut self.target_params)?;
         self.owed = s.get_f64("agent.owed")? as f32;
         if s.has("agent.replay.len") {

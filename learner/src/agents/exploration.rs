@@ -45,7 +45,6 @@ impl Exploration {
         }
     }
 
-    /// ε, for an ε-greedy policy.
     /// Store ε under `key`.
     pub fn save(&self, s: &mut rlcore::state::State, key: &str) {
         s.put_f64(&format!("{key}.epsilon"), f64::from(self.epsilon));

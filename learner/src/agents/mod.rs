@@ -9,21 +9,27 @@
 //! | MC advantage actor-critic | [`mc_a2c`] | whole episodes | policy + value |
 //! | TD(0) advantage actor-critic | [`td_a2c`] | every step | policy + value |
 //!
-//! The shared pieces are [`model::Model`] (a network with its optimiser),
-//! [`value::QFunction`] (regression of `Q(s, a)` on targets),
-//! [`actor_critic::ActorCritic`] (the policy-gradient update) and
-//! [`exploration::Exploration`] (ε-greedy or softmax with Table 1's schedule).
+//! Each agent's file holds what it computes (its targets, returns,
+//! advantages) in the order of its algorithm box. The pieces below them are
+//! shared: [`model::Model`] (a network with its optimiser),
+//! [`exploration::Exploration`] (ε-greedy or softmax with Table 1's
+//! schedule), and the two [`Core`]s an agent is built on:
+//! [`value::ValueCore`] (a Q-network and its regression step) and
+//! [`policy_gradient::PolicyCore`] (a policy, an optional critic, and the
+//! policy-gradient step). An agent implements [`Agent`] by naming its core
+//! ([`Agent::core`]) and writing [`Agent::observe`]; the rest of [`Agent`]
+//! forwards to the core unless the agent overrides it.
 //!
 //! # Bootstrapping and time limits
 //! A terminal state has value 0, so targets never bootstrap through
 //! `terminated`. A truncated episode (the 500-step limit) did not end in a
 //! terminal state: its last transition still bootstraps from `s'`.
 
-pub mod actor_critic;
 pub mod dqn;
 pub mod exploration;
 pub mod mc_a2c;
 pub mod model;
+pub mod policy_gradient;
 pub mod q_learning;
 pub mod reinforce;
 pub mod sarsa;
@@ -102,58 +108,118 @@ pub struct AgentStats {
 
 /// A learning agent: picks actions with its behaviour policy and learns from
 /// what they did.
+///
+/// An agent names the [`Core`] it is built on and writes [`Agent::observe`];
+/// every other method has a default that forwards to the core.
 pub trait Agent: Send {
-    /// The behaviour policy's action for `obs`.
-    fn act(&mut self, obs: &[f32]) -> usize;
-    /// The greedy (most likely) action for `obs`, for evaluation.
-    fn greedy(&mut self, obs: &[f32]) -> usize;
+    /// The shared core the provided methods forward to.
+    fn core(&self) -> &dyn Core;
+    /// The shared core, mutably.
+    fn core_mut(&mut self) -> &mut dyn Core;
     /// Learn from one step (step-wise agents update here; Monte-Carlo agents
     /// update when the step ends the episode).
     fn observe(&mut self, t: &Transition<'_>);
+    /// The behaviour policy's action for `obs`.
+    fn act(&mut self, obs: &[f32]) -> usize {
+        self.core_mut().act(obs)
+    }
+    /// The greedy (most likely) action for `obs`, for evaluation.
+    fn greedy(&mut self, obs: &[f32]) -> usize {
+        self.core_mut().greedy(obs)
+    }
     /// Episode `episode` (1-based) ended: advance the schedules (ε, α).
-    fn end_episode(&mut self, episode: usize);
+    fn end_episode(&mut self, episode: usize) {
+        self.core_mut().end_episode(episode);
+    }
     /// Draw fresh weights and reset the optimiser (the report's rule for runs
     /// that learn nothing).
-    fn reinitialise(&mut self);
+    fn reinitialise(&mut self) {
+        self.core_mut().reinitialise();
+    }
     /// Counters and schedules.
-    fn stats(&self) -> AgentStats;
+    fn stats(&self) -> AgentStats {
+        self.core().stats()
+    }
     /// The network the behaviour policy reads and its parameters: what the
     /// learner broadcasts to actors (the Q-network, or the policy network).
-    fn behaviour_net(&self) -> (&Mlp, &[f32]);
+    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
+        self.core().behaviour_net()
+    }
     /// How interleaved streams of steps must be fed to [`Agent::observe`].
     fn feed(&self) -> Feed {
         Feed::Steps
     }
     /// Store everything needed to continue exactly (networks, optimisers,
-    /// schedules, random streams; DQN's replay memory when `replay`) under
-    /// `agent.`. Called between episodes.
-    fn save(&self, s: &mut State, replay: bool);
+    /// schedules, random number generators; DQN's replay memory when
+    /// `replay`, which only DQN has) under `agent.`. Called between episodes.
+    fn save(&self, s: &mut State, replay: bool) {
+        let _ = replay;
+        self.core().save(s);
+    }
     /// Restore what [`Agent::save`] stored.
     ///
     /// # Errors
     /// A part is missing or does not fit this agent's networks.
+    fn load(&mut self, s: &State) -> Result<(), StateError> {
+        self.core_mut().load(s)
+    }
+}
+
+/// What the agents built on one network (and its optimiser) share, and what
+/// [`Agent`]'s provided methods forward to: the behaviour policy, the
+/// schedules, fresh weights, the counters and the checkpoint parts under
+/// `agent.`. Implemented by [`value::ValueCore`] and
+/// [`policy_gradient::PolicyCore`].
+pub trait Core: Send {
+    /// The behaviour policy's action for `obs`.
+    fn act(&mut self, obs: &[f32]) -> usize;
+    /// The greedy (most likely) action for `obs`.
+    fn greedy(&mut self, obs: &[f32]) -> usize;
+    /// Advance the schedules after episode `episode` (1-based).
+    fn end_episode(&mut self, episode: usize);
+    /// Fresh weights and optimisers, drawn from [`Rngs::init`].
+    fn reinitialise(&mut self);
+    /// Counters and schedules.
+    fn stats(&self) -> AgentStats;
+    /// The behaviour network and its parameters.
+    fn behaviour_net(&self) -> (&Mlp, &[f32]);
+    /// Store the networks, optimisers, schedules and random number generators
+    /// under `agent.`.
+    fn save(&self, s: &mut State);
+    /// Restore what [`Core::save`] stored.
+    ///
+    /// # Errors
+    /// A part is missing or of another size.
     fn load(&mut self, s: &State) -> Result<(), StateError>;
 }
 
-/// The random streams an agent draws from.
-pub(crate) struct Streams {
+/// The agent's random number generators: two independent random streams
+/// seeded from the run's seed. (Not to be confused with
+/// `crate::streams::EpisodeStreams`, the episodes of each environment.)
+pub struct Rngs {
     /// Action selection, dropout masks, replay sampling.
     pub act: Rng,
     /// Initial weights, and the weights of each re-initialisation.
     pub init: Rng,
 }
 
-impl Streams {
-    pub(crate) fn new(seed: u64) -> Self {
-        Streams { act: seeded(derive_seed(seed, "agent", 0)), init: seeded(derive_seed(seed, "init", 0)) }
+impl Rngs {
+    /// The generators of a run seeded with `seed`.
+    pub fn new(seed: u64) -> Self {
+        Rngs { act: seeded(derive_seed(seed, "agent", 0)), init: seeded(derive_seed(seed, "init", 0)) }
     }
 
-    pub(crate) fn save(&self, s: &mut State, key: &str) {
+    /// Store both under `key` (`key.act`, `key.init`).
+    pub fn save(&self, s: &mut State, key: &str) {
         put_rng(s, &format!("{key}.act"), &self.act);
         put_rng(s, &format!("{key}.init"), &self.init);
     }
 
-    pub(crate) fn load(&mut self, s: &State, key: &str) -> Result<(), StateError> {
+    /// Restore what [`Rngs::save`] stored under `key`.
+    ///
+    /// # Errors
+    /// Either is missing or malformed.
+    pub fn load(&mut self, s: &State, key: &str) -> Result<(), StateError> {
         self.act = get_rng(s, &format!("{key}.act"))?;
         self.init = get_rng(s, &format!("{key}.init"))?;
         Ok(())

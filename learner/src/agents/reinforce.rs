@@ -1,24 +1,32 @@
 //! REINFORCE, Monte-Carlo policy gradient (Williams, 1992; Sutton & Barto
-//! 2018, §13.3): at the end of each episode,
+//! 2018, §13.3), as this file computes it at the end of each episode
+//! `s_0, a_0, r_0, …, s_{T−1}, a_{T−1}, r_{T−1}`:
 //!
 //! ```text
-//! G_t = Σ_k γ^k r_{t+k}                         (standardised when normalize_returns)
-//! θ ← θ − α ∇θ [−mean_t G_t log π(a_t | s_t; θ)]
+//! for t = T−1 … 0:  G_t = r_t + γ G_{t+1}         (G_T = 0)
+//! if normalize_returns:  G_t ← (G_t − mean_t G) / (std_t G + ε)
+//! θ ← θ − α ∇θ [−(1/T) Σ_t G_t log π(a_t | s_t; θ)]
 //! ```
 //!
-//! Standardising the returns, as PyTorch's reference REINFORCE example does,
-//! is on by default for this agent (a per-episode baseline and scale).
+//! Sutton & Barto's box steps once per `t` with a `γ^t` factor; like the
+//! report (and PyTorch's reference example) this takes one step on the mean
+//! over the episode, without `γ^t`. Standardising the returns, on by default
+//! for this agent, is a per-episode baseline and scale. A truncated episode
+//! (the time limit) is treated as ending there: REINFORCE has no value
+//! function to bootstrap its tail with (MC-A2C does).
 
-use super::actor_critic::{EpisodeBuffer, PolicyAgent};
-use super::{Agent, AgentStats, Transition};
+use super::policy_gradient::{EpisodeBuffer, PolicyCore};
+use super::{Agent, Core, Feed, Transition};
 use crate::config::Config;
-use rlcore::nn::{Mlp, NnError};
+use rlcore::nn::NnError;
 
 /// The REINFORCE agent.
 pub struct Reinforce {
-    base: PolicyAgent,
+    core: PolicyCore,
     episode: EpisodeBuffer,
-    normalize: bool,
+    /// `G_t` of the episode being learnt from.
+    returns: Vec<f32>,
+    normalize_returns: bool,
 }
 
 impl Reinforce {
@@ -27,53 +35,93 @@ impl Reinforce {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        let base = PolicyAgent::new(cfg, obs_dim, n_actions, false)?;
-        Ok(Reinforce { base, episode: EpisodeBuffer::default(), normalize: cfg.normalize_returns })
+        Ok(Reinforce {
+            core: PolicyCore::without_critic(cfg, obs_dim, n_actions)?,
+            episode: EpisodeBuffer::default(),
+            returns: Vec::new(),
+            normalize_returns: cfg.normalize_returns,
+        })
+    }
+
+    /// The update at the end of an episode (the module doc's box).
+    fn learn_from_episode(&mut self) {
+        discounted_returns(&self.episode.rewards, self.core.gamma, &mut self.returns);
+        if self.normalize_returns {
+            standardise(&mut self.returns);
+        }
+        // The advantage is the return itself: A_t = G_t.
+        let pass = self.core.forward(&self.episode.obs, self.episode.len());
+        pass.step(&self.episode.actions, &self.returns, &[]);
+        self.episode.clear();
+    }
+}
+
+/// `G_t = r_t + γ G_{t+1}` back from `G_T = 0`.
+fn discounted_returns(rewards: &[f32], gamma: f32, returns: &mut Vec<f32>) {
+    returns.resize(rewards.len(), 0.0);
+    let mut g = 0.0;
+    for (g_t, &r) in returns.iter_mut().zip(rewards).rev() {
+        g = r + gamma * g;
+        *g_t = g;
+    }
+}
+
+/// `G_t ← (G_t − mean) / (std + ε)`, with the unbiased standard deviation and
+/// `ε = f32::EPSILON`; an episode of one step is left as it is.
+fn standardise(returns: &mut [f32]) {
+    let n = returns.len();
+    if n < 2 {
+        return;
+    }
+    let mean = returns.iter().sum::<f32>() / n as f32;
+    let var = returns.iter().map(|g| (g - mean) * (g - mean)).sum::<f32>() / (n - 1) as f32;
+    let std = var.sqrt() + f32::EPSILON;
+    for g in returns {
+        *g = (*g - mean) / std;
     }
 }
 
 impl Agent for Reinforce {
-    fn act(&mut self, obs: &[f32]) -> usize {
-        self.base.act(obs)
+    fn core(&self) -> &dyn Core {
+        &self.core
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> usize {
-        self.base.ac.greedy(obs)
+    fn core_mut(&mut self) -> &mut dyn Core {
+        &mut self.core
     }
 
     fn observe(&mut self, t: &Transition<'_>) {
         self.episode.push(t.obs, t.action, t.reward);
         if t.done() {
-            self.episode.finish(&mut self.base, 0.0, self.normalize);
+            self.learn_from_episode();
         }
     }
 
-    fn end_episode(&mut self, _episode: usize) {
+    fn end_episode(&mut self, episode: usize) {
         self.episode.clear();
-        self.base.end_episode();
+        self.core.end_episode(episode);
     }
 
-    fn reinitialise(&mut self) {
-        self.base.reinitialise();
+    fn feed(&self) -> Feed {
+        Feed::Episodes
     }
+}
 
-    fn stats(&self) -> AgentStats {
-        self.base.stats()
-    }
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
-        self.base.ac.behaviour_net()
-    }
-
-    fn save(&self, s: &mut rlcore::state::State, _replay: bool) {
-        self.base.save(s);
-    }
-
-    fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
-        self.base.load(s)
-    }
-
-    fn feed(&self) -> super::Feed {
-        super::Feed::Episodes
+    #[test]
+    fn returns_discount_back_from_the_end_and_standardise_to_mean_0_std_1() {
+        let mut g = Vec::new();
+        discounted_returns(&[-1.0, -1.0, -1.0], 0.5, &mut g);
+        assert_eq!(g, vec![-1.75, -1.5, -1.0]);
+        standardise(&mut g);
+        let mean = g.iter().sum::<f32>() / 3.0;
+        let var = g.iter().map(|x| (x - mean) * (x - mean)).sum::<f32>() / 2.0;
+        assert!(mean.abs() < 1e-6 && (var - 1.0).abs() < 1e-5, "mean {mean}, var {var}");
+        let mut one = vec![-3.0];
+        standardise(&mut one);
+        assert_eq!(one, vec![-3.0]);
     }
 }

@@ -12,14 +12,14 @@
 //! episode starts from a reset). Fed by actors, `a'` is the action the actor
 //! actually took next in that environment ([`Transition::next_action`]).
 
-use super::value::ValueAgent;
-use super::{Agent, AgentStats, Transition, td_target};
+use super::value::ValueCore;
+use super::{Agent, Core, Feed, Transition, td_target};
 use crate::config::Config;
-use rlcore::nn::{Mlp, NnError};
+use rlcore::nn::NnError;
 
 /// The semi-gradient SARSA agent.
 pub struct Sarsa {
-    base: ValueAgent,
+    core: ValueCore,
     /// `a'`, chosen in the last update, to be taken next.
     next_action: Option<usize>,
 }
@@ -30,20 +30,25 @@ impl Sarsa {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        Ok(Sarsa { base: ValueAgent::new(cfg, obs_dim, n_actions)?, next_action: None })
+        Ok(Sarsa { core: ValueCore::new(cfg, obs_dim, n_actions)?, next_action: None })
     }
 }
 
 impl Agent for Sarsa {
+    fn core(&self) -> &dyn Core {
+        &self.core
+    }
+
+    fn core_mut(&mut self) -> &mut dyn Core {
+        &mut self.core
+    }
+
+    /// The `a'` chosen by the last update, else the behaviour policy's.
     fn act(&mut self, obs: &[f32]) -> usize {
         match self.next_action.take() {
             Some(a) => a,
-            None => self.base.act(obs),
+            None => self.core.act(obs),
         }
-    }
-
-    fn greedy(&mut self, obs: &[f32]) -> usize {
-        self.base.greedy(obs)
     }
 
     fn observe(&mut self, t: &Transition<'_>) {
@@ -51,45 +56,25 @@ impl Agent for Sarsa {
             self.next_action = None;
             0.0
         } else {
-            let base = &mut self.base;
-            let q_next = base.q.values(t.next_obs, 1);
+            let core = &mut self.core;
+            let q_next = core.q.values(t.next_obs, 1);
             let a_next = match t.next_action {
                 Some(a) if a < q_next.len() => a,
-                _ => base.explore.select(q_next, &mut base.streams.act),
+                _ => core.explore.select(q_next, &mut core.rngs.act),
             };
             self.next_action = (!t.truncated && t.next_action.is_none()).then_some(a_next);
             q_next[a_next]
         };
-        let y = td_target(t.reward, self.base.gamma, t.terminated, q_next_a);
-        self.base.fit_one(t.obs, t.action, y);
+        let y = td_target(t.reward, self.core.gamma, t.terminated, q_next_a);
+        self.core.fit_one(t.obs, t.action, y);
     }
 
     fn end_episode(&mut self, episode: usize) {
         self.next_action = None;
-        self.base.end_episode(episode);
+        self.core.end_episode(episode);
     }
 
-    fn reinitialise(&mut self) {
-        self.base.reinitialise();
-    }
-
-    fn stats(&self) -> AgentStats {
-        self.base.stats()
-    }
-
-    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
-        self.base.behaviour_net()
-    }
-
-    fn save(&self, s: &mut rlcore::state::State, _replay: bool) {
-        self.base.save(s);
-    }
-
-    fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
-        self.base.load(s)
-    }
-
-    fn feed(&self) -> super::Feed {
-        super::Feed::StepsWithNextAction
+    fn feed(&self) -> Feed {
+        Feed::StepsWithNextAction
     }
 }

@@ -1,5 +1,5 @@
-//! One-step (TD(0)) advantage actor-critic (Sutton & Barto 2018, §13.5,
-//! without the γ^t factor, as is usual): after every step,
+//! One-step (TD(0)) advantage actor-critic (Sutton & Barto 2018, §13.5), as
+//! this file computes it after every step `(s, a, r, s')`:
 //!
 //! ```text
 //! y = r + γ · (1 − terminated) · V(s'; φ)        (bootstraps through truncation)
@@ -7,14 +7,20 @@
 //! θ ← θ − α ∇θ [−δ log π(a | s; θ)]
 //! φ ← φ − α ∇φ (V(s; φ) − y)²
 //! ```
+//!
+//! Without the box's `I = γ^t` factor, as is usual. `V(s')` is read without
+//! dropout, `V(s)` from the update's own training-mode forward pass. With
+//! `--shared-net` both losses step one network (see [`super::policy_gradient`]).
 
-use super::actor_critic::PolicyAgent;
-use super::{Agent, AgentStats, Transition, td_target};
+use super::policy_gradient::PolicyCore;
+use super::{Agent, Core, Transition, td_target};
 use crate::config::Config;
-use rlcore::nn::{Mlp, NnError};
+use rlcore::nn::NnError;
 
 /// The TD(0)-A2C agent.
-pub struct TdA2c(PolicyAgent);
+pub struct TdA2c {
+    core: PolicyCore,
+}
 
 impl TdA2c {
     /// A fresh agent.
@@ -22,52 +28,30 @@ impl TdA2c {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        Ok(TdA2c(PolicyAgent::new(cfg, obs_dim, n_actions, true)?))
+        Ok(TdA2c { core: PolicyCore::with_critic(cfg, obs_dim, n_actions)? })
     }
 
-    /// The TD target `r + γ(1 − terminated)V(s')` of a step.
+    /// The TD target `y = r + γ(1 − terminated)V(s')` of a step.
     pub fn td_target(&mut self, t: &Transition<'_>) -> f32 {
-        let v_next = if t.terminated { 0.0 } else { self.0.ac.value(t.next_obs) };
-        td_target(t.reward, self.0.gamma, t.terminated, v_next)
+        let v_next = if t.terminated { 0.0 } else { self.core.value(t.next_obs) };
+        td_target(t.reward, self.core.gamma, t.terminated, v_next)
     }
 }
 
 impl Agent for TdA2c {
-    fn act(&mut self, obs: &[f32]) -> usize {
-        self.0.act(obs)
+    fn core(&self) -> &dyn Core {
+        &self.core
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> usize {
-        self.0.ac.greedy(obs)
+    fn core_mut(&mut self) -> &mut dyn Core {
+        &mut self.core
     }
 
     fn observe(&mut self, t: &Transition<'_>) {
         let y = self.td_target(t);
-        self.0.update(t.obs, &[t.action as u8], &[y]);
-    }
-
-    fn end_episode(&mut self, _episode: usize) {
-        self.0.end_episode();
-    }
-
-    fn reinitialise(&mut self) {
-        self.0.reinitialise();
-    }
-
-    fn stats(&self) -> AgentStats {
-        self.0.stats()
-    }
-
-    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
-        self.0.ac.behaviour_net()
-    }
-
-    fn save(&self, s: &mut rlcore::state::State, _replay: bool) {
-        self.0.save(s);
-    }
-
-    fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
-        self.0.load(s)
+        let pass = self.core.forward(t.obs, 1);
+        let delta = y - pass.values()[0];
+        pass.step(&[t.action as u8], &[delta], &[y]);
     }
 }
 
@@ -94,7 +78,7 @@ mod tests {
             truncated,
             next_action: None,
         };
-        let v_next = agent.0.ac.value(&next);
+        let v_next = agent.core.value(&next);
         assert!(v_next.abs() > 1e-6, "the check needs V(s') ≠ 0");
         let plain = agent.td_target(&step(false, false));
         assert_eq!(agent.td_target(&step(false, true)), plain);

@@ -1,14 +1,15 @@
 //! An action-value function `Q(s, ·)` as a network with one output per
 //! action, fitted by regressing `Q(s, a)` on given targets (the semi-gradient
-//! step: the target is a constant of the update), and [`ValueAgent`], what
+//! step: the target is a constant of the update), and [`ValueCore`], what
 //! the three value-based agents share.
 
 use super::exploration::Exploration;
 use super::model::Model;
-use super::{AgentStats, Streams};
+use super::{AgentStats, Core, Rngs};
 use crate::config::{Config, Loss};
-use rlcore::nn::{NnError, argmax, huber, mse};
+use rlcore::nn::{Mlp, NnError, argmax, huber, mse};
 use rlcore::rng::Rng;
+use rlcore::state::{State, StateError};
 
 /// `Q(s, ·)` and the scratch its updates need.
 pub struct QFunction {
@@ -64,45 +65,29 @@ impl QFunction {
 }
 
 /// The parts of Q-learning, SARSA and DQN that are the same: a Q-network, a
-/// behaviour policy over its values, the random streams, γ and the α decay.
-pub struct ValueAgent {
+/// behaviour policy over its values, the random number generators, γ and the
+/// α decay.
+pub struct ValueCore {
     /// `Q(s, ·; θ)`.
     pub q: QFunction,
     /// ε-greedy or softmax over `Q(s, ·)`.
     pub explore: Exploration,
-    /// The agent's random streams.
-    pub(crate) streams: Streams,
+    /// The agent's random number generators.
+    pub(crate) rngs: Rngs,
     /// Discount factor γ.
     pub gamma: f32,
     lr_decay: f32,
 }
 
-impl ValueAgent {
+impl ValueCore {
     /// A fresh Q-network shaped by `cfg` and its policy.
     ///
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        let mut streams = Streams::new(cfg.seed);
-        let q = QFunction::new(cfg, obs_dim, n_actions, &mut streams.init)?;
-        Ok(ValueAgent {
-            q,
-            explore: Exploration::new(cfg, n_actions),
-            streams,
-            gamma: cfg.gamma,
-            lr_decay: cfg.lr_decay,
-        })
-    }
-
-    /// The behaviour policy's action.
-    pub fn act(&mut self, obs: &[f32]) -> usize {
-        let q = self.q.values(obs, 1);
-        self.explore.select(q, &mut self.streams.act)
-    }
-
-    /// `argmax_a Q(s, a)`.
-    pub fn greedy(&mut self, obs: &[f32]) -> usize {
-        argmax(self.q.values(obs, 1))
+        let mut rngs = Rngs::new(cfg.seed);
+        let q = QFunction::new(cfg, obs_dim, n_actions, &mut rngs.init)?;
+        Ok(ValueCore { q, explore: Exploration::new(cfg, n_actions), rngs, gamma: cfg.gamma, lr_decay: cfg.lr_decay })
     }
 
     /// `max_a Q(s', a)` (0 for a terminal `s'`, whose value is never used).
@@ -115,44 +100,51 @@ impl ValueAgent {
 
     /// One semi-gradient step towards `y` for the pair `(s, a)`.
     pub fn fit_one(&mut self, obs: &[f32], action: usize, y: f32) {
-        self.q.fit(obs, &[action as u8], &[y], &mut self.streams.act);
+        self.q.fit(obs, &[action as u8], &[y], &mut self.rngs.act);
+    }
+}
+
+impl Core for ValueCore {
+    /// The behaviour policy's action over `Q(s, ·)`.
+    fn act(&mut self, obs: &[f32]) -> usize {
+        let q = self.q.values(obs, 1);
+        self.explore.select(q, &mut self.rngs.act)
     }
 
-    /// Advance ε's and α's schedules after episode `episode`.
-    pub fn end_episode(&mut self, episode: usize) {
+    /// `argmax_a Q(s, a)`.
+    fn greedy(&mut self, obs: &[f32]) -> usize {
+        argmax(self.q.values(obs, 1))
+    }
+
+    /// Advance ε's and α's schedules.
+    fn end_episode(&mut self, episode: usize) {
         self.explore.end_episode(episode);
         self.q.model.decay_lr(self.lr_decay);
     }
 
-    /// Fresh weights and optimiser.
-    pub fn reinitialise(&mut self) {
-        self.q.model.reinitialise(&mut self.streams.init);
+    fn reinitialise(&mut self) {
+        self.q.model.reinitialise(&mut self.rngs.init);
     }
 
-    /// Counters and schedules.
-    pub fn stats(&self) -> AgentStats {
+    fn stats(&self) -> AgentStats {
         AgentStats { updates: self.q.model.updates(), epsilon: self.explore.epsilon(), lr: self.q.model.lr() }
     }
 
     /// The Q-network and its parameters.
-    pub fn behaviour_net(&self) -> (&rlcore::nn::Mlp, &[f32]) {
+    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
         (&self.q.model.net, &self.q.model.params)
     }
 
-    /// Store the Q-network, ε and the random streams under `agent.`.
-    pub fn save(&self, s: &mut rlcore::state::State) {
+    /// `agent.q`, `agent.explore` and `agent.rng`.
+    fn save(&self, s: &mut State) {
         self.q.model.save(s, "agent.q");
         self.explore.save(s, "agent.explore");
-        self.streams.save(s, "agent.rng");
+        self.rngs.save(s, "agent.rng");
     }
 
-    /// Restore what [`ValueAgent::save`] stored.
-    ///
-    /// # Errors
-    /// A part is missing or of another size.
-    pub fn load(&mut self, s: &rlcore::state::State) -> Result<(), rlcore::state::StateError> {
+    fn load(&mut self, s: &State) -> Result<(), StateError> {
         self.q.model.load(s, "agent.q")?;
         self.explore.load(s, "agent.explore")?;
-        self.streams.load(s, "agent.rng")
+        self.rngs.load(s, "agent.rng")
     }
 }

@@ -1,0 +1,346 @@
+//! The policy-gradient machinery REINFORCE, MC-A2C and TD(0)-A2C are built
+//! on: a softmax policy, an optional critic, and one gradient step given the
+//! advantages an agent computed. What each agent computes (returns `G_t`,
+//! advantages `G_t − V(s_t)`, the TD error `δ`) is in its own file.
+//!
+//! The actor is a softmax policy `π(a|s; θ) = softmax(z(s; θ)/τ)_a` over the
+//! logits `z`; the critic, when there is one ([`Critic`]), a state value
+//! `V(s; φ)`. For a batch of `B` steps with advantages `A_t` and value targets
+//! `y_t`, [`Pass::step`] descends
+//!
+//! ```text
+//! L_π = −(1/B) Σ_t A_t · log π(a_t | s_t; θ)        (A_t held constant)
+//! L_V =  (1/B) Σ_t (V(s_t; φ) − y_t)²                (with a critic)
+//! ```
+//!
+//! With a separate value network each loss steps its own network; with a
+//! shared head one trunk ends in `n_actions` logits plus one value, and one
+//! step descends `L_π + value_coef · L_V` (the report's `L_T`).
+//!
+//! An update is a training-mode forward pass ([`PolicyCore::forward`],
+//! dropout on: the critic's masks are drawn first, then the actor's), which
+//! gives the `V(s_t)` the agent forms its advantages with, then
+//! [`Pass::step`].
+
+use super::model::Model;
+use super::{AgentStats, Core, Rngs};
+use crate::config::Config;
+use rlcore::nn::{Mlp, NnError, argmax, policy_gradient};
+use rlcore::policy::softmax_sample;
+use rlcore::state::{State, StateError};
+
+/// The state-value function `V(s; φ)`, if any.
+pub enum Critic {
+    /// No value function (REINFORCE).
+    None,
+    /// A value network of its own, with its own optimiser (boxed: a
+    /// [`Model`] is large beside the other variants).
+    Separate(Box<Model>),
+    /// One more output of the policy network, after the logits
+    /// (`--shared-net`).
+    SharedHead,
+}
+
+/// A policy network, its critic, the random number generators, γ and the α
+/// decay: what the policy-gradient agents share.
+pub struct PolicyCore {
+    /// `π(·|s; θ)`; with [`Critic::SharedHead`] its last output is `V(s)`.
+    actor: Model,
+    critic: Critic,
+    n_actions: usize,
+    tau: f32,
+    value_coef: f32,
+    lr_decay: f32,
+    /// Discount factor γ.
+    pub gamma: f32,
+    /// The agent's random number generators.
+    pub(crate) rngs: Rngs,
+    probs: Vec<f32>,
+    /// The actor's outputs of the last [`PolicyCore::forward`].
+    out: Vec<f32>,
+    /// `V(s_t)` of the last [`PolicyCore::forward`].
+    values: Vec<f32>,
+    d_actor: Vec<f32>,
+    d_critic: Vec<f32>,
+}
+
+impl PolicyCore {
+    /// A policy without a critic (REINFORCE).
+    ///
+    /// # Errors
+    /// Invalid network shape.
+    pub fn without_critic(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
+        Self::new(cfg, obs_dim, n_actions, false)
+    }
+
+    /// A policy with a critic: a separate value network, or a shared head
+    /// with `cfg.shared_net`.
+    ///
+    /// # Errors
+    /// Invalid network shape.
+    pub fn with_critic(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
+        Self::new(cfg, obs_dim, n_actions, true)
+    }
+
+    fn new(cfg: &Config, obs_dim: usize, n_actions: usize, with_critic: bool) -> Result<Self, NnError> {
+        let mut rngs = Rngs::new(cfg.seed);
+        let shared = with_critic && cfg.shared_net;
+        let actor_out = if shared { n_actions + 1 } else { n_actions };
+        let actor = Model::new(&cfg.layer_sizes(obs_dim, actor_out), cfg, &mut rngs.init)?;
+        let critic = match (with_critic, shared) {
+            (false, _) => Critic::None,
+            (true, true) => Critic::SharedHead,
+            (true, false) => Critic::Separate(Box::new(Model::new(&cfg.layer_sizes(obs_dim, 1), cfg, &mut rngs.init)?)),
+        };
+        Ok(PolicyCore {
+            actor,
+            critic,
+            n_actions,
+            tau: cfg.tau,
+            value_coef: cfg.value_coef,
+            lr_decay: cfg.lr_decay,
+            gamma: cfg.gamma,
+            rngs,
+            probs: vec![0.0; n_actions],
+            out: Vec::new(),
+            values: Vec::new(),
+            d_actor: Vec::new(),
+            d_critic: Vec::new(),
+        })
+    }
+
+    /// `V(s)` of one observation (no dropout); 0 without a critic.
+    pub fn value(&mut self, obs: &[f32]) -> f32 {
+        match &mut self.critic {
+            Critic::Separate(c) => c.eval(obs, 1)[0],
+            Critic::SharedHead => self.actor.eval(obs, 1)[self.n_actions],
+            Critic::None => 0.0,
+        }
+    }
+
+    /// The training-mode forward pass of an update over `batch` observations
+    /// `s_t` (`batch × obs_dim`): the critic's `V(s_t)`, then the actor's
+    /// logits. Read the values from the [`Pass`], then [`Pass::step`].
+    pub fn forward(&mut self, obs: &[f32], batch: usize) -> Pass<'_> {
+        let width = self.actor.net.output_dim();
+        self.values.resize(batch, 0.0);
+        if let Critic::Separate(critic) = &mut self.critic {
+            let v = critic.train(obs, batch, &mut self.rngs.act);
+            self.values.copy_from_slice(&v[..batch]);
+        }
+        self.out.resize(batch * width, 0.0);
+        self.out.copy_from_slice(&self.actor.train(obs, batch, &mut self.rngs.act)[..batch * width]);
+        match self.critic {
+            Critic::SharedHead => {
+                for (v, row) in self.values.iter_mut().zip(self.out.chunks_exact(width)) {
+                    *v = row[self.n_actions];
+                }
+            }
+            Critic::None => self.values.fill(0.0),
+            Critic::Separate(_) => {}
+        }
+        Pass { core: self, batch }
+    }
+}
+
+/// A forward pass of [`PolicyCore::forward`] waiting for its gradient step.
+pub struct Pass<'a> {
+    core: &'a mut PolicyCore,
+    batch: usize,
+}
+
+impl Pass<'_> {
+    /// `V(s_t; φ)` of each step of the pass (training mode); zeros without a
+    /// critic.
+    pub fn values(&self) -> &[f32] {
+        &self.core.values[..self.batch]
+    }
+
+    /// One gradient step: the policy towards `advantages` `A_t` (held
+    /// constant) for the `actions` `a_t`, and the critic, if any, towards
+    /// `value_targets` `y_t` (see the module doc). Without a critic
+    /// `value_targets` is not read (pass `&[]`).
+    pub fn step(self, actions: &[u8], advantages: &[f32], value_targets: &[f32]) {
+        let core = self.core;
+        let batch = self.batch;
+        debug_assert_eq!(actions.len(), batch);
+        debug_assert_eq!(advantages.len(), batch);
+        let (n, width) = (core.n_actions, core.actor.net.output_dim());
+        let inv_b = 1.0 / batch as f32;
+
+        if let Critic::Separate(critic) = &mut core.critic {
+            // ∂L_V/∂V(s_t)
+            core.d_critic.resize(batch, 0.0);
+            for ((d, &v), &y) in core.d_critic.iter_mut().zip(&core.values).zip(value_targets) {
+                *d = 2.0 * (v - y) * inv_b;
+            }
+            critic.step(&core.d_critic);
+        }
+
+        core.d_actor.resize(batch * width, 0.0);
+        for b in 0..batch {
+            let row = &core.out[b * width..(b + 1) * width];
+            let d = &mut core.d_actor[b * width..(b + 1) * width];
+            let a = usize::from(actions[b]);
+            // ∂L_π/∂z(s_t)
+            policy_gradient(&row[..n], a, advantages[b], core.tau, inv_b, &mut core.probs, &mut d[..n]);
+            if let Critic::SharedHead = core.critic {
+                // value_coef · ∂L_V/∂V(s_t), through the shared trunk
+                d[n] = core.value_coef * 2.0 * (core.values[b] - value_targets[b]) * inv_b;
+            }
+        }
+        core.actor.step(&core.d_actor);
+    }
+}
+
+impl Core for PolicyCore {
+    /// Sample an action from `π(·|s)` (no dropout).
+    fn act(&mut self, obs: &[f32]) -> usize {
+        let out = self.actor.eval(obs, 1);
+        softmax_sample(&out[..self.n_actions], self.tau, &mut self.probs, &mut self.rngs.act).0
+    }
+
+    /// The most likely action under `π(·|s)`.
+    fn greedy(&mut self, obs: &[f32]) -> usize {
+        argmax(&self.actor.eval(obs, 1)[..self.n_actions])
+    }
+
+    /// α ← γ_α · α for every network.
+    fn end_episode(&mut self, _episode: usize) {
+        self.actor.decay_lr(self.lr_decay);
+        if let Critic::Separate(c) = &mut self.critic {
+            c.decay_lr(self.lr_decay);
+        }
+    }
+
+    fn reinitialise(&mut self) {
+        self.actor.reinitialise(&mut self.rngs.init);
+        if let Critic::Separate(c) = &mut self.critic {
+            c.reinitialise(&mut self.rngs.init);
+        }
+    }
+
+    /// The actor's updates (one per [`Pass::step`]) and learning rate.
+    fn stats(&self) -> AgentStats {
+        AgentStats { updates: self.actor.updates(), epsilon: None, lr: self.actor.lr() }
+    }
+
+    /// The policy network and its parameters.
+    fn behaviour_net(&self) -> (&Mlp, &[f32]) {
+        (&self.actor.net, &self.actor.params)
+    }
+
+    /// `agent.ac.actor`, `agent.ac.critic` (a separate critic only) and
+    /// `agent.rng`.
+    fn save(&self, s: &mut State) {
+        self.actor.save(s, "agent.ac.actor");
+        if let Critic::Separate(c) = &self.critic {
+            c.save(s, "agent.ac.critic");
+        }
+        self.rngs.save(s, "agent.rng");
+    }
+
+    fn load(&mut self, s: &State) -> Result<(), StateError> {
+        self.actor.load(s, "agent.ac.actor")?;
+        if let Critic::Separate(c) = &mut self.critic {
+            c.load(s, "agent.ac.critic")?;
+        }
+        self.rngs.load(s, "agent.rng")
+    }
+}
+
+/// Observations, actions and rewards of the episode so far, for the
+/// Monte-Carlo agents.
+#[derive(Debug, Default, Clone)]
+pub struct EpisodeBuffer {
+    /// `T × obs_dim` observations `s_0 … s_{T−1}`.
+    pub obs: Vec<f32>,
+    /// Actions `a_0 … a_{T−1}`.
+    pub actions: Vec<u8>,
+    /// Rewards `r_0 … r_{T−1}` (`r_t` follows `a_t`).
+    pub rewards: Vec<f32>,
+}
+
+impl EpisodeBuffer {
+    /// Append one step.
+    pub fn push(&mut self, obs: &[f32], action: usize, reward: f32) {
+        self.obs.extend_from_slice(obs);
+        self.actions.push(action as u8);
+        self.rewards.push(reward);
+    }
+
+    /// Steps `T` so far.
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+
+    /// No step yet.
+    pub fn is_empty(&self) -> bool {
+        self.actions.is_empty()
+    }
+
+    /// Forget the episode (keeping the storage).
+    pub fn clear(&mut self) {
+        self.obs.clear();
+        self.actions.clear();
+        self.rewards.clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::AlgoId;
+
+    fn cfg(algo: AlgoId, shared: bool) -> Config {
+        let mut cfg = Config::defaults(algo);
+        cfg.hidden = vec![8];
+        cfg.shared_net = shared;
+        cfg
+    }
+
+    /// The critic the enum names is the one that is built and saved.
+    #[test]
+    fn critic_layout_follows_the_agent_and_shared_net() {
+        let obs = [0.3f32; 6];
+        let mut none = PolicyCore::without_critic(&cfg(AlgoId::Reinforce, true), 6, 3).unwrap();
+        assert!(matches!(none.critic, Critic::None));
+        assert_eq!(none.behaviour_net().0.output_dim(), 3);
+        assert_eq!(none.value(&obs), 0.0);
+        let mut shared = PolicyCore::with_critic(&cfg(AlgoId::McA2c, true), 6, 3).unwrap();
+        assert!(matches!(shared.critic, Critic::SharedHead));
+        assert_eq!(shared.behaviour_net().0.output_dim(), 4);
+        let v = shared.value(&obs);
+        assert_eq!(v, shared.forward(&obs, 1).values()[0], "no dropout: train and eval values agree");
+        let separate = PolicyCore::with_critic(&cfg(AlgoId::McA2c, false), 6, 3).unwrap();
+        assert!(matches!(separate.critic, Critic::Separate(_)));
+        let mut s = State::default();
+        separate.save(&mut s);
+        assert!(s.has("agent.ac.critic.params"));
+        let mut s = State::default();
+        shared.save(&mut s);
+        assert!(!s.has("agent.ac.critic.params"));
+    }
+
+    /// A step with positive advantage makes the taken action more likely, and
+    /// the critic moves towards its target.
+    #[test]
+    fn a_step_follows_the_advantage_and_the_value_target() {
+        for shared in [false, true] {
+            let mut core = PolicyCore::with_critic(&cfg(AlgoId::TdA2c, shared), 6, 3).unwrap();
+            let obs = [0.5f32, -0.2, 0.1, 0.9, -1.0, 0.3];
+            let prob = |core: &mut PolicyCore| {
+                let z = core.actor.eval(&obs, 1)[..3].to_vec();
+                let mut p = [0.0; 3];
+                rlcore::nn::softmax(&z, core.tau, &mut p);
+                p[1]
+            };
+            let (p0, v0) = (prob(&mut core), core.value(&obs));
+            let y = v0 + 10.0;
+            core.forward(&obs, 1).step(&[1], &[1.0], &[y]);
+            assert!(prob(&mut core) > p0, "shared {shared}: π(a|s) did not grow");
+            assert!((core.value(&obs) - y).abs() < (v0 - y).abs(), "shared {shared}: V(s) did not move to y");
+            assert_eq!(core.stats().updates, 1);
+        }
+    }
+}
