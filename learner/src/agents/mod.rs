@@ -23,7 +23,9 @@
 //! # Bootstrapping and time limits
 //! A terminal state has value 0, so targets never bootstrap through
 //! `terminated`. A truncated episode (the 500-step limit) did not end in a
-//! terminal state: its last transition still bootstraps from `s'`.
+//! terminal state: its last transition still bootstraps from `s'` in every
+//! agent with a value function (all but REINFORCE, which has none and ends
+//! its returns there).
 
 pub mod dqn;
 pub mod exploration;
@@ -110,7 +112,8 @@ pub struct AgentStats {
 /// what they did.
 ///
 /// An agent names the [`Core`] it is built on and writes [`Agent::observe`];
-/// every other method has a default that forwards to the core.
+/// every other method has a default (all but [`Agent::feed`] forward to the
+/// core) that an agent overrides only where it differs.
 pub trait Agent: Send {
     /// The shared core the provided methods forward to.
     fn core(&self) -> &dyn Core;
