@@ -103,14 +103,16 @@ impl TrainArgs {
     /// Table 1 for the algorithm, then the config file, then the flags.
     ///
     /// # Errors
-    /// The file cannot be read or parsed, no algorithm is named, or a value is
-    /// out of range.
+    /// The file cannot be read or parsed, no algorithm is named, a value is
+    /// out of range, or a flag does nothing for the algorithm.
     pub fn resolve(&self) -> Result<Config, ConfigError> {
         let file = match &self.config {
             Some(path) => Overrides::from_toml_file(path)?,
             None => Overrides::default(),
         };
-        Config::resolve(&[&file, &self.overrides])
+        let cfg = Config::resolve(&[&file, &self.overrides])?;
+        self.overrides.refuse_unused(&cfg)?;
+        Ok(cfg)
     }
 
     /// What the run keeps besides its metrics: `--save`, `--eval-every`

@@ -502,6 +502,41 @@ pub struct Overrides {
 }
 
 impl Overrides {
+    /// The first key set here that does nothing in a run of `cfg` (the
+    /// resolved configuration), as an error naming its flag. Applied to the
+    /// command line's layer: a flag that does nothing is never ignored. (A
+    /// config file may hold keys for several algorithms.)
+    ///
+    /// # Errors
+    /// A key this run does not use.
+    pub fn refuse_unused(&self, cfg: &Config) -> Result<(), ConfigError> {
+        let algo = cfg.algo;
+        let dqn = matches!(algo, AlgoId::Dqn | AlgoId::DqnSarsa);
+        let pg = algo.is_policy_gradient();
+        let critic = matches!(algo, AlgoId::McA2c | AlgoId::TdA2c);
+        let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
+        let checks: [(bool, bool, &'static str, &'static str); 14] = [
+            (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
+            (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
+            (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
+            (self.learning_starts.is_some(), dqn, "learning-starts", "only the DQNs wait for a replay memory"),
+            (self.updates_per_step.is_some(), dqn, "updates-per-step", "only the DQNs replay"),
+            (self.shared_net.is_some(), critic, "shared-net", "only mc-a2c and td-a2c have a critic to share"),
+            (self.value_coef.is_some(), critic && cfg.shared_net, "value-coef", "it weighs the value head of --shared-net"),
+            (self.normalize_returns.is_some(), algo == AlgoId::Reinforce, "normalize-returns", "only REINFORCE standardises returns"),
+            (self.policy.is_some(), !pg, "policy", "the policy agents always sample their softmax policy"),
+            (self.epsilon.is_some(), epsilon_greedy, "epsilon", "the behaviour policy is not ε-greedy"),
+            (self.epsilon_decay.is_some(), epsilon_greedy, "epsilon-decay", "the behaviour policy is not ε-greedy"),
+            (self.epsilon_decay_start.is_some(), epsilon_greedy, "epsilon-decay-start", "the behaviour policy is not ε-greedy"),
+            (self.tau.is_some(), !epsilon_greedy, "tau", "the behaviour policy is ε-greedy, not softmax"),
+            (self.loss.is_some(), algo != AlgoId::Reinforce, "loss", "REINFORCE fits no value"),
+        ];
+        match checks.iter().find(|(given, used, ..)| *given && !*used) {
+            Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),
+            None => Ok(()),
+        }
+    }
+
     /// Read a TOML file of overrides.
     ///
     /// # Errors
@@ -532,6 +567,16 @@ pub enum ConfigError {
         value: String,
         /// What would have been accepted.
         expected: &'static str,
+    },
+    /// A flag was given that this run does not use.
+    #[error("--{flag} does nothing with --algo {algo}: {why}")]
+    Unused {
+        /// The flag, without its dashes.
+        flag: &'static str,
+        /// The run's algorithm.
+        algo: AlgoId,
+        /// Why it does nothing.
+        why: &'static str,
     },
     /// The config file could not be read.
     #[error("cannot read config file {path}: {reason}")]
