@@ -77,6 +77,90 @@ pub fn check_origin(t: &Transition, actor: usize, envs: usize) -> Result<(), Rej
     if usize::from(t.actor) == actor && usize::from(t.env) < envs { Ok(()) } else { Err(Rejection::Origin) }
 }
 
+/// The number of environments of one actor, as a recording shows it, and
+/// the origin check that follows from it.
+///
+/// A recording's header names its actor but not how many environments the
+/// actor stepped. An actor steps its K environments in rounds (environment
+/// 0, 1, …, K − 1, then 0 again), so a recording read from its start
+/// begins with one record of each environment in order: the first round,
+/// the longest prefix whose `env` is its own position. K is its length. Until
+/// the round closes every record of it is accepted; after, a record naming
+/// environment K or beyond is [`Rejection::Origin`], as is one naming
+/// another actor. A recording whose start (or first round) was lost to
+/// damage has no known K: only its actor is checked ([`EnvCount::lost`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EnvCount {
+    actor: usize,
+    state: Round,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Round {
+    /// The first round so far: this many environments, in order.
+    Open(usize),
+    /// The first round ended: the actor had this many environments.
+    Closed(usize),
+    /// The first round was not seen whole.
+    Unknown,
+}
+
+impl EnvCount {
+    /// The check of a recording of actor `actor`, read from its start.
+    pub fn new(actor: u16) -> Self {
+        EnvCount { actor: usize::from(actor), state: Round::Open(0) }
+    }
+
+    /// Records were lost (a skipped chunk): if the first round was still
+    /// open, K can no longer be known.
+    pub fn lost(&mut self) {
+        if let Round::Open(_) = self.state {
+            self.state = Round::Unknown;
+        }
+    }
+
+    /// The actor's environments, once known (the first round ended).
+    pub fn envs(&self) -> Option<usize> {
+        match self.state {
+            Round::Closed(k) => Some(k),
+            Round::Open(_) | Round::Unknown => None,
+        }
+    }
+
+    /// The environments seen in the first round so far, or its length once
+    /// ended; `None` if it was lost.
+    pub fn seen(&self) -> Option<usize> {
+        match self.state {
+            Round::Open(k) | Round::Closed(k) => Some(k),
+            Round::Unknown => None,
+        }
+    }
+
+    /// Check the next record read.
+    ///
+    /// # Errors
+    /// [`Rejection::Origin`]: another actor, or an environment the actor
+    /// does not have.
+    pub fn check(&mut self, t: &Transition) -> Result<(), Rejection> {
+        if usize::from(t.actor) != self.actor {
+            return Err(Rejection::Origin);
+        }
+        let env = usize::from(t.env);
+        match self.state {
+            Round::Open(k) if env == k => {
+                self.state = Round::Open(k + 1);
+                Ok(())
+            }
+            Round::Open(k) => {
+                self.state = Round::Closed(k);
+                check_origin(t, self.actor, k)
+            }
+            Round::Closed(k) => check_origin(t, self.actor, k),
+            Round::Unknown => Ok(()),
+        }
+    }
+}
+
 /// Check a received weights sample against the network the receiver runs.
 ///
 /// # Errors
@@ -149,6 +233,36 @@ mod tests {
         assert_eq!(check_origin(&from, 1, 4), Ok(()));
         assert_eq!(check_origin(&from, 0, 4), Err(Rejection::Origin));
         assert_eq!(check_origin(&from, 1, 3), Err(Rejection::Origin));
+    }
+
+    fn from(actor: u16, env: u16) -> Transition {
+        Transition { actor, env, ..good() }
+    }
+
+    #[test]
+    fn a_recordings_environments_are_its_first_round() {
+        let mut c = EnvCount::new(2);
+        for env in [0, 1, 2] {
+            assert_eq!(c.check(&from(2, env)), Ok(()));
+        }
+        assert_eq!((c.envs(), c.seen()), (None, Some(3)));
+        assert_eq!(c.check(&from(2, 0)), Ok(()));
+        assert_eq!(c.envs(), Some(3));
+        assert_eq!(c.check(&from(2, 2)), Ok(()));
+        assert_eq!(c.check(&from(2, 3)), Err(Rejection::Origin));
+        assert_eq!(c.check(&from(1, 0)), Err(Rejection::Origin));
+        c.lost();
+        assert_eq!(c.check(&from(2, 9)), Err(Rejection::Origin), "a known K stays known");
+        // One environment: the round closes at the second record.
+        let mut one = EnvCount::new(0);
+        assert_eq!((one.check(&from(0, 0)), one.check(&from(0, 0)), one.envs()), (Ok(()), Ok(()), Some(1)));
+        assert_eq!(one.check(&from(0, 1)), Err(Rejection::Origin));
+        // A first round cut by damage: only the actor is checked.
+        let mut cut = EnvCount::new(0);
+        assert_eq!(cut.check(&from(0, 0)), Ok(()));
+        cut.lost();
+        assert_eq!((cut.check(&from(0, 7)), cut.envs(), cut.seen()), (Ok(()), None, None));
+        assert_eq!(cut.check(&from(3, 0)), Err(Rejection::Origin));
     }
 
     #[test]

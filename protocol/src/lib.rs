@@ -13,6 +13,8 @@
 //! - [`logging`]: `tracing` for every process, iceoryx2's logs included.
 //! - [`recording`]: the `.tdat` file of recorded transitions, its writer
 //!   and its damage-tolerant reader.
+//! - [`framed`]: the frame (magic, length, CRC32, body) of every file
+//!   written, and the atomic whole-file writer.
 //! - [`check`]: what a receiver verifies before using a message, and the
 //!   count of what it rejected.
 //!
@@ -30,6 +32,7 @@ pub mod check;
 pub mod control;
 mod credit;
 mod episode;
+pub mod framed;
 mod ids;
 pub mod ipc;
 pub mod logging;

@@ -34,6 +34,7 @@
 //! # std::fs::remove_file(&path).unwrap();
 //! ```
 
+use crate::framed::{FrameError, FrameFormat, LengthField};
 use crate::{AlgoId, EnvId, OBS_MAX, Transition};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -49,6 +50,26 @@ pub const CHUNK_MAGIC: [u8; 4] = *b"CHNK";
 pub const CHUNK_FRAME: usize = 12;
 /// The largest body a chunk may have (larger lengths are corruption).
 pub const MAX_CHUNK: usize = 16 << 20;
+
+/// The preamble and header: [`MAGIC`] and [`FORMAT_VERSION`] are the frame's
+/// magic, then the header body's length (u32) and CRC.
+const HEADER: FrameFormat = FrameFormat {
+    magic: &[
+        MAGIC[0],
+        MAGIC[1],
+        MAGIC[2],
+        MAGIC[3],
+        MAGIC[4],
+        MAGIC[5],
+        FORMAT_VERSION as u8,
+        (FORMAT_VERSION >> 8) as u8,
+    ],
+    length: LengthField::U32,
+    max_body: MAX_CHUNK,
+};
+
+/// A chunk: [`CHUNK_MAGIC`], the body's length (u32, at most [`MAX_CHUNK`]) and CRC.
+const CHUNK: FrameFormat = FrameFormat { magic: &CHUNK_MAGIC, length: LengthField::U32, max_body: MAX_CHUNK };
 
 /// bincode's settings. The limit makes a corrupt length (a string or vector
 /// "of 2⁶⁴ items" whose CRC happens to match) an error instead of a huge
@@ -202,6 +223,28 @@ pub enum RecordingError {
         /// What is wrong.
         why: &'static str,
     },
+    /// The header's observation size or action count is not its environment's.
+    #[error("{path}: the header says {found} {what}, but {env} has {expected}")]
+    WrongShape {
+        /// The file.
+        path: PathBuf,
+        /// Its environment.
+        env: String,
+        /// `observations` or `actions`.
+        what: &'static str,
+        /// What the header says.
+        found: usize,
+        /// What the environment has.
+        expected: usize,
+    },
+    /// The header's `algo` is not one of the algorithms' spellings.
+    #[error("{path}: unknown algorithm '{algo}' in the header")]
+    UnknownAlgo {
+        /// The file.
+        path: PathBuf,
+        /// What it says.
+        algo: String,
+    },
     /// The recording is of another environment than the one asked for.
     #[error("{path}: a recording of {found}, not {expected}")]
     WrongEnv {
@@ -263,12 +306,8 @@ impl RecordingWriter {
         let io = |source| RecordingError::Io { path: path.to_path_buf(), source };
         let body = bincode::serde::encode_to_vec(header, config())
             .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string())))?;
-        let mut head = Vec::with_capacity(16 + body.len());
-        head.extend_from_slice(&MAGIC);
-        head.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        head.extend_from_slice(&(body.len() as u32).to_le_bytes());
-        head.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
-        head.extend_from_slice(&body);
+        let mut head = Vec::with_capacity(HEADER.prefix_len() + body.len());
+        HEADER.encode(&body, &mut head);
         let mut file = std::fs::File::create(path).map_err(io)?;
         file.write_all(&head).map_err(io)?;
         Ok(RecordingWriter { path: path.to_path_buf(), file, records: Vec::new(), buf: Vec::new(), transitions: 0 })
@@ -283,14 +322,10 @@ impl RecordingWriter {
         self.records.clear();
         self.records.extend(batch.iter().map(Record::from));
         self.buf.clear();
-        self.buf.extend_from_slice(&CHUNK_MAGIC);
-        self.buf.extend_from_slice(&[0; 8]);
+        let start = CHUNK.begin(&mut self.buf);
         bincode::serde::encode_into_std_write(&self.records, &mut self.buf, config())
             .map_err(|e| io(std::io::Error::other(e.to_string())))?;
-        let body_len = self.buf.len() - CHUNK_FRAME;
-        let crc = crc32fast::hash(&self.buf[CHUNK_FRAME..]);
-        self.buf[4..8].copy_from_slice(&(body_len as u32).to_le_bytes());
-        self.buf[8..12].copy_from_slice(&crc.to_le_bytes());
+        CHUNK.seal(&mut self.buf, start);
         self.file.write_all(&self.buf).map_err(io)?;
         self.transitions += batch.len() as u64;
         Ok(())
@@ -317,10 +352,6 @@ pub struct RecordingReader {
     pos: usize,
     header: RecordingHeader,
     damage: Vec<Damage>,
-}
-
-fn u32_at(data: &[u8], at: usize) -> Option<u32> {
-    data.get(at..at + 4).and_then(|b| b.try_into().ok()).map(u32::from_le_bytes)
 }
 
 impl RecordingReader {
@@ -357,20 +388,19 @@ impl RecordingReader {
         if version != FORMAT_VERSION {
             return Err(RecordingError::UnknownVersion { path, version });
         }
-        let (Some(len), Some(crc)) = (u32_at(&data, 8), u32_at(&data, 12)) else {
-            return Err(truncated(path, data.len()));
+        let (body, pos) = match HEADER.decode(&data) {
+            Ok(frame) => (frame.body, frame.len),
+            Err(FrameError::Truncated) => return Err(truncated(path, data.len())),
+            Err(FrameError::BadMagic | FrameError::TooLong | FrameError::Crc) => {
+                return Err(RecordingError::CorruptHeader { path });
+            }
         };
-        let Some(body) = data.get(16..16 + len as usize) else { return Err(truncated(path, data.len())) };
-        if crc32fast::hash(body) != crc {
-            return Err(RecordingError::CorruptHeader { path });
-        }
         let Ok((header, used)) = bincode::serde::decode_from_slice::<RecordingHeader, _>(body, config()) else {
             return Err(RecordingError::CorruptHeader { path });
         };
         if used != body.len() {
             return Err(RecordingError::CorruptHeader { path });
         }
-        let pos = 16 + len as usize;
         Ok(RecordingReader { path, data, pos, header, damage: Vec::new() })
     }
 
@@ -400,6 +430,34 @@ impl RecordingReader {
         }
     }
 
+    /// Check the header's observation size and action count are
+    /// `(obs_dim, n_actions)`, its environment's, and that its `algo` is one
+    /// of [`AlgoId`]'s spellings.
+    ///
+    /// # Errors
+    /// [`RecordingError::WrongShape`], naming both values;
+    /// [`RecordingError::UnknownAlgo`].
+    pub fn expect_shape(&self, (obs_dim, n_actions): (usize, usize)) -> Result<(), RecordingError> {
+        let h = &self.header;
+        for (what, found, expected) in
+            [("observations", usize::from(h.obs_dim), obs_dim), ("actions", usize::from(h.n_actions), n_actions)]
+        {
+            if found != expected {
+                return Err(RecordingError::WrongShape {
+                    path: self.path.clone(),
+                    env: h.env.clone(),
+                    what,
+                    found,
+                    expected,
+                });
+            }
+        }
+        if h.algo.parse::<AlgoId>().is_err() {
+            return Err(RecordingError::UnknownAlgo { path: self.path.clone(), algo: h.algo.clone() });
+        }
+        Ok(())
+    }
+
     /// Damage found so far (a torn tail, skipped chunks).
     pub fn damage(&self) -> &[Damage] {
         &self.damage
@@ -408,24 +466,16 @@ impl RecordingReader {
     /// The chunk at `at`, if it is whole and sound: its transitions and its
     /// length; `Err(why)` if it is damaged, `Ok(None)` if it is cut short.
     fn chunk_at(&self, at: usize) -> Result<Option<(Vec<Transition>, usize)>, &'static str> {
-        let rest = &self.data[at..];
-        if rest.len() < CHUNK_FRAME {
-            return if CHUNK_MAGIC.starts_with(&rest[..rest.len().min(4)]) { Ok(None) } else { Err("bad chunk magic") };
-        }
-        if rest[..4] != CHUNK_MAGIC {
-            return Err("bad chunk magic");
-        }
-        let len = u32_at(rest, 4).unwrap_or(u32::MAX) as usize;
-        if len > MAX_CHUNK {
-            return Err("impossible length");
-        }
-        let Some(body) = rest.get(CHUNK_FRAME..CHUNK_FRAME + len) else { return Ok(None) };
-        if crc32fast::hash(body) != u32_at(rest, 8).unwrap_or(0) {
-            return Err("CRC mismatch");
-        }
+        let (body, len) = match CHUNK.decode(&self.data[at..]) {
+            Ok(frame) => (frame.body, frame.len),
+            Err(FrameError::Truncated) => return Ok(None),
+            Err(FrameError::BadMagic) => return Err("bad chunk magic"),
+            Err(FrameError::TooLong) => return Err("impossible length"),
+            Err(FrameError::Crc) => return Err("CRC mismatch"),
+        };
         match bincode::serde::decode_from_slice::<Vec<Record>, _>(body, config()) {
-            Ok((records, used)) if used == len => {
-                Ok(Some((records.iter().map(Transition::from).collect(), CHUNK_FRAME + len)))
+            Ok((records, used)) if used == body.len() => {
+                Ok(Some((records.iter().map(Transition::from).collect(), len)))
             }
             _ => Err("undecodable body"),
         }
@@ -560,7 +610,31 @@ mod tests {
     }
 
     fn header_len(data: &[u8]) -> usize {
-        16 + u32_at(data, 8).unwrap() as usize
+        16 + u32::from_le_bytes(data[8..12].try_into().unwrap()) as usize
+    }
+
+    #[test]
+    fn the_frames_are_the_documented_ones() {
+        assert_eq!(HEADER.magic, [&MAGIC[..], &FORMAT_VERSION.to_le_bytes()].concat());
+        assert_eq!((HEADER.prefix_len(), CHUNK.prefix_len()), (16, CHUNK_FRAME));
+    }
+
+    #[test]
+    fn a_header_must_fit_its_environment() {
+        let (path, data) = recording(1);
+        let r = RecordingReader::from_bytes(&path, data).unwrap();
+        assert!(r.expect_shape((6, 3)).is_ok());
+        let err = r.expect_shape((4, 3)).unwrap_err().to_string();
+        assert!(err.contains("the header says 6 observations, but acrobot-v1 has 4"), "{err}");
+        let err = r.expect_shape((6, 2)).unwrap_err().to_string();
+        assert!(err.contains("3 actions, but acrobot-v1 has 2"), "{err}");
+        let mut h = r.header().clone();
+        h.algo = "ppo".into();
+        let other = std::env::temp_dir().join(format!("rec-algo-{}.tdat", std::process::id()));
+        drop(RecordingWriter::create(&other, &h).unwrap());
+        let err = RecordingReader::open(&other).unwrap().expect_shape((6, 3)).unwrap_err().to_string();
+        std::fs::remove_file(&other).unwrap();
+        assert!(err.contains("unknown algorithm 'ppo'"), "{err}");
     }
 
     #[test]
