@@ -11,21 +11,29 @@
 //!     body = bincode 2 (standard, fixed-width integers) of Checkpoint
 //! ```
 //!
-//! Each is written atomically (a temporary file, `fsync`, rename, `fsync` of
-//! the directory) and the newest `keep` are kept. On resume the newest that
+//! Each is written atomically by `protocol::framed` (a temporary file beside
+//! it, `fsync`, rename, `fsync` of the directory: a killed writer leaves the
+//! previous checkpoints and no partial `ckpt-*.rlck`) and the newest `keep`
+//! are kept. On resume the newest that
 //! reads back sound is used; a damaged newer one is reported and skipped.
 //! With `--resume` and no checkpoint yet, the run starts from the beginning.
 
 use crate::config::Config;
 use crate::metrics::ReturnTracker;
 use crate::train::Rules;
+use protocol::framed::{FrameError, FrameFormat, LengthField, write_atomic};
 use rlcore::state::State;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The first bytes of a checkpoint file.
 pub const MAGIC: [u8; 8] = *b"RLCKPT01";
+
+/// The largest checkpoint body (bincode's limit too).
+const MAX_BODY: usize = 1 << 30;
+
+/// A checkpoint file is one frame: [`MAGIC`], length u64, CRC32, body.
+const FRAME: FrameFormat = FrameFormat { magic: &MAGIC, length: LengthField::U64, max_body: MAX_BODY };
 
 /// A run's state between two episodes.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -86,7 +94,7 @@ pub enum CheckpointError {
 }
 
 fn config() -> impl bincode::config::Config {
-    bincode::config::standard().with_fixed_int_encoding().with_limit::<{ 1 << 30 }>()
+    bincode::config::standard().with_fixed_int_encoding().with_limit::<MAX_BODY>()
 }
 
 /// A directory of checkpoints.
@@ -130,18 +138,12 @@ impl CheckpointDir {
     pub fn save(&self, c: &Checkpoint) -> Result<PathBuf, CheckpointError> {
         let path = self.dir.join(format!("ckpt-{:09}.rlck", c.episode));
         let io = |source| CheckpointError::Io { path: path.clone(), source };
-        let body = bincode::serde::encode_to_vec(c, config()).map_err(|e| io(std::io::Error::other(e.to_string())))?;
-        let tmp = self.dir.join(format!(".ckpt-{}.tmp", std::process::id()));
-        let mut file = std::fs::File::create(&tmp).map_err(io)?;
-        file.write_all(&MAGIC).map_err(io)?;
-        file.write_all(&(body.len() as u64).to_le_bytes()).map_err(io)?;
-        file.write_all(&crc32fast::hash(&body).to_le_bytes()).map_err(io)?;
-        file.write_all(&body).map_err(io)?;
-        file.sync_all().map_err(io)?;
-        std::fs::rename(&tmp, &path).map_err(io)?;
-        if let Ok(d) = std::fs::File::open(&self.dir) {
-            let _ = d.sync_all();
-        }
+        let mut bytes = Vec::new();
+        let start = FRAME.begin(&mut bytes);
+        bincode::serde::encode_into_std_write(c, &mut bytes, config())
+            .map_err(|e| io(std::io::Error::other(e.to_string())))?;
+        FRAME.seal(&mut bytes, start);
+        write_atomic(&path, &bytes).map_err(io)?;
         let files = self.files();
         for old in &files[..files.len().saturating_sub(self.keep)] {
             let _ = std::fs::remove_file(old);
@@ -159,15 +161,13 @@ impl CheckpointDir {
             source: std::io::Error::new(std::io::ErrorKind::InvalidData, why.to_string()),
         };
         let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })?;
-        if bytes.len() < 20 || bytes[..8] != MAGIC {
-            return Err(bad("not a checkpoint (wrong magic bytes or truncated)"));
-        }
-        let len = u64::from_le_bytes(bytes[8..16].try_into().unwrap_or_default()) as usize;
-        let crc = u32::from_le_bytes(bytes[16..20].try_into().unwrap_or_default());
-        let body = bytes.get(20..20usize.saturating_add(len)).ok_or_else(|| bad("truncated checkpoint"))?;
-        if crc32fast::hash(body) != crc {
-            return Err(bad("damaged checkpoint (CRC mismatch)"));
-        }
+        let body = match FRAME.decode(&bytes) {
+            Ok(frame) => frame.body,
+            Err(FrameError::BadMagic) => return Err(bad("not a checkpoint (wrong magic bytes)")),
+            Err(FrameError::Truncated) => return Err(bad("truncated checkpoint")),
+            Err(FrameError::TooLong) => return Err(bad("damaged checkpoint (impossible length)")),
+            Err(FrameError::Crc) => return Err(bad("damaged checkpoint (CRC mismatch)")),
+        };
         bincode::serde::decode_from_slice(body, config()).map(|(c, _)| c).map_err(|_| bad("damaged checkpoint"))
     }
 
@@ -268,6 +268,38 @@ mod tests {
         let mut longer = cfg.clone();
         longer.episodes = 99_999;
         assert!(ckpts.latest(&longer).is_ok(), "only when to stop may change");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The file is magic, u64 length, CRC32, bincode body (as before the
+    /// writer was shared), and a save that fails leaves the checkpoints that
+    /// were there, no partial one under a `ckpt-` name and no temporary file.
+    #[test]
+    fn the_format_is_pinned_and_a_failed_save_leaves_the_old_ones() {
+        let dir = std::env::temp_dir().join(format!("ckpt-fail-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let cfg = Config::defaults(AlgoId::Dqn);
+        let ckpts = CheckpointDir::new(&dir, 3).unwrap();
+        let path = ckpts.save(&checkpoint(&cfg, 10)).unwrap();
+        let body = bincode::serde::encode_to_vec(checkpoint(&cfg, 10), config()).unwrap();
+        let expected =
+            [&MAGIC[..], &(body.len() as u64).to_le_bytes(), &crc32fast::hash(&body).to_le_bytes(), &body].concat();
+        assert_eq!(std::fs::read(&path).unwrap(), expected);
+        // The next checkpoint's name is taken by a non-empty directory: the rename fails.
+        std::fs::create_dir_all(dir.join("ckpt-000000020.rlck").join("x")).unwrap();
+        assert!(ckpts.save(&checkpoint(&cfg, 20)).is_err());
+        let mut names: Vec<String> =
+            std::fs::read_dir(&dir).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+        names.sort();
+        assert_eq!(names, ["ckpt-000000010.rlck", "ckpt-000000020.rlck"], "no temporary file left");
+        std::fs::remove_dir_all(dir.join("ckpt-000000020.rlck")).unwrap();
+        assert_eq!(ckpts.latest(&cfg).unwrap().unwrap().1.episode, 10);
+        // Truncated and foreign files are named as such.
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() - 1]).unwrap();
+        assert!(CheckpointDir::read(&path).unwrap_err().to_string().contains("truncated checkpoint"));
+        std::fs::write(&path, b"RLPOLICY").unwrap();
+        assert!(CheckpointDir::read(&path).unwrap_err().to_string().contains("wrong magic"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

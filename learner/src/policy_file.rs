@@ -8,21 +8,44 @@
 //! body = bincode 2 (standard, fixed-width integers) of SavedPolicy
 //! ```
 //!
-//! Written atomically: a temporary file beside it, `fsync`, rename.
+//! Written atomically by `protocol::framed` (a temporary file beside it,
+//! `fsync`, rename, `fsync` of the directory): a killed or failing writer
+//! leaves the previous file, or none, never a partial one.
 
 use crate::agents::Agent;
+use protocol::framed::{FrameError, FrameFormat, LengthField, write_atomic};
 use protocol::{AlgoId, EnvId};
 use rlcore::env::EnvError;
 use rlcore::nn::{Mlp, Mode, NnError, Workspace, argmax};
 use rlcore::rng::{derive_seed, seeded};
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The first bytes of a policy file.
 pub const MAGIC: [u8; 8] = *b"RLPOLICY";
 /// The version this code writes and reads.
 pub const VERSION: u16 = 1;
+
+/// The largest policy body (bincode's limit too).
+const MAX_BODY: usize = 256 << 20;
+
+/// A policy file is one frame: [`MAGIC`] and [`VERSION`], length u32, CRC32, body.
+const FRAME: FrameFormat = FrameFormat {
+    magic: &[
+        MAGIC[0],
+        MAGIC[1],
+        MAGIC[2],
+        MAGIC[3],
+        MAGIC[4],
+        MAGIC[5],
+        MAGIC[6],
+        MAGIC[7],
+        VERSION as u8,
+        (VERSION >> 8) as u8,
+    ],
+    length: LengthField::U32,
+    max_body: MAX_BODY,
+};
 
 /// A network's shape and parameters, and what it was trained for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -63,7 +86,7 @@ pub enum PolicyFileError {
 }
 
 fn config() -> impl bincode::config::Config {
-    bincode::config::standard().with_fixed_int_encoding().with_limit::<{ 256 << 20 }>()
+    bincode::config::standard().with_fixed_int_encoding().with_limit::<MAX_BODY>()
 }
 
 impl SavedPolicy {
@@ -86,20 +109,12 @@ impl SavedPolicy {
     /// The file cannot be written.
     pub fn save(&self, path: &Path) -> Result<(), PolicyFileError> {
         let io = |source| PolicyFileError::Io { path: path.to_path_buf(), source };
-        let body =
-            bincode::serde::encode_to_vec(self, config()).map_err(|e| io(std::io::Error::other(e.to_string())))?;
-        let mut bytes = Vec::with_capacity(18 + body.len());
-        bytes.extend_from_slice(&MAGIC);
-        bytes.extend_from_slice(&VERSION.to_le_bytes());
-        bytes.extend_from_slice(&(body.len() as u32).to_le_bytes());
-        bytes.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
-        bytes.extend_from_slice(&body);
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-        let mut file = std::fs::File::create(&tmp).map_err(io)?;
-        file.write_all(&bytes).map_err(io)?;
-        file.sync_all().map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)
+        let mut bytes = Vec::new();
+        let start = FRAME.begin(&mut bytes);
+        bincode::serde::encode_into_std_write(self, &mut bytes, config())
+            .map_err(|e| io(std::io::Error::other(e.to_string())))?;
+        FRAME.seal(&mut bytes, start);
+        write_atomic(path, &bytes).map_err(io)
     }
 
     /// Read and check `path`.
@@ -109,26 +124,22 @@ impl SavedPolicy {
     pub fn load(path: &Path) -> Result<Self, PolicyFileError> {
         let invalid = |why: &str| PolicyFileError::Invalid { path: path.to_path_buf(), why: why.to_string() };
         let bytes = std::fs::read(path).map_err(|source| PolicyFileError::Io { path: path.to_path_buf(), source })?;
-        if bytes.len() < 18 {
-            return Err(invalid(if MAGIC.starts_with(&bytes[..bytes.len().min(8)]) {
-                "truncated policy file"
-            } else {
-                "not a policy file (wrong magic bytes)"
-            }));
-        }
-        if bytes[..8] != MAGIC {
+        if bytes[..bytes.len().min(8)] != MAGIC[..bytes.len().min(8)] {
             return Err(invalid("not a policy file (wrong magic bytes)"));
         }
-        let version = u16::from_le_bytes([bytes[8], bytes[9]]);
+        let Some(version) = bytes.get(8..10).map(|v| u16::from_le_bytes([v[0], v[1]])) else {
+            return Err(invalid("truncated policy file"));
+        };
         if version != VERSION {
             return Err(invalid(&format!("policy file version {version}, this program reads version {VERSION}")));
         }
-        let len = u32::from_le_bytes([bytes[10], bytes[11], bytes[12], bytes[13]]) as usize;
-        let crc = u32::from_le_bytes([bytes[14], bytes[15], bytes[16], bytes[17]]);
-        let body = bytes.get(18..18 + len).ok_or_else(|| invalid("truncated policy file"))?;
-        if crc32fast::hash(body) != crc {
-            return Err(invalid("damaged policy file (CRC mismatch)"));
-        }
+        let body = match FRAME.decode(&bytes) {
+            Ok(frame) => frame.body,
+            Err(FrameError::BadMagic) => return Err(invalid("not a policy file (wrong magic bytes)")),
+            Err(FrameError::Truncated) => return Err(invalid("truncated policy file")),
+            Err(FrameError::TooLong) => return Err(invalid("damaged policy file (impossible length)")),
+            Err(FrameError::Crc) => return Err(invalid("damaged policy file (CRC mismatch)")),
+        };
         let (policy, _): (SavedPolicy, usize) =
             bincode::serde::decode_from_slice(body, config()).map_err(|_| invalid("damaged policy file"))?;
         let net = policy.network().map_err(|e| invalid(&format!("invalid network: {e}")))?;
@@ -206,6 +217,42 @@ mod tests {
         assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("CRC mismatch"));
         std::fs::write(&path, b"RLTDAT01 something else").unwrap();
         assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("wrong magic"));
+        std::fs::write(&path, b"RLPOLI").unwrap();
+        assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("truncated policy file"));
+        std::fs::write(&path, b"RLPOLICY\x02\x00").unwrap();
+        assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("policy file version 2"));
         std::fs::remove_file(&path).unwrap();
+    }
+
+    /// The bytes are magic, version, u32 length, CRC32, bincode body (as
+    /// before the writer was shared); a save whose rename fails leaves no
+    /// file under the final name and no temporary file.
+    #[test]
+    fn the_format_is_pinned_and_a_failed_save_leaves_nothing() {
+        let mut cfg = Config::defaults(AlgoId::Dqn);
+        cfg.hidden = vec![4];
+        let agent = crate::agents::make(&cfg, 6, 3).unwrap();
+        let saved = SavedPolicy::of(agent.as_ref(), AlgoId::Dqn, EnvId::AcrobotV1, 3);
+        let dir = std::env::temp_dir().join(format!("policy-fail-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("p.rlp").join("x")).unwrap();
+        let err = saved.save(&dir.join("p.rlp")).unwrap_err().to_string();
+        assert!(err.contains("p.rlp"), "{err}");
+        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().map(|e| e.file_name()).collect();
+        assert_eq!(names, ["p.rlp"], "only the directory in the way");
+        assert!(dir.join("p.rlp").is_dir());
+        let path = dir.join("q.rlp");
+        saved.save(&path).unwrap();
+        let body = bincode::serde::encode_to_vec(&saved, config()).unwrap();
+        let expected = [
+            &MAGIC[..],
+            &VERSION.to_le_bytes(),
+            &(body.len() as u32).to_le_bytes(),
+            &crc32fast::hash(&body).to_le_bytes(),
+            &body,
+        ]
+        .concat();
+        assert_eq!(std::fs::read(&path).unwrap(), expected);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
