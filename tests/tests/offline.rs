@@ -2,9 +2,13 @@
 //! record with `--record`, `learner inspect` reads the files,
 //! `learner --from-recording` trains a DQN on them with no actors, and
 //! `launcher eval` plays the saved policy. Damaged and foreign files get one
-//! clear line naming the file, never a panic.
+//! clear line naming the file, never a panic. The learner tells the truth:
+//! only whole episodes count, foreign records are rejected and counted, and
+//! too few transitions for a mini-batch are an error, not "1000 updates".
 
 use integration_tests::{bin, scratch};
+use learner::offline::load;
+use protocol::check::Rejection;
 use protocol::recording::{RecordingHeader, RecordingWriter};
 use protocol::{AlgoId, EnvId, TERMINATED, Transition};
 use std::path::{Path, PathBuf};
@@ -94,8 +98,13 @@ fn write_recording(path: &Path, env: EnvId, episodes: usize, poison: impl Fn(usi
 }
 
 fn offline(files: &[PathBuf], extra: &[&str]) -> Output {
+    learn(files, &[&["--updates", "50"], extra].concat())
+}
+
+/// `learner --from-recording FILES` with a small network, one evaluation episode and `extra`.
+fn learn(files: &[PathBuf], extra: &[&str]) -> Output {
     Command::new(bin("learner"))
-        .args(["--algo", "dqn", "--hidden", "16", "--updates", "50", "--eval-episodes", "1", "-q"])
+        .args(["--algo", "dqn", "--hidden", "16", "--eval-episodes", "1", "-q"])
         .args(extra)
         .arg("--from-recording")
         .args(files)
@@ -178,4 +187,169 @@ fn damage_is_found_named_and_skipped_on_request() {
     let err = stderr(&out);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("3 transitions rejected") && err.contains(" 27 transitions"), "{err}");
+}
+
+/// One environment's episodes of `len` steps (return −`len` each), written
+/// in chunks of `per_chunk` records so that chunks and episodes do not
+/// line up; returns each chunk's byte offset.
+fn write_unaligned(path: &Path, header: &RecordingHeader, episodes: usize, len: usize, per_chunk: usize) -> Vec<usize> {
+    let records: Vec<Transition> = (0..episodes * len)
+        .map(|i| {
+            let mut t = Transition {
+                obs_len: header.obs_dim,
+                action: 1,
+                reward: -1.0,
+                actor: header.actor,
+                flags: if i % len == len - 1 { TERMINATED } else { 0 },
+                ..Default::default()
+            };
+            (t.obs[0], t.next_obs[0]) = (i as f32, i as f32 + 1.0);
+            t
+        })
+        .collect();
+    let mut w = RecordingWriter::create(path, header).unwrap();
+    let mut offsets = Vec::new();
+    for chunk in records.chunks(per_chunk) {
+        offsets.push(std::fs::metadata(path).unwrap().len() as usize);
+        w.append(chunk).unwrap();
+    }
+    offsets
+}
+
+fn acrobot(actor: u16) -> RecordingHeader {
+    RecordingHeader::new(EnvId::AcrobotV1, (6, 3), AlgoId::Dqn, 1, actor)
+}
+
+/// `--updates 1000` with fewer transitions than a mini-batch: an error
+/// saying how many there are and how many are needed, no "1000 updates",
+/// and no policy saved. With just enough, the updates asked for are made.
+#[test]
+fn fewer_transitions_than_a_mini_batch_is_an_error() {
+    let dir = scratch("offline-few");
+    let batch = learner::config::Config::defaults(AlgoId::Dqn).batch_size;
+    let path = dir.join("few.tdat");
+    write_unaligned(&path, &acrobot(0), 1, batch - 1, 8);
+    let policy = dir.join("p.rlp");
+    let save = ["--updates", "1000", "--save", policy.to_str().unwrap()];
+    let out = learn(std::slice::from_ref(&path), &save);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("hold {} valid transitions", batch - 1)), "{err}");
+    assert!(err.contains(&format!("needs at least {batch}")), "{err}");
+    assert!(!err.contains("1000 updates") && !policy.exists(), "{err}");
+
+    write_unaligned(&path, &acrobot(0), 1, batch, 8);
+    let out = learn(std::slice::from_ref(&path), &save);
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains(&format!("{batch} transitions, 1000 updates")), "{err}");
+    assert!(policy.exists());
+}
+
+/// Ten episodes of ten steps in chunks of seven; chunk 5 (records 35–41)
+/// is corrupt, cutting episode 3 (records 30–39, its end lost with the
+/// chunk) and episode 4 (40–49). Eight whole episodes remain, each of
+/// return −10; one broken episode ends in what is left (3 and 4 merge).
+#[test]
+fn a_damaged_recording_counts_only_the_whole_episodes_left() {
+    let dir = scratch("offline-whole");
+    let path = dir.join("r.tdat");
+    let offsets = write_unaligned(&path, &acrobot(0), 10, 10, 7);
+    let mut bytes = std::fs::read(&path).unwrap();
+    bytes[offsets[5] + 40] ^= 0x21;
+    std::fs::write(&path, &bytes).unwrap();
+
+    let inspect = learner(&["inspect"], std::slice::from_ref(&path));
+    let text = String::from_utf8_lossy(&inspect.stdout);
+    assert!(inspect.status.success(), "{}", stderr(&inspect));
+    assert!(text.contains("14 chunks, 93 transitions (0 rejected), 8 episodes, mean return -10.0"), "{text}");
+    assert!(text.contains(&format!("corrupt chunk at offset {}", offsets[5])), "{text}");
+
+    let f = load(std::slice::from_ref(&path), None, true).unwrap().files.remove(0);
+    assert_eq!((f.episodes, f.episodes_broken, f.unfinished, f.return_sum), (8, 1, 0, -80.0));
+    // Undamaged, all ten are whole.
+    write_unaligned(&path, &acrobot(0), 10, 10, 7);
+    let f = load(std::slice::from_ref(&path), None, false).unwrap().files.remove(0);
+    assert_eq!((f.episodes, f.episodes_broken), (10, 0));
+}
+
+/// A record naming another actor than its file's header, or an environment
+/// the actor does not have (its first round showed one), is rejected and
+/// counted as the live inbox counts it.
+#[test]
+fn records_of_a_foreign_actor_or_environment_are_rejected_and_counted() {
+    let dir = scratch("offline-foreign");
+    let path = dir.join("r.tdat");
+    let header = acrobot(2);
+    let mut records: Vec<Transition> = (0..40)
+        .map(|i| {
+            let mut t = Transition {
+                obs_len: 6,
+                reward: -1.0,
+                actor: 2,
+                flags: if i % 10 == 9 { TERMINATED } else { 0 },
+                ..Default::default()
+            };
+            (t.obs[0], t.next_obs[0]) = (i as f32, i as f32 + 1.0);
+            t
+        })
+        .collect();
+    let mut foreign = records[12];
+    foreign.actor = 0;
+    records.insert(13, foreign);
+    let mut beyond = records[24];
+    beyond.env = 1;
+    records.insert(25, beyond);
+    let mut w = RecordingWriter::create(&path, &header).unwrap();
+    for chunk in records.chunks(8) {
+        w.append(chunk).unwrap();
+    }
+    drop(w);
+    let out = learn(std::slice::from_ref(&path), &["--updates", "5"]);
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("2 transitions rejected") && err.contains(" 40 transitions"), "{err}");
+    let f = load(std::slice::from_ref(&path), None, false).unwrap().files.remove(0);
+    assert_eq!((f.rejected.count(Rejection::Origin), f.rejected.total(), f.envs), (2, 2, Some(1)));
+    // The foreign records are in no episode: the actor's own four are whole.
+    assert_eq!((f.episodes, f.episodes_broken), (4, 0));
+}
+
+/// A header whose observation size is not its environment's: an error
+/// naming the file and both values.
+#[test]
+fn a_header_with_the_wrong_observation_size_is_refused() {
+    let dir = scratch("offline-shape");
+    let path = dir.join("shape.tdat");
+    let header = RecordingHeader::new(EnvId::AcrobotV1, (4, 3), AlgoId::Dqn, 1, 0);
+    write_unaligned(&path, &header, 5, 10, 8);
+    for out in [offline(std::slice::from_ref(&path), &[]), learner(&["inspect"], std::slice::from_ref(&path))] {
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(&format!("{}: the header says 4 observations, but acrobot-v1 has 6", path.display())),
+            "{err}"
+        );
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+}
+
+/// What an actor really records holds together: every episode that ends is
+/// whole (steps of each environment in time order, nothing rejected), and
+/// its environments are learned from the first round.
+#[test]
+fn a_real_recording_is_whole() {
+    let dir = scratch("offline-real");
+    let rec = dir.join("rec");
+    let out = Command::new(bin("launcher"))
+        .args(["--actors", "1", "--envs", "3", "--algo", "dqn", "--episodes", "12", "--seed", "4", "-q"])
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let f = load(&[rec.join("actor-0.tdat")], None, false).unwrap().files.remove(0);
+    assert!(f.damage.is_empty(), "{f:?}");
+    assert_eq!((f.rejected.total(), f.discontinuities, f.episodes_broken, f.envs), (0, 0, 0, Some(3)), "{f:?}");
+    assert!(f.episodes >= 12 && f.unfinished <= 3, "{f:?}");
 }
