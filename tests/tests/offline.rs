@@ -177,7 +177,8 @@ fn damage_is_found_named_and_skipped_on_request() {
     assert!(text.contains("torn tail") && text.contains("corrupt chunk"), "{text}");
 
     let poisoned = dir.join("poisoned.tdat");
-    write_recording(&poisoned, EnvId::AcrobotV1, 3, |i, t| match i {
+    // Four episodes: the 37 that pass are more than a mini-batch (32).
+    write_recording(&poisoned, EnvId::AcrobotV1, 4, |i, t| match i {
         3 => t.reward = f32::NAN,
         7 => t.next_obs[2] = f32::INFINITY,
         15 => t.action = 3,
@@ -186,7 +187,7 @@ fn damage_is_found_named_and_skipped_on_request() {
     let out = offline(&[poisoned], &[]);
     let err = stderr(&out);
     assert!(out.status.success(), "{err}");
-    assert!(err.contains("3 transitions rejected") && err.contains(" 27 transitions"), "{err}");
+    assert!(err.contains("3 transitions rejected") && err.contains(" 37 transitions"), "{err}");
 }
 
 /// One environment's episodes of `len` steps (return −`len` each), written
