@@ -285,6 +285,20 @@ fn inspect(files: &[PathBuf]) -> anyhow::Result<()> {
                 f.episodes,
                 f.mean_return()
             );
+            let envs = f.envs.map_or_else(|| "unknown (first round lost)".to_string(), |k| k.to_string());
+            println!(
+                "  not counted: {} broken episodes (a step lost, rejected or out of order), {} unfinished at the end; \
+                 {} discontinuities; environments: {envs}",
+                f.episodes_broken, f.unfinished, f.discontinuities
+            );
+            if f.rejected.total() > 0 {
+                let reasons: Vec<String> = protocol::check::Rejection::ALL
+                    .iter()
+                    .filter(|&&why| f.rejected.count(why) > 0)
+                    .map(|&why| format!("{} {why}", f.rejected.count(why)))
+                    .collect();
+                println!("  rejected: {}", reasons.join(", "));
+            }
             if f.damage.is_empty() {
                 println!("  no damage");
             }
