@@ -20,7 +20,7 @@
 
 use crate::bench_transport::BenchPolicy;
 use anyhow::Result;
-use learner::agents::{Agent, Transition};
+use learner::agents::{Agent, Step};
 use learner::config::Config;
 use learner::replay::ReplayBuffer;
 use nalgebra::DMatrix;
@@ -181,7 +181,7 @@ fn network_rows(budget: Duration, peak: f64) -> Result<Vec<Row>> {
                     *v = rng.random_range(-1.0..1.0);
                 }
                 let action = rng.random_range(0..3);
-                agent.observe(&Transition {
+                agent.observe(&Step {
                     obs: &obs,
                     action,
                     reward: -1.0,

@@ -14,7 +14,7 @@
 //! the learner consumed the steps, which is what makes `--lockstep` runs
 //! reproducible.
 
-use crate::agents::{Feed, Transition as Step};
+use crate::agents::{Feed, Step};
 use protocol::Transition;
 
 /// An episode that ended, as the learner saw it.

@@ -14,7 +14,7 @@
 //! The environment draws from `derive_seed(seed, "env", 0)`, the agent from
 //! its own streams, so a seed and a config fix every number of the run.
 
-use crate::agents::{self, Transition};
+use crate::agents::{self, Step};
 use crate::checkpoint::{Checkpoint, Checkpointing};
 use crate::config::Config;
 use crate::metrics::Summary;
@@ -67,7 +67,7 @@ pub fn run_with(
             ret += out.reward;
             length += 1;
             session.count_step();
-            session.agent.observe(&Transition {
+            session.agent.observe(&Step {
                 obs: &obs,
                 action,
                 reward: out.reward as f32,

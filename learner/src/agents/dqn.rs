@@ -17,7 +17,7 @@
 //! Transitions that were truncated bootstrap like any non-terminal one.
 
 use super::value::ValueCore;
-use super::{Agent, Core, Transition, td_target};
+use super::{Agent, Core, Step, td_target};
 use crate::config::Config;
 use crate::replay::{Minibatch, ReplayBuffer};
 use protocol::AlgoId;
@@ -101,7 +101,7 @@ impl Dqn {
 
     /// Store a step in the replay memory without learning from it (offline
     /// learning fills the memory first, then only updates).
-    pub fn remember(&mut self, t: &Transition<'_>) {
+    pub fn remember(&mut self, t: &Step<'_>) {
         self.replay.push(t.obs, t.action as u8, t.reward, t.next_obs, t.terminated);
     }
 
@@ -125,7 +125,7 @@ impl Agent for Dqn {
         &mut self.core
     }
 
-    fn observe(&mut self, t: &Transition<'_>) {
+    fn observe(&mut self, t: &Step<'_>) {
         self.remember(t);
         if self.replay.len() >= self.learning_starts {
             self.owed += self.updates_per_step;

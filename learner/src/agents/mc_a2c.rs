@@ -16,7 +16,7 @@
 //! `--shared-net` both losses step one network (see [`super::policy_gradient`]).
 
 use super::policy_gradient::{EpisodeBuffer, PolicyCore};
-use super::{Agent, Core, Feed, Transition};
+use super::{Agent, Core, Feed, Step};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
@@ -46,7 +46,7 @@ impl McA2c {
 
     /// The update at the end of an episode whose last step `last` led to
     /// `s_T` (the module doc's box).
-    fn learn_from_episode(&mut self, last: &Transition<'_>) {
+    fn learn_from_episode(&mut self, last: &Step<'_>) {
         let g_tail = if last.terminated { 0.0 } else { self.core.value(last.next_obs) };
         discounted_returns(&self.episode.rewards, self.core.gamma, g_tail, &mut self.returns);
         let pass = self.core.forward(&self.episode.obs, self.episode.len());
@@ -76,7 +76,7 @@ impl Agent for McA2c {
         &mut self.core
     }
 
-    fn observe(&mut self, t: &Transition<'_>) {
+    fn observe(&mut self, t: &Step<'_>) {
         self.episode.push(t.obs, t.action, t.reward);
         if t.done() {
             self.learn_from_episode(t);
@@ -120,7 +120,7 @@ mod tests {
             let mut agent = McA2c::new(&cfg, 6, 3).unwrap();
             let v_tail = agent.core.value(&s_t);
             assert!(v_tail.abs() > 1e-6, "the check needs V(s_T) ≠ 0");
-            agent.observe(&Transition {
+            agent.observe(&Step {
                 obs: &obs,
                 action: 0,
                 reward: -1.0,

@@ -45,9 +45,10 @@ use rlcore::rng::{Rng, derive_seed, seeded};
 use rlcore::state::{State, StateError, get_rng, put_rng};
 
 /// One environment step as an agent sees it: `(s, a, r, s')` and how the
-/// episode stands after it.
+/// episode stands after it. (The wire's `protocol::Transition` is what an
+/// actor publishes; `learner::streams::step` turns one into a `Step`.)
 #[derive(Debug, Clone, Copy)]
-pub struct Transition<'a> {
+pub struct Step<'a> {
     /// Observation `s` the action was chosen on.
     pub obs: &'a [f32],
     /// Action `a`.
@@ -67,7 +68,7 @@ pub struct Transition<'a> {
     pub next_action: Option<usize>,
 }
 
-impl Transition<'_> {
+impl Step<'_> {
     /// The episode ended with this step.
     pub fn done(&self) -> bool {
         self.terminated || self.truncated
@@ -90,7 +91,7 @@ pub enum Feed {
     /// Each step on its own, in arrival order (Q-learning, DQN, TD(0)-A2C).
     Steps,
     /// Each step once the same environment's next action is known, passed as
-    /// [`Transition::next_action`] (SARSA).
+    /// [`Step::next_action`] (SARSA).
     StepsWithNextAction,
     /// Whole episodes, each environment's steps in order, when it ends
     /// (the Monte-Carlo agents).
@@ -121,7 +122,7 @@ pub trait Agent: Send {
     fn core_mut(&mut self) -> &mut dyn Core;
     /// Learn from one step (step-wise agents update here; Monte-Carlo agents
     /// update when the step ends the episode).
-    fn observe(&mut self, t: &Transition<'_>);
+    fn observe(&mut self, t: &Step<'_>);
     /// The behaviour policy's action for `obs`.
     fn act(&mut self, obs: &[f32]) -> usize {
         self.core_mut().act(obs)
@@ -267,7 +268,7 @@ mod tests {
             for i in 0..5 {
                 let a = agent.act(&obs);
                 assert!(a < 3, "{algo}: action {a}");
-                agent.observe(&Transition {
+                agent.observe(&Step {
                     obs: &obs,
                     action: a,
                     reward: -1.0,

@@ -10,7 +10,7 @@
 //! behaviour policy and the learning rate decayed by γ_α per episode.
 
 use super::value::ValueCore;
-use super::{Agent, Core, Transition, td_target};
+use super::{Agent, Core, Step, td_target};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
@@ -38,7 +38,7 @@ impl Agent for QLearning {
         &mut self.core
     }
 
-    fn observe(&mut self, t: &Transition<'_>) {
+    fn observe(&mut self, t: &Step<'_>) {
         let max_q_next = self.core.max_next(t.next_obs, t.terminated);
         let y = td_target(t.reward, self.core.gamma, t.terminated, max_q_next);
         self.core.fit_one(t.obs, t.action, y);

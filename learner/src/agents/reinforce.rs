@@ -16,7 +16,7 @@
 //! function to bootstrap its tail with (MC-A2C does).
 
 use super::policy_gradient::{EpisodeBuffer, PolicyCore};
-use super::{Agent, Core, Feed, Transition};
+use super::{Agent, Core, Feed, Step};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
@@ -90,7 +90,7 @@ impl Agent for Reinforce {
         &mut self.core
     }
 
-    fn observe(&mut self, t: &Transition<'_>) {
+    fn observe(&mut self, t: &Step<'_>) {
         self.episode.push(t.obs, t.action, t.reward);
         if t.done() {
             self.learn_from_episode();

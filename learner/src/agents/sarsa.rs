@@ -10,10 +10,10 @@
 //!
 //! When the episode is truncated, `a'` is drawn for the target only (the next
 //! episode starts from a reset). Fed by actors, `a'` is the action the actor
-//! actually took next in that environment ([`Transition::next_action`]).
+//! actually took next in that environment ([`Step::next_action`]).
 
 use super::value::ValueCore;
-use super::{Agent, Core, Feed, Transition, td_target};
+use super::{Agent, Core, Feed, Step, td_target};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
@@ -51,7 +51,7 @@ impl Agent for Sarsa {
         }
     }
 
-    fn observe(&mut self, t: &Transition<'_>) {
+    fn observe(&mut self, t: &Step<'_>) {
         let q_next_a = if t.terminated {
             self.next_action = None;
             0.0

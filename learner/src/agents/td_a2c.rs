@@ -13,7 +13,7 @@
 //! `--shared-net` both losses step one network (see [`super::policy_gradient`]).
 
 use super::policy_gradient::PolicyCore;
-use super::{Agent, Core, Transition, td_target};
+use super::{Agent, Core, Step, td_target};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
@@ -32,7 +32,7 @@ impl TdA2c {
     }
 
     /// The TD target `y = r + γ(1 − terminated)V(s')` of a step.
-    pub fn td_target(&mut self, t: &Transition<'_>) -> f32 {
+    pub fn td_target(&mut self, t: &Step<'_>) -> f32 {
         let v_next = if t.terminated { 0.0 } else { self.core.value(t.next_obs) };
         td_target(t.reward, self.core.gamma, t.terminated, v_next)
     }
@@ -47,7 +47,7 @@ impl Agent for TdA2c {
         &mut self.core
     }
 
-    fn observe(&mut self, t: &Transition<'_>) {
+    fn observe(&mut self, t: &Step<'_>) {
         let y = self.td_target(t);
         let pass = self.core.forward(t.obs, 1);
         let delta = y - pass.values()[0];
@@ -69,7 +69,7 @@ mod tests {
         cfg.hidden = vec![8];
         let mut agent = TdA2c::new(&cfg, 6, 3).unwrap();
         let (obs, next) = ([0.1f32; 6], [0.7f32, -0.2, 0.4, 0.9, 1.5, -2.0]);
-        let step = |terminated, truncated| Transition {
+        let step = |terminated, truncated| Step {
             obs: &obs,
             action: 1,
             reward: -1.0,
