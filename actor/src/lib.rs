@@ -10,7 +10,7 @@
 //!
 //! ```
 //! use actor::{EnvLoop, EpisodeStats};
-//! use protocol::EnvId;
+//! use rlcore::env::EnvId;
 //! let mut lp = EnvLoop::new(EnvId::AcrobotV1, 4, 7);
 //! let mut rng = rlcore::rng::seeded(7);
 //! let stats: EpisodeStats = lp.run_random(2_000, &mut rng).unwrap();
@@ -23,8 +23,8 @@ pub mod credit;
 pub mod runtime;
 pub mod weights_client;
 
-use protocol::EnvId;
 use rand::Rng as _;
+use rlcore::env::EnvId;
 use rlcore::env::{Env, EnvError, VecEnv, VecStep, make};
 use rlcore::rng::Rng;
 

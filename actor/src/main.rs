@@ -5,7 +5,8 @@
 
 use anyhow::Result;
 use clap::Parser;
-use protocol::{AlgoId, EnvId};
+use protocol::AlgoId;
+use rlcore::env::EnvId;
 use rlcore::policy::PolicyKind;
 use std::time::{Duration, Instant};
 
@@ -81,7 +82,7 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    protocol::logging::init(cli.verbose);
+    logging::init(cli.verbose);
     anyhow::ensure!(cli.envs > 0, "--envs must be at least 1");
     if let Some(run) = cli.run {
         let opts = actor::runtime::ActorOptions {

@@ -22,8 +22,9 @@ use iceoryx2::prelude::*;
 use protocol::control::{EVERY_ACTOR, STOP};
 use protocol::ipc::{IpcError, RunSpace};
 use protocol::recording::{RecordingHeader, RecordingWriter};
-use protocol::{AlgoId, Control, EnvId, EpisodeResult, OBS_MAX, TERMINATED, TRUNCATED, Transition, unix_ns};
+use protocol::{AlgoId, Control, EpisodeResult, OBS_MAX, TERMINATED, TRUNCATED, Transition, unix_ns};
 use rand::Rng as _;
+use rlcore::env::EnvId;
 use rlcore::env::{VecEnv, VecStep, make};
 use rlcore::nn::{Mlp, Mode, NnError, Workspace};
 use rlcore::policy::{PolicyKind, epsilon_greedy, softmax_sample};
@@ -153,7 +154,7 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
         let path = recording_path(dir, opts.index);
         std::fs::create_dir_all(dir)
             .map_err(|source| protocol::recording::RecordingError::Io { path: dir.clone(), source })?;
-        let header = RecordingHeader::new(opts.env, (obs_dim, n_actions), opts.algo, opts.seed, opts.index);
+        let header = RecordingHeader::new(opts.env.as_str(), (obs_dim, n_actions), opts.algo, opts.seed, opts.index);
         transitions.record_to(RecordingWriter::create(&path, &header)?);
         tracing::info!(path = %path.display(), "recording every transition");
     }

@@ -10,6 +10,7 @@
 mod bench;
 mod bench_end_to_end;
 mod bench_transport;
+mod env_driver;
 mod experiment;
 mod figure;
 mod run;
@@ -19,7 +20,7 @@ mod supervise;
 use anyhow::bail;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use learner::cli::TrainArgs;
-use protocol::EnvId;
+use rlcore::env::EnvId;
 
 /// Train the report's agents on Acrobot-v1: `launcher --actors 0 --algo dqn`.
 ///
@@ -56,7 +57,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Serve an environment over JSON lines on stdin/stdout (see rlcore::env::driver).
+    /// Serve an environment over JSON lines on stdin/stdout (see launcher/src/env_driver.rs).
     Env {
         /// acrobot-v1 or mountaincar-v0.
         #[arg(long, default_value = "acrobot-v1")]
@@ -112,7 +113,7 @@ fn main() -> std::process::ExitCode {
         Ok(cli) => cli,
         Err(e) => e.exit(),
     };
-    protocol::logging::init(cli.verbose);
+    logging::init(cli.verbose);
     match run(cli, &matches) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
@@ -139,7 +140,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     match cli.command {
         Some(Command::Env { env }) => {
             let stdin = std::io::stdin();
-            rlcore::env::driver::run(env, stdin.lock(), std::io::stdout().lock())?;
+            env_driver::run(env, stdin.lock(), std::io::stdout().lock())?;
             Ok(())
         }
         Some(Command::Bench { quick, only }) => bench::run(quick, only),

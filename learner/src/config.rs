@@ -21,7 +21,8 @@
 //! assert_eq!((cfg.algo, cfg.batch_size, cfg.target_period), (AlgoId::Dqn, 64, 200));
 //! ```
 
-use protocol::{AlgoId, EnvId};
+use protocol::AlgoId;
+use rlcore::env::EnvId;
 use rlcore::nn::Init;
 use rlcore::policy::PolicyKind;
 use serde::{Deserialize, Serialize};

@@ -65,7 +65,7 @@ fn main() -> std::process::ExitCode {
         Ok(cli) => cli,
         Err(e) => e.exit(),
     };
-    protocol::logging::init(cli.verbose);
+    logging::init(cli.verbose);
     learner::shutdown::install();
     match run(&cli, &matches) {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -56,8 +56,9 @@ use crate::policy_file::{PolicyFileError, SavedPolicy};
 use crate::streams::step;
 use protocol::check::{EnvCount, Rejection, Rejections, check_transition};
 use protocol::recording::{Damage, RecordingError, RecordingHeader, RecordingReader};
-use protocol::{AlgoId, EnvId, OBS_MAX, Transition};
+use protocol::{AlgoId, OBS_MAX, Transition};
 use rlcore::env::EnvError;
+use rlcore::env::EnvId;
 use rlcore::nn::NnError;
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -277,7 +278,7 @@ pub fn load(files: &[PathBuf], env: Option<EnvId>, skip_corrupt: bool) -> Result
             .parse()
             .map_err(|_| OfflineError::UnknownEnv { path: path.clone(), env: reader.header().env.clone() })?;
         match (env, i) {
-            (Some(e), _) => reader.expect_env(e)?,
+            (Some(e), _) => reader.expect_env(e.as_str())?,
             (None, 0) => loaded.env = found,
             (None, _) if found != loaded.env => {
                 return Err(OfflineError::MixedEnvs {
@@ -532,7 +533,7 @@ mod tests {
 
     /// Write `records` in chunks of `per_chunk`, corrupting chunk `bad`.
     fn write(path: &Path, records: &[Planned], per_chunk: usize, bad: Option<usize>) {
-        let header = RecordingHeader::new(EnvId::AcrobotV1, (6, 3), AlgoId::Dqn, 1, 0);
+        let header = RecordingHeader::new("acrobot-v1", (6, 3), AlgoId::Dqn, 1, 0);
         let mut w = RecordingWriter::create(path, &header).unwrap();
         let mut offsets = Vec::new();
         let mut at = std::fs::metadata(path).unwrap().len() as usize;

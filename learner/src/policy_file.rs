@@ -13,9 +13,10 @@
 //! leaves the previous file, or none, never a partial one.
 
 use crate::agents::Agent;
+use protocol::AlgoId;
 use protocol::framed::{FrameError, FrameFormat, LengthField, write_atomic};
-use protocol::{AlgoId, EnvId};
 use rlcore::env::EnvError;
+use rlcore::env::EnvId;
 use rlcore::nn::{Mlp, Mode, NnError, Workspace, argmax};
 use rlcore::rng::{Rng, derive_seed, seeded};
 use serde::{Deserialize, Serialize};

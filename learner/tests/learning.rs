@@ -78,7 +78,7 @@ fn td_a2c_reaches_an_ema_of_minus_100() {
 /// Mean return of `episodes` episodes of uniformly random actions.
 fn random_policy_mean_return(episodes: usize) -> f64 {
     use rand::Rng as _;
-    let mut env = rlcore::env::make(protocol::EnvId::AcrobotV1);
+    let mut env = rlcore::env::make(rlcore::env::EnvId::AcrobotV1);
     let mut rng = rlcore::rng::seeded(1);
     let mut obs = [0.0f32; 6];
     let mut total = 0.0;

@@ -1,4 +1,5 @@
-//! Environment and algorithm identifiers, with their command-line spellings.
+//! Algorithm identifiers, with their command-line spellings and wire codes.
+//! (Environments are named by their spelling on the wire: `rlcore::env::EnvId`.)
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -67,16 +68,6 @@ macro_rules! id_enum {
 }
 
 id_enum!(
-    /// An environment, as Gymnasium names it.
-    EnvId, "environment", {
-        /// Gymnasium's `Acrobot-v1`: 6 observations, 3 actions, 500-step limit.
-        AcrobotV1 = 1 => "acrobot-v1",
-        /// Gymnasium's `MountainCar-v0`: 2 observations, 3 actions, 200-step limit.
-        MountainCarV0 = 2 => "mountaincar-v0",
-    }
-);
-
-id_enum!(
     /// A learning algorithm of the report.
     AlgoId, "algorithm", {
         /// Semi-gradient Q-learning (one hidden layer, update every step).
@@ -113,11 +104,6 @@ mod tests {
             assert_eq!(a.as_str().parse::<AlgoId>(), Ok(a));
             assert_eq!(AlgoId::from_code(a.code()), Some(a));
         }
-        for &e in EnvId::ALL {
-            assert_eq!(e.to_string().parse::<EnvId>(), Ok(e));
-            assert_eq!(EnvId::from_code(e.code()), Some(e));
-        }
-        assert_eq!("Acrobot-v1".parse::<EnvId>(), Ok(EnvId::AcrobotV1));
     }
 
     #[test]

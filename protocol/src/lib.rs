@@ -1,8 +1,9 @@
 //! The contract between the processes of a run: what every actor, learner and
 //! launcher must agree on to talk to each other.
 //!
-//! - Identifiers: [`EnvId`] and [`AlgoId`], one-byte wire codes that parse
-//!   from and print as the command-line spellings (`acrobot-v1`, `dqn`, ...).
+//! - Identifiers: [`AlgoId`], one-byte wire codes that parse from and print
+//!   as the command-line spellings (`dqn`, `td-a2c`, ...). Environments go
+//!   by their names (`acrobot-v1`), as strings.
 //! - Messages, as `#[repr(C)]` zero-copy types with fixed iceoryx2 type
 //!   names, never serialised: [`Transition`] (published in slices),
 //!   [`EpisodeResult`], [`WeightsHeader`] (the user header of an `[f32]`
@@ -10,7 +11,6 @@
 //!   one actor) and [`Status`] (the learner's view of the run).
 //! - [`Services`]: the service names of a run, which carry its id.
 //! - [`ipc`]: the run's own iceoryx2 configuration, and removing what it left.
-//! - [`logging`]: `tracing` for every process, iceoryx2's logs included.
 //! - [`recording`]: the `.tdat` file of recorded transitions, its writer
 //!   and its damage-tolerant reader.
 //! - [`framed`]: the frame (magic, length, CRC32, body) of every file
@@ -22,9 +22,9 @@
 //! another language can join a run.
 //!
 //! ```
-//! use protocol::{AlgoId, EnvId};
-//! assert_eq!("acrobot-v1".parse::<EnvId>().unwrap(), EnvId::AcrobotV1);
-//! assert_eq!(AlgoId::TdA2c.to_string(), "td-a2c");
+//! use protocol::AlgoId;
+//! assert_eq!("td-a2c".parse::<AlgoId>().unwrap(), AlgoId::TdA2c);
+//! assert_eq!(AlgoId::TdA2c.code(), 7);
 //! ```
 #![deny(missing_docs)]
 
@@ -35,7 +35,6 @@ mod episode;
 pub mod framed;
 mod ids;
 pub mod ipc;
-pub mod logging;
 pub mod recording;
 mod services;
 mod status;
@@ -45,7 +44,7 @@ mod weights;
 pub use control::Control;
 pub use credit::Credit;
 pub use episode::EpisodeResult;
-pub use ids::{AlgoId, EnvId, UnknownId};
+pub use ids::{AlgoId, UnknownId};
 pub use services::{InvalidRunId, Services};
 pub use status::Status;
 pub use transition::{OBS_MAX, TERMINATED, TRUNCATED, Transition};

@@ -23,7 +23,7 @@
 //! ```
 //! use protocol::recording::{RecordingHeader, RecordingReader, RecordingWriter};
 //! let path = std::env::temp_dir().join(format!("doc-{}.tdat", std::process::id()));
-//! let header = RecordingHeader::new(protocol::EnvId::AcrobotV1, (6, 3), protocol::AlgoId::Dqn, 1, 0);
+//! let header = RecordingHeader::new("acrobot-v1", (6, 3), protocol::AlgoId::Dqn, 1, 0);
 //! let mut w = RecordingWriter::create(&path, &header).unwrap();
 //! w.append(&[protocol::Transition { obs_len: 6, ..Default::default() }]).unwrap();
 //! drop(w);
@@ -35,7 +35,7 @@
 //! ```
 
 use crate::framed::{FrameError, FrameFormat, LengthField};
-use crate::{AlgoId, EnvId, OBS_MAX, Transition};
+use crate::{AlgoId, OBS_MAX, Transition};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -101,7 +101,7 @@ impl RecordingHeader {
     /// A header for actor `actor` of a run of `algo` on `env` (whose
     /// observations and actions number `(obs_dim, n_actions)`) with `seed`,
     /// made now.
-    pub fn new(env: EnvId, (obs_dim, n_actions): (usize, usize), algo: AlgoId, seed: u64, actor: u16) -> Self {
+    pub fn new(env: &str, (obs_dim, n_actions): (usize, usize), algo: AlgoId, seed: u64, actor: u16) -> Self {
         RecordingHeader {
             env: env.to_string(),
             obs_dim: obs_dim as u8,
@@ -418,8 +418,8 @@ impl RecordingReader {
     ///
     /// # Errors
     /// [`RecordingError::WrongEnv`].
-    pub fn expect_env(&self, env: EnvId) -> Result<(), RecordingError> {
-        if self.header.env == env.as_str() {
+    pub fn expect_env(&self, env: &str) -> Result<(), RecordingError> {
+        if self.header.env == env {
             Ok(())
         } else {
             Err(RecordingError::WrongEnv {
@@ -548,7 +548,7 @@ mod tests {
         let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let path = std::env::temp_dir().join(format!("rec-test-{}-{n}.tdat", std::process::id()));
         let mut w =
-            RecordingWriter::create(&path, &RecordingHeader::new(EnvId::AcrobotV1, (6, 3), AlgoId::Dqn, 7, 1)).unwrap();
+            RecordingWriter::create(&path, &RecordingHeader::new("acrobot-v1", (6, 3), AlgoId::Dqn, 7, 1)).unwrap();
         for c in 0..chunks {
             w.append(&batch(100 * c as u64, 10)).unwrap();
         }
@@ -578,7 +578,7 @@ mod tests {
         let (path, data) = recording(3);
         let r = RecordingReader::from_bytes(&path, data.clone()).unwrap();
         assert_eq!((r.header().env.as_str(), r.header().seed, r.header().actor), ("acrobot-v1", 7, 1));
-        assert!(r.expect_env(EnvId::MountainCarV0).unwrap_err().to_string().contains("not mountaincar-v0"));
+        assert!(r.expect_env("mountaincar-v0").unwrap_err().to_string().contains("not mountaincar-v0"));
         let (versions, damage) = read_all(&path, data, false).unwrap();
         assert_eq!(versions.len(), 30);
         assert_eq!(&versions[10..12], &[100, 101]);

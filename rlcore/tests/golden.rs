@@ -290,7 +290,7 @@ fn mountaincar_reset_distribution() {
 
 #[test]
 fn step_errors() {
-    for id in [protocol::EnvId::AcrobotV1, protocol::EnvId::MountainCarV0] {
+    for id in [rlcore::env::EnvId::AcrobotV1, rlcore::env::EnvId::MountainCarV0] {
         let mut env = make(id);
         let mut obs = vec![0.0f32; env.obs_dim()];
         assert_eq!(env.step(0, &mut obs), Err(EnvError::NotReset));
@@ -337,7 +337,7 @@ fn pump(obs: &[f32]) -> usize {
 fn vec_env_auto_reset_reports_finished_episodes() {
     let k = 4;
     let seed = 5;
-    let envs: Vec<Box<dyn Env>> = (0..k).map(|_| make(protocol::EnvId::AcrobotV1)).collect();
+    let envs: Vec<Box<dyn Env>> = (0..k).map(|_| make(rlcore::env::EnvId::AcrobotV1)).collect();
     let mut venv = VecEnv::new(envs, seed);
     assert_eq!((venv.len(), venv.obs_dim(), venv.n_actions()), (k, 6, 3));
     let mut out = vec![VecStep::default(); k];

@@ -10,7 +10,8 @@ use integration_tests::{bin, scratch};
 use learner::offline::load;
 use protocol::check::Rejection;
 use protocol::recording::{RecordingHeader, RecordingWriter};
-use protocol::{AlgoId, EnvId, TERMINATED, Transition};
+use protocol::{AlgoId, TERMINATED, Transition};
+use rlcore::env::EnvId;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -76,7 +77,8 @@ fn a_recorded_dqn_run_teaches_an_offline_dqn() {
 fn write_recording(path: &Path, env: EnvId, episodes: usize, poison: impl Fn(usize, &mut Transition)) {
     let (obs_dim, n_actions) = if env == EnvId::AcrobotV1 { (6, 3) } else { (2, 3) };
     let mut w =
-        RecordingWriter::create(path, &RecordingHeader::new(env, (obs_dim, n_actions), AlgoId::Dqn, 1, 0)).unwrap();
+        RecordingWriter::create(path, &RecordingHeader::new(env.as_str(), (obs_dim, n_actions), AlgoId::Dqn, 1, 0))
+            .unwrap();
     for e in 0..episodes {
         let batch: Vec<Transition> = (0..10)
             .map(|i| {
@@ -218,7 +220,7 @@ fn write_unaligned(path: &Path, header: &RecordingHeader, episodes: usize, len: 
 }
 
 fn acrobot(actor: u16) -> RecordingHeader {
-    RecordingHeader::new(EnvId::AcrobotV1, (6, 3), AlgoId::Dqn, 1, actor)
+    RecordingHeader::new("acrobot-v1", (6, 3), AlgoId::Dqn, 1, actor)
 }
 
 /// `--updates 1000` with fewer transitions than a mini-batch: an error
@@ -322,7 +324,7 @@ fn records_of_a_foreign_actor_or_environment_are_rejected_and_counted() {
 fn a_header_with_the_wrong_observation_size_is_refused() {
     let dir = scratch("offline-shape");
     let path = dir.join("shape.tdat");
-    let header = RecordingHeader::new(EnvId::AcrobotV1, (4, 3), AlgoId::Dqn, 1, 0);
+    let header = RecordingHeader::new("acrobot-v1", (4, 3), AlgoId::Dqn, 1, 0);
     write_unaligned(&path, &header, 5, 10, 8);
     for out in [offline(std::slice::from_ref(&path), &[]), learner(&["inspect"], std::slice::from_ref(&path))] {
         let err = stderr(&out);

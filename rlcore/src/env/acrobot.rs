@@ -10,9 +10,9 @@ use std::f64::consts::PI;
 
 use rand::Rng as _;
 
+use super::EnvId;
 use super::{Env, EnvError, EnvSpec, Episode, StepOutcome, checked_state, clip};
 use crate::rng::Rng;
-use protocol::EnvId;
 
 /// Integration time step of one env step, seconds.
 const DT: f64 = 0.2;

@@ -7,8 +7,7 @@
 //! [`StepOutcome::truncated`] is set on the step that reaches the limit.
 //!
 //! ```
-//! use rlcore::env::{make, Env};
-//! use protocol::EnvId;
+//! use rlcore::env::{make, Env, EnvId};
 //! let mut env = make(EnvId::AcrobotV1);
 //! let mut rng = rlcore::rng::seeded(0);
 //! let mut obs = vec![0.0f32; env.obs_dim()];
@@ -18,16 +17,16 @@
 //! ```
 
 mod acrobot;
-pub mod driver;
+mod id;
 mod mountain_car;
 mod vec_env;
 
 pub use acrobot::Acrobot;
+pub use id::{EnvId, UnknownEnv};
 pub use mountain_car::MountainCar;
 pub use vec_env::{VecEnv, VecStep};
 
 use crate::rng::Rng;
-use protocol::EnvId;
 
 /// What a step did besides writing the next observation.
 #[derive(Debug, Clone, Copy, PartialEq)]

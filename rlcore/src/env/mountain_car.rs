@@ -4,9 +4,9 @@
 
 use rand::Rng as _;
 
+use super::EnvId;
 use super::{Env, EnvError, EnvSpec, Episode, StepOutcome, checked_state, clip};
 use crate::rng::Rng;
-use protocol::EnvId;
 
 const MIN_POSITION: f64 = -1.2;
 const MAX_POSITION: f64 = 0.6;

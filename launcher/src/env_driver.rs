@@ -26,9 +26,9 @@ use std::io::{self, BufRead, Write};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
-use super::{Env, make};
-use crate::rng::{Rng, derive_seed, seeded};
-use protocol::EnvId;
+use rlcore::env::EnvId;
+use rlcore::env::{Env, make};
+use rlcore::rng::{Rng, derive_seed, seeded};
 
 /// Counts of what a [`run`] did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -230,7 +230,7 @@ impl Driver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::{Acrobot, MountainCar};
+    use rlcore::env::{Acrobot, MountainCar};
 
     /// Run the driver on `input`, returning the parsed answers and the stats.
     fn drive(id: EnvId, input: &[u8]) -> (Vec<Value>, DriverStats) {

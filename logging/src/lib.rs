@@ -1,8 +1,10 @@
-//! Logs of every process of a run, iceoryx2's own included, through
+//! Logs of every binary of a run (launcher, learner, actor), iceoryx2's own included, through
 //! `tracing`: the level comes from `RUST_LOG` (e.g. `RUST_LOG=debug`,
 //! `RUST_LOG=iceoryx2_bb_loggers=warn`), else from `-v` (none: warnings,
 //! `-v`: info, `-vv`: debug, `-vvv`: trace). Progress lines are not logs;
 //! they go to stderr as they are.
+
+#![deny(missing_docs)]
 
 use iceoryx2::prelude::{LogLevel, set_log_level};
 use tracing_subscriber::EnvFilter;
