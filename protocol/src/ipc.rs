@@ -7,6 +7,14 @@
 //! after a crash — [`RunSpace::remove_leftovers`] deletes whatever its
 //! processes left.
 //!
+//! Who creates what: the learner creates every service of its run at start,
+//! with the limits its `actors` need (each method below documents them), and
+//! publishes the [`RunSpec`] last; an actor waits for the spec
+//! ([`RunSpace::open_spec`], which only opens) and then opens the other
+//! services with the same settings, so it never creates one with other
+//! limits. The methods open or create, so a learner restarted after a crash
+//! opens what its actors kept alive.
+//!
 //! ```
 //! let space = protocol::ipc::RunSpace::for_run("doc-example").unwrap();
 //! let node = space.node("example").unwrap();
@@ -15,8 +23,8 @@
 //! ```
 
 use crate::services::{InvalidRunId, Services};
-use crate::{Control, Credit, EpisodeResult, Status, Transition, WeightsHeader};
-use iceoryx2::node::NodeCreationFailure;
+use crate::{Control, Credit, EpisodeResult, RunSpec, Status, Transition, WeightsHeader};
+use iceoryx2::node::{NodeCreationFailure, NodeView};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventPortFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
@@ -51,6 +59,16 @@ pub enum IpcError {
         name: String,
         /// iceoryx2's reason.
         reason: NodeCreationFailure,
+    },
+    /// No learner created the run's spec in time.
+    #[error("no learner for this run: {service} did not appear within {waited:?} ({reason}); is `learner --run` running with the same run id and TMPDIR?")]
+    NoLearner {
+        /// The spec's service name (it names the run).
+        service: String,
+        /// How long the actor waited.
+        waited: std::time::Duration,
+        /// iceoryx2's last reason.
+        reason: String,
     },
     /// iceoryx2 refused to open a service or port, or to send or receive.
     #[error("{what}: {reason}")]
@@ -267,6 +285,103 @@ impl RunSpace {
                 .open_or_create()
         })?;
         Ok(StatusFlow { samples })
+    }
+}
+
+/// The spec flow: the learner's [`RunSpec`] (`rl/<run>/spec`, the latest
+/// kept), published once at start.
+pub struct SpecFlow {
+    /// The publish-subscribe service.
+    pub samples: PortFactory<ipc::Service, RunSpec, ()>,
+}
+
+impl RunSpace {
+    /// Open (or create) the run's spec flow for up to `actors` actors (the
+    /// learner's side): history 1, buffer 1, safe overflow, 2 publishers,
+    /// `actors + 4` subscribers, `actors + 6` nodes (room for watchers).
+    ///
+    /// # Errors
+    /// iceoryx2 refused the service.
+    pub fn spec(&self, node: &Node<ipc::Service>, actors: usize) -> Result<SpecFlow, IpcError> {
+        let name = service_name(&self.services.spec)?;
+        let samples = open_with_retry("spec service", || {
+            node.service_builder(&name)
+                .publish_subscribe::<RunSpec>()
+                .history_size(1)
+                .subscriber_max_buffer_size(1)
+                .enable_safe_overflow(true)
+                .max_publishers(2)
+                .max_subscribers(actors + 4)
+                .max_nodes(actors + 6)
+                .open_or_create()
+        })?;
+        Ok(SpecFlow { samples })
+    }
+
+    /// Open the run's spec flow, never creating it (an actor's side): retry
+    /// until the learner has created it or `timeout` has passed.
+    ///
+    /// # Errors
+    /// [`IpcError::NoLearner`] when the service did not appear in time.
+    pub fn open_spec(&self, node: &Node<ipc::Service>, timeout: std::time::Duration) -> Result<SpecFlow, IpcError> {
+        let name = service_name(&self.services.spec)?;
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            match node.service_builder(&name).publish_subscribe::<RunSpec>().open() {
+                Ok(samples) => return Ok(SpecFlow { samples }),
+                Err(e) if std::time::Instant::now() >= deadline => {
+                    return Err(IpcError::NoLearner {
+                        service: self.services.spec.clone(),
+                        waited: timeout,
+                        reason: format!("{e:?}"),
+                    });
+                }
+                Err(_) => std::thread::sleep(std::time::Duration::from_millis(20)),
+            }
+        }
+    }
+
+    /// Names of the run's nodes whose processes are alive, this process's
+    /// own included. Nodes whose processes died are not listed (creating a
+    /// node or opening a service cleans them up).
+    ///
+    /// # Errors
+    /// iceoryx2 could not list the nodes.
+    pub fn alive_nodes(&self) -> Result<Vec<String>, IpcError> {
+        let mut names = Vec::new();
+        Node::<ipc::Service>::list(&self.config, |state| {
+            if let NodeState::Alive(view) = state {
+                names.push(NodeView::details(&view).as_ref().map_or_else(String::new, |d| d.name().as_str().to_string()));
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| IpcError::port("list the run's nodes")(&e))?;
+        Ok(names)
+    }
+
+    /// Remove the run's leftovers once every node is gone (call after
+    /// dropping this process's own nodes): waits up to `timeout` for nodes
+    /// named as `wait_for` says (actors finishing their last batch) to end;
+    /// any other live node (a launcher watching, which removes the run
+    /// itself), or one of those still alive at the deadline, leaves the run
+    /// as it is. Returns the names of the live nodes that kept it, empty if
+    /// the run was removed.
+    pub fn remove_when_unused(&self, timeout: std::time::Duration, wait_for: impl Fn(&str) -> bool) -> Vec<String> {
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            let alive = match self.alive_nodes() {
+                Ok(alive) => alive,
+                Err(e) => return vec![e.to_string()],
+            };
+            if alive.is_empty() {
+                self.remove_leftovers();
+                return alive;
+            }
+            if std::time::Instant::now() >= deadline || !alive.iter().all(|n| wait_for(n)) {
+                return alive;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
     }
 }
 

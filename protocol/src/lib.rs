@@ -8,6 +8,9 @@
 //!   [`EpisodeResult`], [`WeightsHeader`] (the user header of an `[f32]`
 //!   weights sample), [`Control`], [`Credit`] (the learner's flow control of
 //!   one actor) and [`Status`] (the learner's view of the run).
+//! - [`spec`]: the [`RunSpec`] the learner publishes at start — the
+//!   environment, the behaviour network, the policy, environments per actor —
+//!   so an actor needs only the run id and its index.
 //! - [`Services`]: the service names of a run, which carry its id.
 //! - [`ipc`]: the run's own iceoryx2 configuration, and removing what it left.
 //! - [`logging`]: `tracing` for every process, iceoryx2's logs included.
@@ -35,6 +38,7 @@ pub mod ipc;
 pub mod logging;
 pub mod recording;
 mod services;
+pub mod spec;
 mod status;
 mod transition;
 mod weights;
@@ -44,6 +48,7 @@ pub use credit::Credit;
 pub use episode::EpisodeResult;
 pub use ids::{AlgoId, EnvId, UnknownId};
 pub use services::{InvalidRunId, Services};
+pub use spec::RunSpec;
 pub use status::Status;
 pub use transition::{OBS_MAX, TERMINATED, TRUNCATED, Transition};
 pub use weights::{WeightsHeader, unix_ns};

@@ -12,6 +12,8 @@ pub struct Services {
     pub episodes: String,
     /// Learner → actors: `[f32]` weights with a `WeightsHeader`.
     pub weights: String,
+    /// Learner → actors: the `RunSpec` (what to build to act in the run).
+    pub spec: String,
     /// Learner/launcher ↔ actors: `Control`.
     pub control: String,
     /// Learner → anyone watching: `Status`.
@@ -44,6 +46,7 @@ impl Services {
             transitions: name("transitions"),
             episodes: name("episodes"),
             weights: name("weights"),
+            spec: name("spec"),
             control: name("control"),
             status: name("status"),
             credit: name("credit"),
@@ -59,6 +62,7 @@ mod tests {
     fn names_carry_the_run_id() {
         let s = Services::for_run("run-7").unwrap();
         assert_eq!(s.transitions, "rl/run-7/transitions");
+        assert_eq!(s.spec, "rl/run-7/spec");
         assert_ne!(Services::for_run("run-8").unwrap().weights, s.weights);
         assert!(Services::for_run("").is_err());
         assert!(Services::for_run("a/b").is_err());

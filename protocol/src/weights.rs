@@ -23,9 +23,12 @@ use iceoryx2::prelude::ZeroCopySend;
 pub struct WeightsHeader {
     /// The learner's update count when the weights were taken.
     pub version: u64,
-    /// Publications so far, this one included (1, 2, ...): what makes a
-    /// sample newer than another, even when no update happened in between
-    /// (ε may have moved).
+    /// What makes a sample newer than another, even when no update happened
+    /// in between (ε may have moved): the learner's start time in
+    /// microseconds since the Unix epoch plus its publications so far, this
+    /// one included (so it rises by 1 per publication, and a learner
+    /// restarted after a crash publishes higher numbers than the one before
+    /// it). Compare sequences only for "newer"; never count from 1.
     pub sequence: u64,
     /// When the learner published it: nanoseconds since the Unix epoch
     /// (`CLOCK_REALTIME`, shared by every process of the host), for the
