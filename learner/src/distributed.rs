@@ -313,7 +313,9 @@ pub fn run_with(
     let agent = agents::make(cfg, obs_dim, n_actions).map_err(TrainError::from)?;
     let feed: Feed = agent.feed();
 
-    let space = RunSpace::for_run(&opts.run)?;
+    // Made first, so dropped last: removes the run once nothing of it is alive.
+    let mut cleanup = crate::run_spec::RunCleanup::new(RunSpace::for_run(&opts.run)?);
+    let space = cleanup.space();
     let node = space.node("learner")?;
     let flows = (0..opts.actors).map(|i| space.transitions(&node, i, opts.actors)).collect::<Result<Vec<_>, _>>()?;
     let mut inbox = TransitionInbox::new(&flows, opts.envs, obs_dim, n_actions)?;
@@ -327,6 +329,10 @@ pub fn run_with(
     let status_flow = space.status(&node)?;
     let status: Publisher<ipc::Service, Status, ()> =
         status_flow.samples.publisher_builder().create().map_err(|e| IpcError::port("status publisher")(&e))?;
+    // Every service exists now (episodes too, for actors and watchers): the spec goes last.
+    let _episodes = space.episodes(&node, opts.actors)?;
+    let spec = crate::run_spec::build(cfg, opts, agent.behaviour_net().0).map_err(|e| DistributedError::Options(e.to_string()))?;
+    let spec = crate::run_spec::SpecPublisher::publish(&space.spec(&node, opts.actors)?, spec)?;
 
     let mut streams = EpisodeStreams::new(feed, opts.actors, opts.envs);
     if resumed.is_some() {
@@ -392,6 +398,7 @@ pub fn run_with(
             }
             if last_connections.elapsed() >= Duration::from_millis(200) {
                 run.weights.update_connections()?;
+                spec.update_connections()?;
                 grants.update_connections()?;
                 last_connections = Instant::now();
             }
@@ -462,5 +469,6 @@ pub fn run_with(
         lockstep: opts.lockstep,
     });
     run.observer.summary(&summary).map_err(TrainError::from)?;
+    cleanup.ended();
     Ok(summary)
 }

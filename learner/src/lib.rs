@@ -8,7 +8,7 @@
 //! - [`inbox`]: transitions arriving from actors over shared memory, checked;
 //!   [`streams`] follows each actor's environments so every agent is fed as
 //!   if it stepped one; [`broadcast`] publishes the weights back; [`grants`]
-//!   paces the actors.
+//!   paces the actors; [`run_spec`] tells them what to build to act.
 //! - [`train`]: the single-process loop (`launcher --actors 0`);
 //!   [`distributed`] the learner of a run with actor processes.
 //! - [`offline`]: learning from recorded transitions with no actors, and
@@ -42,6 +42,7 @@ pub mod offline;
 pub mod policy_file;
 pub mod replay;
 pub mod report;
+pub mod run_spec;
 pub mod shutdown;
 pub mod streams;
 pub mod train;
