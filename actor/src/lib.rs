@@ -1,10 +1,16 @@
 //! The actor role: steps a batch of environments with a behaviour policy and
 //! hands every transition to a sink.
 //!
-//! - [`runtime`]: the actor process of a run — acts with the learner's latest
-//!   weights ([`weights_client`]), publishes transition batches
+//! - [`runtime`]: the actor process of a run, as wiring — joins the run from
+//!   its id and index (the learner's [`protocol::RunSpec`] says the rest),
+//!   builds an [`Actor`] from the spec, publishes transition batches
 //!   ([`adder`]), and steps only as far as the learner's credit allows
 //!   ([`credit`]).
+//! - [`Actor`] (Acme's actor): the behaviour network, the behaviour policy
+//!   and the weights client ([`weights_client`]); `select_actions(obs) ->
+//!   (actions, probs)`.
+//! - [`bench`]: benchmark-only ways of taking part (random actions, or the
+//!   transport alone), outside the production loop.
 //! - [`EnvLoop`]: the same environments stepped standalone, with uniformly
 //!   random actions (for speed checks).
 //!
@@ -18,10 +24,14 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod actor;
 pub mod adder;
+pub mod bench;
 pub mod credit;
 pub mod runtime;
 pub mod weights_client;
+
+pub use actor::{Actor, Choosing};
 
 use protocol::EnvId;
 use rand::Rng as _;

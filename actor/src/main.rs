@@ -1,73 +1,63 @@
-//! `actor`: steps a batch of environments. With `--run` it is an actor
-//! process of a run (started by `launcher --actors N`): it acts with the
-//! learner's latest weights and publishes what it sees. Without it, it runs
-//! standalone with a uniformly random policy and prints how fast it steps.
+//! `actor`: steps a batch of environments. With `--run` it is actor
+//! `--index` of a run: it reads everything else (environment, network,
+//! policy, environments per actor, seed) from the learner's run spec, acts
+//! with the learner's latest weights and publishes what it sees. Without it,
+//! it runs standalone with a uniformly random policy and prints how fast it
+//! steps. `actor bench` (hidden) is the transport benchmark's actor.
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use clap::Parser;
-use protocol::{AlgoId, EnvId};
-use rlcore::policy::PolicyKind;
+use protocol::EnvId;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-/// Step K environments: as an actor of a run (--run), or standalone with random actions.
+/// Step K environments: as actor --index of run --run (everything else comes from the learner), or standalone with random actions.
 #[derive(Parser)]
-#[command(name = "actor", version)]
+#[command(name = "actor", version, args_conflicts_with_subcommands = true)]
 struct Cli {
-    /// Join run ID (as `launcher --actors N` does); without it, step randomly and report speed.
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Join run ID (the learner's `--run ID`); without it, step randomly and report speed.
     #[arg(long, value_name = "ID")]
     run: Option<String>,
-    /// This actor's index in the run.
-    #[arg(long, default_value_t = 0)]
-    index: u16,
-    /// Actor processes in the run.
-    #[arg(long, default_value_t = 1)]
-    actors: usize,
-    /// acrobot-v1 or mountaincar-v0.
-    #[arg(long, default_value = "acrobot-v1")]
-    env: EnvId,
-    /// Environments stepped as a batch.
-    #[arg(long, default_value_t = 4)]
-    envs: usize,
-    /// Steps of each environment (standalone mode).
-    #[arg(long, default_value_t = 10_000)]
-    steps: u64,
-    /// Seed of the run (the actor's streams derive from it and --index).
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// The learner's algorithm (run mode).
-    #[arg(long, default_value = "dqn")]
-    algo: AlgoId,
-    /// Hidden widths of the learner's behaviour network, comma separated (run mode).
-    #[arg(long, value_delimiter = ',', default_value = "256,256")]
-    hidden: Vec<usize>,
-    /// Whether its layers have biases: true or false (run mode).
-    #[arg(long, default_value_t = false, action = clap::ArgAction::Set)]
-    bias: bool,
-    /// The learner's policy network has a value head too (run mode).
+    /// This actor's index in the run (below the learner's --actors) [run mode; required there].
     #[arg(long)]
-    shared_net: bool,
-    /// Behaviour policy of a value-based learner: epsilon-greedy or softmax (run mode).
-    #[arg(long, default_value = "epsilon-greedy")]
-    policy: PolicyKind,
-    /// Act uniformly at random and need no weights (run mode; for transport benchmarks).
+    index: Option<u16>,
+    /// Environments stepped as a batch [run mode: must equal the learner's --envs, its default; standalone: 4].
     #[arg(long)]
-    random_policy: bool,
-    /// With --random-policy: publish the first observations over and over without stepping (transport benchmark).
-    #[arg(long, hide = true)]
-    synthetic: bool,
-    /// At the end, print what the actor did as one JSON line on stdout, with
-    /// every weights publish-to-act latency (run mode; for benchmarks).
+    envs: Option<usize>,
+    /// Seed (streams derive from it and --index) [run mode: the run's seed by default; standalone: 1].
     #[arg(long)]
-    report_json: bool,
-    /// Also write every published transition to `DIR/actor-<index>.tdat` (run mode).
+    seed: Option<u64>,
+    /// Also write every published transition to `DIR/actor-<index>.tdat` [run mode].
     #[arg(long, value_name = "DIR")]
-    record: Option<std::path::PathBuf>,
-    /// Transitions per published batch (run mode).
-    #[arg(long, default_value_t = 64)]
-    batch: usize,
+    record: Option<PathBuf>,
+    /// acrobot-v1 or mountaincar-v0 [standalone mode; in a run the learner's spec names it].
+    #[arg(long)]
+    env: Option<EnvId>,
+    /// Steps of each environment [standalone mode; default 10000].
+    #[arg(long)]
+    steps: Option<u64>,
     /// More log output (-v info, -vv debug); RUST_LOG overrides.
-    #[arg(short, long, action = clap::ArgAction::Count)]
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
     verbose: u8,
+}
+
+#[derive(clap::Subcommand)]
+enum Command {
+    /// Take part in run --run as a benchmark actor and print what it did as one JSON line (for `launcher bench`).
+    #[command(hide = true)]
+    Bench {
+        /// The run id.
+        #[arg(long, value_name = "ID")]
+        run: String,
+        /// This actor's index.
+        #[arg(long)]
+        index: u16,
+        /// How to act.
+        #[arg(long, value_enum, default_value = "behaviour")]
+        mode: actor::bench::BenchMode,
+    },
 }
 
 fn main() -> std::process::ExitCode {
@@ -82,56 +72,57 @@ fn main() -> std::process::ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     protocol::logging::init(cli.verbose);
-    anyhow::ensure!(cli.envs > 0, "--envs must be at least 1");
+    if cli.envs == Some(0) {
+        bail!("--envs must be at least 1");
+    }
+    if let Some(Command::Bench { run, index, mode }) = cli.command {
+        let r = actor::bench::run(&actor::runtime::ActorOptions::new(&run, index), mode)?;
+        let line = serde_json::json!({
+            "actor": index,
+            "env_steps": r.env_steps,
+            "episodes": r.episodes,
+            "weight_updates": r.weight_updates,
+            "weights_rejected": r.weights_rejected,
+            "credit_waits": r.credit_waits,
+            "weights_latency_ns": r.weights_latency_ns,
+        });
+        println!("{line}");
+        return Ok(());
+    }
     if let Some(run) = cli.run {
+        for (flag, given) in [("--env", cli.env.is_some()), ("--steps", cli.steps.is_some())] {
+            if given {
+                bail!("{flag} is for standalone mode (no --run); in a run the learner's spec says it");
+            }
+        }
+        let Some(index) = cli.index else { bail!("--run needs --index (this actor's index in the run)") };
         let opts = actor::runtime::ActorOptions {
-            run,
-            index: cli.index,
-            actors: cli.actors,
-            env: cli.env,
             envs: cli.envs,
             seed: cli.seed,
-            algo: cli.algo,
-            hidden: cli.hidden,
-            bias: cli.bias,
-            shared_net: cli.shared_net,
-            policy: cli.policy,
-            random: cli.random_policy,
-            synthetic: cli.synthetic,
             record: cli.record,
-            batch: cli.batch,
-            first_weights_timeout: Duration::from_secs(30),
+            ..actor::runtime::ActorOptions::new(&run, index)
         };
         let r = actor::runtime::run(&opts)?;
         eprintln!(
-            "actor {}: {} env steps, {} episodes, {} weight versions taken, {} refused, {} waits for credit",
-            opts.index, r.env_steps, r.episodes, r.weight_updates, r.weights_rejected, r.credit_waits
+            "actor {index}: {} env steps, {} episodes, {} weight versions taken, {} refused, {} waits for credit",
+            r.env_steps, r.episodes, r.weight_updates, r.weights_rejected, r.credit_waits
         );
-        if cli.report_json {
-            let line = serde_json::json!({
-                "actor": opts.index,
-                "env_steps": r.env_steps,
-                "episodes": r.episodes,
-                "weight_updates": r.weight_updates,
-                "weights_rejected": r.weights_rejected,
-                "credit_waits": r.credit_waits,
-                "weights_latency_ns": r.weights_latency_ns,
-            });
-            println!("{line}");
-        }
         return Ok(());
     }
-    let mut lp = actor::EnvLoop::new(cli.env, cli.envs, cli.seed);
-    let mut rng = rlcore::rng::seeded(rlcore::rng::derive_seed(cli.seed, "agent", 0));
+    for (flag, given) in [("--index", cli.index.is_some()), ("--record", cli.record.is_some())] {
+        if given {
+            bail!("{flag} needs --run (it only means something in a run)");
+        }
+    }
+    let (env, envs, seed) = (cli.env.unwrap_or(EnvId::AcrobotV1), cli.envs.unwrap_or(4), cli.seed.unwrap_or(1));
+    let mut lp = actor::EnvLoop::new(env, envs, seed);
+    let mut rng = rlcore::rng::seeded(rlcore::rng::derive_seed(seed, "agent", 0));
     let start = Instant::now();
-    let stats = lp.run_random(cli.steps, &mut rng)?;
-    let secs = start.elapsed().as_secs_f64();
+    let stats = lp.run_random(cli.steps.unwrap_or(10_000), &mut rng)?;
+    let secs = start.elapsed().as_secs_f64().max(Duration::from_nanos(1).as_secs_f64());
     println!(
-        "{} x{}: {} env steps in {:.3} s ({:.2} M steps/s); {} episodes, mean return {:.1}, mean length {:.1}",
-        cli.env,
-        cli.envs,
+        "{env} x{envs}: {} env steps in {secs:.3} s ({:.2} M steps/s); {} episodes, mean return {:.1}, mean length {:.1}",
         stats.env_steps,
-        secs,
         stats.env_steps as f64 / secs / 1e6,
         stats.episodes,
         stats.mean_return(),

@@ -1,74 +1,73 @@
-//! The actor process of a run: K environments stepped as a batch with the
-//! behaviour policy on the latest weights from the learner, every transition
-//! published in batches, every finished episode reported, and never more
-//! steps than the learner's credit allows.
+//! The actor process of a run, as wiring: it joins the run from its id and
+//! index alone ([`Session::join`]: wait for the learner's [`RunSpec`], check
+//! it, open the run's services with the spec's limits), builds an
+//! [`Actor`] from the spec, and plays ([`play`]): K environments stepped as a
+//! batch, every transition published in batches, every finished episode
+//! reported, never more steps than the learner's credit allows.
 //!
 //! ```text
+//! wait for the run spec; check it (version, sizes, layout hash; --envs = the learner's)
 //! wait for the first weights
 //! loop:
 //!     while the credit does not cover K more transitions (or, in lockstep, the
 //!           round's weights have not arrived): publish what is batched, block on the wake-up event
-//!     one batched forward pass over the K observations → K actions (ε-greedy / softmax)
+//!     (actions, probs) = actor.select_actions(obs)
 //!     step the K environments; add K transitions (weights version, behaviour probability)
 //!     report finished episodes
-//!     take newer weights if any (non-blocking); stop on the learner's STOP
+//!     actor.update() (newer weights, non-blocking); stop on the learner's STOP
 //! ```
 
+use crate::actor::{Actor, ActorBuildError, Choosing};
 use crate::adder::TransitionPublisher;
 use crate::credit::CreditClient;
-use crate::weights_client::{Poll, WeightsClient};
+use crate::weights_client::Poll;
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use protocol::control::{EVERY_ACTOR, STOP};
-use protocol::ipc::{IpcError, RunSpace};
+use protocol::ipc::{IpcError, RunSpace, WeightsFlow};
 use protocol::recording::{RecordingHeader, RecordingWriter};
-use protocol::{AlgoId, Control, EnvId, EpisodeResult, OBS_MAX, TERMINATED, TRUNCATED, Transition, unix_ns};
-use rand::Rng as _;
+use protocol::spec::SpecError;
+use protocol::{Control, EnvId, EpisodeResult, OBS_MAX, RunSpec, TERMINATED, TRUNCATED, Transition, unix_ns};
 use rlcore::env::{VecEnv, VecStep, make};
-use rlcore::nn::{Mlp, Mode, NnError, Workspace};
-use rlcore::policy::{PolicyKind, epsilon_greedy, softmax_sample};
 use rlcore::rng::{derive_seed, seeded};
 use std::time::{Duration, Instant};
 
-/// How an actor takes part in a run (the launcher passes the learner's
-/// network shape and policy so both sides build the same network).
+/// Who an actor is in a run; everything else comes from the run spec.
 #[derive(Debug, Clone)]
 pub struct ActorOptions {
     /// The run id.
     pub run: String,
     /// This actor's index.
     pub index: u16,
-    /// Actor processes in the run.
-    pub actors: usize,
-    /// The environment.
-    pub env: EnvId,
-    /// Environments stepped as a batch.
-    pub envs: usize,
-    /// The run seed (this actor's streams derive from it and its index).
-    pub seed: u64,
-    /// The learner's algorithm.
-    pub algo: AlgoId,
-    /// Hidden widths of the behaviour network.
-    pub hidden: Vec<usize>,
-    /// Whether its layers have biases.
-    pub bias: bool,
-    /// Whether the policy network has a value head too (`--shared-net`).
-    pub shared_net: bool,
-    /// The behaviour policy (value agents; policy agents always sample).
-    pub policy: PolicyKind,
-    /// Act uniformly at random and never wait for weights (transport
-    /// benchmarks).
-    pub random: bool,
-    /// With `random`: do not step the environments either; publish the
-    /// first observations over and over (the transport alone, for
-    /// benchmarks).
-    pub synthetic: bool,
-    /// Transitions per published batch.
-    pub batch: usize,
+    /// Environments stepped as a batch: must be the learner's (the spec's),
+    /// which is the default.
+    pub envs: Option<usize>,
+    /// The seed this actor's streams derive from (with its index); the
+    /// run's seed (the spec's) by default.
+    pub seed: Option<u64>,
     /// Also write every published transition to `<dir>/actor-<index>.tdat`.
     pub record: Option<std::path::PathBuf>,
+    /// How long to wait for the learner's run spec.
+    pub spec_timeout: Duration,
     /// How long to wait for the learner's first weights.
     pub first_weights_timeout: Duration,
+}
+
+impl ActorOptions {
+    /// Actor `index` of run `run`, with the spec's environments and seed,
+    /// waiting 30 s for the spec and 30 s for the first weights.
+    pub fn new(run: &str, index: u16) -> Self {
+        ActorOptions {
+            run: run.to_string(),
+            index,
+            envs: None,
+            seed: None,
+            record: None,
+            spec_timeout: Duration::from_secs(30),
+            first_weights_timeout: Duration::from_secs(30),
+        }
+    }
 }
 
 /// Why the actor stopped with an error.
@@ -83,9 +82,33 @@ pub enum ActorError {
     /// The recording could not be created.
     #[error(transparent)]
     Recording(#[from] protocol::recording::RecordingError),
-    /// The network shape is invalid.
+    /// The actor could not be built from the spec.
     #[error(transparent)]
-    Network(#[from] NnError),
+    Build(#[from] ActorBuildError),
+    /// No run spec arrived in time.
+    #[error("no run spec from the learner of run '{run}' within {waited:?}; is `learner --run {run}` running?")]
+    NoSpec {
+        /// The run id.
+        run: String,
+        /// How long the actor waited.
+        waited: Duration,
+    },
+    /// The learner's spec is damaged or of another version.
+    #[error("the run spec of run '{run}' is refused: {why}")]
+    BadSpec {
+        /// The run id.
+        run: String,
+        /// What is wrong with it.
+        why: SpecError,
+    },
+    /// The spec is sound but this actor cannot take part as asked.
+    #[error("cannot take part in run '{run}': {why}")]
+    Mismatch {
+        /// The run id.
+        run: String,
+        /// What does not fit.
+        why: String,
+    },
     /// No weights arrived in time.
     #[error("no weights from the learner within {0:?}")]
     NoWeights(Duration),
@@ -115,14 +138,36 @@ pub struct ActorReport {
     pub weights_latency_ns: Vec<(u64, u64)>,
 }
 
+impl ActorReport {
+    /// Count what [`Actor::update`] found.
+    fn took(&mut self, poll: Poll, actor: &Actor) {
+        match poll {
+            Poll::Updated(_) => {
+                self.weight_updates += 1;
+                if let Some(h) = actor.weights()
+                    && self.weights_latency_ns.len() < LATENCY_SAMPLES
+                {
+                    self.weights_latency_ns.push((h.sequence, unix_ns().saturating_sub(h.published_ns)));
+                }
+            }
+            Poll::Rejected(_) => self.weights_rejected += 1,
+            Poll::Unchanged => {}
+        }
+    }
+}
+
 /// The control subscriber, read for a STOP addressed to this actor.
-struct StopWatch {
+pub struct StopWatch {
     subscriber: Subscriber<ipc::Service, Control, ()>,
     index: u16,
 }
 
 impl StopWatch {
-    fn requested(&self) -> Result<bool, IpcError> {
+    /// Whether a STOP for this actor (or every actor) has arrived.
+    ///
+    /// # Errors
+    /// Receiving failed.
+    pub fn requested(&self) -> Result<bool, IpcError> {
         let mut stop = false;
         while let Some(c) = self.subscriber.receive().map_err(|e| IpcError::port("receive control")(&e))? {
             stop |= c.command == STOP && (c.actor == EVERY_ACTOR || c.actor == self.index);
@@ -131,137 +176,208 @@ impl StopWatch {
     }
 }
 
-/// Run the actor until the learner says stop.
+/// An actor's place in a run: the checked spec and the ports it plays through.
+/// (Fields drop in order: the node goes last.)
+pub struct Session {
+    /// The run id.
+    pub run: String,
+    /// The learner's spec, checked.
+    pub spec: RunSpec,
+    /// The environment it names.
+    pub env: EnvId,
+    /// Environments stepped as a batch.
+    pub envs: usize,
+    /// The seed this actor's streams derive from.
+    pub seed: u64,
+    /// This actor's index.
+    pub index: u16,
+    /// Transition batches to the learner (and the recording).
+    pub transitions: TransitionPublisher,
+    /// Finished episodes.
+    pub episodes: Publisher<ipc::Service, EpisodeResult, ()>,
+    /// The learner's grants and the wake-up event.
+    pub credit: CreditClient,
+    /// The learner's STOP.
+    pub stop: StopWatch,
+    /// The weights service (for [`Session::actor`]).
+    pub weights: WeightsFlow,
+    _node: Node<ipc::Service>,
+}
+
+impl Session {
+    /// Join run `opts.run` as actor `opts.index`: wait for the learner's spec,
+    /// check it, and open the run's services with its limits.
+    ///
+    /// # Errors
+    /// No spec in time, a refused spec, an `--envs` or index that does not
+    /// fit the learner's, or a shared-memory failure.
+    pub fn join(opts: &ActorOptions) -> Result<Session, ActorError> {
+        let space = RunSpace::for_run(&opts.run)?;
+        let node = space.node(&format!("actor-{}", opts.index))?;
+        let spec = wait_for_spec(&space, &node, opts)?;
+        let mismatch = |why: String| ActorError::Mismatch { run: opts.run.clone(), why };
+        let valid = spec.validate().map_err(|why| ActorError::BadSpec { run: opts.run.clone(), why })?;
+        let env: EnvId = valid
+            .env
+            .parse()
+            .map_err(|_| mismatch(format!("its environment '{}' is not one this actor can step", valid.env)))?;
+        let (obs_dim, n_actions) = rlcore::env::spec(env);
+        if (valid.obs_dim, valid.n_actions) != (obs_dim, n_actions) || obs_dim > OBS_MAX {
+            return Err(mismatch(format!(
+                "the spec gives {env} {} observations and {} actions, this actor's {env} has {obs_dim} and {n_actions}",
+                valid.obs_dim, valid.n_actions
+            )));
+        }
+        let envs = opts.envs.unwrap_or(valid.envs_per_actor);
+        if envs != valid.envs_per_actor {
+            return Err(mismatch(format!(
+                "--envs {envs} differs from the learner's --envs {} (the learner sizes its episode streams, \
+                 its checks and its lockstep rounds by it)",
+                valid.envs_per_actor
+            )));
+        }
+        if usize::from(opts.index) >= valid.actors {
+            return Err(mismatch(format!(
+                "--index {} is not below the learner's --actors {}",
+                opts.index, valid.actors
+            )));
+        }
+        let (actors, index, seed) = (valid.actors, usize::from(opts.index), opts.seed.unwrap_or(valid.seed));
+        let mut transitions = TransitionPublisher::new(&space.transitions(&node, index, actors)?, valid.batch)?;
+        if let Some(dir) = &opts.record {
+            let path = recording_path(dir, opts.index);
+            std::fs::create_dir_all(dir)
+                .map_err(|source| protocol::recording::RecordingError::Io { path: dir.clone(), source })?;
+            let header = RecordingHeader::new(env, (obs_dim, n_actions), valid.algo, seed, opts.index);
+            transitions.record_to(RecordingWriter::create(&path, &header)?);
+            tracing::info!(path = %path.display(), "recording every transition");
+        }
+        let episodes = space
+            .episodes(&node, actors)?
+            .samples
+            .publisher_builder()
+            .create()
+            .map_err(|e| IpcError::port("episodes publisher")(&e))?;
+        let weights = space.weights(&node, actors)?;
+        let credit = CreditClient::new(&space.credit(&node, index)?)?;
+        let stop = StopWatch {
+            subscriber: space
+                .control(&node, actors)?
+                .samples
+                .subscriber_builder()
+                .create()
+                .map_err(|e| IpcError::port("control subscriber")(&e))?,
+            index: opts.index,
+        };
+        tracing::info!(run = %opts.run, actor = opts.index, env = %env, envs, algo = %valid.algo,
+            sizes = ?valid.sizes, "joined the run");
+        Ok(Session { run: opts.run.clone(), spec, env, envs, seed, index: opts.index, transitions, episodes, credit, stop, weights, _node: node })
+    }
+
+    /// An [`Actor`] for this session's environments, choosing as `choosing`
+    /// says, its random stream derived from the seed and index.
+    ///
+    /// # Errors
+    /// The spec's network cannot be built or the weights port opened.
+    pub fn actor(&self, choosing: Choosing) -> Result<Actor, ActorError> {
+        let valid = self.spec.validate().map_err(|why| ActorError::BadSpec { run: self.run.clone(), why })?;
+        let rng = seeded(derive_seed(self.seed, "actor-policy", u64::from(self.index)));
+        Ok(Actor::new(&valid, &self.weights, self.envs, rng, choosing)?)
+    }
+}
+
+/// The learner's spec: subscribe and wait (on a 20 ms timer) for the sample.
+fn wait_for_spec(space: &RunSpace, node: &Node<ipc::Service>, opts: &ActorOptions) -> Result<RunSpec, ActorError> {
+    let no_spec = || ActorError::NoSpec { run: opts.run.clone(), waited: opts.spec_timeout };
+    let deadline = Instant::now() + opts.spec_timeout;
+    let flow = space.open_spec(node, opts.spec_timeout).map_err(|e| match e {
+        IpcError::NoLearner { .. } => no_spec(),
+        other => other.into(),
+    })?;
+    let subscriber = flow.samples.subscriber_builder().create().map_err(|e| IpcError::port("spec subscriber")(&e))?;
+    loop {
+        if let Some(sample) = subscriber.receive().map_err(|e| IpcError::port("receive the run spec")(&e))? {
+            return Ok(*sample.payload());
+        }
+        if Instant::now() >= deadline {
+            return Err(no_spec());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Join the run and play in it until the learner says stop.
 ///
 /// # Errors
 /// See [`ActorError`].
 pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
-    let (obs_dim, n_actions) = rlcore::env::spec(opts.env);
-    let outputs =
-        if opts.shared_net && matches!(opts.algo, AlgoId::McA2c | AlgoId::TdA2c) { n_actions + 1 } else { n_actions };
-    let mut sizes = vec![obs_dim];
-    sizes.extend_from_slice(&opts.hidden);
-    sizes.push(outputs);
-    let net = Mlp::new(&sizes, opts.bias, 0.0)?;
-    let kind = if opts.algo.is_policy_gradient() { PolicyKind::Softmax } else { opts.policy };
+    let mut session = Session::join(opts)?;
+    let actor = session.actor(Choosing::Behaviour)?;
+    play(&mut session, actor, opts.first_weights_timeout)
+}
 
-    let space = RunSpace::for_run(&opts.run)?;
-    let node = space.node(&format!("actor-{}", opts.index))?;
-    let index = usize::from(opts.index);
-    let mut transitions = TransitionPublisher::new(&space.transitions(&node, index, opts.actors)?, opts.batch)?;
-    if let Some(dir) = &opts.record {
-        let path = recording_path(dir, opts.index);
-        std::fs::create_dir_all(dir)
-            .map_err(|source| protocol::recording::RecordingError::Io { path: dir.clone(), source })?;
-        let header = RecordingHeader::new(opts.env, (obs_dim, n_actions), opts.algo, opts.seed, opts.index);
-        transitions.record_to(RecordingWriter::create(&path, &header)?);
-        tracing::info!(path = %path.display(), "recording every transition");
-    }
-    let episodes_flow = space.episodes(&node, opts.actors)?;
-    let episodes =
-        episodes_flow.samples.publisher_builder().create().map_err(|e| IpcError::port("episodes publisher")(&e))?;
-    let mut weights =
-        WeightsClient::new(&space.weights(&node, opts.actors)?, net.layout_hash(), net.n_params(), opts.algo.code())?;
-    let mut credit = CreditClient::new(&space.credit(&node, index)?)?;
-    let control_flow = space.control(&node, opts.actors)?;
-    let stop = StopWatch {
-        subscriber: control_flow
-            .samples
-            .subscriber_builder()
-            .create()
-            .map_err(|e| IpcError::port("control subscriber")(&e))?,
-        index: opts.index,
-    };
-
+/// The production loop: wait for the first weights (unless the actor needs
+/// none), then step, publish and report within the learner's credit until
+/// it says stop.
+///
+/// # Errors
+/// See [`ActorError`].
+pub fn play(session: &mut Session, mut actor: Actor, first_weights_timeout: Duration) -> Result<ActorReport, ActorError> {
     let mut report = ActorReport { weights_latency_ns: Vec::with_capacity(LATENCY_SAMPLES), ..Default::default() };
-    let take_weights = |weights: &mut WeightsClient, report: &mut ActorReport| -> Result<(), IpcError> {
-        match weights.poll()? {
-            Poll::Updated(_) => {
-                report.weight_updates += 1;
-                if let Some(h) = weights.header()
-                    && report.weights_latency_ns.len() < LATENCY_SAMPLES
-                {
-                    report.weights_latency_ns.push((h.sequence, unix_ns().saturating_sub(h.published_ns)));
-                }
-            }
-            Poll::Rejected(_) => report.weights_rejected += 1,
-            Poll::Unchanged => {}
-        }
-        Ok(())
-    };
-
-    let deadline = Instant::now() + opts.first_weights_timeout;
-    while !opts.random && weights.header().is_none() {
-        take_weights(&mut weights, &mut report)?;
-        if stop.requested()? {
+    let deadline = Instant::now() + first_weights_timeout;
+    while !actor.ready() {
+        let poll = actor.update()?;
+        report.took(poll, &actor);
+        if session.stop.requested()? {
             return Ok(report);
         }
         if Instant::now() >= deadline {
-            return Err(ActorError::NoWeights(opts.first_weights_timeout));
+            return Err(ActorError::NoWeights(first_weights_timeout));
         }
-        credit.wait(Duration::from_millis(20))?;
+        session.credit.wait(Duration::from_millis(20))?;
     }
-    tracing::info!(actor = opts.index, envs = opts.envs, "first weights received; stepping");
+    tracing::info!(actor = session.index, envs = session.envs, "first weights received; stepping");
 
-    let k = opts.envs.max(1);
-    let mut envs =
-        VecEnv::new((0..k).map(|_| make(opts.env)).collect(), derive_seed(opts.seed, "actor", u64::from(opts.index)));
+    let (k, index) = (session.envs, session.index);
+    let obs_dim = session.spec.obs_dim as usize;
+    let mut envs = VecEnv::new((0..k).map(|_| make(session.env)).collect(), derive_seed(session.seed, "actor", u64::from(index)));
     envs.reset_all();
-    let mut rng = seeded(derive_seed(opts.seed, "actor-policy", u64::from(opts.index)));
-    let mut ws = Workspace::default();
     let mut obs = envs.obs().to_vec();
-    let mut actions = vec![0usize; k];
-    let mut probs = vec![0.0f32; k];
-    let mut scratch = vec![0.0f32; n_actions];
     let mut out = vec![VecStep::default(); k];
     let mut added = 0u64;
     loop {
         // Flow control: step only within the learner's grant, and (lockstep)
         // only with the weights it asked for.
         loop {
-            let grant = credit.poll()?;
-            if credit.take_new_learner() {
-                tracing::info!(actor = opts.index, "a new learner took over; counting credit afresh");
+            let grant = session.credit.poll()?;
+            if session.credit.take_new_learner() {
+                tracing::info!(actor = index, "a new learner took over; counting credit afresh");
                 added = 0;
             }
-            if credit.base() + added + k as u64 <= grant.allowance && weights.sequence() >= grant.min_sequence {
+            if session.credit.base() + added + k as u64 <= grant.allowance && actor.sequence() >= grant.min_sequence {
                 break;
             }
-            transitions.flush()?;
-            if stop.requested()? {
-                return finish(&transitions, report);
+            session.transitions.flush()?;
+            if session.stop.requested()? {
+                return finish(&session.transitions, report);
             }
             report.credit_waits += 1;
-            credit.wait(Duration::from_millis(100))?;
-            take_weights(&mut weights, &mut report)?;
+            session.credit.wait(Duration::from_millis(100))?;
+            let poll = actor.update()?;
+            report.took(poll, &actor);
         }
 
-        let header = weights.header().copied().unwrap_or_default();
-        if opts.random {
-            for (a, p) in actions.iter_mut().zip(&mut probs) {
-                (*a, *p) = (rng.random_range(0..n_actions), 1.0 / n_actions as f32);
-            }
-        } else {
-            let q = net.forward(weights.params(), &obs, k, &mut ws, Mode::Eval);
-            for e in 0..k {
-                let values = &q[e * outputs..e * outputs + n_actions];
-                (actions[e], probs[e]) = match kind {
-                    PolicyKind::EpsilonGreedy => epsilon_greedy(values, header.epsilon, &mut rng),
-                    PolicyKind::Softmax => softmax_sample(values, header.tau, &mut scratch, &mut rng),
-                };
-            }
-        }
-        if !(opts.random && opts.synthetic) {
-            envs.step(&actions, &mut out)?;
-        }
+        let version = actor.weights().map_or(0, |h| h.version);
+        let (actions, probs) = actor.select_actions(&obs);
+        envs.step(actions, &mut out)?;
         let next = envs.next_obs();
         for (e, step) in out.iter().enumerate() {
             let mut t = Transition {
-                weights_version: header.version,
+                weights_version: version,
                 reward: step.reward as f32,
                 behaviour_prob: probs[e],
                 action: actions[e] as u32,
-                actor: opts.index,
+                actor: index,
                 env: e as u16,
                 flags: if step.terminated { TERMINATED } else { 0 } | if step.truncated { TRUNCATED } else { 0 },
                 obs_len: obs_dim as u8,
@@ -269,27 +385,27 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
             };
             t.obs[..obs_dim].copy_from_slice(&obs[e * obs_dim..(e + 1) * obs_dim]);
             t.next_obs[..obs_dim].copy_from_slice(&next[e * obs_dim..(e + 1) * obs_dim]);
-            debug_assert!(obs_dim <= OBS_MAX);
-            transitions.add(t)?;
+            session.transitions.add(t)?;
             if step.done() {
                 report.episodes += 1;
                 let r = EpisodeResult {
                     ret: step.episode_return,
-                    weights_version: header.version,
+                    weights_version: version,
                     length: step.episode_length,
-                    actor: opts.index,
+                    actor: index,
                     env: e as u16,
                 };
-                episodes.send_copy(r).map_err(|e| IpcError::port("send episode")(&e))?;
+                session.episodes.send_copy(r).map_err(|e| IpcError::port("send episode")(&e))?;
             }
         }
         added += k as u64;
         report.env_steps += k as u64;
         obs.copy_from_slice(envs.obs());
-        take_weights(&mut weights, &mut report)?;
-        if stop.requested()? {
-            transitions.flush()?;
-            return finish(&transitions, report);
+        let poll = actor.update()?;
+        report.took(poll, &actor);
+        if session.stop.requested()? {
+            session.transitions.flush()?;
+            return finish(&session.transitions, report);
         }
     }
 }
@@ -306,9 +422,33 @@ pub fn recording_path(dir: &std::path::Path, index: u16) -> std::path::PathBuf {
 }
 
 /// The actor stopped: make its recording durable.
-fn finish(transitions: &TransitionPublisher, report: ActorReport) -> Result<ActorReport, ActorError> {
+pub(crate) fn finish(transitions: &TransitionPublisher, report: ActorReport) -> Result<ActorReport, ActorError> {
     if let Some(r) = transitions.recording() {
         r.sync()?;
     }
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_a_learner_the_actor_says_which_run_has_no_spec() {
+        let run = format!("t{}-nospec", std::process::id());
+        let opts = ActorOptions { spec_timeout: Duration::from_millis(200), ..ActorOptions::new(&run, 0) };
+        let started = Instant::now();
+        let e = run_error(&opts);
+        assert!(started.elapsed() < Duration::from_secs(5), "the wait is bounded");
+        assert!(matches!(e, ActorError::NoSpec { .. }), "{e}");
+        assert!(e.to_string().contains(&run), "{e}");
+        RunSpace::for_run(&run).unwrap().remove_leftovers();
+    }
+
+    fn run_error(opts: &ActorOptions) -> ActorError {
+        match run(opts) {
+            Ok(r) => panic!("joined a run with no learner: {r:?}"),
+            Err(e) => e,
+        }
+    }
 }

@@ -17,9 +17,11 @@ use anyhow::{Context, Result, bail};
 use learner::broadcast::WeightsPublisher;
 use learner::grants::CreditGrants;
 use learner::inbox::TransitionInbox;
+use learner::run_spec::SpecPublisher;
 use protocol::control::{EVERY_ACTOR, STOP};
 use protocol::ipc::{IpcError, RunSpace};
-use protocol::{AlgoId, Control, WeightsHeader, unix_ns};
+use protocol::spec::{BehaviourPolicy, Head, NetworkShape};
+use protocol::{AlgoId, Control, RunSpec, WeightsHeader, unix_ns};
 use rlcore::nn::Mlp;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -33,6 +35,8 @@ struct BenchLearner {
     inbox: TransitionInbox,
     grants: CreditGrants,
     weights: WeightsPublisher,
+    spec: SpecPublisher,
+    _episodes: protocol::ipc::EpisodeFlow,
     control: iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, Control, ()>,
     actors: Vec<Child>,
     last_connections: Instant,
@@ -84,32 +88,22 @@ impl BenchLearner {
             .publisher_builder()
             .create()
             .map_err(|e| IpcError::port("control publisher")(&e))?;
+        let episodes = space.episodes(&node, actors)?;
+        // What the actors build: DQN's network of Table 1, ε-greedy.
+        let shape = NetworkShape { sizes: net.sizes(), bias: net.has_bias(), head: Head::QValues };
+        let spec = RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (actors, envs), batch, 1)?;
+        let spec = SpecPublisher::publish(&space.spec(&node, actors)?, spec)?;
         let actor_bin = crate::run::sibling("actor")?;
         let run_id = format!("bench{}-{name}", std::process::id());
+        let mode = match policy {
+            BenchPolicy::Dqn => "behaviour",
+            BenchPolicy::Random => "random",
+            BenchPolicy::Synthetic => "synthetic",
+        };
         let mut children = Vec::new();
         for i in 0..actors {
             let mut cmd = Command::new(&actor_bin);
-            cmd.args(["--run", &run_id, "--index", &i.to_string(), "--actors", &actors.to_string()]);
-            cmd.args([
-                "--envs",
-                &envs.to_string(),
-                "--algo",
-                "dqn",
-                "--hidden",
-                "256,256",
-                "--batch",
-                &batch.to_string(),
-            ]);
-            cmd.arg("--report-json");
-            match policy {
-                BenchPolicy::Dqn => {}
-                BenchPolicy::Random => {
-                    cmd.arg("--random-policy");
-                }
-                BenchPolicy::Synthetic => {
-                    cmd.args(["--random-policy", "--synthetic"]);
-                }
-            }
+            cmd.args(["bench", "--run", &run_id, "--index", &i.to_string(), "--mode", mode]);
             cmd.stdout(Stdio::piped()).stderr(Stdio::null()).stdin(Stdio::null());
             children.push(cmd.spawn().with_context(|| format!("cannot start {}", actor_bin.display()))?);
         }
@@ -117,6 +111,8 @@ impl BenchLearner {
             inbox,
             grants,
             weights,
+            spec,
+            _episodes: episodes,
             control,
             actors: children,
             last_connections: Instant::now(),
@@ -149,6 +145,7 @@ impl BenchLearner {
             // Actors that connected since hear the latest grant and weights.
             self.grants.update_connections()?;
             self.weights.update_connections()?;
+            self.spec.update_connections()?;
             self.last_connections = Instant::now();
         }
         let before = self.inbox.received();
@@ -271,6 +268,7 @@ pub fn held_back_actor_cpu(window: Duration) -> Result<(f64, u64)> {
     while Instant::now() < connect {
         b.grants.update_connections()?;
         b.weights.update_connections()?;
+        b.spec.update_connections()?;
         std::thread::sleep(Duration::from_millis(50));
     }
     let pid = b.actors[0].id();

@@ -2,10 +2,11 @@
 //! supervise it, and remove its shared memory afterwards.
 //!
 //! The launcher resolves the configuration once (Table 1, `--config`,
-//! flags), writes it to `<tmp>/rl-run-<id>/config.toml` for the learner, and
-//! gives every actor the network shape and behaviour policy it must build to
-//! act with the learner's weights. The binaries are found beside the
-//! launcher's own.
+//! flags) and writes it to `<tmp>/rl-run-<id>/config.toml` for the learner
+//! (`<tmp>` is the system's temporary directory). An actor is told only who
+//! it is (`--run`, `--index`, and `--record`, `-v`): the learner's run spec
+//! gives it the environment, network, policy, environments and seed. The
+//! binaries are found beside the launcher's own.
 
 use crate::status::StatusLine;
 use crate::supervise::{self, Child, Plan};
@@ -132,37 +133,9 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     learner_args.push(if flags.quiet { "--quiet" } else { "--summary-only" }.into());
     let verbose = (flags.verbose > 0).then(|| format!("-{}", "v".repeat(usize::from(flags.verbose))));
     learner_args.extend(verbose.clone());
-    let hidden = cfg.hidden.iter().map(|h| h.to_string()).collect::<Vec<_>>().join(",");
-    let policy = serde_json::to_value(cfg.policy).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
     let actors = (0..flags.actors)
         .map(|i| {
-            let mut args = vec![
-                "--run".to_string(),
-                id.clone(),
-                "--index".into(),
-                i.to_string(),
-                "--actors".into(),
-                flags.actors.to_string(),
-                "--env".into(),
-                cfg.env.to_string(),
-                "--envs".into(),
-                dist.envs.to_string(),
-                "--batch".into(),
-                dist.actor_batch(cfg.algo).to_string(),
-                "--seed".into(),
-                cfg.seed.to_string(),
-                "--algo".into(),
-                cfg.algo.to_string(),
-                "--hidden".into(),
-                hidden.clone(),
-                "--bias".into(),
-                cfg.bias.to_string(),
-                "--policy".into(),
-                policy.clone(),
-            ];
-            if cfg.shared_net {
-                args.push("--shared-net".into());
-            }
+            let mut args = vec!["--run".to_string(), id.clone(), "--index".into(), i.to_string()];
             if let Some(dir) = flags.record {
                 args.extend(["--record".into(), dir.display().to_string()]);
             }

@@ -1,0 +1,92 @@
+//! Benchmark-only ways of taking part in a run (`actor bench`, used by
+//! `launcher bench`'s transport rows), kept out of the production loop: the
+//! same session and loop with uniformly random actions, or the transport
+//! alone — the first observations published over and over, never stepping.
+
+use crate::actor::Choosing;
+use crate::runtime::{ActorError, ActorOptions, ActorReport, Session, finish, play};
+use protocol::Transition;
+use rlcore::env::{VecEnv, make};
+use rlcore::rng::derive_seed;
+use std::time::Duration;
+
+/// How a benchmark actor acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchMode {
+    /// The run's behaviour policy on the learner's weights (as in production).
+    Behaviour,
+    /// Uniformly random actions, stepping the environments; needs no weights.
+    Random,
+    /// Uniformly random actions, no stepping: the transport alone.
+    Synthetic,
+}
+
+/// Join the run as `opts` says and act as `mode` says until the learner's STOP.
+///
+/// # Errors
+/// See [`ActorError`].
+pub fn run(opts: &ActorOptions, mode: BenchMode) -> Result<ActorReport, ActorError> {
+    let mut session = Session::join(opts)?;
+    match mode {
+        BenchMode::Behaviour => {
+            let actor = session.actor(Choosing::Behaviour)?;
+            play(&mut session, actor, opts.first_weights_timeout)
+        }
+        BenchMode::Random => {
+            let actor = session.actor(Choosing::UniformRandom)?;
+            play(&mut session, actor, opts.first_weights_timeout)
+        }
+        BenchMode::Synthetic => synthetic(&mut session),
+    }
+}
+
+/// Publish K transitions of the first observations per "step", within the
+/// learner's credit, until it says stop.
+fn synthetic(session: &mut Session) -> Result<ActorReport, ActorError> {
+    let mut actor = session.actor(Choosing::UniformRandom)?;
+    let (k, index) = (session.envs, session.index);
+    let obs_dim = session.spec.obs_dim as usize;
+    let mut envs =
+        VecEnv::new((0..k).map(|_| make(session.env)).collect(), derive_seed(session.seed, "actor", u64::from(index)));
+    envs.reset_all();
+    let obs = envs.obs().to_vec();
+    let mut report = ActorReport::default();
+    let mut added = 0u64;
+    loop {
+        loop {
+            let grant = session.credit.poll()?;
+            if session.credit.take_new_learner() {
+                added = 0;
+            }
+            if session.credit.base() + added + k as u64 <= grant.allowance {
+                break;
+            }
+            session.transitions.flush()?;
+            if session.stop.requested()? {
+                return finish(&session.transitions, report);
+            }
+            report.credit_waits += 1;
+            session.credit.wait(Duration::from_millis(100))?;
+        }
+        let (actions, probs) = actor.select_actions(&obs);
+        for e in 0..k {
+            let mut t = Transition {
+                behaviour_prob: probs[e],
+                action: actions[e] as u32,
+                actor: index,
+                env: e as u16,
+                obs_len: obs_dim as u8,
+                ..Transition::default()
+            };
+            t.obs[..obs_dim].copy_from_slice(&obs[e * obs_dim..(e + 1) * obs_dim]);
+            t.next_obs[..obs_dim].copy_from_slice(&obs[e * obs_dim..(e + 1) * obs_dim]);
+            session.transitions.add(t)?;
+        }
+        added += k as u64;
+        report.env_steps += k as u64;
+        if session.stop.requested()? {
+            session.transitions.flush()?;
+            return finish(&session.transitions, report);
+        }
+    }
+}
