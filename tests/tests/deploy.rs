@@ -1,7 +1,8 @@
 //! The systemd units in `deploy/` say what they run: their `ExecStart`
 //! lines, with `deploy/rl.env` substituted as systemd would, start a real
-//! learner and two real actors that finish a short run, and
-//! `deploy/rl-clean-run` removes what the run left.
+//! learner and two real actors (told only their run and index) that finish
+//! a short run; the learner removes the run's shared memory itself, and
+//! `deploy/rl-clean-run` is harmless after it.
 
 use integration_tests::{bin, scratch};
 use std::collections::BTreeMap;
@@ -77,16 +78,22 @@ fn the_units_run_a_learner_and_its_actors() {
     let metrics = std::fs::read_to_string(dir.join(&run).join("metrics.jsonl")).unwrap();
     assert_eq!(metrics.lines().count(), 13, "12 episodes and the summary");
     assert!(std::fs::read_dir(dir.join(&run).join("checkpoints")).unwrap().count() >= 1, "no checkpoint");
+    let prefix = format!("rl_{run}_");
+    let segments = || -> Vec<String> {
+        std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with(&prefix))
+            .collect()
+    };
+    // The learner, with no launcher, removed its run once its actors had left.
+    assert_eq!(segments(), Vec::<String>::new(), "the learner left shared memory behind");
+    assert!(!tmp.join(format!("rl-iceoryx2-{run}")).exists(), "the learner left its root directory");
 
     let clean = Command::new(Path::new(DEPLOY).join("rl-clean-run")).arg(&run).env("TMPDIR", &tmp).status().unwrap();
-    assert!(clean.success());
-    let prefix = format!("rl_{run}_");
-    let left: Vec<_> = std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
-        .collect();
-    assert!(left.is_empty(), "shared memory left behind");
+    assert!(clean.success(), "rl-clean-run on a run already removed");
+    assert!(segments().is_empty(), "shared memory left behind");
     assert!(!tmp.join(format!("rl-iceoryx2-{run}")).exists());
     let _ = std::fs::remove_dir_all(&tmp);
 }

@@ -205,7 +205,7 @@ fn bad_messages_from_a_peer_are_rejected_and_counted() {
         .spawn()
         .unwrap();
     let actor = Command::new(bin("actor"))
-        .args(["--run", &id, "--index", "0", "--actors", "2", "--algo", "dqn", "--hidden", "64,64", "--bias", "false"])
+        .args(["--run", &id, "--index", "0"])
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -332,7 +332,7 @@ fn waiting_processes_do_not_spin() {
         .spawn()
         .unwrap();
     let mut actor = Command::new(bin("actor"))
-        .args(["--run", &id, "--index", "0", "--actors", "1", "--algo", "dqn", "--hidden", "512,512", "--batch", "16"])
+        .args(["--run", &id, "--index", "0"])
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
