@@ -228,6 +228,11 @@ fn bad_messages_from_a_peer_are_rejected_and_counted() {
         flow.wakeup.notifier_builder().create().unwrap().notify().unwrap();
 
         let weights = space.weights(&node, 2).unwrap();
+        // Until actor 0 (which first waits for the run spec) subscribes to the weights.
+        while weights.samples.dynamic_config().number_of_subscribers() == 0 {
+            assert!(start.elapsed().as_secs() < 30, "actor 0 never subscribed to the weights");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
         let wpub = weights.samples.publisher_builder().initial_max_slice_len(4).create().unwrap();
         let mut w = wpub.loan_slice_uninit(4).unwrap();
         *w.user_header_mut() =
