@@ -120,7 +120,9 @@ impl Actor {
                     let values = &out[e * outputs..e * outputs + n];
                     (self.actions[e], self.probs[e]) = match self.policy {
                         BehaviourPolicy::EpsilonGreedy => epsilon_greedy(values, header.epsilon, &mut self.rng),
-                        BehaviourPolicy::Softmax => softmax_sample(values, header.tau, &mut self.scratch, &mut self.rng),
+                        BehaviourPolicy::Softmax => {
+                            softmax_sample(values, header.tau, &mut self.scratch, &mut self.rng)
+                        }
                     };
                 }
             }
@@ -148,8 +150,8 @@ mod tests {
 
     /// An actor on a real weights flow, with weights published by hand.
     fn with_actor(policy: BehaviourPolicy, choosing: Choosing, check: impl FnOnce(&mut Actor, &mut dyn FnMut(f32))) {
-        use iceoryx2::prelude::*;
-        let space = protocol::ipc::RunSpace::for_run(&format!("t{}-actor-{}", std::process::id(), policy as u8)).unwrap();
+        let space =
+            protocol::ipc::RunSpace::for_run(&format!("t{}-actor-{}", std::process::id(), policy as u8)).unwrap();
         {
             let node = space.node("actor-0").unwrap();
             let shape = NetworkShape { sizes: &[2, 3], bias: true, head: Head::QValues };

@@ -271,7 +271,20 @@ impl Session {
         };
         tracing::info!(run = %opts.run, actor = opts.index, env = %env, envs, algo = %valid.algo,
             sizes = ?valid.sizes, "joined the run");
-        Ok(Session { run: opts.run.clone(), spec, env, envs, seed, index: opts.index, transitions, episodes, credit, stop, weights, _node: node })
+        Ok(Session {
+            run: opts.run.clone(),
+            spec,
+            env,
+            envs,
+            seed,
+            index: opts.index,
+            transitions,
+            episodes,
+            credit,
+            stop,
+            weights,
+            _node: node,
+        })
     }
 
     /// An [`Actor`] for this session's environments, choosing as `choosing`
@@ -322,7 +335,11 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
 ///
 /// # Errors
 /// See [`ActorError`].
-pub fn play(session: &mut Session, mut actor: Actor, first_weights_timeout: Duration) -> Result<ActorReport, ActorError> {
+pub fn play(
+    session: &mut Session,
+    mut actor: Actor,
+    first_weights_timeout: Duration,
+) -> Result<ActorReport, ActorError> {
     let mut report = ActorReport { weights_latency_ns: Vec::with_capacity(LATENCY_SAMPLES), ..Default::default() };
     let deadline = Instant::now() + first_weights_timeout;
     while !actor.ready() {
@@ -340,7 +357,8 @@ pub fn play(session: &mut Session, mut actor: Actor, first_weights_timeout: Dura
 
     let (k, index) = (session.envs, session.index);
     let obs_dim = session.spec.obs_dim as usize;
-    let mut envs = VecEnv::new((0..k).map(|_| make(session.env)).collect(), derive_seed(session.seed, "actor", u64::from(index)));
+    let mut envs =
+        VecEnv::new((0..k).map(|_| make(session.env)).collect(), derive_seed(session.seed, "actor", u64::from(index)));
     envs.reset_all();
     let mut obs = envs.obs().to_vec();
     let mut out = vec![VecStep::default(); k];

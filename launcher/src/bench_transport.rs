@@ -91,7 +91,8 @@ impl BenchLearner {
         let episodes = space.episodes(&node, actors)?;
         // What the actors build: DQN's network of Table 1, ε-greedy.
         let shape = NetworkShape { sizes: net.sizes(), bias: net.has_bias(), head: Head::QValues };
-        let spec = RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (actors, envs), batch, 1)?;
+        let spec =
+            RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (actors, envs), batch, 1)?;
         let spec = SpecPublisher::publish(&space.spec(&node, actors)?, spec)?;
         let actor_bin = crate::run::sibling("actor")?;
         let run_id = format!("bench{}-{name}", std::process::id());

@@ -331,7 +331,8 @@ pub fn run_with(
         status_flow.samples.publisher_builder().create().map_err(|e| IpcError::port("status publisher")(&e))?;
     // Every service exists now (episodes too, for actors and watchers): the spec goes last.
     let _episodes = space.episodes(&node, opts.actors)?;
-    let spec = crate::run_spec::build(cfg, opts, agent.behaviour_net().0).map_err(|e| DistributedError::Options(e.to_string()))?;
+    let spec = crate::run_spec::build(cfg, opts, agent.behaviour_net().0)
+        .map_err(|e| DistributedError::Options(e.to_string()))?;
     let spec = crate::run_spec::SpecPublisher::publish(&space.spec(&node, opts.actors)?, spec)?;
 
     let mut streams = EpisodeStreams::new(feed, opts.actors, opts.envs);

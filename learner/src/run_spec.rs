@@ -9,9 +9,9 @@ use crate::distributed::LearnerOptions;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
+use protocol::RunSpec;
 use protocol::ipc::{IpcError, RunSpace, SpecFlow};
 use protocol::spec::{BehaviourPolicy, Head, NetworkShape, SpecError};
-use protocol::RunSpec;
 use rlcore::nn::Mlp;
 use rlcore::policy::PolicyKind;
 use std::time::Duration;
@@ -140,7 +140,8 @@ mod tests {
 
     #[test]
     fn the_spec_describes_the_agents_behaviour_network() {
-        for algo in [AlgoId::Q, AlgoId::Sarsa, AlgoId::Dqn, AlgoId::DqnSarsa, AlgoId::Reinforce, AlgoId::McA2c, AlgoId::TdA2c]
+        for algo in
+            [AlgoId::Q, AlgoId::Sarsa, AlgoId::Dqn, AlgoId::DqnSarsa, AlgoId::Reinforce, AlgoId::McA2c, AlgoId::TdA2c]
         {
             for shared_net in [false, true] {
                 let mut cfg = Config::defaults(algo);

@@ -61,7 +61,9 @@ pub enum IpcError {
         reason: NodeCreationFailure,
     },
     /// No learner created the run's spec in time.
-    #[error("no learner for this run: {service} did not appear within {waited:?} ({reason}); is `learner --run` running with the same run id and TMPDIR?")]
+    #[error(
+        "no learner for this run: {service} did not appear within {waited:?} ({reason}); is `learner --run` running with the same run id and TMPDIR?"
+    )]
     NoLearner {
         /// The spec's service name (it names the run).
         service: String,
@@ -351,7 +353,9 @@ impl RunSpace {
         let mut names = Vec::new();
         Node::<ipc::Service>::list(&self.config, |state| {
             if let NodeState::Alive(view) = state {
-                names.push(NodeView::details(&view).as_ref().map_or_else(String::new, |d| d.name().as_str().to_string()));
+                names.push(
+                    NodeView::details(&view).as_ref().map_or_else(String::new, |d| d.name().as_str().to_string()),
+                );
             }
             CallbackProgression::Continue
         })

@@ -315,14 +315,15 @@ impl RunSpec {
         }
         spec.n_sizes = sizes.len() as u8;
         spec.obs_dim = sizes[0] as u32;
-        let n_actions = sizes[sizes.len() - 1].checked_sub(shape.head.extra_outputs()).unwrap_or(0);
+        let n_actions = sizes[sizes.len() - 1].saturating_sub(shape.head.extra_outputs());
         spec.n_actions = n_actions as u32;
         spec.actors = u16::try_from(actors).map_err(|_| SpecError::Range { what: "actors", value: actors as u64 })?;
         spec.envs_per_actor = u32::try_from(envs_per_actor)
             .map_err(|_| SpecError::Range { what: "envs_per_actor", value: envs_per_actor as u64 })?;
         spec.batch = u32::try_from(batch).map_err(|_| SpecError::Range { what: "batch", value: batch as u64 })?;
         let params = n_params(sizes, shape.bias);
-        spec.n_params = u32::try_from(params).map_err(|_| SpecError::Range { what: "n_params", value: params as u64 })?;
+        spec.n_params =
+            u32::try_from(params).map_err(|_| SpecError::Range { what: "n_params", value: params as u64 })?;
         spec.layout_hash = layout_hash(sizes, shape.bias);
         spec.validate()?;
         Ok(spec)
@@ -372,9 +373,11 @@ impl RunSpec {
                 outputs: outputs as u64,
             });
         }
-        for (what, value) in
-            [("actors", u64::from(self.actors)), ("envs_per_actor", self.envs_per_actor.into()), ("batch", self.batch.into())]
-        {
+        for (what, value) in [
+            ("actors", u64::from(self.actors)),
+            ("envs_per_actor", self.envs_per_actor.into()),
+            ("batch", self.batch.into()),
+        ] {
             if value == 0 {
                 return Err(SpecError::Range { what, value });
             }
@@ -446,7 +449,10 @@ mod tests {
     fn a_spec_round_trips_through_validate() {
         let spec = dqn();
         let v = spec.validate().unwrap();
-        assert_eq!((v.env, v.algo, v.policy, v.head), ("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, Head::QValues));
+        assert_eq!(
+            (v.env, v.algo, v.policy, v.head),
+            ("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, Head::QValues)
+        );
         assert_eq!((v.obs_dim, v.n_actions, v.actors, v.envs_per_actor, v.batch, v.seed), (6, 3, 2, 4, 16, 7));
         assert_eq!(v.sizes, [6, 256, 256, 3]);
         assert!(!v.bias);
@@ -479,7 +485,8 @@ mod tests {
     #[test]
     fn damaged_specs_are_refused_with_the_reason() {
         let good = dqn();
-        let damage: [(fn(&mut RunSpec), &str); 9] = [
+        type Damage = (fn(&mut RunSpec), &'static str);
+        let damage: [Damage; 9] = [
             (|s| s.version = 2, "version"),
             (|s| s.algo = 99, "algo"),
             (|s| s.policy = 0, "policy"),
