@@ -9,7 +9,7 @@ use anyhow::{Result, bail};
 use clap::Parser;
 use protocol::EnvId;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// Step K environments: as actor --index of run --run (everything else comes from the learner), or standalone with random actions.
 #[derive(Parser)]
@@ -119,7 +119,7 @@ fn run(cli: Cli) -> Result<()> {
     let mut rng = rlcore::rng::seeded(rlcore::rng::derive_seed(seed, "agent", 0));
     let start = Instant::now();
     let stats = lp.run_random(cli.steps.unwrap_or(10_000), &mut rng)?;
-    let secs = start.elapsed().as_secs_f64().max(Duration::from_nanos(1).as_secs_f64());
+    let secs = start.elapsed().as_secs_f64().max(1e-9);
     println!(
         "{env} x{envs}: {} env steps in {secs:.3} s ({:.2} M steps/s); {} episodes, mean return {:.1}, mean length {:.1}",
         stats.env_steps,
