@@ -179,7 +179,7 @@ impl TrainArgs {
 /// them on) and the `learner`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RunArgs {
-    /// Environments each actor steps as a batch.
+    /// Environments each actor steps as a batch (actors take it from the run spec and must match it).
     #[arg(long, default_value_t = 4)]
     pub envs: usize,
     /// Learner updates between weight broadcasts to the actors (ignored with --lockstep) [default: 25 for dqn and dqn-sarsa, 4 for the others].
@@ -202,16 +202,6 @@ impl RunArgs {
     /// `--broadcast-every`, or its default for `algo`.
     pub fn broadcast_every(&self, algo: AlgoId) -> u64 {
         self.broadcast_every.unwrap_or_else(|| default_broadcast_every(algo)).max(1)
-    }
-
-    /// Transitions per batch an actor should publish: small enough that its
-    /// credit (or lockstep round) spans a few batches.
-    pub fn actor_batch(&self, algo: AlgoId) -> usize {
-        let span = match self.lockstep {
-            Some(s) => s.max(1) * self.envs as u64,
-            None => self.max_ahead(algo),
-        };
-        (span / 2).clamp(1, 64) as usize
     }
 
     /// The learner's options for run `run` of `algo` with `actors` actors.

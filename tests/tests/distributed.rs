@@ -205,7 +205,7 @@ fn bad_messages_from_a_peer_are_rejected_and_counted() {
         .spawn()
         .unwrap();
     let actor = Command::new(bin("actor"))
-        .args(["--run", &id, "--index", "0", "--actors", "2", "--algo", "dqn", "--hidden", "64,64", "--bias", "false"])
+        .args(["--run", &id, "--index", "0"])
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -228,6 +228,11 @@ fn bad_messages_from_a_peer_are_rejected_and_counted() {
         flow.wakeup.notifier_builder().create().unwrap().notify().unwrap();
 
         let weights = space.weights(&node, 2).unwrap();
+        // Until actor 0 (which first waits for the run spec) subscribes to the weights.
+        while weights.samples.dynamic_config().number_of_subscribers() == 0 {
+            assert!(start.elapsed().as_secs() < 30, "actor 0 never subscribed to the weights");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
         let wpub = weights.samples.publisher_builder().initial_max_slice_len(4).create().unwrap();
         let mut w = wpub.loan_slice_uninit(4).unwrap();
         *w.user_header_mut() =
@@ -332,7 +337,7 @@ fn waiting_processes_do_not_spin() {
         .spawn()
         .unwrap();
     let mut actor = Command::new(bin("actor"))
-        .args(["--run", &id, "--index", "0", "--actors", "1", "--algo", "dqn", "--hidden", "512,512", "--batch", "16"])
+        .args(["--run", &id, "--index", "0"])
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
