@@ -19,8 +19,11 @@ pull PyTorch (a few GB). From the repository root:
     python3 -m venv target/sb3 && target/sb3/bin/pip install stable-baselines3 gymnasium
     nice -n 19 target/sb3/bin/python scripts/sb3_peers.py --algos a2c,ppo --seeds 1,2,3
     nice -n 19 target/sb3/bin/python scripts/sb3_peers.py --algos dqn --seeds 1 --json target/dqn.json
-DQN runs at about 200 env steps/s here (one gradient step per env step), so
-a seed takes about 3 minutes.
+DQN does about 300 env steps per CPU second on this project's machine kind
+(one gradient step of batch 128 per env step), so a seed takes about 2 CPU
+minutes, and more wall time on a loaded machine; A2C and PPO take seconds.
+The table gives CPU seconds beside wall seconds because the CPU time is the
+figure that other work on the machine changes least.
 """
 
 import argparse
