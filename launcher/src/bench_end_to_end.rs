@@ -12,10 +12,11 @@
 //! no time: a median exists only when at least two of the three runs got
 //! there.
 //!
-//! The peers are the figures of `../shared/notes/gymnasium-classic-control.md`
-//! (Stable-Baselines3 with rl-zoo's tuned settings, measured on this machine
-//! kind, not in this run): A2C about 10 s and 47 k env steps, DQN about
-//! 175 s and 38 k env steps.
+//! The peers are constants, not measured in this run (Stable-Baselines3 needs
+//! PyTorch, a few GB): the figures of docs/performance.md ("The peers"),
+//! measured on this machine kind by `scripts/sb3_peers.py` (Stable-Baselines3
+//! with rl-zoo's Acrobot-v1 settings, one PyTorch thread). A test keeps
+//! [`SB3_A2C`] and [`SB3_DQN`] equal to that page's figures.
 
 use anyhow::{Context, Result};
 use learner::config::Preset;
@@ -29,9 +30,54 @@ const GOAL: &str = "-100";
 /// Seeds of every case; the row is their median.
 const SEEDS: [u64; 3] = [1, 2, 3];
 
-/// Stable-Baselines3 A2C (rl-zoo's tuned settings) on this machine kind: the
-/// best peer in wall time — seconds and env steps to the goal.
-pub const SB3_A2C: (f64, u64) = (10.0, 47_000);
+/// A peer's figures to the goal, as docs/performance.md gives them.
+#[derive(Debug, Clone, Copy)]
+pub struct Peer {
+    /// Name as printed.
+    pub name: &'static str,
+    /// Seconds to the goal: the median over seeds of the process's CPU
+    /// seconds, each seed's fewer of two runs (single-threaded, so about
+    /// its wall time on an otherwise idle core).
+    pub seconds: f64,
+    /// Env steps to the goal: the median over seeds.
+    pub env_steps: u64,
+    /// The fewest and most env steps to the goal over the seeds.
+    pub env_steps_range: (u64, u64),
+}
+
+impl Peer {
+    /// "SB3 A2C 4.0 s / 36.6 k env steps (36.4–44.4 k)": the summary that
+    /// `launcher bench` prints and docs/performance.md quotes.
+    pub fn summary(&self) -> String {
+        let k = |n: u64| n as f64 / 1e3;
+        format!(
+            "{} {:.1} s / {:.1} k env steps ({:.1}–{:.1} k)",
+            self.name,
+            self.seconds,
+            k(self.env_steps),
+            k(self.env_steps_range.0),
+            k(self.env_steps_range.1)
+        )
+    }
+}
+
+/// Stable-Baselines3 A2C with rl-zoo's settings (16 envs), seeds 1–3: the
+/// best peer in time, the one the table's ratios are to.
+pub const SB3_A2C: Peer = Peer { name: "SB3 A2C", seconds: 4.0, env_steps: 36_624, env_steps_range: (36_416, 44_448) };
+
+/// Stable-Baselines3 DQN with rl-zoo's settings (one env, one gradient step
+/// per env step), seeds 1–3.
+pub const SB3_DQN: Peer = Peer { name: "SB3 DQN", seconds: 99.8, env_steps: 32_211, env_steps_range: (25_322, 33_911) };
+
+/// The line under the table that names the peers and where their figures come from.
+fn peers_line() -> String {
+    format!(
+        "Peers (constants from docs/performance.md, measured by scripts/sb3_peers.py on this machine kind, \
+         not in this run; seconds are CPU seconds to the goal): {}; {}.",
+        SB3_A2C.summary(),
+        SB3_DQN.summary()
+    )
+}
 
 /// One line of the table: an agent, its preset, and how many actors.
 #[derive(Debug, Clone, Copy)]
@@ -194,8 +240,8 @@ pub fn print(rows: &[Row], episodes: usize, budget: Duration) {
             (Some(w), Some(s)) => (
                 format!("{w:.2} s"),
                 format!("{:.1} k", s / 1e3),
-                times(SB3_A2C.0 / w.max(1e-9)),
-                format!("{:.2}×", s / SB3_A2C.1 as f64),
+                times(SB3_A2C.seconds / w.max(1e-9)),
+                format!("{:.2}×", s / SB3_A2C.env_steps as f64),
             ),
             _ => ("—".into(), "—".into(), "—".into(), "—".into()),
         };
@@ -215,14 +261,12 @@ pub fn print(rows: &[Row], episodes: usize, budget: Duration) {
         );
     }
     println!(
-        "speed-up: SB3 A2C's {:.0} s over the time to goal; steps: env steps over SB3 A2C's {} k (under 1 = fewer); \
-         vs tbl 1: the Table-1 row's time to goal over this one's, both measured in this run. \
-         Peers from ../shared/notes/gymnasium-classic-control.md (this machine kind, not this run): \
-         SB3 A2C {:.0} s / 36–47 k env steps, SB3 DQN about 175 s / 31–38 k.",
-        SB3_A2C.0,
-        SB3_A2C.1 / 1000,
-        SB3_A2C.0
+        "speed-up: SB3 A2C's {:.1} s over the time to goal; steps: env steps over SB3 A2C's {:.1} k (under 1 = fewer); \
+         vs tbl 1: the Table-1 row's time to goal over this one's, both measured in this run.",
+        SB3_A2C.seconds,
+        SB3_A2C.env_steps as f64 / 1e3
     );
+    println!("{}", peers_line());
 }
 
 #[cfg(test)]
@@ -234,6 +278,20 @@ mod tests {
         assert_eq!(median(vec![Some(3.0), Some(1.0), Some(2.0)]), Some(2.0));
         assert_eq!(median(vec![None, Some(5.0), Some(1.0)]), Some(5.0));
         assert_eq!(median(vec![None, None, Some(1.0)]), None);
+    }
+
+    #[test]
+    fn the_peers_printed_are_those_of_docs_performance_md() {
+        let doc = include_str!("../../docs/performance.md");
+        for peer in [SB3_A2C, SB3_DQN] {
+            assert!(peer.seconds > 0.0 && peer.env_steps > 0, "{} has no figures", peer.name);
+            let (lo, hi) = peer.env_steps_range;
+            assert!(lo <= peer.env_steps && peer.env_steps <= hi, "{}: median outside its range", peer.name);
+            assert!(doc.contains(&peer.summary()), "docs/performance.md does not say `{}`", peer.summary());
+        }
+        let line = peers_line();
+        assert!(line.contains("docs/performance.md") && line.contains("scripts/sb3_peers.py"));
+        assert!(!line.contains("shared/"), "the printed line points outside the repository: {line}");
     }
 
     #[test]
