@@ -274,9 +274,11 @@ def main():
     a = p.parse_args()
 
     try:
+        import gymnasium  # noqa: F401
+        import stable_baselines3  # noqa: F401
         import torch
-    except ImportError:
-        sys.exit("sb3_peers.py needs stable-baselines3 and gymnasium; see the install line in its docstring")
+    except ImportError as e:
+        sys.exit(f"sb3_peers.py needs stable-baselines3 and gymnasium ({e}); see the install line in its docstring")
     torch.set_num_threads(1)
     info = versions()
     print(
