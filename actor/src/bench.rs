@@ -8,7 +8,6 @@ use crate::runtime::{ActorError, ActorOptions, ActorReport, Session, finish, pla
 use protocol::Transition;
 use rlcore::env::{VecEnv, make};
 use rlcore::rng::derive_seed;
-use std::time::Duration;
 
 /// How a benchmark actor acts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -53,20 +52,8 @@ fn synthetic(session: &mut Session) -> Result<ActorReport, ActorError> {
     let mut report = ActorReport::default();
     let mut added = 0u64;
     loop {
-        loop {
-            let grant = session.credit.poll()?;
-            if session.credit.take_new_learner() {
-                added = 0;
-            }
-            if session.credit.base() + added + k as u64 <= grant.allowance {
-                break;
-            }
-            session.transitions.flush()?;
-            if session.stop.requested()? {
-                return finish(&session.transitions, report);
-            }
-            report.credit_waits += 1;
-            session.credit.wait(Duration::from_millis(100))?;
+        if !session.wait_for_credit(&mut actor, &mut added, &mut report)? {
+            return finish(&session.transitions, report);
         }
         let (actions, probs) = actor.select_actions(&obs);
         for e in 0..k {

@@ -9,7 +9,7 @@
 //! - [`Actor`] (Acme's actor): the behaviour network, the behaviour policy
 //!   and the weights client ([`weights_client`]); `select_actions(obs) ->
 //!   (actions, probs)`.
-//! - [`bench`]: benchmark-only ways of taking part (random actions, or the
+//! - [`mod@bench`]: benchmark-only ways of taking part (random actions, or the
 //!   transport alone), outside the production loop.
 //! - [`EnvLoop`]: the same environments stepped standalone, with uniformly
 //!   random actions (for speed checks).

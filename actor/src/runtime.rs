@@ -330,6 +330,44 @@ pub fn run(opts: &ActorOptions) -> Result<ActorReport, ActorError> {
     play(&mut session, actor, opts.first_weights_timeout)
 }
 
+impl Session {
+    /// Flow control: return once the learner's credit covers the K
+    /// transitions of one more step beyond the `added` since its grant's base
+    /// and (lockstep) `actor` holds the weights the grant asks for; until
+    /// then publish what is batched and block on the wake-up event, never
+    /// spinning. `false`: the learner said stop instead.
+    ///
+    /// # Errors
+    /// Shared memory failed.
+    pub(crate) fn wait_for_credit(
+        &mut self,
+        actor: &mut Actor,
+        added: &mut u64,
+        report: &mut ActorReport,
+    ) -> Result<bool, ActorError> {
+        loop {
+            let grant = self.credit.poll()?;
+            if self.credit.take_new_learner() {
+                tracing::info!(actor = self.index, "a new learner took over; counting credit afresh");
+                *added = 0;
+            }
+            if self.credit.base() + *added + self.envs as u64 <= grant.allowance
+                && actor.sequence() >= grant.min_sequence
+            {
+                return Ok(true);
+            }
+            self.transitions.flush()?;
+            if self.stop.requested()? {
+                return Ok(false);
+            }
+            report.credit_waits += 1;
+            self.credit.wait(Duration::from_millis(100))?;
+            let poll = actor.update()?;
+            report.took(poll, actor);
+        }
+    }
+}
+
 /// The production loop: wait for the first weights (unless the actor needs
 /// none), then step, publish and report within the learner's credit until
 /// it says stop.
@@ -365,25 +403,8 @@ pub fn play(
     let mut out = vec![VecStep::default(); k];
     let mut added = 0u64;
     loop {
-        // Flow control: step only within the learner's grant, and (lockstep)
-        // only with the weights it asked for.
-        loop {
-            let grant = session.credit.poll()?;
-            if session.credit.take_new_learner() {
-                tracing::info!(actor = index, "a new learner took over; counting credit afresh");
-                added = 0;
-            }
-            if session.credit.base() + added + k as u64 <= grant.allowance && actor.sequence() >= grant.min_sequence {
-                break;
-            }
-            session.transitions.flush()?;
-            if session.stop.requested()? {
-                return finish(&session.transitions, report);
-            }
-            report.credit_waits += 1;
-            session.credit.wait(Duration::from_millis(100))?;
-            let poll = actor.update()?;
-            report.took(poll, &actor);
+        if !session.wait_for_credit(&mut actor, &mut added, &mut report)? {
+            return finish(&session.transitions, report);
         }
 
         let version = actor.weights().map_or(0, |h| h.version);

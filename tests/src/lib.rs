@@ -102,3 +102,18 @@ pub fn launch(dir: &Path, name: &str, args: &[&str]) -> (Vec<serde_json::Value>,
     let summary = lines.pop().expect("a summary line")["summary"].clone();
     (lines, summary, stderr)
 }
+
+/// The shared-memory segments of run `run` that exist now in `/dev/shm`
+/// (its iceoryx2 prefix is `rl_<run>_`).
+///
+/// # Panics
+/// If `/dev/shm` cannot be read.
+pub fn shm_segments(run: &str) -> Vec<String> {
+    let prefix = format!("rl_{run}_");
+    std::fs::read_dir("/dev/shm")
+        .expect("read /dev/shm")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&prefix))
+        .collect()
+}

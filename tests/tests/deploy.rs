@@ -4,7 +4,7 @@
 //! a short run; the learner removes the run's shared memory itself, and
 //! `deploy/rl-clean-run` is harmless after it.
 
-use integration_tests::{bin, scratch};
+use integration_tests::{bin, scratch, shm_segments};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
@@ -78,15 +78,7 @@ fn the_units_run_a_learner_and_its_actors() {
     let metrics = std::fs::read_to_string(dir.join(&run).join("metrics.jsonl")).unwrap();
     assert_eq!(metrics.lines().count(), 13, "12 episodes and the summary");
     assert!(std::fs::read_dir(dir.join(&run).join("checkpoints")).unwrap().count() >= 1, "no checkpoint");
-    let prefix = format!("rl_{run}_");
-    let segments = || -> Vec<String> {
-        std::fs::read_dir("/dev/shm")
-            .unwrap()
-            .flatten()
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .filter(|n| n.starts_with(&prefix))
-            .collect()
-    };
+    let segments = || shm_segments(&run);
     // The learner, with no launcher, removed its run once its actors had left.
     assert_eq!(segments(), Vec::<String>::new(), "the learner left shared memory behind");
     assert!(!tmp.join(format!("rl-iceoryx2-{run}")).exists(), "the learner left its root directory");

@@ -2,7 +2,7 @@
 //! memory learn Acrobot-v1, weights flow to the actors, and the run leaves
 //! nothing behind in /dev/shm or the process table.
 
-use integration_tests::{bin, cpu_seconds, launch, metrics_without_wall_time, scratch};
+use integration_tests::{bin, cpu_seconds, launch, metrics_without_wall_time, scratch, shm_segments};
 use std::process::Command;
 
 /// The run id the launcher announces on stderr (`launcher: run <id>: ...`).
@@ -110,13 +110,7 @@ fn reached_its_goal_leaving_nothing(
 
 /// Shared memory of the run whose launcher printed `stderr`, still present.
 fn segments_of(stderr: &str) -> Vec<String> {
-    let prefix = format!("rl_{}_", run_id(stderr));
-    std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect()
+    shm_segments(&run_id(stderr))
 }
 
 /// Ctrl-C stops the learner first: its metrics file still ends with a

@@ -5,7 +5,7 @@
 //! which the learner leaves nothing of the run behind.
 
 use iceoryx2::prelude::*;
-use integration_tests::{bin, scratch};
+use integration_tests::{bin, scratch, shm_segments};
 use learner::config::Config;
 use protocol::ipc::RunSpace;
 use protocol::{AlgoId, WeightsHeader};
@@ -40,17 +40,6 @@ fn readme_layout_hash(sizes: &[u64], bias: bool) -> u64 {
         }
     }
     h
-}
-
-/// Segments of run `run` in /dev/shm.
-fn segments(run: &str) -> Vec<String> {
-    let prefix = format!("rl_{run}_");
-    std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect()
 }
 
 /// Wait (bounded) for the child to end; kill it if it does not.
@@ -187,7 +176,7 @@ fn an_actor_told_only_its_run_and_index_joins_a_learner_started_by_hand() {
         assert_eq!(summary["distributed"]["transitions_rejected"], 0, "{algo}: rejections");
         assert!(summary["distributed"]["transitions_received"].as_u64().unwrap() > 0, "{algo}");
         assert!(aerr.contains(" 0 refused"), "{algo}: the actor refused weights: {aerr}");
-        assert_eq!(segments(&run), Vec::<String>::new(), "{algo}: the learner left shared memory");
+        assert_eq!(shm_segments(&run), Vec::<String>::new(), "{algo}: the learner left shared memory");
         assert!(!std::env::temp_dir().join(format!("rl-iceoryx2-{run}")).exists(), "{algo}: root directory left");
     }
 }
