@@ -11,9 +11,9 @@
 //!
 //! ```
 //! use protocol::spec::{BehaviourPolicy, Head, NetworkShape, RunSpec};
-//! use protocol::{AlgoId, EnvId};
+//! use protocol::AlgoId;
 //! let shape = NetworkShape { sizes: &[6, 256, 256, 3], bias: false, head: Head::QValues };
-//! let spec = RunSpec::new(EnvId::AcrobotV1.as_str(), AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape,
+//! let spec = RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape,
 //!     (2, 4), 16, 1).unwrap();
 //! let ok = spec.validate().unwrap();
 //! assert_eq!(ok.env, "acrobot-v1");
