@@ -21,6 +21,7 @@
 //! assert_eq!((cfg.algo, cfg.batch_size, cfg.target_period), (AlgoId::Dqn, 64, 200));
 //! ```
 
+use crate::env_name::EnvName;
 use protocol::AlgoId;
 use rlcore::env::EnvId;
 use rlcore::nn::Init;
@@ -87,8 +88,15 @@ pub struct Config {
     // --- Run ---
     /// The learning algorithm.
     pub algo: AlgoId,
-    /// The environment.
-    pub env: EnvId,
+    /// The environment: built in, or `gym:<Id>` (stepped by Python actors).
+    pub env: EnvName,
+    /// Observation size of a `gym:` environment, which only Gymnasium knows:
+    /// set by the launcher from `python -m rl_actor describe`, never by a user.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obs_dim: Option<usize>,
+    /// Action count of a `gym:` environment (like `obs_dim`, the launcher's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n_actions: Option<usize>,
     /// Seed of every random stream of the run (environments, initial weights,
     /// action selection, dropout, replay sampling).
     pub seed: u64,
@@ -174,7 +182,9 @@ impl Config {
     pub fn defaults(algo: AlgoId) -> Config {
         let base = Config {
             algo,
-            env: EnvId::AcrobotV1,
+            env: EnvName::Builtin(EnvId::AcrobotV1),
+            obs_dim: None,
+            n_actions: None,
             seed: 1,
             episodes: 1000,
             until_ema: None,
@@ -328,7 +338,7 @@ impl Config {
             value_coef,
             normalize_returns
         );
-        set_opt!(until_ema, until_mean100, max_grad_norm);
+        set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions);
     }
 
     /// Check every value's range.
@@ -340,6 +350,7 @@ impl Config {
             if ok { Ok(()) } else { Err(ConfigError::Invalid { key, value, expected }) }
         }
         let unit = |x: f32| (0.0..=1.0).contains(&x);
+        self.validate_env()?;
         check(self.episodes > 0, "episodes", self.episodes.to_string(), "at least 1")?;
         check(self.ema_alpha > 0.0 && self.ema_alpha <= 1.0, "ema_alpha", self.ema_alpha.to_string(), "in (0, 1]")?;
         check(self.reinit_below.is_finite(), "reinit_below", self.reinit_below.to_string(), "a finite number")?;
@@ -390,6 +401,60 @@ impl Config {
         Ok(())
     }
 
+    /// The environment's sizes against `obs_dim`/`n_actions`: a built-in has
+    /// its own (the keys are refused), a `gym:` one's must fit the wire
+    /// (1 to [`protocol::OBS_MAX`] observations, 1 to 65536 actions).
+    fn validate_env(&self) -> Result<(), ConfigError> {
+        if self.env.is_gym() {
+            if let Some(d) = self.obs_dim
+                && !(1..=protocol::OBS_MAX).contains(&d)
+            {
+                return Err(ConfigError::ObsTooLarge { env: self.env.to_string(), obs_dim: d });
+            }
+            if let Some(n) = self.n_actions
+                && !(1..=65_536).contains(&n)
+            {
+                return Err(ConfigError::Invalid {
+                    key: "n_actions",
+                    value: n.to_string(),
+                    expected: "from 1 to 65536 discrete actions",
+                });
+            }
+        } else {
+            for (key, v) in [("obs_dim", self.obs_dim), ("n_actions", self.n_actions)] {
+                if let Some(v) = v {
+                    return Err(ConfigError::Invalid {
+                        key,
+                        value: v.to_string(),
+                        expected: "unset: a built-in environment has its own sizes (only the launcher sets this key, for gym: environments)",
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Observation size and action count of the run's environment.
+    ///
+    /// # Errors
+    /// A `gym:` environment whose sizes were not given (a learner not started
+    /// by the launcher).
+    pub fn env_shape(&self) -> Result<(usize, usize), ConfigError> {
+        match (&self.env, self.obs_dim, self.n_actions) {
+            (EnvName::Builtin(id), ..) => Ok(rlcore::env::spec(*id)),
+            (EnvName::Gym(_), Some(d), Some(n)) => Ok((d, n)),
+            (EnvName::Gym(_), ..) => Err(ConfigError::GymShapeUnknown { env: self.env.to_string() }),
+        }
+    }
+
+    /// The built-in environment this process can step.
+    ///
+    /// # Errors
+    /// A `gym:` environment: only Python actors step those.
+    pub fn builtin_env(&self) -> Result<EnvId, ConfigError> {
+        self.env.builtin().ok_or_else(|| ConfigError::GymInProcess { env: self.env.to_string() })
+    }
+
     /// Layer sizes of a network from `obs_dim` inputs to `outputs` outputs.
     pub fn layer_sizes(&self, obs_dim: usize, outputs: usize) -> Vec<usize> {
         let mut sizes = Vec::with_capacity(self.hidden.len() + 2);
@@ -410,9 +475,15 @@ pub struct Overrides {
     /// Defaults to start from: table1 (the report's Table 1) or tuned (settings that reach a 100-episode mean of -100 in few env steps; see docs/performance.md) [default: table1].
     #[arg(long)]
     pub preset: Option<Preset>,
-    /// Environment: acrobot-v1 or mountaincar-v0 [default: acrobot-v1].
+    /// Environment: acrobot-v1, mountaincar-v0, or gym:<Id> (any Gymnasium id, stepped by Python actors; see the README) [default: acrobot-v1].
     #[arg(long)]
-    pub env: Option<EnvId>,
+    pub env: Option<EnvName>,
+    /// Observation size of a gym: environment: the launcher's key (from the environment itself), not a user's.
+    #[arg(skip)]
+    pub obs_dim: Option<usize>,
+    /// Action count of a gym: environment: the launcher's key, not a user's.
+    #[arg(skip)]
+    pub n_actions: Option<usize>,
     /// Seed of every random stream of the run [default: 1].
     #[arg(long)]
     pub seed: Option<u64>,
@@ -593,6 +664,32 @@ pub enum ConfigError {
         algo: AlgoId,
         /// Why it does nothing.
         why: &'static str,
+    },
+    /// A `gym:` environment's observations do not fit a transition.
+    #[error(
+        "{env} has {obs_dim} observation values; a transition carries at most {max} (protocol::OBS_MAX)",
+        max = protocol::OBS_MAX
+    )]
+    ObsTooLarge {
+        /// The environment.
+        env: String,
+        /// Its observation size.
+        obs_dim: usize,
+    },
+    /// A `gym:` environment's sizes are not in the configuration.
+    #[error(
+        "{env}: its observation size and action count are unknown: start the run with `launcher --env {env} --actors N`, \
+         which asks Gymnasium for them and gives them to the learner (keys obs_dim and n_actions)"
+    )]
+    GymShapeUnknown {
+        /// The environment.
+        env: String,
+    },
+    /// A `gym:` environment was to be stepped in this process.
+    #[error("{env} is stepped by Python actors only, and this process cannot step it: run it with --actors N (N ≥ 1)")]
+    GymInProcess {
+        /// The environment.
+        env: String,
     },
     /// The config file could not be read.
     #[error("cannot read config file {path}: {reason}")]

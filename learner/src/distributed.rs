@@ -241,7 +241,7 @@ pub fn run_with(
         return Err(DistributedError::Options("a run needs at least one actor with at least one environment".into()));
     }
     rlcore::nn::flush_denormals();
-    let (obs_dim, n_actions) = rlcore::env::spec(cfg.env);
+    let (obs_dim, n_actions) = cfg.env_shape().map_err(|e| DistributedError::Options(e.to_string()))?;
     let agent = agents::make(cfg, obs_dim, n_actions).map_err(TrainError::from)?;
     let feed: Feed = agent.feed();
 
@@ -263,7 +263,7 @@ pub fn run_with(
         status_flow.samples.publisher_builder().create().map_err(|e| IpcError::port("status publisher")(&e))?;
     // Every service exists now (episodes too, for actors and watchers): the spec goes last.
     let _episodes = space.episodes(&node, opts.actors)?;
-    let spec = crate::run_spec::build(cfg, opts, agent.behaviour_net().0)
+    let spec = crate::run_spec::build(cfg, opts, agent.behaviour_net().0, n_actions)
         .map_err(|e| DistributedError::Options(e.to_string()))?;
     let spec = crate::run_spec::SpecPublisher::publish(&space.spec(&node, opts.actors)?, spec)?;
 

@@ -36,6 +36,7 @@ pub mod checkpoint;
 pub mod cli;
 pub mod config;
 pub mod distributed;
+pub mod env_name;
 pub mod export;
 pub mod grants;
 pub mod inbox;

@@ -205,6 +205,14 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     refuse_meaningless(matches, mode)?;
     if mode == Mode::Offline {
         let cfg = args.resolve()?;
+        if cfg.env.is_gym() {
+            anyhow::bail!(
+                "--from-recording: {} was recorded from Gymnasium, and learning from recordings evaluates the \
+                 result in this process, which cannot step it; learn from it with actors instead (launcher --env {} --actors N)",
+                cfg.env,
+                cfg.env
+            );
+        }
         let opts = learner::offline::OfflineOptions {
             files: cli.from_recording.clone(),
             updates: cli.updates,
@@ -241,6 +249,7 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     }
     let outputs = args.outputs().map_err(anyhow::Error::msg)?;
     let cfg = args.resolve()?;
+    learner::cli::refuse_gym_in_process(&cfg, mode == Mode::OneProcess, &outputs).map_err(anyhow::Error::msg)?;
     let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
     let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;
     match &cli.run {

@@ -161,6 +161,9 @@ pub enum OfflineError {
     /// The policy could not be saved.
     #[error(transparent)]
     Save(#[from] PolicyFileError),
+    /// The environment is not one this process can step (a `gym:` one).
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
 }
 
 /// Recordings read and checked.
@@ -387,13 +390,14 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     if opts.updates == Some(0) {
         return Err(OfflineError::NoUpdates);
     }
-    let loaded = load(&opts.files, Some(cfg.env), opts.skip_corrupt)?;
+    let env = cfg.builtin_env()?;
+    let loaded = load(&opts.files, Some(env), opts.skip_corrupt)?;
     // What gates an update is Dqn::learn_step's: a mini-batch of distinct
     // stored transitions (the memory is grown below to hold them all).
     if loaded.transitions.len() < cfg.batch_size {
         return Err(OfflineError::TooFew { have: loaded.transitions.len(), need: cfg.batch_size });
     }
-    let (obs_dim, n_actions) = rlcore::env::spec(cfg.env);
+    let (obs_dim, n_actions) = rlcore::env::spec(env);
     let mut cfg = cfg.clone();
     cfg.memory_size = cfg.memory_size.max(loaded.transitions.len());
     let mut dqn = Dqn::new(&cfg, obs_dim, n_actions)?;
@@ -416,8 +420,8 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
         return Err(OfflineError::UpdatesMissing { made: updates, asked });
     }
     let train_s = start.elapsed().as_secs_f64();
-    let saved = SavedPolicy::of(&dqn, cfg.algo, cfg.env, n_actions);
-    let eval_returns = saved.evaluate(&saved.network()?, cfg.env, opts.eval_episodes, cfg.seed)?;
+    let saved = SavedPolicy::of(&dqn, cfg.algo, env.as_str(), n_actions);
+    let eval_returns = saved.evaluate(&saved.network()?, env, opts.eval_episodes, cfg.seed)?;
     if let Some(path) = &opts.save {
         saved.save(path)?;
     }

@@ -91,8 +91,9 @@ fn config() -> impl bincode::config::Config {
 }
 
 impl SavedPolicy {
-    /// The behaviour network of `agent`, trained as `algo` on `env`.
-    pub fn of(agent: &dyn Agent, algo: AlgoId, env: EnvId, n_actions: usize) -> Self {
+    /// The behaviour network of `agent`, trained as `algo` on `env` (its name:
+    /// `acrobot-v1`, `gym:CartPole-v1`).
+    pub fn of(agent: &dyn Agent, algo: AlgoId, env: &str, n_actions: usize) -> Self {
         let (net, params) = agent.behaviour_net();
         SavedPolicy {
             algo: algo.to_string(),
@@ -214,7 +215,7 @@ mod tests {
         let mut cfg = Config::defaults(AlgoId::Dqn);
         cfg.hidden = vec![8];
         let agent = crate::agents::make(&cfg, 6, 3).unwrap();
-        let saved = SavedPolicy::of(agent.as_ref(), AlgoId::Dqn, EnvId::AcrobotV1, 3);
+        let saved = SavedPolicy::of(agent.as_ref(), AlgoId::Dqn, "acrobot-v1", 3);
         let path = std::env::temp_dir().join(format!("policy-test-{}.rlp", std::process::id()));
         saved.save(&path).unwrap();
         assert_eq!(SavedPolicy::load(&path).unwrap(), saved);
@@ -240,7 +241,7 @@ mod tests {
         let mut cfg = Config::defaults(AlgoId::Dqn);
         cfg.hidden = vec![4];
         let agent = crate::agents::make(&cfg, 6, 3).unwrap();
-        let saved = SavedPolicy::of(agent.as_ref(), AlgoId::Dqn, EnvId::AcrobotV1, 3);
+        let saved = SavedPolicy::of(agent.as_ref(), AlgoId::Dqn, "acrobot-v1", 3);
         let dir = std::env::temp_dir().join(format!("policy-fail-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(dir.join("p.rlp").join("x")).unwrap();

@@ -27,12 +27,12 @@ pub fn actor_batch(opts: &LearnerOptions) -> usize {
 }
 
 /// The spec of the run `cfg` and `opts` describe, whose actors act with `net`
-/// (the agent's behaviour network: the Q-network, or the policy network).
+/// (the agent's behaviour network: the Q-network, or the policy network) in
+/// an environment of `n_actions` actions ([`Config::env_shape`]).
 ///
 /// # Errors
 /// The network or the counts do not fit a [`RunSpec`].
-pub fn build(cfg: &Config, opts: &LearnerOptions, net: &Mlp) -> Result<RunSpec, SpecError> {
-    let (_, n_actions) = rlcore::env::spec(cfg.env);
+pub fn build(cfg: &Config, opts: &LearnerOptions, net: &Mlp, n_actions: usize) -> Result<RunSpec, SpecError> {
     let (policy, head) = if cfg.algo.is_policy_gradient() {
         let head = if net.output_dim() == n_actions + 1 { Head::LogitsAndValue } else { Head::Logits };
         (BehaviourPolicy::Softmax, head)

@@ -55,6 +55,10 @@ pub enum TrainError {
     /// The policy (`--save`) could not be written.
     #[error("cannot save the policy: {0}")]
     Save(#[from] PolicyFileError),
+    /// The environment cannot be stepped here (a `gym:` one in this process),
+    /// or its sizes are unknown.
+    #[error(transparent)]
+    EnvName(#[from] crate::config::ConfigError),
 }
 
 /// Receives what a run reports.
@@ -303,7 +307,7 @@ impl<'a> Session<'a> {
 
     /// The policy as it is now, in the form `--save` writes.
     pub fn policy(&self) -> SavedPolicy {
-        SavedPolicy::of(self.agent.as_ref(), self.cfg.algo, self.cfg.env, self.n_actions)
+        SavedPolicy::of(self.agent.as_ref(), self.cfg.algo, self.cfg.env.as_str(), self.n_actions)
     }
 
     /// Play `episodes` greedy episodes from [`eval_seed`]'s start states,
@@ -311,7 +315,7 @@ impl<'a> Session<'a> {
     fn evaluate(&mut self, episodes: usize) -> Result<(), TrainError> {
         let policy = self.policy();
         let net = policy.network()?;
-        let returns = policy.evaluate_from(&net, self.cfg.env, episodes, &mut seeded(eval_seed(self.cfg.seed)))?;
+        let returns = policy.evaluate_from(&net, self.cfg.builtin_env()?, episodes, &mut seeded(eval_seed(self.cfg.seed)))?;
         let (mean, std) = rlcore::stats::mean_std(&returns);
         let best = self.best_eval.is_none_or(|b| mean > b);
         let record = EvalRecord { episode: self.episode, env_steps: self.env_steps, episodes, mean, std, best };

@@ -48,7 +48,7 @@ pub fn run_with(
     resumed: Option<Checkpoint>,
 ) -> Result<Summary, TrainError> {
     rlcore::nn::flush_denormals();
-    let mut env = rlcore::env::make(cfg.env);
+    let mut env = rlcore::env::make(cfg.builtin_env()?);
     let (obs_dim, n_actions) = (env.obs_dim(), env.n_actions());
     let agent = agents::make(cfg, obs_dim, n_actions)?;
     let mut session = Session::new(cfg, agent, n_actions, observer, outputs, ckpt);
