@@ -4,6 +4,8 @@
 //! - `launcher --actors 2 --algo dqn [flags]`: a learner and two actor
 //!   processes over shared memory.
 //! - `launcher --actors 0 --algo dqn [flags]`: train in this process.
+//! - `launcher --actors 2 --env gym:CartPole-v1 --algo dqn`: a learner and two
+//!   Python actors (`python -m rl_actor`) stepping Gymnasium environments.
 //! - `launcher env --env acrobot-v1`: JSON-lines environment driver.
 //! - `launcher bench [--quick] [--only stages|end-to-end]`: the benchmark tables.
 
@@ -13,6 +15,8 @@ mod bench_transport;
 mod env_driver;
 mod experiment;
 mod figure;
+mod gym_eval;
+mod python;
 mod run;
 mod status;
 mod supervise;
@@ -20,7 +24,9 @@ mod supervise;
 use anyhow::bail;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use learner::cli::TrainArgs;
+use learner::env_name::{EnvName, gym_twin};
 use rlcore::env::EnvId;
+use std::path::PathBuf;
 
 /// Train the report's agents on Acrobot-v1: `launcher --actors 0 --algo dqn`.
 ///
@@ -48,6 +54,15 @@ struct Cli {
     /// Seconds between the launcher's status lines in a run with actors.
     #[arg(long, default_value_t = 5.0)]
     status_every: f64,
+    /// Of the --actors, the last K are Python actors (python -m rl_actor) stepping Gymnasium's twin of the built-in env [default: 0; with --env gym:<Id>, all of them].
+    #[arg(long, value_name = "K")]
+    python_actors: Option<usize>,
+    /// The Python interpreter of the Python actors [default: $RL_PYTHON, else python3 on PATH].
+    #[arg(long, value_name = "PATH")]
+    python: Option<PathBuf>,
+    /// A Python module to import before gymnasium.make, registering your own environments (repeatable).
+    #[arg(long, value_name = "M")]
+    gym_module: Vec<String>,
     /// More log output (-v info, -vv debug), passed on to the learner and actors; RUST_LOG overrides.
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]
     verbose: u8,
@@ -68,9 +83,15 @@ enum Command {
         /// A policy file (`learner --save FILE`).
         #[arg(long, value_name = "FILE")]
         weights: std::path::PathBuf,
-        /// The environment [default: the one the policy was trained on].
+        /// The environment [default: the one the policy was trained on]; a built-in's policy also plays on its Gymnasium twin (acrobot-v1 on gym:Acrobot-v1).
         #[arg(long)]
-        env: Option<EnvId>,
+        env: Option<EnvName>,
+        /// The Python interpreter serving a gym: environment [default: $RL_PYTHON, else python3 on PATH].
+        #[arg(long, value_name = "PATH")]
+        python: Option<PathBuf>,
+        /// A Python module to import before gymnasium.make (repeatable).
+        #[arg(long, value_name = "M")]
+        gym_module: Vec<String>,
         /// Episodes to play.
         #[arg(long, default_value_t = 100)]
         episodes: usize,
@@ -134,6 +155,9 @@ const ACTOR_FLAGS: &[(&str, &str)] = &[
     ("max_restarts", "--max-restarts"),
     ("restart_backoff", "--restart-backoff"),
     ("status_every", "--status-every"),
+    ("python_actors", "--python-actors"),
+    ("python", "--python"),
+    ("gym_module", "--gym-module"),
 ];
 
 fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
@@ -144,7 +168,10 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             Ok(())
         }
         Some(Command::Bench { quick, only }) => bench::run(quick, only),
-        Some(Command::Eval { weights, env, episodes, seed, json }) => eval(&weights, env, episodes, seed, json),
+        Some(Command::Eval { weights, env, python, gym_module, episodes, seed, json }) => {
+            let python = python.as_deref();
+            eval(&weights, env, python, &gym_module, episodes, seed, json)
+        }
         Some(Command::Experiment { config, runs, episodes, out }) => {
             let mut exp = experiment::Experiment::load(&config)?;
             exp.runs = runs.unwrap_or(exp.runs).max(1);
@@ -162,6 +189,15 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
 
 fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     let args: &TrainArgs = &cli.train;
+    let outputs = args.outputs().map_err(anyhow::Error::msg)?;
+    let mut cfg = args.resolve()?;
+    learner::cli::refuse_gym_in_process(&cfg, cli.actors == 0, &outputs).map_err(anyhow::Error::msg)?;
+    if cfg.obs_dim.is_some() || cfg.n_actions.is_some() {
+        bail!(
+            "obs_dim and n_actions in {}: only the launcher sets these keys, from the environment itself; remove them",
+            args.config.as_deref().unwrap_or(std::path::Path::new("the config file")).display()
+        );
+    }
     if cli.actors == 0 {
         for (id, flag) in ACTOR_FLAGS {
             if matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine) {
@@ -169,8 +205,6 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             }
         }
     }
-    let outputs = args.outputs().map_err(anyhow::Error::msg)?;
-    let cfg = args.resolve()?;
     if cli.actors > 0 {
         if cli.dist.envs == 0 {
             bail!("--envs must be at least 1");
@@ -188,7 +222,9 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         let Ok(restart_backoff) = std::time::Duration::try_from_secs_f64(cli.restart_backoff) else {
             bail!("--restart-backoff must be a number of seconds ≥ 0");
         };
+        let python = python_actors(cli, &mut cfg, record.is_some())?;
         let flags = run::RunFlags {
+            python,
             checkpoints: &args.checkpoints,
             max_restarts: cli.max_restarts,
             restart_backoff,
@@ -214,6 +250,59 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The Python actors of a run with actors, if any: how many
+/// (`--python-actors`, all of them for a `gym:` env), their interpreter
+/// (checked to import what they need) and modules; for a `gym:` env, its
+/// sizes asked from Gymnasium and written into `cfg`.
+fn python_actors(
+    cli: &Cli,
+    cfg: &mut learner::config::Config,
+    record: bool,
+) -> anyhow::Result<Option<run::PythonActors>> {
+    let (n, env) = (cli.actors, cfg.env.clone());
+    let k = cli.python_actors.unwrap_or(if env.is_gym() { n } else { 0 });
+    if k > n {
+        bail!("--python-actors {k} is more than --actors {n}");
+    }
+    if env.is_gym() && k < n {
+        bail!(
+            "--python-actors {k}: {env} is stepped by Python actors only, so all {n} actors are Python actors (leave --python-actors out)"
+        );
+    }
+    if k == 0 && cli.python.is_some() {
+        bail!("--python does nothing: this run has no Python actor (give --python-actors K, or --env gym:<Id>)");
+    }
+    if !env.is_gym() && !cli.gym_module.is_empty() {
+        bail!(
+            "--gym-module does nothing with --env {env}: its Python actors step Gymnasium's {}, which no module needs to register",
+            env.gym_id()
+        );
+    }
+    if k == 0 {
+        return Ok(None);
+    }
+    if record {
+        bail!(
+            "--record: Python actors do not record (only the Rust actors write .tdat files); leave out --record, or --python-actors"
+        );
+    }
+    let py = python::Python::find(cli.python.as_deref());
+    py.check()?;
+    if env.is_gym() {
+        let d = py.describe(&env, &cli.gym_module)?;
+        (cfg.obs_dim, cfg.n_actions) = (Some(d.obs_dim), Some(d.n_actions));
+        cfg.validate()?;
+        eprintln!(
+            "launcher: {env} (Gymnasium's {}): {} observations, {} actions, {}",
+            d.gym_id,
+            d.obs_dim,
+            d.n_actions,
+            d.max_episode_steps.map_or("no time limit".to_string(), |s| format!("{s}-step limit"))
+        );
+    }
+    Ok(Some(run::PythonActors { python: py, count: k, gym_modules: cli.gym_module.clone() }))
+}
+
 /// `--save`, `--eval-every`, `--eval-episodes` and `--max-seconds` as the
 /// learner of a run with actors takes them (the policy's path made absolute).
 fn learner_keep_flags(args: &TrainArgs) -> anyhow::Result<Vec<String>> {
@@ -233,22 +322,53 @@ fn learner_keep_flags(args: &TrainArgs) -> anyhow::Result<Vec<String>> {
     Ok(flags)
 }
 
-/// `launcher eval`: the greedy policy of a saved network, over `episodes`.
-fn eval(weights: &std::path::Path, env: Option<EnvId>, episodes: usize, seed: u64, json: bool) -> anyhow::Result<()> {
+/// `launcher eval`: the greedy policy of a saved network, over `episodes`,
+/// in this process for a built-in env, through Gymnasium for a `gym:` one.
+fn eval(
+    weights: &std::path::Path,
+    env: Option<EnvName>,
+    python: Option<&std::path::Path>,
+    gym_modules: &[String],
+    episodes: usize,
+    seed: u64,
+    json: bool,
+) -> anyhow::Result<()> {
     let policy = learner::policy_file::SavedPolicy::load(weights)?;
-    let trained_on: EnvId = policy
+    let trained_on: EnvName = policy
         .env
         .parse()
         .map_err(|_| anyhow::anyhow!("{}: unknown environment '{}'", weights.display(), policy.env))?;
-    let env = env.unwrap_or(trained_on);
-    if env != trained_on {
-        bail!("{}: a policy for {trained_on}, not {env}", weights.display());
+    let env = env.unwrap_or_else(|| trained_on.clone());
+    let on_twin =
+        matches!((&trained_on, &env), (EnvName::Builtin(id), EnvName::Gym(_)) if env.gym_id() == gym_twin(*id));
+    if env != trained_on && !on_twin {
+        bail!(
+            "{}: a policy for {trained_on}, not {env} (a built-in's policy also plays on its Gymnasium twin: acrobot-v1 on gym:Acrobot-v1, mountaincar-v0 on gym:MountainCar-v0)",
+            weights.display()
+        );
+    }
+    if !env.is_gym() {
+        if python.is_some() {
+            bail!("--python does nothing with --env {env}: it is stepped in this process (--python serves gym: envs)");
+        }
+        if !gym_modules.is_empty() {
+            bail!(
+                "--gym-module does nothing with --env {env}: it is stepped in this process (--gym-module is for gym: envs)"
+            );
+        }
     }
     if episodes == 0 {
         bail!("--episodes must be at least 1");
     }
     let net = policy.network()?;
-    let returns = policy.evaluate(&net, env, episodes, seed)?;
+    let returns = match env.builtin() {
+        Some(id) => policy.evaluate(&net, id, episodes, seed)?,
+        None => {
+            let py = python::Python::find(python);
+            py.check()?;
+            gym_eval::evaluate(&py, &env, gym_modules, &policy, &net, episodes, seed)?
+        }
+    };
     let (mean, std) = rlcore::stats::mean_std(&returns);
     if json {
         let line = serde_json::json!({

@@ -7,6 +7,11 @@
 //! it is (`--run`, `--index`, and `--record`, `-v`): the learner's run spec
 //! gives it the environment, network, policy, environments and seed. The
 //! binaries are found beside the launcher's own.
+//!
+//! With Python actors (`--env gym:<Id>`, or `--python-actors K` beside Rust
+//! ones), the last K actors are `PY -m rl_actor --run ID --index I
+//! [--gym-module M]... [-v]`, supervised and restarted exactly as the Rust
+//! ones are.
 
 use crate::status::StatusLine;
 use crate::supervise::{self, Child, Plan};
@@ -16,8 +21,20 @@ use learner::config::Config;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+/// The Python actors of a run.
+pub struct PythonActors {
+    /// Their interpreter (checked).
+    pub python: crate::python::Python,
+    /// How many: the last ones of the run's actors.
+    pub count: usize,
+    /// `--gym-module`s, passed on.
+    pub gym_modules: Vec<String>,
+}
+
 /// What the command line adds for a run with actors.
 pub struct RunFlags<'a> {
+    /// The Python actors, if any.
+    pub python: Option<PythonActors>,
     /// Actor processes.
     pub actors: usize,
     /// Where the actors record, if they do.
@@ -134,8 +151,18 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     learner_args.push(if flags.quiet { "--quiet" } else { "--summary-only" }.into());
     let verbose = (flags.verbose > 0).then(|| format!("-{}", "v".repeat(usize::from(flags.verbose))));
     learner_args.extend(verbose.clone());
+    let first_python = flags.actors - flags.python.as_ref().map_or(0, |p| p.count);
     let actors = (0..flags.actors)
         .map(|i| {
+            if let Some(py) = flags.python.as_ref().filter(|_| i >= first_python) {
+                let mut args = vec!["-m".to_string(), "rl_actor".into(), "--run".into(), id.clone()];
+                args.extend(["--index".into(), i.to_string()]);
+                for m in &py.gym_modules {
+                    args.extend(["--gym-module".into(), m.clone()]);
+                }
+                args.extend(verbose.clone());
+                return Child { name: format!("actor-{i}"), program: py.python.program.clone(), args };
+            }
             let mut args = vec!["--run".to_string(), id.clone(), "--index".into(), i.to_string()];
             if let Some(dir) = flags.record {
                 args.extend(["--record".into(), dir.display().to_string()]);
@@ -176,7 +203,12 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         Some(s) => format!("lockstep rounds of {s} steps per environment"),
         None => format!("each at most {} transitions ahead of the learner", dist.max_ahead(cfg.algo)),
     };
-    eprintln!("launcher: run {id}: learner and {} actors ({} environments each, {mode})", flags.actors, dist.envs);
+    let kinds = match flags.python.as_ref().map_or(0, |p| p.count) {
+        0 => format!("{} actors", flags.actors),
+        k if k == flags.actors => format!("{k} Python actors"),
+        k => format!("{} actors ({} Rust, {k} Python)", flags.actors, flags.actors - k),
+    };
+    eprintln!("launcher: run {id}: learner and {kinds} ({} environments each, {mode})", dist.envs);
     tracing::info!(run = %id, config = %config_path.display(), "starting the learner and actors");
     let status = (!flags.quiet).then(|| StatusLine::spawn(&id, flags.actors, flags.status_every));
     let outcome = supervise::run(plan);

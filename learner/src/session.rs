@@ -315,7 +315,8 @@ impl<'a> Session<'a> {
     fn evaluate(&mut self, episodes: usize) -> Result<(), TrainError> {
         let policy = self.policy();
         let net = policy.network()?;
-        let returns = policy.evaluate_from(&net, self.cfg.builtin_env()?, episodes, &mut seeded(eval_seed(self.cfg.seed)))?;
+        let returns =
+            policy.evaluate_from(&net, self.cfg.builtin_env()?, episodes, &mut seeded(eval_seed(self.cfg.seed)))?;
         let (mean, std) = rlcore::stats::mean_std(&returns);
         let best = self.best_eval.is_none_or(|b| mean > b);
         let record = EvalRecord { episode: self.episode, env_steps: self.env_steps, episodes, mean, std, best };
