@@ -1,0 +1,124 @@
+"""The command line: join a run, describe an env, or serve one as JSON lines.
+
+- ``python -m rl_actor --run ID --index I [--envs K] [--seed S] [--gym-module M]... [-v]``
+- ``python -m rl_actor describe ENV [--gym-module M]...``
+- ``python -m rl_actor serve ENV [--gym-module M]...``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+
+INSTALL_HINT = "install the package with `pip install -e python/` (or `pip install iceoryx2 gymnasium numpy`)"
+
+
+def _missing(e: ModuleNotFoundError) -> int:
+    print(f"rl_actor: missing Python package {e.name!r}: {INSTALL_HINT}", file=sys.stderr)
+    return 2
+
+
+def _run_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m rl_actor",
+        description="Join a run of the Rust learner as actor INDEX, stepping Gymnasium environments. "
+        "Other commands: `describe ENV`, `serve ENV`.",
+    )
+    p.add_argument("--run", required=True, help="the run id the learner was started with")
+    p.add_argument("--index", required=True, type=int, help="this actor's index in the run (0..actors)")
+    p.add_argument("--envs", type=int, help="environments to step; must equal the learner's --envs")
+    p.add_argument("--seed", type=int, help="seed of the environments and policy (default: the run's seed)")
+    p.add_argument("--gym-module", action="append", default=[], metavar="M", help="import M first (repeatable)")
+    p.add_argument("--random", action="store_true", help=argparse.SUPPRESS)  # uniform actions: a throughput probe
+    p.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    return p
+
+
+def _env_parser(cmd: str, what: str) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=f"python -m rl_actor {cmd}", description=what)
+    p.add_argument("env", metavar="ENV", help="gym:<Id>, a Gymnasium id, or acrobot-v1 / mountaincar-v0")
+    p.add_argument("--gym-module", action="append", default=[], metavar="M", help="import M first (repeatable)")
+    return p
+
+
+def _env_name(env: str) -> str:
+    from .envs import BUILTIN
+
+    return env if env.startswith("gym:") or env in BUILTIN else f"gym:{env}"
+
+
+def describe_main(argv: list[str]) -> int:
+    args = _env_parser("describe", "Print one JSON line describing a Gymnasium environment.").parse_args(argv)
+    try:
+        from . import envs
+    except ModuleNotFoundError as e:
+        return _missing(e)
+    try:
+        envs.import_modules(args.gym_module)
+        d = envs.describe(_env_name(args.env))
+    except ModuleNotFoundError as e:
+        return _missing(e)
+    except envs.EnvError as e:
+        print(f"rl_actor describe: {e}", file=sys.stderr)
+        return 2
+    print(json.dumps(d))
+    return 0
+
+
+def serve_main(argv: list[str]) -> int:
+    args = _env_parser("serve", "Serve a Gymnasium environment as JSON lines on stdin/stdout.").parse_args(argv)
+    try:
+        from . import envs, serve
+    except ModuleNotFoundError as e:
+        return _missing(e)
+    try:
+        envs.import_modules(args.gym_module)
+        server = serve.Server(_env_name(args.env))
+    except ModuleNotFoundError as e:
+        return _missing(e)
+    except envs.EnvError as e:
+        print(f"rl_actor serve: {e}", file=sys.stderr)
+        return 2
+    server.serve()
+    return 0
+
+
+def run_main(argv: list[str]) -> int:
+    args = _run_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s")
+    if args.index < 0 or args.index > 0xFFFE:
+        print(f"rl_actor: --index {args.index} is out of range 0..65535", file=sys.stderr)
+        return 2
+    if args.envs is not None and args.envs < 1:
+        print(f"rl_actor: --envs {args.envs}: at least 1", file=sys.stderr)
+        return 2
+    try:
+        from . import actor
+        import iceoryx2  # noqa: F401
+        import gymnasium  # noqa: F401
+    except ModuleNotFoundError as e:
+        return _missing(e)
+    opts = actor.Options(
+        run=args.run, index=args.index, envs=args.envs, seed=args.seed, gym_modules=args.gym_module, random=args.random
+    )
+    try:
+        report = actor.run(opts)
+    except actor.ActorError as e:
+        print(f"rl_actor: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"rl_actor: actor {args.index} interrupted", file=sys.stderr)
+        return 130
+    print(report.line(args.index), file=sys.stderr)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "describe":
+        return describe_main(argv[1:])
+    if argv and argv[0] == "serve":
+        return serve_main(argv[1:])
+    return run_main(argv)

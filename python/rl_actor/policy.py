@@ -1,0 +1,44 @@
+"""The behaviour policies of ``protocol/README.md``, batched over K environments.
+
+Each returns ``(actions, behaviour_prob)`` for the first ``n_actions``
+network outputs of every row:
+
+- ε-greedy: ``g = argmax x`` (lowest index among ties); with probability ε an
+  action uniform over all ``n`` (possibly ``g``), else ``g``; the probability
+  is ``1 − ε + ε/n`` for ``g`` and ``ε/n`` for any other action.
+- softmax with temperature τ: ``π(a) ∝ exp((x_a − max x)/τ)``; ``a ~ π``;
+  the probability is ``π(a)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def epsilon_greedy(x: np.ndarray, epsilon: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """ε-greedy over rows of ``x`` (shape ``(K, n)``)."""
+    k, n = x.shape
+    greedy = np.argmax(x, axis=1)  # the first maximum: the lowest index among ties
+    explore = rng.random(k) < epsilon
+    random_actions = rng.integers(0, n, size=k)
+    actions = np.where(explore, random_actions, greedy)
+    eps = np.float32(epsilon)
+    prob = np.where(actions == greedy, np.float32(1.0) - eps + eps / n, eps / n).astype(np.float32)
+    return actions.astype(np.uint32), prob
+
+
+def softmax_probs(x: np.ndarray, tau: float) -> np.ndarray:
+    """π of every row: ``exp((x − max x)/τ)`` normalised, in float64."""
+    z = (x.astype(np.float64) - x.max(axis=1, keepdims=True)) / float(tau)
+    e = np.exp(z)
+    return e / e.sum(axis=1, keepdims=True)
+
+
+def softmax(x: np.ndarray, tau: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Draw from the softmax with temperature τ over rows of ``x``."""
+    pi = softmax_probs(x, tau)
+    cdf = np.cumsum(pi, axis=1)
+    u = rng.random((x.shape[0], 1)) * cdf[:, -1:]
+    actions = np.minimum((u >= cdf).sum(axis=1), x.shape[1] - 1)
+    prob = pi[np.arange(x.shape[0]), actions].astype(np.float32)
+    return actions.astype(np.uint32), prob
