@@ -1,0 +1,147 @@
+"""The message layouts and the layout hash against protocol/README.md."""
+
+import ctypes
+import unittest
+
+from rl_actor import messages as m
+from rl_actor import spec as s
+
+
+def offsets(cls):
+    return {name: getattr(cls, name).offset for name, _ in cls._fields_}
+
+
+class LayoutTest(unittest.TestCase):
+    def test_sizes_alignment_and_type_names(self):
+        for cls, size, name in [
+            (s.RawRunSpec, 176, "rl::RunSpec"),
+            (m.Transition, 80, "rl::Transition"),
+            (m.EpisodeResult, 24, "rl::EpisodeResult"),
+            (m.WeightsHeader, 48, "rl::WeightsHeader"),
+            (m.Credit, 24, "rl::Credit"),
+            (m.Status, 64, "rl::Status"),
+            (m.Control, 16, "rl::Control"),
+        ]:
+            self.assertEqual(ctypes.sizeof(cls), size, name)
+            self.assertEqual(ctypes.alignment(cls), 8, name)
+            self.assertEqual(cls.type_name(), name)
+
+    def test_runspec_offsets(self):
+        want = dict(version=0, algo=4, policy=5, activation=6, bias=7, env=8, obs_dim=72, n_actions=76, n_sizes=80,
+                    head=81, actors=82, envs_per_actor=84, sizes=88, batch=152, n_params=156, seed=160, layout_hash=168)
+        self.assertEqual(offsets(s.RawRunSpec), want)
+
+    def test_transition_offsets_ctypes_and_numpy(self):
+        want = dict(weights_version=0, obs=8, next_obs=32, reward=56, behaviour_prob=60, action=64, actor=68, env=70,
+                    flags=72, obs_len=73)
+        got = offsets(m.Transition)
+        self.assertEqual(got.pop("_pad"), 74)
+        self.assertEqual(got, want)
+        self.assertEqual({n: m.TRANSITION_DTYPE.fields[n][1] for n in m.TRANSITION_DTYPE.names}, want)
+        self.assertEqual(m.TRANSITION_DTYPE.itemsize, 80)
+
+    def test_other_offsets(self):
+        self.assertEqual(offsets(m.EpisodeResult), dict(ret=0, weights_version=8, length=16, actor=20, env=22))
+        self.assertEqual(offsets(m.WeightsHeader), dict(version=0, sequence=8, published_ns=16, layout_hash=24,
+                                                        n_params=32, epsilon=36, tau=40, algo=44, _pad=45))
+        self.assertEqual(offsets(m.Credit), dict(allowance=0, min_sequence=8, consumed=16))
+        self.assertEqual(offsets(m.Status), dict(elapsed_s=0, episodes=8, env_steps=16, updates=24, ema=32,
+                                                 mean100=40, rejected=48, lag_avg=56))
+        self.assertEqual(offsets(m.Control), dict(sequence=0, command=8, actor=12, _pad=14))
+
+    def test_numpy_rows_land_at_the_ctypes_offsets(self):
+        import numpy as np
+
+        rows = np.zeros(2, dtype=m.TRANSITION_DTYPE)
+        rows[1]["obs"][:3] = [1.5, 2.5, 3.5]
+        rows[1]["action"] = 2
+        rows[1]["env"] = 7
+        rows[1]["flags"] = 3
+        t = m.Transition.from_buffer_copy(rows.tobytes()[80:])
+        self.assertEqual(list(t.obs)[:4], [1.5, 2.5, 3.5, 0.0])
+        self.assertEqual((t.action, t.env, t.flags), (2, 7, 3))
+
+
+class LayoutHashTest(unittest.TestCase):
+    def test_hash_by_hand(self):
+        # [6, 256, 256, 3] without biases: the 48 bytes of 4, 6, 256, 256, 3, 0 as u64 LE, hashed byte
+        # by byte with FNV-1a 64 written out here, independently of spec.layout_hash.
+        data = b"".join(v.to_bytes(8, "little") for v in [4, 6, 256, 256, 3, 0])
+        self.assertEqual(len(data), 48)
+        want = 0xCBF29CE484222325
+        for b in data:
+            want ^= b
+            want = (want * 0x100000001B3) % 2**64
+        self.assertEqual(want, 0x0C35F801A89D4984)
+        # The same literal is what the Rust learner publishes for DQN's network (an actor built
+        # on this module accepted its spec in a real run).
+        self.assertEqual(s.layout_hash([6, 256, 256, 3], False), 0x0C35F801A89D4984)
+
+    def test_hash_known_value(self):
+        # FNV-1a 64 of the empty string is the offset basis; of b"a" it is 0xaf63dc4c8601ec8c (the
+        # published test vector); our encoding of [] with bias 0 is 16 zero bytes, computed here by hand.
+        self.assertEqual(s.layout_hash([], False), _fnv(bytes(16)))
+        self.assertEqual(_fnv(b"a"), 0xAF63DC4C8601EC8C)
+
+    def test_bias_and_order_change_the_hash(self):
+        self.assertNotEqual(s.layout_hash([6, 256, 256, 3], False), s.layout_hash([6, 256, 256, 3], True))
+        self.assertNotEqual(s.layout_hash([6, 32, 3], False), s.layout_hash([3, 32, 6], False))
+
+    def test_n_params(self):
+        self.assertEqual(s.n_params([6, 256, 256, 3], False), 6 * 256 + 256 * 256 + 256 * 3)
+        self.assertEqual(s.n_params([2, 4, 3], True), 2 * 4 + 4 + 4 * 3 + 3)
+
+
+def _fnv(data: bytes) -> int:
+    h = 0xCBF29CE484222325
+    for b in data:
+        h = ((h ^ b) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def good_spec(**over):
+    raw = s.RawRunSpec()
+    raw.version = 1
+    raw.algo, raw.policy, raw.activation, raw.bias = 3, 1, 1, 0
+    name = b"acrobot-v1"
+    raw.env[: len(name)] = list(name)
+    raw.obs_dim, raw.n_actions, raw.n_sizes, raw.head, raw.actors, raw.envs_per_actor = 6, 3, 4, 1, 2, 4
+    for i, v in enumerate([6, 256, 256, 3]):
+        raw.sizes[i] = v
+    raw.batch, raw.seed = 16, 7
+    raw.n_params = s.n_params([6, 256, 256, 3], False)
+    raw.layout_hash = s.layout_hash([6, 256, 256, 3], False)
+    for k, v in over.items():
+        setattr(raw, k, v)
+    return raw
+
+
+class SpecDecodeTest(unittest.TestCase):
+    def test_good_spec(self):
+        spec = s.RunSpec.decode(good_spec())
+        self.assertEqual((spec.env, spec.sizes, spec.algo_name, spec.envs_per_actor), ("acrobot-v1", (6, 256, 256, 3), "dqn", 4))
+
+    def test_faults_are_named(self):
+        for over, words in [
+            (dict(version=2), "version 2"),
+            (dict(algo=9), "algorithm code 9"),
+            (dict(layout_hash=1), "layout_hash"),
+            (dict(n_params=5), "n_params 5"),
+            (dict(obs_dim=5), "obs_dim = 5"),
+            (dict(batch=0), "batch is 0"),
+            (dict(n_sizes=1), "n_sizes 1"),
+            (dict(head=3), "needs 4"),
+        ]:
+            with self.assertRaises(s.SpecError) as cm:
+                s.RunSpec.decode(good_spec(**over))
+            self.assertIn(words, str(cm.exception), over)
+
+    def test_bad_name(self):
+        raw = good_spec()
+        raw.env[20] = ord("x")  # garbage after the NUL
+        with self.assertRaises(s.SpecError):
+            s.RunSpec.decode(raw)
+
+
+if __name__ == "__main__":
+    unittest.main()
