@@ -13,6 +13,13 @@
 //!
 //! Unknown keys and out-of-range values are errors that name the key.
 //!
+//! One default depends on the environment: on a `gym:` environment the
+//! networks have biases unless a layer sets `bias`. Table 1's value agents
+//! have none, which Acrobot's observations (cosines near 1) make up for; a
+//! network without biases is positively homogeneous (Q(c·s) = c·Q(s)), so on
+//! observations that centre on 0, as CartPole's do, it cannot learn values
+//! of 10 to 500 (measured: DQN stays below a random policy there).
+//!
 //! ```
 //! use learner::config::{Config, Overrides};
 //! use protocol::AlgoId;
@@ -296,6 +303,9 @@ impl Config {
         for o in layers {
             cfg.apply(o);
         }
+        if cfg.env.is_gym() && layers.iter().all(|o| o.bias.is_none()) {
+            cfg.bias = true;
+        }
         cfg.validate()?;
         Ok(cfg)
     }
@@ -508,7 +518,7 @@ pub struct Overrides {
     /// Hidden layer widths, comma separated (e.g. 256,256) [default: Table 1].
     #[arg(long, value_delimiter = ',')]
     pub hidden: Option<Vec<usize>>,
-    /// Biases in the linear layers (true/false) [default: false for value agents, true for policy agents].
+    /// Biases in the linear layers (true/false) [default: false for value agents, true for policy agents; true on gym: envs].
     #[arg(long)]
     pub bias: Option<bool>,
     /// Dropout probability after each hidden layer [default: 0].
@@ -777,5 +787,44 @@ mod tests {
     fn a_missing_file_names_the_path() {
         let err = Overrides::from_toml_file(Path::new("/nonexistent/x.toml")).unwrap_err().to_string();
         assert!(err.starts_with("cannot read config file /nonexistent/x.toml"), "{err}");
+    }
+
+    #[test]
+    fn a_gym_env_takes_its_sizes_from_the_launcher_and_defaults_to_biases() {
+        let file: Overrides = toml::from_str("algo = \"dqn\"\nenv = \"gym:CartPole-v1\"").unwrap();
+        let cfg = Config::resolve(&[&file]).unwrap();
+        assert_eq!((cfg.env.as_str(), cfg.bias), ("gym:CartPole-v1", true));
+        let err = cfg.env_shape().unwrap_err().to_string();
+        assert!(err.contains("start the run with `launcher --env gym:CartPole-v1 --actors N`"), "{err}");
+        assert!(cfg.builtin_env().unwrap_err().to_string().contains("stepped by Python actors only"));
+        let no_bias = Overrides { bias: Some(false), ..Overrides::default() };
+        assert!(!Config::resolve(&[&file, &no_bias]).unwrap().bias);
+        // What the launcher writes after `rl_actor describe`, read back as the learner reads it.
+        let described = Config { obs_dim: Some(4), n_actions: Some(2), ..cfg };
+        let text = toml::to_string(&described).unwrap();
+        let back = Config::resolve(&[&toml::from_str::<Overrides>(&text).unwrap()]).unwrap();
+        assert_eq!((back.env_shape(), &back), (Ok((4, 2)), &described));
+    }
+
+    #[test]
+    fn sizes_that_do_not_fit_are_refused() {
+        let gym = |extra: &str| {
+            let text = format!("algo = \"dqn\"\nenv = \"gym:Foo-v0\"\n{extra}");
+            Config::resolve(&[&toml::from_str::<Overrides>(&text).unwrap()])
+        };
+        let err = gym("obs_dim = 7\nn_actions = 2").unwrap_err().to_string();
+        assert_eq!(err, "gym:Foo-v0 has 7 observation values; a transition carries at most 6 (protocol::OBS_MAX)");
+        assert!(matches!(gym("obs_dim = 0\nn_actions = 2"), Err(ConfigError::ObsTooLarge { obs_dim: 0, .. })));
+        assert!(matches!(gym("obs_dim = 4\nn_actions = 0"), Err(ConfigError::Invalid { key: "n_actions", .. })));
+        let builtin: Overrides = toml::from_str("algo = \"dqn\"\nobs_dim = 6").unwrap();
+        let err = Config::resolve(&[&builtin]).unwrap_err().to_string();
+        assert!(err.starts_with("invalid obs_dim = 6: expected unset: a built-in environment"), "{err}");
+    }
+
+    #[test]
+    fn a_built_in_config_serialises_as_before() {
+        let text = toml::to_string(&Config::defaults(AlgoId::Dqn)).unwrap();
+        assert!(text.contains("env = \"acrobot-v1\"") && !text.contains("obs_dim") && !text.contains("n_actions"));
+        assert!(!Config::defaults(AlgoId::Dqn).bias);
     }
 }

@@ -146,7 +146,7 @@ mod tests {
                 cfg.shared_net = shared_net && matches!(algo, AlgoId::McA2c | AlgoId::TdA2c);
                 let agent = crate::agents::make(&cfg, 6, 3).unwrap();
                 let net = agent.behaviour_net().0;
-                let spec = build(&cfg, &options(None), net).unwrap();
+                let spec = build(&cfg, &options(None), net, 3).unwrap();
                 let v = spec.validate().unwrap();
                 assert_eq!(v.sizes, net.sizes(), "{algo}");
                 assert_eq!(spec.layout_hash, net.layout_hash(), "{algo}");

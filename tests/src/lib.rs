@@ -117,3 +117,38 @@ pub fn shm_segments(run: &str) -> Vec<String> {
         .filter(|n| n.starts_with(&prefix))
         .collect()
 }
+
+/// The interpreter of the Python actor tests: `$RL_PYTHON`. `None` (with the
+/// reason printed, so a skipped test says why) when it is not set, unless
+/// `RL_REQUIRE_PYTHON=1`, which CI sets: then a missing interpreter fails.
+///
+/// # Panics
+/// `RL_REQUIRE_PYTHON=1` and no usable `$RL_PYTHON`.
+pub fn python_or_skip(test: &str) -> Option<PathBuf> {
+    let required = std::env::var("RL_REQUIRE_PYTHON").is_ok_and(|v| v == "1");
+    let python = std::env::var_os("RL_PYTHON").filter(|v| !v.is_empty()).map(PathBuf::from);
+    match python {
+        Some(p) if p.is_file() => Some(p),
+        other => {
+            let why = match other {
+                Some(p) => format!("RL_PYTHON={} is not a file", p.display()),
+                None => "RL_PYTHON is not set (see .ci/run: a venv with `pip install -e python/`)".to_string(),
+            };
+            assert!(!required, "{test}: RL_REQUIRE_PYTHON=1 but {why}");
+            eprintln!("skipping {test}: {why}");
+            None
+        }
+    }
+}
+
+/// The pid of a child of `parent` whose command line (arguments joined by
+/// spaces) contains `needle`.
+pub fn child_of(parent: u32, needle: &str) -> Option<u32> {
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|entry| {
+        let pid: u32 = entry.file_name().to_str()?.parse().ok()?;
+        let stat = std::fs::read_to_string(entry.path().join("stat")).ok()?;
+        let ppid: u32 = stat.rsplit_once(')')?.1.split_whitespace().nth(1)?.parse().ok()?;
+        let cmd = String::from_utf8_lossy(&std::fs::read(entry.path().join("cmdline")).ok()?).replace('\0', " ");
+        (ppid == parent && cmd.contains(needle)).then_some(pid)
+    })
+}
