@@ -1,0 +1,296 @@
+//! `launcher --env gym:<Id>`: runs whose actors are Python processes
+//! (`python -m rl_actor`, the package in `python/`) stepping Gymnasium
+//! environments, supervised by the launcher like Rust actors; mixed runs;
+//! `launcher eval` through Gymnasium; and the clear errors where a gym env
+//! cannot work or the interpreter lacks something.
+//!
+//! The tests that run Python take the interpreter from `$RL_PYTHON` and are
+//! skipped (saying why) when it is not set, unless `RL_REQUIRE_PYTHON=1`
+//! (as `.ci/run` sets, after `pip install -e python/` into `target/pyenv`).
+
+use integration_tests::{bin, child_of, launch, python_or_skip, scratch};
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// `launcher ARGS` with `RL_PYTHON` set to `python` (if any).
+fn launcher(args: &[&str], python: Option<&Path>) -> Output {
+    let mut cmd = Command::new(bin("launcher"));
+    cmd.args(args);
+    match python {
+        Some(p) => cmd.env("RL_PYTHON", p),
+        None => cmd.env_remove("RL_PYTHON"),
+    };
+    cmd.output().expect("run the launcher")
+}
+
+/// The launcher failed with exit code 2 and a message containing every one of `needles`.
+fn fails_saying(out: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "expected a clear error, got {:?}: {stderr}", out.status);
+    for n in needles {
+        assert!(stderr.contains(n), "expected {n:?} in: {stderr}");
+    }
+}
+
+/// Episodes of the metrics file `path` so far.
+fn lines_of(path: &Path) -> usize {
+    std::fs::read_to_string(path).map(|t| t.lines().count()).unwrap_or(0)
+}
+
+/// Measured on this machine (2 cores), tuned DQN with biases (the gym
+/// default), 2 Python actors in lockstep (deterministic: the same metrics
+/// run after run): the 100-episode mean reaches 300 at episode 442 (49.5 k
+/// env steps, 5 s) on seed 1, 314 and 719 on seeds 2 and 3, but 475 on none
+/// of them within 2000 episodes (best means 414, 399, 462: this DQN, tuned
+/// for Acrobot, peaks and falls back on CartPole; without lockstep, runs
+/// differ and reach 475 now and then). So the goal here is a mean of 300 on
+/// seed 1, with a budget of 1000 episodes; the saved policy then plays
+/// 455 ± 89 greedily over 10 episodes of seed 5.
+#[test]
+fn dqn_learns_cartpole_with_two_python_actors_and_eval_plays_it_through_gymnasium() {
+    let Some(py) = python_or_skip("dqn_learns_cartpole") else { return };
+    let dir = scratch("gym-cartpole");
+    let save = dir.join("cartpole.rlp");
+    let save_s = save.display().to_string();
+    let (episodes, summary, stderr) = launch(
+        &dir,
+        "m.jsonl",
+        &[
+            "--actors",
+            "2",
+            "--env",
+            "gym:CartPole-v1",
+            "--algo",
+            "dqn",
+            "--preset",
+            "tuned",
+            "--seed",
+            "1",
+            "--lockstep",
+        ]
+        .into_iter()
+        .chain(["--save", &save_s, "--until-mean100", "300", "--episodes", "1000", "--max-seconds", "120"])
+        .collect::<Vec<_>>(),
+    );
+    assert_eq!(summary["env"], "gym:CartPole-v1", "{summary}");
+    assert_eq!(summary["stopped"], "until-mean100", "goal not reached: {summary}\n{stderr}");
+    assert!(stderr.contains("gym:CartPole-v1 (Gymnasium's CartPole-v1): 4 observations, 2 actions"), "{stderr}");
+    assert!(stderr.contains("learner and 2 Python actors"), "{stderr}");
+    assert!(episodes.iter().any(|e| e["actor"] == 0) && episodes.iter().any(|e| e["actor"] == 1));
+
+    let out = launcher(&["eval", "--weights", &save_s, "--episodes", "10", "--seed", "5", "--json"], Some(&py));
+    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
+    let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    assert_eq!((line["env"].as_str(), line["episodes"].as_u64()), (Some("gym:CartPole-v1"), Some(10)));
+    // A return is the episode's length: 1 to 500; a learned policy balances far longer than a random one (~22).
+    let (mean, min, max) =
+        (line["mean"].as_f64().unwrap(), line["min"].as_f64().unwrap(), line["max"].as_f64().unwrap());
+    assert!(min >= 1.0 && max <= 500.0 && mean > 50.0, "greedy returns {line}");
+    // The same policy and seed play the same episodes (Gymnasium seeded by the first reset).
+    let again = launcher(&["eval", "--weights", &save_s, "--episodes", "10", "--seed", "5", "--json"], Some(&py));
+    let again: serde_json::Value = serde_json::from_slice(&again.stdout).expect("one JSON line");
+    assert_eq!(again["mean"], line["mean"]);
+
+    // A CartPole policy is not an Acrobot one.
+    let out = launcher(&["eval", "--weights", &save_s, "--env", "acrobot-v1"], Some(&py));
+    fails_saying(&out, &["a policy for gym:CartPole-v1, not acrobot-v1"]);
+}
+
+/// Measured: the tuned DQN with one Rust actor on acrobot-v1 and one Python
+/// actor on Gymnasium's Acrobot-v1 reaches an EMA of -100 after 156
+/// episodes (25 k env steps, 2 s), 79 and 77 episodes from each; budget 600.
+#[test]
+fn a_mixed_run_learns_from_a_rust_and_a_python_actor() {
+    let Some(_py) = python_or_skip("a_mixed_run_learns") else { return };
+    let dir = scratch("gym-mixed");
+    let (episodes, summary, stderr) = launch(
+        &dir,
+        "m.jsonl",
+        &["--actors", "2", "--python-actors", "1", "--env", "acrobot-v1", "--algo", "dqn", "--preset", "tuned"]
+            .into_iter()
+            .chain(["--seed", "1", "--until-ema", "-100", "--episodes", "600", "--max-seconds", "120"])
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(summary["stopped"], "until-ema", "EMA -100 not reached: {summary}\n{stderr}");
+    assert!(stderr.contains("learner and 2 actors (1 Rust, 1 Python)"), "{stderr}");
+    let from = |a: u64| episodes.iter().filter(|e| e["actor"] == a).count();
+    assert!(from(0) >= 20 && from(1) >= 20, "episodes from the Rust actor {}, the Python actor {}", from(0), from(1));
+    assert!(stderr.contains("0 of 2 actors ended with an error"), "{stderr}");
+}
+
+/// A built-in's policy also plays on its Gymnasium twin, and the returns
+/// there are of the same policy (Acrobot: -500 to 0 per episode).
+#[test]
+fn a_built_in_policy_plays_on_its_gymnasium_twin() {
+    let Some(py) = python_or_skip("a_built_in_policy_plays_on_its_twin") else { return };
+    let dir = scratch("gym-twin");
+    let save = dir.join("acrobot.rlp");
+    let save_s = save.display().to_string();
+    let (_, summary, _) = launch(
+        &dir,
+        "m.jsonl",
+        &["--actors", "0", "--algo", "dqn", "--preset", "tuned", "--episodes", "60", "--save", &save_s],
+    );
+    assert_eq!(summary["env"], "acrobot-v1");
+    let out =
+        launcher(&["eval", "--weights", &save_s, "--env", "gym:Acrobot-v1", "--episodes", "3", "--json"], Some(&py));
+    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
+    let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    assert_eq!(line["env"], "gym:Acrobot-v1");
+    let (min, max) = (line["min"].as_f64().unwrap(), line["max"].as_f64().unwrap());
+    assert!((-500.0..=0.0).contains(&min) && (-500.0..=0.0).contains(&max), "{line}");
+    let out = launcher(&["eval", "--weights", &save_s, "--env", "gym:MountainCar-v0"], Some(&py));
+    fails_saying(&out, &["a policy for acrobot-v1, not gym:MountainCar-v0", "Gymnasium twin"]);
+}
+
+/// A Python actor killed with SIGKILL is restarted by the launcher like a
+/// Rust one, rejoins the running learner and plays again.
+#[test]
+fn a_killed_python_actor_is_restarted() {
+    let Some(py) = python_or_skip("a_killed_python_actor_is_restarted") else { return };
+    let dir = scratch("gym-kill");
+    let metrics = dir.join("m.jsonl");
+    let run = Command::new(bin("launcher"))
+        .args(["--actors", "2", "--env", "gym:CartPole-v1", "--algo", "td-a2c", "--preset", "tuned", "--seed", "2"])
+        .args(["--episodes", "1000000", "--max-seconds", "25", "--restart-backoff", "0.5", "-q", "--metrics"])
+        .arg(&metrics)
+        .env("RL_PYTHON", &py)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the launcher");
+    let start = Instant::now();
+    while lines_of(&metrics) < 50 {
+        assert!(start.elapsed() < Duration::from_secs(60), "no episodes within 60 s");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let victim = child_of(run.id(), "--index 0").expect("actor 0 is a child of the launcher");
+    let cmdline =
+        String::from_utf8_lossy(&std::fs::read(format!("/proc/{victim}/cmdline")).unwrap()).replace('\0', " ");
+    assert!(cmdline.contains(" -m rl_actor --run "), "actor 0 is not a Python actor: {cmdline}");
+    assert!(Command::new("kill").args(["-KILL", &victim.to_string()]).status().unwrap().success());
+    let killed_at = lines_of(&metrics);
+    let out = run.wait_with_output().expect("the launcher ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("actor actor-0 exited with signal: 9"), "{stderr}");
+    assert!(stderr.contains("launcher: restarting actor-0 in 0.5 s (restart 1 of at most 3)"), "{stderr}");
+    assert!(stderr.contains("1 actor restarts"), "{stderr}");
+    let text = std::fs::read_to_string(&metrics).unwrap();
+    let after: Vec<serde_json::Value> =
+        text.lines().skip(killed_at + 20).filter_map(|l| serde_json::from_str(l).ok()).collect();
+    let replayed = after.iter().filter(|e| e["actor"] == 0).count();
+    assert!(replayed > 10, "the restarted Python actor 0 played {replayed} episodes after the kill");
+}
+
+/// An unknown Gymnasium id is refused before anything starts, with
+/// Gymnasium's reason.
+#[test]
+fn an_unknown_gymnasium_id_is_a_clear_error() {
+    let Some(py) = python_or_skip("an_unknown_gymnasium_id") else { return };
+    let out = launcher(&["--actors", "1", "--env", "gym:NoSuch-v9", "--algo", "dqn"], Some(&py));
+    fails_saying(&out, &["gym:NoSuch-v9: ", "NoSuch", "rl_actor describe"]);
+}
+
+/// An interpreter that does not exist, or lacks the package, is named with
+/// the install line; nothing is started.
+#[test]
+fn a_missing_interpreter_or_package_is_a_clear_error() {
+    let args = ["--actors", "1", "--env", "gym:CartPole-v1", "--algo", "dqn", "--python", "/nonexistent/python3"];
+    fails_saying(
+        &launcher(&args, None),
+        &["cannot run the Python interpreter /nonexistent/python3 (--python)", "--python PATH"],
+    );
+    let out =
+        launcher(&["--actors", "1", "--env", "gym:CartPole-v1", "--algo", "dqn"], Some(Path::new("/nonexistent/py")));
+    fails_saying(&out, &["/nonexistent/py ($RL_PYTHON)"]);
+
+    let Some(py) = python_or_skip("a_missing_package") else { return };
+    // A bare venv of the same Python: no rl_actor, no gymnasium.
+    let dir = scratch("gym-bare-venv");
+    let venv = dir.join("bare");
+    let made = Command::new(&py).args(["-m", "venv", "--without-pip"]).arg(&venv).status().expect("python -m venv");
+    assert!(made.success(), "cannot make a bare venv with {}", py.display());
+    let bare = venv.join("bin/python");
+    let out = launcher(&["--actors", "1", "--env", "gym:CartPole-v1", "--algo", "dqn"], Some(&bare));
+    let bare_s = bare.display().to_string();
+    fails_saying(&out, &[&format!("{bare_s} ($RL_PYTHON) has no module 'rl_actor'"), "-m pip install -e python/"]);
+    let out = launcher(&["--actors", "2", "--python-actors", "1", "--algo", "dqn", "--python", &bare_s], None);
+    fails_saying(&out, &["(--python) has no module 'rl_actor'"]);
+}
+
+/// Where a gym env cannot work, and flags that do nothing: errors naming
+/// the flag, before any Python runs (no interpreter needed).
+#[test]
+fn what_cannot_work_with_a_gym_env_is_refused_by_name() {
+    let none = None;
+    let gym = ["--env", "gym:CartPole-v1", "--algo", "dqn"];
+    fn with<'a>(gym: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
+        gym.iter().chain(extra).copied().collect()
+    }
+    fails_saying(
+        &launcher(&with(&gym, &["--actors", "0"]), none),
+        &["gym:CartPole-v1 is stepped by Python actors only"],
+    );
+    fails_saying(&launcher(&gym, none), &["cannot train in one process; give --actors N"]);
+    fails_saying(
+        &launcher(&with(&gym, &["--actors", "2", "--eval-every", "10"]), none),
+        &["--eval-every does not work with gym:CartPole-v1", "launcher eval --weights FILE"],
+    );
+    fails_saying(
+        &launcher(&with(&gym, &["--actors", "2", "--python-actors", "1"]), none),
+        &["--python-actors 1: gym:CartPole-v1 is stepped by Python actors only"],
+    );
+    fails_saying(
+        &launcher(&["--actors", "2", "--python-actors", "3", "--algo", "dqn"], none),
+        &["--python-actors 3 is more than --actors 2"],
+    );
+    fails_saying(
+        &launcher(&["--actors", "2", "--algo", "dqn", "--python", "/usr/bin/python3"], none),
+        &["--python does nothing: this run has no Python actor"],
+    );
+    fails_saying(
+        &launcher(&["--actors", "2", "--python-actors", "1", "--algo", "dqn", "--gym-module", "my_pkg"], none),
+        &["--gym-module does nothing with --env acrobot-v1"],
+    );
+    fails_saying(
+        &launcher(&["--actors", "0", "--algo", "dqn", "--python-actors", "0"], none),
+        &["--python-actors does nothing with --actors 0"],
+    );
+    let dir = scratch("gym-record");
+    let rec = dir.display().to_string();
+    fails_saying(
+        &launcher(&["--actors", "2", "--python-actors", "1", "--algo", "dqn", "--record", &rec], none),
+        &["--record: Python actors do not record"],
+    );
+    let bad = launcher(&["--actors", "1", "--env", "gym:", "--algo", "dqn"], none);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown environment 'gym:'"));
+    let toml = dir.join("c.toml");
+    std::fs::write(&toml, "obs_dim = 4\nn_actions = 2\n").unwrap();
+    fails_saying(
+        &launcher(&with(&gym, &["--actors", "1", "--config", &toml.display().to_string()]), none),
+        &["only the launcher sets these keys"],
+    );
+}
+
+/// The learner alone: a gym env without the launcher's sizes, or learned
+/// from recordings, is refused with what to do.
+#[test]
+fn the_learner_refuses_a_gym_env_it_cannot_serve() {
+    let out = Command::new(bin("learner"))
+        .args(["--run", "gymtest-no-sizes", "--actors", "1", "--env", "gym:CartPole-v1", "--algo", "dqn", "-q"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("start the run with `launcher --env gym:CartPole-v1 --actors N`"), "{stderr}");
+    let out = Command::new(bin("learner")).args(["--env", "gym:CartPole-v1", "--algo", "dqn"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot train in one process"));
+    let out = Command::new(bin("learner"))
+        .args(["--from-recording", "/nonexistent/a.tdat", "--env", "gym:CartPole-v1", "--algo", "dqn"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--from-recording: gym:CartPole-v1 was recorded from Gymnasium"), "{stderr}");
+}
