@@ -86,7 +86,7 @@ fn dqn_learns_cartpole_with_two_python_actors_and_eval_plays_it_through_gymnasiu
     // A return is the episode's length: 1 to 500; a learned policy balances far longer than a random one (~22).
     let (mean, min, max) =
         (line["mean"].as_f64().unwrap(), line["min"].as_f64().unwrap(), line["max"].as_f64().unwrap());
-    assert!(min >= 1.0 && max <= 500.0 && mean > 50.0, "greedy returns {line}");
+    assert!(min >= 1.0 && max <= 500.0 && mean > 200.0, "greedy returns {line}");
     // The same policy and seed play the same episodes (Gymnasium seeded by the first reset).
     let again = launcher(&["eval", "--weights", &save_s, "--episodes", "10", "--seed", "5", "--json"], Some(&py));
     let again: serde_json::Value = serde_json::from_slice(&again.stdout).expect("one JSON line");
