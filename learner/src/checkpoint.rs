@@ -7,7 +7,7 @@
 //!
 //! ```text
 //! <dir>/ckpt-<episode, 9 digits>.rlck:
-//!     magic "RLCKPT02" (8 bytes), length u64 LE, CRC32 u32 LE of the body,
+//!     magic "RLCKPT03" (8 bytes), length u64 LE, CRC32 u32 LE of the body,
 //!     body = bincode 2 (standard, fixed-width integers) of Checkpoint
 //! ```
 //!
@@ -28,9 +28,11 @@ use std::path::{Path, PathBuf};
 
 /// The first bytes of a checkpoint file.
 ///
-/// Version 02: the best evaluation mean replaced the weights sequence
-/// (a version-01 checkpoint is refused as not a checkpoint of this program).
-pub const MAGIC: [u8; 8] = *b"RLCKPT02";
+/// Version 02: the best evaluation mean replaced the weights sequence.
+/// Version 03: the configuration's environment is its name (a built-in's
+/// or `gym:<Id>`), with the `obs_dim` and `n_actions` of a `gym:` one.
+/// (An older checkpoint is refused as not a checkpoint of this program.)
+pub const MAGIC: [u8; 8] = *b"RLCKPT03";
 
 /// The largest checkpoint body (bincode's limit too).
 const MAX_BODY: usize = 1 << 30;

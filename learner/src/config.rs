@@ -99,10 +99,10 @@ pub struct Config {
     pub env: EnvName,
     /// Observation size of a `gym:` environment, which only Gymnasium knows:
     /// set by the launcher from `python -m rl_actor describe`, never by a user.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub obs_dim: Option<usize>,
     /// Action count of a `gym:` environment (like `obs_dim`, the launcher's).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub n_actions: Option<usize>,
     /// Seed of every random stream of the run (environments, initial weights,
     /// action selection, dropout, replay sampling).
