@@ -54,7 +54,7 @@ struct Cli {
     /// Seconds between the launcher's status lines in a run with actors.
     #[arg(long, default_value_t = 5.0)]
     status_every: f64,
-    /// Of the --actors, the last K are Python actors (python -m rl_actor) stepping Gymnasium's twin of the built-in env [default: 0; with --env gym:<Id>, all of them].
+    /// Of the --actors, the last K are Python actors (python -m rl_actor) stepping Gymnasium's twin of the built-in env [default: 0; with --env gym:ID, all of them].
     #[arg(long, value_name = "K")]
     python_actors: Option<usize>,
     /// The Python interpreter of the Python actors [default: $RL_PYTHON, else python3 on PATH].
@@ -189,6 +189,13 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
 
 fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     let args: &TrainArgs = &cli.train;
+    if cli.actors == 0 {
+        for (id, flag) in ACTOR_FLAGS {
+            if matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine) {
+                bail!("{flag} does nothing with --actors 0 (training in this process): only a run with actors uses it");
+            }
+        }
+    }
     let outputs = args.outputs().map_err(anyhow::Error::msg)?;
     let mut cfg = args.resolve()?;
     learner::cli::refuse_gym_in_process(&cfg, cli.actors == 0, &outputs).map_err(anyhow::Error::msg)?;
@@ -197,13 +204,6 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             "obs_dim and n_actions in {}: only the launcher sets these keys, from the environment itself; remove them",
             args.config.as_deref().unwrap_or(std::path::Path::new("the config file")).display()
         );
-    }
-    if cli.actors == 0 {
-        for (id, flag) in ACTOR_FLAGS {
-            if matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine) {
-                bail!("{flag} does nothing with --actors 0 (training in this process): only a run with actors uses it");
-            }
-        }
     }
     if cli.actors > 0 {
         if cli.dist.envs == 0 {
