@@ -187,3 +187,89 @@ pub fn evaluate(
     }
     Ok(returns)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt;
+    use std::path::PathBuf;
+
+    /// A stand-in interpreter: a shell script that ignores its arguments.
+    fn fake_python(name: &str, script: &str) -> (Python, PathBuf) {
+        let dir = std::env::temp_dir().join(format!("rl-gym-eval-{}-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("python");
+        std::fs::write(&path, format!("#!/bin/sh\n{script}\n")).unwrap();
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
+        (Python { program: path, source: "--python" }, dir)
+    }
+
+    fn policy() -> (SavedPolicy, Mlp) {
+        let p = SavedPolicy {
+            algo: "dqn".into(),
+            env: "gym:Fake-v0".into(),
+            layer_sizes: vec![2, 2],
+            bias: false,
+            n_actions: 2,
+            params: vec![1.0, 0.0, 0.0, 1.0],
+        };
+        let net = p.network().unwrap();
+        (p, net)
+    }
+
+    fn play(name: &str, script: &str, episodes: usize) -> (anyhow::Result<Vec<f64>>, PathBuf) {
+        let (py, dir) = fake_python(name, script);
+        let (p, net) = policy();
+        // A script just written may be held open for writing by a child another
+        // test thread forked meanwhile (ETXTBSY): try again.
+        for _ in 0..100 {
+            let r = evaluate(&py, &"gym:Fake-v0".parse().unwrap(), &[], &p, &net, episodes, 3);
+            if !matches!(&r, Err(e) if format!("{e:#}").contains("Text file busy")) {
+                return (r, dir);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        panic!("{} stayed busy", py.program.display());
+    }
+
+    #[test]
+    fn episodes_are_played_over_the_protocol() {
+        // Resets answer obs [0, 1]; the greedy action (1) is echoed back as
+        // the reward; every second step ends the episode.
+        let script = r#"n=0
+while read -r line; do
+  case "$line" in
+    *reset*) echo '{"obs":[0.0,1.0]}' ;;
+    *'"action":1'*) n=$((n+1)); if [ $((n % 2)) -eq 0 ]; then t=true; else t=false; fi
+      echo "{\"obs\":[0.0,1.0],\"reward\":1.0,\"terminated\":$t,\"truncated\":false}" ;;
+    *) echo '{"error":"wrong action"}' ;;
+  esac
+done"#;
+        let (returns, dir) = play("ok", script, 3);
+        assert_eq!(returns.unwrap(), [2.0, 2.0, 2.0]);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_dead_or_misbehaving_server_is_a_clear_error() {
+        let cases = [
+            // Found dead when writing (it closed its input) or reading (it ended without answering).
+            (
+                "dead",
+                "echo 'Traceback: gym:Fake-v0 unknown' >&2; exit 2",
+                "exit status: 2; its last message: Traceback: gym:Fake-v0 unknown",
+            ),
+            ("error", "read -r line; echo '{\"error\":\"no such env\"}'", "no such env"),
+            ("garbage", "read -r line; echo 'hello'", "not the protocol"),
+            ("short", "read -r line; echo '{\"obs\":[0.0]}'", "an observation of 1 values, the policy takes 2"),
+            ("nan", "read -r line; echo '{\"obs\":[null,1.0]}'", "a non-finite observation value"),
+        ];
+        for (name, script, expected) in cases {
+            let (returns, dir) = play(name, script, 1);
+            let err = format!("{:#}", returns.unwrap_err());
+            assert!(err.contains(expected), "{name}: {err}");
+            assert!(err.contains("-m rl_actor serve gym:Fake-v0"), "{name}: {err}");
+            std::fs::remove_dir_all(dir).unwrap();
+        }
+    }
+}

@@ -206,7 +206,15 @@ mod tests {
         use std::os::unix::fs::PermissionsExt;
         std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
         let p = Python { program: fake.clone(), source: "$RL_PYTHON" };
-        let err = p.check().unwrap_err().to_string();
+        // Just written, it may be held open by a child another test thread forked (ETXTBSY).
+        let mut err = p.check().unwrap_err().to_string();
+        for _ in 0..100 {
+            if !err.contains("Text file busy") {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+            err = p.check().unwrap_err().to_string();
+        }
         assert!(err.contains("has no module 'gymnasium'"), "{err}");
         assert!(err.contains("-m pip install -e python/"), "{err}");
         let err = p.describe(&"gym:CartPole-v1".parse().unwrap(), &[]).unwrap_err().to_string();
