@@ -383,4 +383,36 @@ mod tests {
         assert_eq!(t.mean100_reached()[0].unwrap().episode, 100);
         assert!(t.ema_reached()[1].is_none());
     }
+
+    #[test]
+    fn a_resumed_file_keeps_the_evaluations_of_the_episodes_it_keeps() {
+        let path = std::env::temp_dir().join(format!("metrics-resume-{}.jsonl", std::process::id()));
+        let eval = |episode| EvalRecord { episode, env_steps: 0, episodes: 2, mean: -90.0, std: 1.0, best: true };
+        let mut w = MetricsWriter::create(&path).unwrap();
+        for e in 1..=4 {
+            let mut r = EpisodeRecord {
+                episode: e,
+                ret: -100.0,
+                length: 100,
+                ema: -100.0,
+                mean100: -100.0,
+                env_steps: 100 * e as u64,
+                wall_s: 0.0,
+                actor: None,
+                weights_version: None,
+            };
+            r.ret -= e as f64;
+            w.line(&r).unwrap();
+            if e % 2 == 0 {
+                w.eval(&eval(e)).unwrap();
+            }
+        }
+        drop(w);
+        drop(MetricsWriter::resume(&path, 3).unwrap());
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 4, "episodes 1-3 and the evaluation after episode 2: {text}");
+        assert!(lines[2].starts_with("{\"eval\":{\"episode\":2,"), "{text}");
+        std::fs::remove_file(&path).unwrap();
+    }
 }
