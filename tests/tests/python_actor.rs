@@ -1,0 +1,121 @@
+//! The Python actor (`python/`, package `rl_actor`) in a run of the real
+//! learner, started by hand: two Python actors stepping Gymnasium's
+//! `Acrobot-v1` train DQN to the EMA goal, and one told another `--envs`
+//! than the learner's is refused naming both values.
+//!
+//! The interpreter comes from `RL_PYTHON` (one with `pip install -e python/`
+//! done); without it the tests are skipped with a printed reason, unless
+//! `RL_REQUIRE_PYTHON=1`, which makes a missing interpreter a failure.
+
+use integration_tests::{bin, scratch, shm_segments};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The interpreter to run `python -m rl_actor` with, or `None` (skip).
+fn python() -> Option<PathBuf> {
+    match std::env::var_os("RL_PYTHON") {
+        Some(p) if !p.is_empty() => Some(PathBuf::from(p)),
+        _ => {
+            let required = std::env::var("RL_REQUIRE_PYTHON").is_ok_and(|v| v == "1");
+            assert!(!required, "RL_REQUIRE_PYTHON=1 but RL_PYTHON names no interpreter");
+            eprintln!("skipped: set RL_PYTHON to a Python with `pip install -e python/` to run the Python actor tests");
+            None
+        }
+    }
+}
+
+/// Wait (bounded) for the child to end; kill it if it does not.
+fn wait_bounded(child: &mut Child, within: Duration) -> std::process::ExitStatus {
+    let deadline = Instant::now() + within;
+    loop {
+        if let Some(status) = child.try_wait().expect("try_wait") {
+            return status;
+        }
+        if Instant::now() >= deadline {
+            let _ = child.kill();
+            return child.wait().expect("wait");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn stderr_of(child: &mut Child) -> String {
+    let mut s = String::new();
+    if let Some(e) = child.stderr.as_mut() {
+        let _ = std::io::Read::read_to_string(e, &mut s);
+    }
+    s
+}
+
+fn py_actor(python: &PathBuf, run: &str, index: u16, extra: &[&str]) -> Child {
+    Command::new(python)
+        .args(["-m", "rl_actor", "--run", run, "--index", &index.to_string()])
+        .args(extra)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the Python actor")
+}
+
+#[test]
+fn two_python_actors_train_dqn_to_the_ema_goal() {
+    let Some(python) = python() else { return };
+    let dir = scratch("python-dqn");
+    let run = format!("t{}-pydqn", std::process::id());
+    let metrics = dir.join("metrics.jsonl");
+    let mut learner = Command::new(bin("learner"))
+        .args(["--run", &run, "--actors", "2", "--algo", "dqn", "--until-ema", "-100", "--episodes", "1500"])
+        .args(["--seed", "3", "--idle-timeout", "60", "-q", "--metrics"])
+        .arg(&metrics)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the learner");
+    let mut actors: Vec<Child> = (0..2).map(|i| py_actor(&python, &run, i, &[])).collect();
+    let status = wait_bounded(&mut learner, Duration::from_secs(400));
+    let actor_status: Vec<_> = actors.iter_mut().map(|a| wait_bounded(a, Duration::from_secs(30))).collect();
+    let lerr = stderr_of(&mut learner);
+    let aerr: Vec<String> = actors.iter_mut().map(stderr_of).collect();
+    assert!(status.success(), "learner failed: {lerr}\nactors: {aerr:?}");
+    for (i, (s, e)) in actor_status.iter().zip(&aerr).enumerate() {
+        assert!(s.success(), "Python actor {i} failed: {e}");
+        assert!(e.contains(" 0 refused"), "Python actor {i} refused weights: {e}");
+        eprintln!("{}", e.trim());
+    }
+    let mut lines: Vec<serde_json::Value> = std::fs::read_to_string(&metrics)
+        .expect("metrics file")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("JSON line"))
+        .collect();
+    let summary = lines.pop().expect("a summary line")["summary"].clone();
+    assert_eq!(summary["stopped"], "until-ema", "the EMA goal: {summary}");
+    assert!(summary["final_ema"].as_f64().is_some_and(|e| e >= -100.0), "{summary}");
+    for i in 0..2 {
+        assert!(lines.iter().any(|e| e["actor"] == i), "no episode from Python actor {i}");
+    }
+    assert_eq!(summary["distributed"]["transitions_rejected"], 0, "{summary}");
+    eprintln!("Python actors: EMA -100 after {} episodes, {} env steps", summary["episodes"], summary["env_steps"]);
+    assert_eq!(shm_segments(&run), Vec::<String>::new(), "the learner left shared memory");
+    assert!(!std::env::temp_dir().join(format!("rl-iceoryx2-{run}")).exists(), "root directory left");
+}
+
+#[test]
+fn a_python_actor_with_other_envs_than_the_learner_is_refused_naming_both() {
+    let Some(python) = python() else { return };
+    let run = format!("t{}-pyenvs", std::process::id());
+    let mut learner = Command::new(bin("learner"))
+        .args(["--run", &run, "--actors", "1", "--algo", "dqn", "--envs", "3", "--episodes", "5", "-q"])
+        .args(["--idle-timeout", "30", "--hidden", "32"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the learner");
+    let mut actor = py_actor(&python, &run, 0, &["--envs", "5"]);
+    let status = wait_bounded(&mut actor, Duration::from_secs(60));
+    let aerr = stderr_of(&mut actor);
+    let _ = Command::new("kill").args(["-TERM", &learner.id().to_string()]).status();
+    let lstatus = wait_bounded(&mut learner, Duration::from_secs(30));
+    assert!(!status.success(), "the actor took part: {aerr}");
+    assert!(aerr.contains("--envs 5") && aerr.contains("spec's 3"), "both values named: {aerr}");
+    let lerr = stderr_of(&mut learner);
+    assert!(lstatus.code().is_some(), "the learner did not end on SIGTERM within 30 s: {lerr}");
+    assert_eq!(shm_segments(&run), Vec::<String>::new(), "the learner left shared memory");
+}
