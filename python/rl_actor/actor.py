@@ -137,7 +137,8 @@ class Actor:
                 last = e
                 if time.monotonic() > deadline:
                     raise ActorError(
-                        f"run {self.opts.run}: no learner's run spec after {SPEC_WAIT_S:.0f} s ({last})"
+                        f"no run spec from the learner of run {self.opts.run!r} within {SPEC_WAIT_S:.0f} s ({last}); "
+                        f"is `learner --run {self.opts.run}` running?"
                     ) from None
                 time.sleep(POLL_S)
         self._spec_service = service
