@@ -144,6 +144,50 @@ fn a_built_in_policy_plays_on_its_gymnasium_twin() {
     fails_saying(&out, &["a policy for acrobot-v1, not gym:MountainCar-v0", "Gymnasium twin"]);
 }
 
+/// A user's own environment, registered by a module given with
+/// `--gym-module`, trains and plays like Gymnasium's own.
+#[test]
+fn a_users_registered_env_works_with_gym_module() {
+    let Some(py) = python_or_skip("a_users_registered_env") else { return };
+    let dir = scratch("gym-module");
+    std::fs::write(
+        dir.join("my_envs.py"),
+        "import gymnasium\ngymnasium.register(id='MyCart-v0', entry_point='gymnasium.envs.classic_control:CartPoleEnv', max_episode_steps=50)\n",
+    )
+    .unwrap();
+    let save = dir.join("mine.rlp").display().to_string();
+    let metrics = dir.join("m.jsonl");
+    let out = Command::new(bin("launcher"))
+        .args(["--actors", "1", "--env", "gym:MyCart-v0", "--gym-module", "my_envs", "--algo", "td-a2c"])
+        .args(["--episodes", "30", "--save", &save, "-q", "--metrics"])
+        .arg(&metrics)
+        .env("RL_PYTHON", &py)
+        .env("PYTHONPATH", &dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("(Gymnasium's MyCart-v0): 4 observations, 2 actions, 50-step limit"), "{stderr}");
+    let text = std::fs::read_to_string(&metrics).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    assert_eq!(
+        (summary["summary"]["env"].as_str(), summary["summary"]["episodes"].as_u64()),
+        (Some("gym:MyCart-v0"), Some(30))
+    );
+    // Without the module, Gymnasium does not know the id; with it, eval plays it (at most 50 steps an episode).
+    let out = launcher(&["--actors", "1", "--env", "gym:MyCart-v0", "--algo", "td-a2c"], Some(&py));
+    fails_saying(&out, &["gym:MyCart-v0: "]);
+    let out = Command::new(bin("launcher"))
+        .args(["eval", "--weights", &save, "--gym-module", "my_envs", "--episodes", "3", "--json"])
+        .env("RL_PYTHON", &py)
+        .env("PYTHONPATH", &dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let line: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(line["max"].as_f64().unwrap() <= 50.0 && line["min"].as_f64().unwrap() >= 1.0, "{line}");
+}
+
 /// A Python actor killed with SIGKILL is restarted by the launcher like a
 /// Rust one, rejoins the running learner and plays again.
 #[test]
