@@ -152,7 +152,12 @@ fn a_users_registered_env_works_with_gym_module() {
     let dir = scratch("gym-module");
     std::fs::write(
         dir.join("my_envs.py"),
-        "import gymnasium\ngymnasium.register(id='MyCart-v0', entry_point='gymnasium.envs.classic_control:CartPoleEnv', max_episode_steps=50)\n",
+        "import gymnasium, numpy as np\n\
+         gymnasium.register(id='MyCart-v0', entry_point='gymnasium.envs.classic_control:CartPoleEnv', max_episode_steps=50)\n\
+         class Wide(gymnasium.Env):\n\
+         \x20   observation_space = gymnasium.spaces.Box(-1.0, 1.0, (8,), np.float32)\n\
+         \x20   action_space = gymnasium.spaces.Discrete(2)\n\
+         gymnasium.register(id='Wide-v0', entry_point=Wide)\n",
     )
     .unwrap();
     let save = dir.join("mine.rlp").display().to_string();
@@ -174,6 +179,14 @@ fn a_users_registered_env_works_with_gym_module() {
         (summary["summary"]["env"].as_str(), summary["summary"]["episodes"].as_u64()),
         (Some("gym:MyCart-v0"), Some(30))
     );
+    // Observations wider than a transition carries are refused before anything starts.
+    let out = Command::new(bin("launcher"))
+        .args(["--actors", "1", "--env", "gym:Wide-v0", "--gym-module", "my_envs", "--algo", "dqn"])
+        .env("RL_PYTHON", &py)
+        .env("PYTHONPATH", &dir)
+        .output()
+        .unwrap();
+    fails_saying(&out, &["gym:Wide-v0: ", "8", "6"]);
     // Without the module, Gymnasium does not know the id; with it, eval plays it (at most 50 steps an episode).
     let out = launcher(&["--actors", "1", "--env", "gym:MyCart-v0", "--algo", "td-a2c"], Some(&py));
     fails_saying(&out, &["gym:MyCart-v0: "]);
