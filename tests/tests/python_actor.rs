@@ -1,7 +1,8 @@
 //! The Python actor (`python/`, package `rl_actor`) in a run of the real
 //! learner, started by hand: two Python actors stepping Gymnasium's
 //! `Acrobot-v1` train DQN to the EMA goal, and one told another `--envs`
-//! than the learner's is refused naming both values.
+//! than the learner's is refused naming both values; and the package's own
+//! unit tests pass.
 //!
 //! The interpreter comes from `RL_PYTHON` (one with `pip install -e python/`
 //! done); without it the tests are skipped with a printed reason, unless
@@ -14,15 +15,28 @@ use std::time::{Duration, Instant};
 
 /// The interpreter to run `python -m rl_actor` with, or `None` (skip).
 fn python() -> Option<PathBuf> {
-    match std::env::var_os("RL_PYTHON") {
-        Some(p) if !p.is_empty() => Some(PathBuf::from(p)),
-        _ => {
-            let required = std::env::var("RL_REQUIRE_PYTHON").is_ok_and(|v| v == "1");
-            assert!(!required, "RL_REQUIRE_PYTHON=1 but RL_PYTHON names no interpreter");
-            eprintln!("skipped: set RL_PYTHON to a Python with `pip install -e python/` to run the Python actor tests");
-            None
-        }
-    }
+    integration_tests::python_or_skip("python_actor")
+}
+
+/// The package's own unit tests (`python/tests`, standard-library
+/// unittest): layouts against protocol/README.md, the layout hash, the
+/// network, the policies, `describe` and the environment checks.
+#[test]
+fn the_python_package_passes_its_unit_tests() {
+    let Some(py) = python() else { return };
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../python");
+    let out = Command::new(py)
+        .args(["-m", "unittest", "discover", "-s", ".", "-p", "test_*.py"])
+        .current_dir(&dir)
+        .output()
+        .expect("run python -m unittest");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "python unit tests failed:\n{stderr}");
+    let ran: usize = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("Ran ")?.split(' ').next()?.parse().ok())
+        .expect("unittest's 'Ran N tests' line");
+    assert!(ran >= 20, "only {ran} Python tests ran:\n{stderr}");
 }
 
 /// Wait (bounded) for the child to end; kill it if it does not.
