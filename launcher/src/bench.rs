@@ -13,12 +13,17 @@
 //!   512×512×512 product, the core's practical matrix-multiply peak.
 //! - Transport: transitions per second the learner takes in from two actors
 //!   over iceoryx2, and the latency of a DQN weight broadcast.
+//! - Python actors: transitions per second from 1 and from 2 Python actors
+//!   (`python -m rl_actor --random`, 4 Gymnasium Acrobot-v1 envs each), as
+//!   ratios to 1 and 2 Rust actors measured the same way in the same run;
+//!   skipped, with the reason, when the interpreter (`$RL_PYTHON`, else
+//!   `python3`) lacks rl_actor or its dependencies.
 //! - Replay memory: bytes per stored Acrobot transition.
 //! - End to end ([`crate::bench_end_to_end`]): wall seconds and env steps
 //!   until the 100-episode mean reaches −100, per agent and preset, in one
 //!   process and with two actors.
 
-use crate::bench_transport::BenchPolicy;
+use crate::bench_transport::{BenchActors, BenchPolicy, Ingest};
 use anyhow::Result;
 use learner::agents::{Agent, Step};
 use learner::config::Config;
@@ -206,6 +211,69 @@ fn network_rows(budget: Duration, peak: f64) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
+/// Environments per actor in the Python comparison.
+const PY_ENVS: usize = 4;
+
+/// Ingest from 1 and 2 Rust actors, then from 1 and 2 Python actors, all of
+/// [`PY_ENVS`] Acrobot envs with random actions and batches of 64; the Python
+/// rows as ratios to the Rust ones. A Python side that cannot run is a
+/// skipped row with the reason, never an error of the bench.
+fn python_rows(window: Duration) -> Result<Vec<Row>> {
+    let what = |lang: &str, n: usize| format!("ingest: {n} {lang} actor{}", if n == 1 { "" } else { "s" });
+    let figure = |m: &Ingest| match m.rate {
+        r if r >= 1e6 => format!("{:.2} M transitions/s", r / 1e6),
+        r => format!("{:.1} k transitions/s", r / 1e3),
+    };
+    let mut rows = Vec::new();
+    let mut rust = Vec::new();
+    for n in [1, 2] {
+        let m = crate::bench_transport::ingest(window, n, PY_ENVS, 64, BenchActors::Rust(BenchPolicy::Random))?;
+        rows.push(row(
+            what("Rust", n),
+            figure(&m),
+            format!(
+                "{PY_ENVS} Acrobot envs each, random policy, batches of 64; actors {:.0} %, learner {:.0} % of a core",
+                m.actor_cpu, m.learner_cpu
+            ),
+        ));
+        rust.push(m);
+    }
+    let py = crate::python::Python::find(None);
+    let mut python = Vec::new();
+    let failed = match py.check() {
+        Err(e) => Some(e),
+        Ok(()) => [1, 2]
+            .into_iter()
+            .try_for_each(|n| {
+                python.push(crate::bench_transport::ingest(window, n, PY_ENVS, 64, BenchActors::Python(&py))?);
+                anyhow::Ok(())
+            })
+            .err(),
+    };
+    if let Some(e) = failed {
+        for n in [1, 2] {
+            rows.push(row(what("Python", n), "skipped", format!("{e:#}")));
+        }
+        return Ok(rows);
+    }
+    for (i, (m, r)) in python.iter().zip(&rust).enumerate() {
+        let scaling = if i == 1 { format!(", {:.2}× 1 Python actor", m.rate / python[0].rate) } else { String::new() };
+        rows.push(row(
+            what("Python", i + 1),
+            figure(m),
+            format!(
+                "Python / Rust = {:.3}{scaling}; Gymnasium's Acrobot-v1 ×{PY_ENVS}, python -m rl_actor --random ({}); \
+                 actors {:.0} %, learner {:.0} % of a core",
+                m.rate / r.rate,
+                py.name(),
+                m.actor_cpu,
+                m.learner_cpu
+            ),
+        ));
+    }
+    Ok(rows)
+}
+
 /// Which parts of the benchmark to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Part {
@@ -270,6 +338,7 @@ fn stages(quick: bool) -> Result<()> {
         format!("{:.1} M transitions/s", alone / 1e6),
         format!("the same 2 processes without stepping, batches of 256 ({:.1}× the above)", alone / ingest),
     ));
+    rows.extend(python_rows(window)?);
     let dqn_params = Mlp::new(&[6, 256, 256, 3], false, 0.0)?.n_params();
     let (p50, p99) = crate::bench_transport::broadcast_latency(if quick { 100 } else { 400 })?;
     rows.push(row(

@@ -7,12 +7,16 @@
 //!   not trained on) from 2 actors stepping Acrobot with a random policy;
 //!   beside it, the transport alone — the same actors publishing their
 //!   first observations over and over, without stepping.
+//! - Python ingest: the same from 1 and from 2 Python actors (`python -m
+//!   rl_actor --random`, Gymnasium's Acrobot-v1), with the CPU share of each
+//!   actor process, beside 1 and 2 Rust actors measured the same way.
 //! - Broadcast: from the learner publishing DQN's weights to the moment the
 //!   last of 2 acting actors acts with them (each actor times it against the
 //!   publish time in the weights header).
 //! - Idle CPU: what an actor held back by credit, and a learner no
 //!   transitions reach, use while they wait.
 
+use crate::python::{Python, last_line};
 use anyhow::{Context, Result, bail};
 use learner::broadcast::WeightsPublisher;
 use learner::grants::CreditGrants;
@@ -39,6 +43,8 @@ struct BenchLearner {
     _episodes: protocol::ipc::EpisodeFlow,
     control: iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, Control, ()>,
     actors: Vec<Child>,
+    /// Whether the actors are Python ones (no JSON report).
+    python: bool,
     last_connections: Instant,
     _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
     /// Last, so that it goes after every port (fields drop in order).
@@ -65,6 +71,32 @@ pub enum BenchPolicy {
     Synthetic,
 }
 
+/// Which actor processes a benchmark starts.
+#[derive(Debug, Clone, Copy)]
+pub enum BenchActors<'a> {
+    /// `actor bench --mode …` (the binary beside this one).
+    Rust(BenchPolicy),
+    /// `PY -m rl_actor --random`: uniform actions, stepping Gymnasium's
+    /// Acrobot-v1. It waits for a first sound set of weights, which the
+    /// benchmark publishes.
+    Python(&'a Python),
+}
+
+/// How long a Python actor may take to import its modules, join and deliver
+/// its first transitions.
+const PYTHON_START_WITHIN: Duration = Duration::from_secs(60);
+
+/// An ingest measurement.
+#[derive(Debug, Clone, Copy)]
+pub struct Ingest {
+    /// Transitions per second into the learner's inbox.
+    pub rate: f64,
+    /// Mean share of a core (%) each actor process used meanwhile.
+    pub actor_cpu: f64,
+    /// Share of a core (%) this process (the learner's side) used meanwhile.
+    pub learner_cpu: f64,
+}
+
 /// The DQN network of Table 1 the actors act with.
 fn dqn_net() -> Result<Mlp> {
     Ok(Mlp::new(&[6, 256, 256, 3], false, 0.0)?)
@@ -72,8 +104,8 @@ fn dqn_net() -> Result<Mlp> {
 
 impl BenchLearner {
     /// Ports for `actors` actors of `envs` environments, and the actor
-    /// processes themselves (random policy or DQN's ε-greedy).
-    fn start(name: &str, actors: usize, envs: usize, batch: usize, policy: BenchPolicy) -> Result<BenchLearner> {
+    /// processes themselves (random policy or DQN's ε-greedy; Rust or Python).
+    fn start(name: &str, actors: usize, envs: usize, batch: usize, who: BenchActors) -> Result<BenchLearner> {
         let space = RunSpace::for_run(&format!("bench{}-{name}", std::process::id()))?;
         let node = space.node("learner")?;
         let flows = (0..actors).map(|i| space.transitions(&node, i, actors)).collect::<Result<Vec<_>, _>>()?;
@@ -94,19 +126,34 @@ impl BenchLearner {
         let spec =
             RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (actors, envs), batch, 1)?;
         let spec = SpecPublisher::publish(&space.spec(&node, actors)?, spec)?;
-        let actor_bin = crate::run::sibling("actor")?;
         let run_id = format!("bench{}-{name}", std::process::id());
-        let mode = match policy {
-            BenchPolicy::Dqn => "behaviour",
-            BenchPolicy::Random => "random",
-            BenchPolicy::Synthetic => "synthetic",
-        };
         let mut children = Vec::new();
         for i in 0..actors {
-            let mut cmd = Command::new(&actor_bin);
-            cmd.args(["bench", "--run", &run_id, "--index", &i.to_string(), "--mode", mode]);
-            cmd.stdout(Stdio::piped()).stderr(Stdio::null()).stdin(Stdio::null());
-            children.push(cmd.spawn().with_context(|| format!("cannot start {}", actor_bin.display()))?);
+            let index = i.to_string();
+            let mut cmd = match who {
+                BenchActors::Rust(policy) => {
+                    let mode = match policy {
+                        BenchPolicy::Dqn => "behaviour",
+                        BenchPolicy::Random => "random",
+                        BenchPolicy::Synthetic => "synthetic",
+                    };
+                    let mut cmd = Command::new(crate::run::sibling("actor")?);
+                    cmd.args(["bench", "--run", &run_id, "--index", &index, "--mode", mode]);
+                    cmd.stdout(Stdio::piped()).stderr(Stdio::null());
+                    cmd
+                }
+                BenchActors::Python(py) => {
+                    let mut cmd = Command::new(&py.program);
+                    let envs = envs.to_string();
+                    cmd.args(["-m", "rl_actor", "--run", &run_id, "--index", &index, "--envs", &envs, "--random"]);
+                    // Its report is a line on stderr, read when it has stopped.
+                    cmd.stdout(Stdio::null()).stderr(Stdio::piped());
+                    cmd
+                }
+            };
+            cmd.stdin(Stdio::null());
+            let program = cmd.get_program().to_string_lossy().into_owned();
+            children.push(cmd.spawn().with_context(|| format!("cannot start {program}"))?);
         }
         Ok(BenchLearner {
             inbox,
@@ -116,6 +163,7 @@ impl BenchLearner {
             _episodes: episodes,
             control,
             actors: children,
+            python: matches!(who, BenchActors::Python(_)),
             last_connections: Instant::now(),
             _node: node,
             _space: SpaceGuard(space),
@@ -160,7 +208,24 @@ impl BenchLearner {
         Ok(self.inbox.received() - before)
     }
 
-    /// Stop the actors and collect their JSON reports.
+    /// Fail if an actor process has ended (it should run until stopped),
+    /// with its status and, for a Python one, the last line it printed.
+    fn check_alive(&mut self) -> Result<()> {
+        for (i, child) in self.actors.iter_mut().enumerate() {
+            if let Some(status) = child.try_wait()? {
+                let mut said = String::new();
+                if let Some(mut err) = child.stderr.take() {
+                    use std::io::Read as _;
+                    let _ = err.read_to_string(&mut said);
+                }
+                bail!("actor {i} ended early ({status}): {}", last_line(&said));
+            }
+        }
+        Ok(())
+    }
+
+    /// Stop the actors and collect their JSON reports (none from Python
+    /// actors, which must exit cleanly instead).
     fn finish(mut self) -> Result<Vec<serde_json::Value>> {
         let stop = Control { sequence: 1, command: STOP, actor: EVERY_ACTOR, _pad: [0; 2] };
         self.control.send_copy(stop).map_err(|e| IpcError::port("send stop")(&e))?;
@@ -176,6 +241,16 @@ impl BenchLearner {
                 std::thread::sleep(Duration::from_millis(2));
             }
             let out = child.wait_with_output()?;
+            if self.python {
+                if !out.status.success() {
+                    bail!(
+                        "a Python actor failed ({}): {}",
+                        out.status,
+                        last_line(&String::from_utf8_lossy(&out.stderr))
+                    );
+                }
+                continue;
+            }
             let text = String::from_utf8_lossy(&out.stdout);
             match text.lines().last().map(serde_json::from_str::<serde_json::Value>) {
                 Some(Ok(v)) => reports.push(v),
@@ -199,14 +274,43 @@ impl Drop for BenchLearner {
 /// random policy and `envs` Acrobot environments each (stepping them, or
 /// not: `policy`), publishing batches of `batch`.
 pub fn ingest_processes(budget: Duration, envs: usize, batch: usize, policy: BenchPolicy) -> Result<f64> {
-    let mut b = BenchLearner::start("ingest", 2, envs, batch, policy)?;
+    Ok(ingest(budget, 2, envs, batch, BenchActors::Rust(policy))?.rate)
+}
+
+/// Transitions per second into the learner from `actors` actor processes
+/// of `envs` environments each, publishing batches of `batch`, over
+/// `budget` after every actor has delivered and 300 ms more; with the CPU
+/// share of the actors and of this process meanwhile.
+///
+/// # Errors
+/// The ports or processes could not be made, an actor ended early, or one
+/// delivered nothing within a minute.
+pub fn ingest(budget: Duration, actors: usize, envs: usize, batch: usize, who: BenchActors) -> Result<Ingest> {
+    let mut b = BenchLearner::start(&format!("ingest{actors}"), actors, envs, batch, who)?;
+    // A Python actor waits for sound weights before it acts.
+    b.publish(1)?;
+    let started = Instant::now();
+    while (0..actors).any(|i| b.inbox.consumed(i) == 0) {
+        b.check_alive()?;
+        if started.elapsed() > PYTHON_START_WITHIN {
+            bail!("an actor delivered no transition within {} s", PYTHON_START_WITHIN.as_secs());
+        }
+        if b.pump(INGEST_SLACK)? == 0 {
+            b.inbox.wait(Duration::from_millis(5))?;
+        }
+    }
     let warm = Instant::now() + Duration::from_millis(300);
-    b.pump(INGEST_SLACK)?;
     while Instant::now() < warm {
         if b.pump(INGEST_SLACK)? == 0 {
             b.inbox.wait(Duration::from_millis(5))?;
         }
     }
+    let pids: Vec<u32> = b.actors.iter().map(Child::id).collect();
+    let cpu = |pids: &[u32]| -> Result<(f64, f64)> {
+        let actors = pids.iter().map(|&p| cpu_seconds(p)).sum::<Result<f64>>()?;
+        Ok((actors, cpu_seconds(std::process::id())?))
+    };
+    let (a0, l0) = cpu(&pids)?;
     let (start, mut n) = (Instant::now(), 0u64);
     while start.elapsed() < budget {
         let got = b.pump(INGEST_SLACK)?;
@@ -215,16 +319,26 @@ pub fn ingest_processes(budget: Duration, envs: usize, batch: usize, policy: Ben
             b.inbox.wait(Duration::from_millis(5))?;
         }
     }
-    let rate = n as f64 / start.elapsed().as_secs_f64();
+    let (a1, l1) = cpu(&pids)?;
+    let secs = start.elapsed().as_secs_f64();
+    b.check_alive()?;
+    let rejected = b.inbox.rejections().total();
+    if rejected > 0 {
+        bail!("the inbox rejected {rejected} of {} transitions", b.inbox.received());
+    }
     b.finish()?;
-    Ok(rate)
+    Ok(Ingest {
+        rate: n as f64 / secs,
+        actor_cpu: 100.0 * (a1 - a0) / secs / actors as f64,
+        learner_cpu: 100.0 * (l1 - l0) / secs,
+    })
 }
 
 /// Latency (p50, p99, µs) from publishing DQN's weights to the moment the
 /// later of 2 acting actor processes acts with them, over `rounds`
 /// broadcasts 5 ms apart.
 pub fn broadcast_latency(rounds: usize) -> Result<(f64, f64)> {
-    let mut b = BenchLearner::start("weights", 2, 4, 64, BenchPolicy::Dqn)?;
+    let mut b = BenchLearner::start("weights", 2, 4, 64, BenchActors::Rust(BenchPolicy::Dqn))?;
     b.publish(1)?;
     let warm = Instant::now() + Duration::from_millis(300);
     while Instant::now() < warm {
@@ -263,7 +377,7 @@ pub fn broadcast_latency(rounds: usize) -> Result<(f64, f64)> {
 /// transitions granted every 100 ms) over `window`, and the transitions it
 /// delivered meanwhile.
 pub fn held_back_actor_cpu(window: Duration) -> Result<(f64, u64)> {
-    let mut b = BenchLearner::start("idle", 1, 4, 4, BenchPolicy::Dqn)?;
+    let mut b = BenchLearner::start("idle", 1, 4, 4, BenchActors::Rust(BenchPolicy::Dqn))?;
     b.publish(1)?;
     let connect = Instant::now() + Duration::from_millis(500);
     while Instant::now() < connect {
