@@ -414,3 +414,26 @@ pub fn cpu_seconds(pid: u32) -> Result<f64> {
     let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
     Ok(ticks / hz.max(1.0))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_python_actor_that_ends_at_once_is_a_clear_error_not_a_wait() {
+        // `sh -m rl_actor …` stands in for an interpreter without rl_actor: it exits at once.
+        let sh = Python { program: "/bin/sh".into(), source: "--python" };
+        let t = Instant::now();
+        let err = ingest(Duration::from_millis(200), 1, 4, 64, BenchActors::Python(&sh)).unwrap_err().to_string();
+        assert!(err.starts_with("actor 0 ended early (exit status: "), "{err}");
+        assert!(err.contains("rl_actor"), "{err}");
+        assert!(t.elapsed() < PYTHON_START_WITHIN, "it waited for the start-up bound");
+    }
+
+    #[test]
+    fn a_missing_interpreter_cannot_start() {
+        let py = Python { program: "/nonexistent/python9".into(), source: "$RL_PYTHON" };
+        let err = ingest(Duration::from_millis(200), 1, 4, 64, BenchActors::Python(&py)).unwrap_err().to_string();
+        assert_eq!(err, "cannot start /nonexistent/python9");
+    }
+}
