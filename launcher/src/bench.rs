@@ -218,7 +218,7 @@ const PY_ENVS: usize = 4;
 /// [`PY_ENVS`] Acrobot envs with random actions and batches of 64; the Python
 /// rows as ratios to the Rust ones. A Python side that cannot run is a
 /// skipped row with the reason, never an error of the bench.
-fn python_rows(window: Duration) -> Result<Vec<Row>> {
+fn python_rows(window: Duration, python: Option<&std::path::Path>) -> Result<Vec<Row>> {
     let what = |lang: &str, n: usize| format!("ingest: {n} {lang} actor{}", if n == 1 { "" } else { "s" });
     let figure = |m: &Ingest| match m.rate {
         r if r >= 1e6 => format!("{:.2} M transitions/s", r / 1e6),
@@ -238,7 +238,7 @@ fn python_rows(window: Duration) -> Result<Vec<Row>> {
         ));
         rust.push(m);
     }
-    let py = crate::python::Python::find(None);
+    let py = crate::python::Python::find(python);
     let mut python = Vec::new();
     let failed = match py.check() {
         Err(e) => Some(e),
@@ -288,9 +288,9 @@ pub enum Part {
 ///
 /// # Errors
 /// A network could not be built, or a run failed.
-pub fn run(quick: bool, only: Option<Part>) -> Result<()> {
+pub fn run(quick: bool, only: Option<Part>, python: Option<&std::path::Path>) -> Result<()> {
     if only != Some(Part::EndToEnd) {
-        stages(quick)?;
+        stages(quick, python)?;
     }
     if only != Some(Part::Stages) {
         end_to_end(quick)?;
@@ -319,7 +319,7 @@ fn end_to_end(quick: bool) -> Result<()> {
 }
 
 /// The table of stages.
-fn stages(quick: bool) -> Result<()> {
+fn stages(quick: bool, python: Option<&std::path::Path>) -> Result<()> {
     let budget = if quick { Duration::from_millis(300) } else { Duration::from_secs(2) };
     let mut rows = env_rows(budget);
     let peak = matmul_peak(budget);
@@ -338,7 +338,7 @@ fn stages(quick: bool) -> Result<()> {
         format!("{:.1} M transitions/s", alone / 1e6),
         format!("the same 2 processes without stepping, batches of 256 ({:.1}× the above)", alone / ingest),
     ));
-    rows.extend(python_rows(window)?);
+    rows.extend(python_rows(window, python)?);
     let dqn_params = Mlp::new(&[6, 256, 256, 3], false, 0.0)?.n_params();
     let (p50, p99) = crate::bench_transport::broadcast_latency(if quick { 100 } else { 400 })?;
     rows.push(row(

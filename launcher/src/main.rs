@@ -125,6 +125,9 @@ enum Command {
         /// Run one part only.
         #[arg(long, value_enum)]
         only: Option<bench::Part>,
+        /// The Python interpreter of the Python-actor rows [default: $RL_PYTHON, else python3 on PATH; rows skipped when it lacks rl_actor].
+        #[arg(long, value_name = "PATH")]
+        python: Option<PathBuf>,
     },
 }
 
@@ -167,7 +170,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             env_driver::run(env, stdin.lock(), std::io::stdout().lock())?;
             Ok(())
         }
-        Some(Command::Bench { quick, only }) => bench::run(quick, only),
+        Some(Command::Bench { quick, only, python }) => bench::run(quick, only, python.as_deref()),
         Some(Command::Eval { weights, env, python, gym_module, episodes, seed, json }) => {
             let python = python.as_deref();
             eval(&weights, env, python, &gym_module, episodes, seed, json)
