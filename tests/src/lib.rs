@@ -94,13 +94,23 @@ pub fn launch(dir: &Path, name: &str, args: &[&str]) -> (Vec<serde_json::Value>,
     let out = Command::new(bin("launcher")).args(args).arg("-q").arg("--metrics").arg(&metrics).output().expect("run");
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(out.status.success(), "launcher {args:?} failed: {stderr}");
-    let mut lines: Vec<serde_json::Value> = std::fs::read_to_string(&metrics)
+    let (lines, summary) = read_metrics(&metrics);
+    (lines, summary, stderr)
+}
+
+/// A finished run's metrics file: its lines before the summary, and the
+/// summary.
+///
+/// # Panics
+/// If the file is missing, a line is not JSON, or there is no summary.
+pub fn read_metrics(path: &Path) -> (Vec<serde_json::Value>, serde_json::Value) {
+    let mut lines: Vec<serde_json::Value> = std::fs::read_to_string(path)
         .expect("metrics file")
         .lines()
         .map(|l| serde_json::from_str(l).expect("JSON line"))
         .collect();
     let summary = lines.pop().expect("a summary line")["summary"].clone();
-    (lines, summary, stderr)
+    (lines, summary)
 }
 
 /// The shared-memory segments of run `run` that exist now in `/dev/shm`

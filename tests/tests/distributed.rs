@@ -2,7 +2,7 @@
 //! memory learn Acrobot-v1, weights flow to the actors, and the run leaves
 //! nothing behind in /dev/shm or the process table.
 
-use integration_tests::{bin, cpu_seconds, launch, metrics_without_wall_time, scratch, shm_segments};
+use integration_tests::{bin, child_of, cpu_seconds, launch, metrics_without_wall_time, scratch, shm_segments};
 use std::process::Command;
 
 /// The run id the launcher announces on stderr (`launcher: run <id>: ...`).
@@ -369,17 +369,6 @@ fn td_a2c_with_two_actors_reaches_an_ema_of_minus_100() {
     let dist = &summary["distributed"];
     assert!(dist["lag_max"].as_u64().unwrap() <= 2 * 2 * 4, "lockstep lag beyond one round: {dist}");
     assert!(episodes.iter().any(|e| e["actor"] == 0) && episodes.iter().any(|e| e["actor"] == 1));
-}
-
-/// The pid of the child of `parent` whose command line mentions `needle`.
-fn child_of(parent: u32, needle: &str) -> Option<u32> {
-    std::fs::read_dir("/proc").ok()?.flatten().find_map(|entry| {
-        let pid: u32 = entry.file_name().to_str()?.parse().ok()?;
-        let stat = std::fs::read_to_string(entry.path().join("stat")).ok()?;
-        let ppid: u32 = stat.rsplit_once(')')?.1.split_whitespace().nth(1)?.parse().ok()?;
-        let cmd = String::from_utf8_lossy(&std::fs::read(entry.path().join("cmdline")).ok()?).replace('\0', " ");
-        (ppid == parent && cmd.contains(needle)).then_some(pid)
-    })
 }
 
 /// An actor killed with SIGKILL mid-run: the learner keeps training, the

@@ -95,12 +95,7 @@ fn two_python_actors_train_dqn_to_the_ema_goal() {
         assert!(e.contains(" 0 refused"), "Python actor {i} refused weights: {e}");
         eprintln!("{}", e.trim());
     }
-    let mut lines: Vec<serde_json::Value> = std::fs::read_to_string(&metrics)
-        .expect("metrics file")
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("JSON line"))
-        .collect();
-    let summary = lines.pop().expect("a summary line")["summary"].clone();
+    let (lines, summary) = integration_tests::read_metrics(&metrics);
     assert_eq!(summary["stopped"], "until-ema", "the EMA goal: {summary}");
     assert!(summary["final_ema"].as_f64().is_some_and(|e| e >= -100.0), "{summary}");
     for i in 0..2 {
