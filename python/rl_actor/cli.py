@@ -49,40 +49,40 @@ def _env_name(env: str) -> str:
     return env if env.startswith("gym:") or env in BUILTIN else f"gym:{env}"
 
 
-def describe_main(argv: list[str]) -> int:
-    args = _env_parser("describe", "Print one JSON line describing a Gymnasium environment.").parse_args(argv)
+def _env_command(argv: list[str], name: str, help_text: str, action) -> int:
+    """Parse ENV and --gym-module, import the user's modules, then `action(envs, env_name)`;
+    a missing package or a bad environment is a clear message and exit code 2."""
+    args = _env_parser(name, help_text).parse_args(argv)
     try:
         from . import envs
     except ModuleNotFoundError as e:
         return _missing(e)
     try:
         envs.import_modules(args.gym_module)
-        d = envs.describe(_env_name(args.env))
+        return action(envs, _env_name(args.env))
     except ModuleNotFoundError as e:
         return _missing(e)
     except envs.EnvError as e:
-        print(f"rl_actor describe: {e}", file=sys.stderr)
+        print(f"rl_actor {name}: {e}", file=sys.stderr)
         return 2
-    print(json.dumps(d))
-    return 0
+
+
+def describe_main(argv: list[str]) -> int:
+    def describe(envs, env: str) -> int:
+        print(json.dumps(envs.describe(env)))
+        return 0
+
+    return _env_command(argv, "describe", "Print one JSON line describing a Gymnasium environment.", describe)
 
 
 def serve_main(argv: list[str]) -> int:
-    args = _env_parser("serve", "Serve a Gymnasium environment as JSON lines on stdin/stdout.").parse_args(argv)
-    try:
-        from . import envs, serve
-    except ModuleNotFoundError as e:
-        return _missing(e)
-    try:
-        envs.import_modules(args.gym_module)
-        server = serve.Server(_env_name(args.env))
-    except ModuleNotFoundError as e:
-        return _missing(e)
-    except envs.EnvError as e:
-        print(f"rl_actor serve: {e}", file=sys.stderr)
-        return 2
-    server.serve()
-    return 0
+    def serve_env(envs, env: str) -> int:
+        from . import serve
+
+        serve.Server(env).serve()
+        return 0
+
+    return _env_command(argv, "serve", "Serve a Gymnasium environment as JSON lines on stdin/stdout.", serve_env)
 
 
 def run_main(argv: list[str]) -> int:
