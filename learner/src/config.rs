@@ -6,7 +6,8 @@
 //! 1. the preset's defaults for the algorithm: [`Config::defaults`] (Table 1
 //!    of the report, `--preset table1`, the default) or [`Config::tuned`]
 //!    (`--preset tuned`, settings found here to reach a 100-episode mean of
-//!    −100 in few env steps);
+//!    −100 in few env steps; for DQN on `gym:CartPole-v1`,
+//!    [`Config::tuned_for`]'s, which reach 475);
 //! 2. a TOML file (`--config FILE`) holding any subset of the keys of
 //!    [`Overrides`] (snake_case, e.g. `target_period = 200`);
 //! 3. command-line flags (the same names, kebab-case: `--target-period 200`).
@@ -282,11 +283,63 @@ impl Config {
         }
     }
 
-    /// The defaults of `preset` for `algo`.
+    /// `--preset tuned` for DQN on `gym:CartPole-v1`: settings that reach a
+    /// 100-episode mean of 475 (the goal Gymnasium sets for CartPole-v1),
+    /// found here from rl-zoo's DQN for CartPole-v1; `None` for the other
+    /// algorithms and environments, whose tuned preset is [`Config::tuned`].
+    /// The Acrobot preset peaks near 400–460 on CartPole and falls back;
+    /// every change from it, and why (the sweep is in docs/performance.md):
+    ///
+    /// - 256×256 hidden (rl-zoo's net): the Acrobot preset's 64×64 with α
+    ///   decayed reached 475 on 2 of 3 seeds only, after 656–1122 episodes;
+    /// - a memory of 100 000 (rl-zoo's), so early failures stay in the
+    ///   batches once the policy balances for 500 steps;
+    /// - 0.5 updates per env step (rl-zoo's 128 gradient steps per 256 env
+    ///   steps) and C = 128: rl-zoo syncs the target every 10 env steps, but
+    ///   during collection, so each burst of 128 updates has one target;
+    ///   C = 10 updates diverged here (mean 15 over 1500 episodes);
+    /// - ε = 1 decayed by 0.97 per episode from the first (ε < 0.04 after
+    ///   106 episodes, about rl-zoo's 8000 steps of exploration);
+    /// - α = 10⁻³ decayed by 0.997 per episode: rl-zoo's α = 2.3·10⁻³
+    ///   without decay peaked at a mean of 359 on seed 1, α = 10⁻³ without
+    ///   decay at 382, and both fall back, as the Acrobot preset does; the
+    ///   decay keeps the policy it reaches.
+    ///
+    /// Kept from the Acrobot preset: Huber loss, mini-batches of 64, 1000
+    /// transitions before the first update, γ = 0.99 (and biases, the gym
+    /// default). Measured in `--lockstep 8` with 2 Python actors: 475 after
+    /// 507 / 450 / 385 episodes on seeds 1 / 2 / 3 and 384 / 648 / 431 on
+    /// seeds 11 / 12 / 13 that no search used.
+    pub fn tuned_for(algo: AlgoId, env: &EnvName) -> Option<Config> {
+        let cartpole = matches!(env, EnvName::Gym(id) if id == "gym:CartPole-v1");
+        (cartpole && algo == AlgoId::Dqn).then(|| Config {
+            hidden: vec![256, 256],
+            memory_size: 100_000,
+            updates_per_step: 0.5,
+            target_period: 128,
+            epsilon: 1.0,
+            epsilon_decay: 0.97,
+            epsilon_decay_start: 0,
+            lr: 1e-3,
+            lr_decay: 0.997,
+            ..Config::tuned(algo)
+        })
+    }
+
+    /// The defaults of `preset` for `algo` (on Acrobot-v1's tuned preset).
     pub fn preset(algo: AlgoId, preset: Preset) -> Config {
         match preset {
             Preset::Table1 => Config::defaults(algo),
             Preset::Tuned => Config::tuned(algo),
+        }
+    }
+
+    /// The defaults of `preset` for `algo` on `env`: as [`Config::preset`],
+    /// except where [`Config::tuned_for`] has settings for the environment.
+    pub fn preset_for(algo: AlgoId, preset: Preset, env: &EnvName) -> Config {
+        match preset {
+            Preset::Tuned => Config::tuned_for(algo, env).unwrap_or_else(|| Config::tuned(algo)),
+            Preset::Table1 => Config::defaults(algo),
         }
     }
 
@@ -299,7 +352,8 @@ impl Config {
     pub fn resolve(layers: &[&Overrides]) -> Result<Config, ConfigError> {
         let algo = layers.iter().rev().find_map(|o| o.algo).ok_or(ConfigError::NoAlgorithm)?;
         let preset = layers.iter().rev().find_map(|o| o.preset).unwrap_or_default();
-        let mut cfg = Config::preset(algo, preset);
+        let env = layers.iter().rev().find_map(|o| o.env.clone()).unwrap_or(EnvName::Builtin(EnvId::AcrobotV1));
+        let mut cfg = Config::preset_for(algo, preset, &env);
         for o in layers {
             cfg.apply(o);
         }
@@ -482,7 +536,7 @@ pub struct Overrides {
     /// Algorithm: q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c.
     #[arg(long)]
     pub algo: Option<AlgoId>,
-    /// Defaults to start from: table1 (the report's Table 1) or tuned (settings that reach a 100-episode mean of -100 in few env steps; see docs/performance.md) [default: table1].
+    /// Defaults to start from: table1 (the report's Table 1) or tuned (settings that reach a 100-episode mean of -100 in few env steps; for dqn on gym:CartPole-v1, a mean of 475; see docs/performance.md) [default: table1].
     #[arg(long)]
     pub preset: Option<Preset>,
     /// Environment: acrobot-v1, mountaincar-v0, or gym:ID (any Gymnasium id, stepped by Python actors; see the README) [default: acrobot-v1].
@@ -752,6 +806,27 @@ mod tests {
         let table1 = Config::resolve(&[&Overrides { algo: Some(AlgoId::Dqn), ..Overrides::default() }]).unwrap();
         assert_eq!(table1, Config::defaults(AlgoId::Dqn));
         assert!(toml::from_str::<Overrides>("preset = \"fast\"").is_err());
+    }
+
+    #[test]
+    fn the_tuned_preset_of_dqn_on_cartpole_is_its_own_and_flags_still_win() {
+        let file: Overrides = toml::from_str("algo = \"dqn\"\npreset = \"tuned\"\nenv = \"gym:CartPole-v1\"").unwrap();
+        let cfg = Config::resolve(&[&file]).unwrap();
+        assert_eq!(
+            (cfg.hidden.clone(), cfg.target_period, cfg.memory_size, cfg.updates_per_step, cfg.lr_decay, cfg.bias),
+            (vec![256, 256], 128, 100_000, 0.5, 0.997, true)
+        );
+        assert_eq!((cfg.epsilon, cfg.epsilon_decay, cfg.epsilon_decay_start), (1.0, 0.97, 0));
+        let flags = Overrides { target_period: Some(250), ..Overrides::default() };
+        assert_eq!(Config::resolve(&[&file, &flags]).unwrap().target_period, 250);
+        // Another env, another algorithm or Table 1: no CartPole settings.
+        let other: Overrides = toml::from_str("algo = \"dqn\"\npreset = \"tuned\"\nenv = \"gym:Acrobot-v1\"").unwrap();
+        assert_eq!(Config::resolve(&[&other]).unwrap().hidden, vec![64, 64]);
+        let a2c = Overrides { algo: Some(AlgoId::TdA2c), ..Overrides::default() };
+        assert_eq!(Config::resolve(&[&file, &a2c]).unwrap().hidden, vec![64]);
+        let table1 = Overrides { preset: Some(Preset::Table1), ..Overrides::default() };
+        assert_eq!(Config::resolve(&[&file, &table1]).unwrap().target_period, 200);
+        Config::tuned_for(AlgoId::Dqn, &"gym:CartPole-v1".parse().unwrap()).unwrap().validate().unwrap();
     }
 
     #[test]
