@@ -38,15 +38,13 @@ fn lines_of(path: &Path) -> usize {
     std::fs::read_to_string(path).map(|t| t.lines().count()).unwrap_or(0)
 }
 
-/// Measured on this machine (2 cores), tuned DQN with biases (the gym
-/// default), 2 Python actors in lockstep (deterministic: the same metrics
-/// run after run): the 100-episode mean reaches 300 at episode 442 (49.5 k
-/// env steps, 5 s) on seed 1, 314 and 719 on seeds 2 and 3, but 475 on none
-/// of them within 2000 episodes (best means 414, 399, 462: this DQN, tuned
-/// for Acrobot, peaks and falls back on CartPole; without lockstep, runs
-/// differ and reach 475 now and then). So the goal here is a mean of 300 on
-/// seed 1, with a budget of 1000 episodes; the saved policy then plays
-/// 455 ± 89 greedily over 10 episodes of seed 5.
+/// Measured on this machine (2 cores): `--preset tuned` DQN on CartPole
+/// (`Config::tuned_for`'s settings, with biases, the gym default), 2 Python
+/// actors in `--lockstep 8` (deterministic: the same metrics run after run):
+/// the 100-episode mean reaches 475 at episode 507 (124.5 k env steps,
+/// 44–70 s on 2 busy cores) on seed 1; 450 and 385 episodes on seeds 2 and
+/// 3. The budget is 1000 episodes (about twice the measured 507) and 300 s;
+/// the saved policy then plays 500 in each of 10 greedy episodes of seed 5.
 #[test]
 fn dqn_learns_cartpole_with_two_python_actors_and_eval_plays_it_through_gymnasium() {
     let Some(py) = python_or_skip("dqn_learns_cartpole") else { return };
@@ -68,9 +66,10 @@ fn dqn_learns_cartpole_with_two_python_actors_and_eval_plays_it_through_gymnasiu
             "--seed",
             "1",
             "--lockstep",
+            "8",
         ]
         .into_iter()
-        .chain(["--save", &save_s, "--until-mean100", "300", "--episodes", "1000", "--max-seconds", "120"])
+        .chain(["--save", &save_s, "--until-mean100", "475", "--episodes", "1000", "--max-seconds", "300"])
         .collect::<Vec<_>>(),
     );
     assert_eq!(summary["env"], "gym:CartPole-v1", "{summary}");
@@ -86,7 +85,8 @@ fn dqn_learns_cartpole_with_two_python_actors_and_eval_plays_it_through_gymnasiu
     // A return is the episode's length: 1 to 500; a learned policy balances far longer than a random one (~22).
     let (mean, min, max) =
         (line["mean"].as_f64().unwrap(), line["min"].as_f64().unwrap(), line["max"].as_f64().unwrap());
-    assert!(min >= 1.0 && max <= 500.0 && mean > 200.0, "greedy returns {line}");
+    // Measured: 500 in each of the 10 greedy episodes.
+    assert!(min >= 1.0 && max <= 500.0 && mean >= 475.0, "greedy returns {line}");
     // The same policy and seed play the same episodes (Gymnasium seeded by the first reset).
     let again = launcher(&["eval", "--weights", &save_s, "--episodes", "10", "--seed", "5", "--json"], Some(&py));
     let again: serde_json::Value = serde_json::from_slice(&again.stdout).expect("one JSON line");
