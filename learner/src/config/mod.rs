@@ -29,14 +29,18 @@
 //! assert_eq!((cfg.algo, cfg.batch_size, cfg.target_period), (AlgoId::Dqn, 64, 200));
 //! ```
 
+mod overrides;
+mod presets;
+
+pub use overrides::Overrides;
+pub use presets::Preset;
+
 use crate::env_name::EnvName;
 use protocol::AlgoId;
 use rlcore::env::EnvId;
 use rlcore::nn::Init;
 use rlcore::policy::PolicyKind;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
-
 /// Which regression loss the value targets use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -57,39 +61,6 @@ impl std::str::FromStr for Loss {
         }
     }
 }
-
-/// Where a run's defaults come from, before the file and the flags.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Preset {
-    /// Table 1 of the report ([`Config::defaults`]).
-    #[default]
-    Table1,
-    /// Settings tuned here for the benchmark's goal ([`Config::tuned`]).
-    Tuned,
-}
-
-impl Preset {
-    /// The name `--preset` takes.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Preset::Table1 => "table1",
-            Preset::Tuned => "tuned",
-        }
-    }
-}
-
-impl std::str::FromStr for Preset {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "table1" | "table-1" => Ok(Preset::Table1),
-            "tuned" => Ok(Preset::Tuned),
-            _ => Err(format!("unknown preset '{s}' (expected table1 or tuned)")),
-        }
-    }
-}
-
 /// The complete, validated configuration of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Config {
@@ -184,165 +155,7 @@ pub struct Config {
     /// Standardise the returns of an episode before the REINFORCE update.
     pub normalize_returns: bool,
 }
-
 impl Config {
-    /// Table 1 of the report for `algo` on Acrobot-v1.
-    pub fn defaults(algo: AlgoId) -> Config {
-        let base = Config {
-            algo,
-            env: EnvName::Builtin(EnvId::AcrobotV1),
-            obs_dim: None,
-            n_actions: None,
-            seed: 1,
-            episodes: 1000,
-            until_ema: None,
-            until_mean100: None,
-            ema_alpha: 0.05,
-            reinit_after: 150,
-            reinit_below: -490.0,
-            hidden: vec![32],
-            bias: false,
-            dropout: 0.0,
-            init: Init::XavierNormal,
-            lr: 1e-4,
-            lr_decay: 1.0,
-            gamma: 0.99,
-            loss: Loss::Mse,
-            max_grad_norm: None,
-            policy: PolicyKind::EpsilonGreedy,
-            epsilon: 0.3,
-            epsilon_decay: 0.995,
-            epsilon_decay_start: 400,
-            tau: 1.0,
-            memory_size: 10_000,
-            batch_size: 32,
-            target_period: 200,
-            learning_starts: 32,
-            updates_per_step: 1.0,
-            shared_net: false,
-            value_coef: 1.0,
-            normalize_returns: false,
-        };
-        match algo {
-            AlgoId::Q | AlgoId::Sarsa => Config { lr_decay: 0.999, ..base },
-            AlgoId::Dqn | AlgoId::DqnSarsa => Config { hidden: vec![256, 256], ..base },
-            AlgoId::Reinforce | AlgoId::McA2c | AlgoId::TdA2c => Config {
-                hidden: vec![512, 512],
-                bias: true,
-                lr: 1e-3,
-                policy: PolicyKind::Softmax,
-                normalize_returns: algo == AlgoId::Reinforce,
-                ..base
-            },
-        }
-    }
-
-    /// Settings tuned on this machine for the benchmark's goal: a 100-episode
-    /// mean return of −100 on Acrobot-v1 in as few env steps as we found
-    /// (`launcher bench` measures them; the sweep is in docs/performance.md).
-    /// Every change from Table 1 is listed here:
-    ///
-    /// - Q-learning and SARSA: one hidden layer of 64, Huber loss, α = 10⁻³
-    ///   decayed by 0.99 per episode, ε = 0.1 decayed by 0.95 per episode
-    ///   from the first. Q-learning reaches the goal on about two seeds in
-    ///   three within 10 k steps; SARSA rarely does.
-    /// - DQN: 64×64, Huber loss, α = 10⁻³, mini-batches of 64, a memory of
-    ///   50 000 filled with 1000 transitions before the first update, C = 250,
-    ///   ε decayed by 0.95 per episode from the first.
-    /// - REINFORCE: one hidden layer of 64, α = 5·10⁻³ (it rarely reaches the
-    ///   goal in 1000 episodes).
-    /// - MC-A2C: one hidden layer of 128, α = 10⁻².
-    /// - TD(0)-A2C: one hidden layer of 64 (Table 1's α = 10⁻³).
-    pub fn tuned(algo: AlgoId) -> Config {
-        let base = Config::defaults(algo);
-        let value_agent = Config {
-            hidden: vec![64],
-            loss: Loss::Huber,
-            lr: 1e-3,
-            lr_decay: 0.99,
-            epsilon: 0.1,
-            epsilon_decay: 0.95,
-            epsilon_decay_start: 0,
-            ..base.clone()
-        };
-        match algo {
-            AlgoId::Q | AlgoId::Sarsa => value_agent,
-            AlgoId::Dqn | AlgoId::DqnSarsa => Config {
-                hidden: vec![64, 64],
-                lr_decay: 1.0,
-                epsilon: 0.3,
-                batch_size: 64,
-                memory_size: 50_000,
-                learning_starts: 1000,
-                target_period: 250,
-                ..value_agent
-            },
-            AlgoId::Reinforce => Config { hidden: vec![64], lr: 5e-3, ..base },
-            AlgoId::McA2c => Config { hidden: vec![128], lr: 1e-2, ..base },
-            AlgoId::TdA2c => Config { hidden: vec![64], ..base },
-        }
-    }
-
-    /// `--preset tuned` for DQN on `gym:CartPole-v1`: settings that reach a
-    /// 100-episode mean of 475 (the goal Gymnasium sets for CartPole-v1),
-    /// found here from rl-zoo's DQN for CartPole-v1; `None` for the other
-    /// algorithms and environments, whose tuned preset is [`Config::tuned`].
-    /// The Acrobot preset peaks near 400–460 on CartPole and falls back;
-    /// every change from it, and why (the sweep is in docs/performance.md):
-    ///
-    /// - 256×256 hidden (rl-zoo's net): the Acrobot preset's 64×64 with α
-    ///   decayed reached 475 on 2 of 3 seeds only, after 656–1122 episodes;
-    /// - a memory of 100 000 (rl-zoo's), so early failures stay in the
-    ///   batches once the policy balances for 500 steps;
-    /// - 0.5 updates per env step (rl-zoo's 128 gradient steps per 256 env
-    ///   steps) and C = 128: rl-zoo syncs the target every 10 env steps, but
-    ///   during collection, so each burst of 128 updates has one target;
-    ///   C = 10 updates diverged here (mean 15 over 1500 episodes);
-    /// - ε = 1 decayed by 0.97 per episode from the first (ε < 0.04 after
-    ///   106 episodes, about rl-zoo's 8000 steps of exploration);
-    /// - α = 10⁻³ decayed by 0.997 per episode: rl-zoo's α = 2.3·10⁻³
-    ///   without decay peaked at a mean of 359 on seed 1, α = 10⁻³ without
-    ///   decay at 382, and both fall back, as the Acrobot preset does; the
-    ///   decay keeps the policy it reaches.
-    ///
-    /// Kept from the Acrobot preset: Huber loss, mini-batches of 64, 1000
-    /// transitions before the first update, γ = 0.99 (and biases, the gym
-    /// default). Measured in `--lockstep 8` with 2 Python actors: 475 after
-    /// 507 / 450 / 385 episodes on seeds 1 / 2 / 3 and 384 / 648 / 431 on
-    /// seeds 11 / 12 / 13 that no search used.
-    pub fn tuned_for(algo: AlgoId, env: &EnvName) -> Option<Config> {
-        let cartpole = matches!(env, EnvName::Gym(id) if id == "gym:CartPole-v1");
-        (cartpole && algo == AlgoId::Dqn).then(|| Config {
-            hidden: vec![256, 256],
-            memory_size: 100_000,
-            updates_per_step: 0.5,
-            target_period: 128,
-            epsilon: 1.0,
-            epsilon_decay: 0.97,
-            epsilon_decay_start: 0,
-            lr: 1e-3,
-            lr_decay: 0.997,
-            ..Config::tuned(algo)
-        })
-    }
-
-    /// The defaults of `preset` for `algo` (on Acrobot-v1's tuned preset).
-    pub fn preset(algo: AlgoId, preset: Preset) -> Config {
-        match preset {
-            Preset::Table1 => Config::defaults(algo),
-            Preset::Tuned => Config::tuned(algo),
-        }
-    }
-
-    /// The defaults of `preset` for `algo` on `env`: as [`Config::preset`],
-    /// except where [`Config::tuned_for`] has settings for the environment.
-    pub fn preset_for(algo: AlgoId, preset: Preset, env: &EnvName) -> Config {
-        match preset {
-            Preset::Tuned => Config::tuned_for(algo, env).unwrap_or_else(|| Config::tuned(algo)),
-            Preset::Table1 => Config::defaults(algo),
-        }
-    }
-
     /// Defaults for the algorithm and preset the layers name (for each, the
     /// last one naming it wins), with every layer applied in order, then
     /// validated.
@@ -528,179 +341,6 @@ impl Config {
         sizes
     }
 }
-
-/// Any subset of a [`Config`]: what a TOML file or the command line sets.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, clap::Args)]
-#[serde(deny_unknown_fields)]
-pub struct Overrides {
-    /// Algorithm: q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c.
-    #[arg(long)]
-    pub algo: Option<AlgoId>,
-    /// Defaults to start from: table1 (the report's Table 1) or tuned (settings that reach a 100-episode mean of -100 in few env steps; for dqn on gym:CartPole-v1, a mean of 475; see docs/performance.md) [default: table1].
-    #[arg(long)]
-    pub preset: Option<Preset>,
-    /// Environment: acrobot-v1, mountaincar-v0, or gym:ID (any Gymnasium id, stepped by Python actors; see the README) [default: acrobot-v1].
-    #[arg(long)]
-    pub env: Option<EnvName>,
-    /// Observation size of a gym: environment: the launcher's key (from the environment itself), not a user's.
-    #[arg(skip)]
-    pub obs_dim: Option<usize>,
-    /// Action count of a gym: environment: the launcher's key, not a user's.
-    #[arg(skip)]
-    pub n_actions: Option<usize>,
-    /// Seed of every random stream of the run [default: 1].
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Number of training episodes [default: 1000].
-    #[arg(long)]
-    pub episodes: Option<usize>,
-    /// Stop once the EMA of returns reaches this (e.g. -75).
-    #[arg(long, allow_hyphen_values = true)]
-    pub until_ema: Option<f64>,
-    /// Stop once the mean return of the last 100 episodes reaches this (e.g. -100).
-    #[arg(long, allow_hyphen_values = true)]
-    pub until_mean100: Option<f64>,
-    /// EMA smoothing factor α in ema ← (1−α)·ema + α·return [default: 0.05].
-    #[arg(long)]
-    pub ema_alpha: Option<f64>,
-    /// Re-initialise if, this many episodes after an initialisation, the EMA is below --reinit-below [default: 150].
-    #[arg(long)]
-    pub reinit_after: Option<usize>,
-    /// EMA under which nothing counts as learned [default: -490].
-    #[arg(long, allow_hyphen_values = true)]
-    pub reinit_below: Option<f64>,
-    /// Hidden layer widths, comma separated (e.g. 256,256) [default: Table 1].
-    #[arg(long, value_delimiter = ',')]
-    pub hidden: Option<Vec<usize>>,
-    /// Biases in the linear layers (true/false) [default: false for value agents, true for policy agents; true on gym: envs].
-    #[arg(long)]
-    pub bias: Option<bool>,
-    /// Dropout probability after each hidden layer [default: 0].
-    #[arg(long)]
-    pub dropout: Option<f32>,
-    /// Weight init: xavier-normal or kaiming-normal [default: xavier-normal].
-    #[arg(long)]
-    pub init: Option<Init>,
-    /// Adam learning rate α [default: 1e-4 value agents, 1e-3 policy agents].
-    #[arg(long)]
-    pub lr: Option<f32>,
-    /// Learning-rate decay per episode γ_α [default: 0.999 for q/sarsa, else 1].
-    #[arg(long)]
-    pub lr_decay: Option<f32>,
-    /// Discount factor γ [default: 0.99].
-    #[arg(long)]
-    pub gamma: Option<f32>,
-    /// Value loss: mse or huber [default: mse].
-    #[arg(long)]
-    pub loss: Option<Loss>,
-    /// Clip the gradient's global norm to this [default: no clipping].
-    #[arg(long)]
-    pub max_grad_norm: Option<f32>,
-    /// Behaviour policy: epsilon-greedy or softmax [default: epsilon-greedy value agents, softmax policy agents].
-    #[arg(long)]
-    pub policy: Option<PolicyKind>,
-    /// ε of ε-greedy [default: 0.3].
-    #[arg(long)]
-    pub epsilon: Option<f32>,
-    /// ε decay per episode after --epsilon-decay-start γ_ε [default: 0.995].
-    #[arg(long)]
-    pub epsilon_decay: Option<f32>,
-    /// Episode after which ε decays [default: 400].
-    #[arg(long)]
-    pub epsilon_decay_start: Option<usize>,
-    /// Softmax temperature τ [default: 1].
-    #[arg(long)]
-    pub tau: Option<f32>,
-    /// Replay memory capacity [default: 10000].
-    #[arg(long)]
-    pub memory_size: Option<usize>,
-    /// Mini-batch size [default: 32].
-    #[arg(long)]
-    pub batch_size: Option<usize>,
-    /// C, updates with a constant target network; 1 = no target network [default: 200].
-    #[arg(long)]
-    pub target_period: Option<usize>,
-    /// Transitions in memory before the first update [default: 32].
-    #[arg(long)]
-    pub learning_starts: Option<usize>,
-    /// DQN mini-batch updates per transition stored; 0.25 = one every 4 [default: 1].
-    #[arg(long)]
-    pub updates_per_step: Option<f32>,
-    /// One network with policy and value heads instead of two [default: two networks].
-    #[arg(long, num_args = 0..=1, default_missing_value = "true")]
-    pub shared_net: Option<bool>,
-    /// Weight of the value loss with --shared-net [default: 1].
-    #[arg(long)]
-    pub value_coef: Option<f32>,
-    /// Standardise each episode's returns for REINFORCE (true/false) [default: true for reinforce].
-    #[arg(long)]
-    pub normalize_returns: Option<bool>,
-}
-
-impl Overrides {
-    /// The first key set here that does nothing in a run of `cfg` (the
-    /// resolved configuration), as an error naming its flag. Applied to the
-    /// command line's layer: a flag that does nothing is never ignored. (A
-    /// config file may hold keys for several algorithms.)
-    ///
-    /// # Errors
-    /// A key this run does not use.
-    pub fn refuse_unused(&self, cfg: &Config) -> Result<(), ConfigError> {
-        let algo = cfg.algo;
-        let dqn = matches!(algo, AlgoId::Dqn | AlgoId::DqnSarsa);
-        let pg = algo.is_policy_gradient();
-        let critic = matches!(algo, AlgoId::McA2c | AlgoId::TdA2c);
-        let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
-        let checks: [(bool, bool, &'static str, &'static str); 14] = [
-            (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
-            (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
-            (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
-            (self.learning_starts.is_some(), dqn, "learning-starts", "only the DQNs wait for a replay memory"),
-            (self.updates_per_step.is_some(), dqn, "updates-per-step", "only the DQNs replay"),
-            (self.shared_net.is_some(), critic, "shared-net", "only mc-a2c and td-a2c have a critic to share"),
-            (
-                self.value_coef.is_some(),
-                critic && cfg.shared_net,
-                "value-coef",
-                "it weighs the value head of --shared-net",
-            ),
-            (
-                self.normalize_returns.is_some(),
-                algo == AlgoId::Reinforce,
-                "normalize-returns",
-                "only REINFORCE standardises returns",
-            ),
-            (self.policy.is_some(), !pg, "policy", "the policy agents always sample their softmax policy"),
-            (self.epsilon.is_some(), epsilon_greedy, "epsilon", "the behaviour policy is not ε-greedy"),
-            (self.epsilon_decay.is_some(), epsilon_greedy, "epsilon-decay", "the behaviour policy is not ε-greedy"),
-            (
-                self.epsilon_decay_start.is_some(),
-                epsilon_greedy,
-                "epsilon-decay-start",
-                "the behaviour policy is not ε-greedy",
-            ),
-            (self.tau.is_some(), !epsilon_greedy, "tau", "the behaviour policy is ε-greedy, not softmax"),
-            (self.loss.is_some(), algo != AlgoId::Reinforce, "loss", "REINFORCE fits no value"),
-        ];
-        match checks.iter().find(|(given, used, ..)| *given && !*used) {
-            Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),
-            None => Ok(()),
-        }
-    }
-
-    /// Read a TOML file of overrides.
-    ///
-    /// # Errors
-    /// The file cannot be read, is not TOML, or has an unknown key or a value
-    /// of the wrong type; the message names the file and the key.
-    pub fn from_toml_file(path: &Path) -> Result<Overrides, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::Read { path: path.display().to_string(), reason: e.to_string() })?;
-        toml::from_str(&text)
-            .map_err(|e| ConfigError::Parse { path: path.display().to_string(), reason: e.to_string() })
-    }
-}
-
 /// Why a configuration was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConfigError {
@@ -860,7 +500,7 @@ mod tests {
 
     #[test]
     fn a_missing_file_names_the_path() {
-        let err = Overrides::from_toml_file(Path::new("/nonexistent/x.toml")).unwrap_err().to_string();
+        let err = Overrides::from_toml_file(std::path::Path::new("/nonexistent/x.toml")).unwrap_err().to_string();
         assert!(err.starts_with("cannot read config file /nonexistent/x.toml"), "{err}");
     }
 

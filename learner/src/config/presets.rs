@@ -1,0 +1,201 @@
+//! The defaults a run starts from, per algorithm: Table 1 of the report
+//! (`--preset table1`) and the settings tuned here (`--preset tuned`), with
+//! CartPole's own for DQN on `gym:CartPole-v1`.
+
+use super::{Config, Loss};
+use crate::env_name::EnvName;
+use protocol::AlgoId;
+use rlcore::env::EnvId;
+use rlcore::nn::Init;
+use rlcore::policy::PolicyKind;
+use serde::{Deserialize, Serialize};
+
+/// Where a run's defaults come from, before the file and the flags.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// Table 1 of the report ([`Config::defaults`]).
+    #[default]
+    Table1,
+    /// Settings tuned here for the benchmark's goal ([`Config::tuned`]).
+    Tuned,
+}
+
+impl Preset {
+    /// The name `--preset` takes.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Preset::Table1 => "table1",
+            Preset::Tuned => "tuned",
+        }
+    }
+}
+
+impl std::str::FromStr for Preset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "table1" | "table-1" => Ok(Preset::Table1),
+            "tuned" => Ok(Preset::Tuned),
+            _ => Err(format!("unknown preset '{s}' (expected table1 or tuned)")),
+        }
+    }
+}
+impl Config {
+    /// Table 1 of the report for `algo` on Acrobot-v1.
+    pub fn defaults(algo: AlgoId) -> Config {
+        let base = Config {
+            algo,
+            env: EnvName::Builtin(EnvId::AcrobotV1),
+            obs_dim: None,
+            n_actions: None,
+            seed: 1,
+            episodes: 1000,
+            until_ema: None,
+            until_mean100: None,
+            ema_alpha: 0.05,
+            reinit_after: 150,
+            reinit_below: -490.0,
+            hidden: vec![32],
+            bias: false,
+            dropout: 0.0,
+            init: Init::XavierNormal,
+            lr: 1e-4,
+            lr_decay: 1.0,
+            gamma: 0.99,
+            loss: Loss::Mse,
+            max_grad_norm: None,
+            policy: PolicyKind::EpsilonGreedy,
+            epsilon: 0.3,
+            epsilon_decay: 0.995,
+            epsilon_decay_start: 400,
+            tau: 1.0,
+            memory_size: 10_000,
+            batch_size: 32,
+            target_period: 200,
+            learning_starts: 32,
+            updates_per_step: 1.0,
+            shared_net: false,
+            value_coef: 1.0,
+            normalize_returns: false,
+        };
+        match algo {
+            AlgoId::Q | AlgoId::Sarsa => Config { lr_decay: 0.999, ..base },
+            AlgoId::Dqn | AlgoId::DqnSarsa => Config { hidden: vec![256, 256], ..base },
+            AlgoId::Reinforce | AlgoId::McA2c | AlgoId::TdA2c => Config {
+                hidden: vec![512, 512],
+                bias: true,
+                lr: 1e-3,
+                policy: PolicyKind::Softmax,
+                normalize_returns: algo == AlgoId::Reinforce,
+                ..base
+            },
+        }
+    }
+
+    /// Settings tuned on this machine for the benchmark's goal: a 100-episode
+    /// mean return of −100 on Acrobot-v1 in as few env steps as we found
+    /// (`launcher bench` measures them; the sweep is in docs/performance.md).
+    /// Every change from Table 1 is listed here:
+    ///
+    /// - Q-learning and SARSA: one hidden layer of 64, Huber loss, α = 10⁻³
+    ///   decayed by 0.99 per episode, ε = 0.1 decayed by 0.95 per episode
+    ///   from the first. Q-learning reaches the goal on about two seeds in
+    ///   three within 10 k steps; SARSA rarely does.
+    /// - DQN: 64×64, Huber loss, α = 10⁻³, mini-batches of 64, a memory of
+    ///   50 000 filled with 1000 transitions before the first update, C = 250,
+    ///   ε decayed by 0.95 per episode from the first.
+    /// - REINFORCE: one hidden layer of 64, α = 5·10⁻³ (it rarely reaches the
+    ///   goal in 1000 episodes).
+    /// - MC-A2C: one hidden layer of 128, α = 10⁻².
+    /// - TD(0)-A2C: one hidden layer of 64 (Table 1's α = 10⁻³).
+    pub fn tuned(algo: AlgoId) -> Config {
+        let base = Config::defaults(algo);
+        let value_agent = Config {
+            hidden: vec![64],
+            loss: Loss::Huber,
+            lr: 1e-3,
+            lr_decay: 0.99,
+            epsilon: 0.1,
+            epsilon_decay: 0.95,
+            epsilon_decay_start: 0,
+            ..base.clone()
+        };
+        match algo {
+            AlgoId::Q | AlgoId::Sarsa => value_agent,
+            AlgoId::Dqn | AlgoId::DqnSarsa => Config {
+                hidden: vec![64, 64],
+                lr_decay: 1.0,
+                epsilon: 0.3,
+                batch_size: 64,
+                memory_size: 50_000,
+                learning_starts: 1000,
+                target_period: 250,
+                ..value_agent
+            },
+            AlgoId::Reinforce => Config { hidden: vec![64], lr: 5e-3, ..base },
+            AlgoId::McA2c => Config { hidden: vec![128], lr: 1e-2, ..base },
+            AlgoId::TdA2c => Config { hidden: vec![64], ..base },
+        }
+    }
+
+    /// `--preset tuned` for DQN on `gym:CartPole-v1`: settings that reach a
+    /// 100-episode mean of 475 (the goal Gymnasium sets for CartPole-v1),
+    /// found here from rl-zoo's DQN for CartPole-v1; `None` for the other
+    /// algorithms and environments, whose tuned preset is [`Config::tuned`].
+    /// The Acrobot preset peaks near 400–460 on CartPole and falls back;
+    /// every change from it, and why (the sweep is in docs/performance.md):
+    ///
+    /// - 256×256 hidden (rl-zoo's net): the Acrobot preset's 64×64 with α
+    ///   decayed reached 475 on 2 of 3 seeds only, after 656–1122 episodes;
+    /// - a memory of 100 000 (rl-zoo's), so early failures stay in the
+    ///   batches once the policy balances for 500 steps;
+    /// - 0.5 updates per env step (rl-zoo's 128 gradient steps per 256 env
+    ///   steps) and C = 128: rl-zoo syncs the target every 10 env steps, but
+    ///   during collection, so each burst of 128 updates has one target;
+    ///   C = 10 updates diverged here (mean 15 over 1500 episodes);
+    /// - ε = 1 decayed by 0.97 per episode from the first (ε < 0.04 after
+    ///   106 episodes, about rl-zoo's 8000 steps of exploration);
+    /// - α = 10⁻³ decayed by 0.997 per episode: rl-zoo's α = 2.3·10⁻³
+    ///   without decay peaked at a mean of 359 on seed 1, α = 10⁻³ without
+    ///   decay at 382, and both fall back, as the Acrobot preset does; the
+    ///   decay keeps the policy it reaches.
+    ///
+    /// Kept from the Acrobot preset: Huber loss, mini-batches of 64, 1000
+    /// transitions before the first update, γ = 0.99 (and biases, the gym
+    /// default). Measured in `--lockstep 8` with 2 Python actors: 475 after
+    /// 507 / 450 / 385 episodes on seeds 1 / 2 / 3 and 384 / 648 / 431 on
+    /// seeds 11 / 12 / 13 that no search used.
+    pub fn tuned_for(algo: AlgoId, env: &EnvName) -> Option<Config> {
+        let cartpole = matches!(env, EnvName::Gym(id) if id == "gym:CartPole-v1");
+        (cartpole && algo == AlgoId::Dqn).then(|| Config {
+            hidden: vec![256, 256],
+            memory_size: 100_000,
+            updates_per_step: 0.5,
+            target_period: 128,
+            epsilon: 1.0,
+            epsilon_decay: 0.97,
+            epsilon_decay_start: 0,
+            lr: 1e-3,
+            lr_decay: 0.997,
+            ..Config::tuned(algo)
+        })
+    }
+
+    /// The defaults of `preset` for `algo` (on Acrobot-v1's tuned preset).
+    pub fn preset(algo: AlgoId, preset: Preset) -> Config {
+        match preset {
+            Preset::Table1 => Config::defaults(algo),
+            Preset::Tuned => Config::tuned(algo),
+        }
+    }
+
+    /// The defaults of `preset` for `algo` on `env`: as [`Config::preset`],
+    /// except where [`Config::tuned_for`] has settings for the environment.
+    pub fn preset_for(algo: AlgoId, preset: Preset, env: &EnvName) -> Config {
+        match preset {
+            Preset::Tuned => Config::tuned_for(algo, env).unwrap_or_else(|| Config::tuned(algo)),
+            Preset::Table1 => Config::defaults(algo),
+        }
+    }
+}
