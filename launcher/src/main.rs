@@ -192,12 +192,10 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
 
 fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     let args: &TrainArgs = &cli.train;
-    if cli.actors == 0 {
-        for (id, flag) in ACTOR_FLAGS {
-            if matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine) {
-                bail!("{flag} does nothing with --actors 0 (training in this process): only a run with actors uses it");
-            }
-        }
+    if cli.actors == 0
+        && let Some((_, flag)) = ACTOR_FLAGS.iter().find(|(id, _)| learner::cli::given(matches, id))
+    {
+        bail!("{flag} does nothing with --actors 0 (training in this process): only a run with actors uses it");
     }
     let outputs = args.outputs().map_err(anyhow::Error::msg)?;
     let mut cfg = args.resolve()?;

@@ -244,3 +244,10 @@ impl RunArgs {
         }
     }
 }
+
+/// Whether the argument `id` was given on the command line itself (not by
+/// default or a file): a flag a mode does not use is then an error that
+/// names it, never ignored.
+pub fn given(matches: &clap::ArgMatches, id: &str) -> bool {
+    matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
+}

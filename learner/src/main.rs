@@ -171,12 +171,10 @@ fn refuse_meaningless(matches: &clap::ArgMatches, mode: Mode) -> anyhow::Result<
         Mode::WithActors => "with --run",
         Mode::OneProcess => "in a single-process run (no --run, no --from-recording)",
     };
-    for (id, flag, modes, why) in MEANINGLESS {
-        if modes.contains(&mode) && matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine) {
-            anyhow::bail!("{flag} does nothing {named}: {why}");
-        }
+    match MEANINGLESS.iter().find(|(id, _, modes, _)| modes.contains(&mode) && learner::cli::given(matches, id)) {
+        Some((_, flag, _, why)) => anyhow::bail!("{flag} does nothing {named}: {why}"),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
