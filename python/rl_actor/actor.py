@@ -43,7 +43,7 @@ from .messages import (
     WeightsHeader,
 )
 from .network import Mlp
-from .policy import epsilon_greedy, softmax
+from .policy import Uniform, epsilon_greedy, softmax
 from .spec import POLICY_EPSILON_GREEDY, RawRunSpec, RunSpec, SpecError
 
 log = logging.getLogger("rl_actor")
@@ -334,10 +334,12 @@ class Actor:
         env_index = np.arange(k, dtype=np.uint16)
         eps_greedy = spec.policy == POLICY_EPSILON_GREEDY
         n_actions = spec.n_actions
+        uniform = Uniform(n_actions, k, rng) if self.opts.random else None
         batch = self.batch
         start = time.monotonic()
         while True:
-            # Step 7: newer weights, STOP.
+            # Step 7: newer weights, STOP (an empty subscriber's receive() is about
+            # 0.2 µs, so all three are polled every step, as the protocol says).
             self.take_weights(spec, mlp)
             if self.stop_requested():
                 break
@@ -355,9 +357,8 @@ class Actor:
                 continue
             # Step 6: act.
             obs = envset.obs.copy()
-            if self.opts.random:
-                actions = rng.integers(0, n_actions, size=k).astype(np.uint32)
-                probs = np.full(k, 1.0 / n_actions, dtype=np.float32)
+            if uniform is not None:
+                actions, probs = uniform()
             else:
                 x = mlp.forward(obs)[:, :n_actions]
                 if eps_greedy:
@@ -365,7 +366,7 @@ class Actor:
                 else:
                     actions, probs = softmax(x, self.header.tau, rng)
             try:
-                envset.step(actions, next_obs, rewards, flags)
+                ended = envset.step(actions, next_obs, rewards, flags)
             except envs_mod.EnvError as e:
                 self.flush()
                 raise ActorError(str(e)) from None
@@ -373,8 +374,8 @@ class Actor:
             self.report.env_steps += k
             ep_ret += rewards
             ep_len += 1
-            for e in np.flatnonzero(flags):
-                self.publish_episode(float(ep_ret[e]), int(ep_len[e]), int(e))
+            for e in ended:
+                self.publish_episode(float(ep_ret[e]), int(ep_len[e]), e)
                 self.report.episodes += 1
                 ep_ret[e] = 0.0
                 ep_len[e] = 0

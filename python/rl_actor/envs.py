@@ -14,13 +14,23 @@ this package's own derivation; it does not reproduce the Rust actor's
 start states.
 
 Every observation is checked (shape ``(obs_dim,)``, finite values), and so
-is every reward: a fault is an :class:`EnvError` naming the env id and the
-step.
+is every reward: a fault is an :class:`EnvError` naming the env id, the
+environment's index and the step. :meth:`EnvSet.step` checks the K results
+of a step together — one conversion of the K observations to a ``(K,
+obs_dim)`` float32 block, one ``isfinite`` over it, the same for the K
+rewards — and only when that fails looks at each env in turn for the first
+fault (observations first, then rewards, then the observations of the envs
+it reset), so the message is as precise as a per-env check's.
+
+Actions reach ``env.step`` as numpy ``int64`` scalars, the type of
+Gymnasium's own ``Discrete.sample()``: ``Discrete.contains`` (which CartPole
+asserts every step) checks those faster than Python ints.
 """
 
 from __future__ import annotations
 
 import importlib
+import math
 
 import numpy as np
 
@@ -99,12 +109,26 @@ def env_seed(run_seed: int, actor: int, env: int) -> int:
 
 def check_obs(name: str, obs, obs_dim: int, step: int, what: str = "observation") -> np.ndarray:
     """``obs`` as float32 of shape ``(obs_dim,)`` with finite values, else an :class:`EnvError`."""
-    a = np.asarray(obs, dtype=np.float32)
+    try:
+        a = np.asarray(obs, dtype=np.float32)
+    except (TypeError, ValueError):
+        raise EnvError(f"{name} returned an {what} {obs!r} that is not an array of numbers at step {step}") from None
     if a.shape != (obs_dim,):
         raise EnvError(f"{name} returned an {what} of shape {a.shape} at step {step}, the run spec says ({obs_dim},)")
     if not np.isfinite(a).all():
         raise EnvError(f"{name} returned a non-finite {what} {a.tolist()} at step {step}")
     return a
+
+
+def check_reward(name: str, reward, step: int) -> float:
+    """``reward`` as a finite float, else an :class:`EnvError`."""
+    try:
+        r = float(reward)
+    except (TypeError, ValueError):
+        raise EnvError(f"{name} returned a reward {reward!r} that is not a number at step {step}") from None
+    if not math.isfinite(r):
+        raise EnvError(f"{name} returned a non-finite reward {r} at step {step}")
+    return r
 
 
 class EnvSet:
@@ -123,35 +147,68 @@ class EnvSet:
                     f"the run spec says {obs_dim} and {n_actions}"
                 )
             self.envs.append(env)
+        self.k = k
         self.obs_dim = obs_dim
-        self.steps = np.zeros(k, dtype=np.int64)  # steps taken by each env, for error messages
+        self.steps = 0  # steps taken by every env (they step together), for error messages
         self.obs = np.zeros((k, obs_dim), dtype=np.float32)
         for e, env in enumerate(self.envs):
             o, _ = env.reset(seed=env_seed(run_seed, actor, e))
             self.obs[e] = check_obs(self._label(e), o, obs_dim, 0, "reset observation")
+        # What one step collects before checking it as a whole.
+        self._step_fns = [env.step for env in self.envs]
+        self._got_obs: list = [None] * k
+        self._got_rewards: list = [0.0] * k
+        self._got_flags: list[int] = [0] * k
 
     def _label(self, e: int) -> str:
         return f"{self.name} (environment {e})"
 
-    def step(self, actions: np.ndarray, next_obs: np.ndarray, rewards: np.ndarray, flags: np.ndarray) -> None:
+    def step(self, actions: np.ndarray, next_obs: np.ndarray, rewards: np.ndarray, flags: np.ndarray) -> list[int]:
         """Step every env with its action; fill ``next_obs`` (the final observation
         for an env that ended), ``rewards`` and ``flags`` (bit 0 terminated, bit 1
-        truncated); reset the ended ones, so ``self.obs`` is what to act on next."""
-        for e, env in enumerate(self.envs):
-            o, r, terminated, truncated, _ = env.step(int(actions[e]))
-            self.steps[e] += 1
-            step = int(self.steps[e])
-            next_obs[e] = check_obs(self._label(e), o, self.obs_dim, step)
-            r = float(r)
-            if not np.isfinite(r):
-                raise EnvError(f"{self._label(e)} returned a non-finite reward {r} at step {step}")
-            rewards[e] = r
-            flags[e] = (1 if terminated else 0) | (2 if truncated else 0)
+        truncated); reset the ended ones, so ``self.obs`` is what to act on next.
+        Returns the indices of the envs that ended, in order."""
+        self.steps += 1
+        got_obs, got_rewards, got_flags = self._got_obs, self._got_rewards, self._got_flags
+        ended = []
+        for e, (step, a) in enumerate(zip(self._step_fns, actions.astype(np.int64))):
+            o, r, terminated, truncated, _ = step(a)
+            got_obs[e] = o
+            got_rewards[e] = r
             if terminated or truncated:
-                o, _ = env.reset()
-                self.obs[e] = check_obs(self._label(e), o, self.obs_dim, step, "reset observation")
+                got_flags[e] = (1 if terminated else 0) | (2 if truncated else 0)
+                ended.append(e)
             else:
-                self.obs[e] = next_obs[e]
+                got_flags[e] = 0
+        next_obs[...] = self._obs_block(got_obs, "observation")
+        rewards[...] = self._reward_block(got_rewards)
+        flags[...] = got_flags
+        self.obs[...] = next_obs
+        for e in ended:
+            o, _ = self.envs[e].reset()
+            self.obs[e] = check_obs(self._label(e), o, self.obs_dim, self.steps, "reset observation")
+        return ended
+
+    def _obs_block(self, got: list, what: str) -> np.ndarray:
+        """The K observations as a checked ``(K, obs_dim)`` float32 block; an
+        :class:`EnvError` for the first env whose observation is at fault."""
+        try:
+            block = np.array(got, dtype=np.float32)
+        except (TypeError, ValueError):  # ragged, or not numbers: find out which env below
+            block = None
+        if block is not None and block.shape == (self.k, self.obs_dim) and np.isfinite(block).all():
+            return block
+        return np.stack([check_obs(self._label(e), o, self.obs_dim, self.steps, what) for e, o in enumerate(got)])
+
+    def _reward_block(self, got: list) -> np.ndarray:
+        """The K rewards as checked float64s; an :class:`EnvError` for the first env whose reward is at fault."""
+        try:
+            block = np.array(got, dtype=np.float64)
+        except (TypeError, ValueError):
+            block = None
+        if block is not None and block.shape == (self.k,) and np.isfinite(block).all():
+            return block
+        return np.array([check_reward(self._label(e), r, self.steps) for e, r in enumerate(got)])
 
     def close(self) -> None:
         for env in self.envs:

@@ -8,6 +8,9 @@ network outputs of every row:
   is ``1 − ε + ε/n`` for ``g`` and ``ε/n`` for any other action.
 - softmax with temperature τ: ``π(a) ∝ exp((x_a − max x)/τ)``; ``a ~ π``;
   the probability is ``π(a)``.
+- uniform (``--random``, a throughput probe with no network): every action
+  with probability ``1/n``, drawn for many steps at once (one generator call
+  per :data:`UNIFORM_BLOCK` steps, not one per step).
 """
 
 from __future__ import annotations
@@ -18,12 +21,13 @@ import numpy as np
 def epsilon_greedy(x: np.ndarray, epsilon: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """ε-greedy over rows of ``x`` (shape ``(K, n)``)."""
     k, n = x.shape
-    greedy = np.argmax(x, axis=1)  # the first maximum: the lowest index among ties
+    greedy = x.argmax(axis=1)  # the first maximum: the lowest index among ties
     explore = rng.random(k) < epsilon
     random_actions = rng.integers(0, n, size=k)
     actions = np.where(explore, random_actions, greedy)
     eps = np.float32(epsilon)
-    prob = np.where(actions == greedy, np.float32(1.0) - eps + eps / n, eps / n).astype(np.float32)
+    other = eps / n  # float32 arithmetic throughout
+    prob = np.where(actions == greedy, np.float32(1.0) - eps + other, other)
     return actions.astype(np.uint32), prob
 
 
@@ -42,3 +46,27 @@ def softmax(x: np.ndarray, tau: float, rng: np.random.Generator) -> tuple[np.nda
     actions = np.minimum((u >= cdf).sum(axis=1), x.shape[1] - 1)
     prob = pi[np.arange(x.shape[0]), actions].astype(np.float32)
     return actions.astype(np.uint32), prob
+
+
+#: Steps of actions :class:`Uniform` draws per generator call.
+UNIFORM_BLOCK = 256
+
+
+class Uniform:
+    """Uniform random actions for K environments, ``UNIFORM_BLOCK`` steps drawn at a time."""
+
+    def __init__(self, n: int, k: int, rng: np.random.Generator):
+        self.n, self.k, self.rng = n, k, rng
+        self.prob = np.full(k, 1.0 / n, dtype=np.float32)
+        self._block = np.empty((0, k), dtype=np.uint32)
+        self._next = 0
+
+    def __call__(self) -> tuple[np.ndarray, np.ndarray]:
+        """The next step's ``(actions, behaviour_prob)``: a row of the drawn block, and
+        the same ``1/n`` array every call (read them, never write to them)."""
+        if self._next == len(self._block):
+            self._block = self.rng.integers(0, self.n, size=(UNIFORM_BLOCK, self.k), dtype=np.uint32)
+            self._next = 0
+        actions = self._block[self._next]
+        self._next += 1
+        return actions, self.prob

@@ -1,4 +1,5 @@
-"""Test environments registered with Gymnasium: one with 8 observations, one that returns NaN at step 3."""
+"""Test environments registered with Gymnasium: one with 8 observations, one that returns NaN at step 3, and
+``Faulty-v0``, whose instances (numbered in the order they are made) return what ``Faulty.plan`` says."""
 
 import gymnasium
 import numpy as np
@@ -32,5 +33,45 @@ class NaNAt3(gymnasium.Env):
         return np.array([v, 0.0], np.float32), -1.0, False, False, {}
 
 
+class Faulty(gymnasium.Env):
+    """Observations ``[instance, t]``, reward ``-1``, terminated at step ``Faulty.end`` (if set); instance ``i``
+    returns ``value`` in place of ``what`` (``"obs"``, ``"reward"`` or ``"reset"``) at step ``t`` for each
+    ``Faulty.plan[i] = (t, what, value)``. Every action it is given is kept in ``Faulty.actions``."""
+
+    observation_space = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float32)
+    action_space = spaces.Discrete(2)
+    plan: dict = {}
+    end: int | None = None
+    made = 0
+    actions: list = []
+
+    @classmethod
+    def start(cls, plan: dict, end: int | None = None) -> None:
+        cls.plan, cls.end, cls.made, cls.actions = plan, end, 0, []
+
+    def __init__(self):
+        self.i = Faulty.made
+        Faulty.made += 1
+        self.t = 0  # steps of this instance, over all its episodes
+        self.ep = 0  # steps of its episode
+
+    def _fault(self, what: str, normal):
+        t, w, value = Faulty.plan.get(self.i, (None, None, None))
+        return value if (t, w) == (self.t, what) else normal
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.ep = 0
+        return self._fault("reset", np.array([self.i, 0.0], np.float32)), {}
+
+    def step(self, action):
+        Faulty.actions.append(action)
+        self.t += 1
+        self.ep += 1
+        obs = self._fault("obs", np.array([self.i, self.t], np.float32))
+        return obs, self._fault("reward", -1.0), Faulty.end is not None and self.ep == Faulty.end, False, {}
+
+
+gymnasium.register("Faulty-v0", entry_point=Faulty, disable_env_checker=True)
 gymnasium.register("Wide-v0", entry_point=Wide)
 gymnasium.register("NaNAt3-v0", entry_point=NaNAt3, disable_env_checker=True)
