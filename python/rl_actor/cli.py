@@ -3,6 +3,9 @@
 - ``python -m rl_actor --run ID --index I [--envs K] [--seed S] [--gym-module M]... [-v]``
 - ``python -m rl_actor describe ENV [--gym-module M]...``
 - ``python -m rl_actor serve ENV [--gym-module M]...``
+- ``python -m rl_actor gym-speed ENV... [--seconds S] [--gym-module M]...``
+  (not in the help: Gymnasium's own steps/s for ``launcher bench``, see
+  :mod:`rl_actor.speed`)
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 
 INSTALL_HINT = "install the package with `pip install -e python/` (or `pip install iceoryx2 gymnasium numpy`)"
@@ -85,6 +89,54 @@ def serve_main(argv: list[str]) -> int:
     return _env_command(argv, "serve", "Serve a Gymnasium environment as JSON lines on stdin/stdout.", serve_env)
 
 
+#: The thread-count variables of the BLAS libraries numpy may be built with.
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def one_blas_thread() -> None:
+    """Make numpy's BLAS single-threaded (unless the user set its variable), before numpy is imported.
+
+    An actor's matrices are small (K rows): a threaded BLAS spends more on
+    waking and syncing its threads than on the product. Measured on 2 busy
+    cores, the 256×256 DQN forward pass of 16 observations: 850 µs with
+    OpenBLAS's default threads, 74 µs with one.
+    """
+    for var in BLAS_THREADS:
+        os.environ.setdefault(var, "1")
+
+
+#: The longest ``gym-speed --seconds``.
+MAX_GYM_SPEED_S = 600.0
+
+
+def gym_speed_main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m rl_actor gym-speed",
+        description="Print one JSON line per ENV: Gymnasium's own steps/s, one env, random actions.",
+    )
+    p.add_argument("env", metavar="ENV", nargs="+", help="gym:<Id>, a Gymnasium id, or acrobot-v1 / mountaincar-v0")
+    p.add_argument("--seconds", type=float, default=2.0, help="how long to step each env (default 2)")
+    p.add_argument("--gym-module", action="append", default=[], metavar="M", help="import M first (repeatable)")
+    args = p.parse_args(argv)
+    if not 0 < args.seconds <= MAX_GYM_SPEED_S:
+        print(f"rl_actor gym-speed: --seconds {args.seconds}: must be in (0, {MAX_GYM_SPEED_S}]", file=sys.stderr)
+        return 2
+    try:
+        from . import envs, speed
+    except ModuleNotFoundError as e:
+        return _missing(e)
+    try:
+        envs.import_modules(args.gym_module)
+        for env in args.env:
+            print(json.dumps(speed.gym_speed(_env_name(env), args.seconds)), flush=True)
+    except ModuleNotFoundError as e:
+        return _missing(e)
+    except envs.EnvError as e:
+        print(f"rl_actor gym-speed: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def run_main(argv: list[str]) -> int:
     args = _run_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s")
@@ -94,6 +146,7 @@ def run_main(argv: list[str]) -> int:
     if args.envs is not None and args.envs < 1:
         print(f"rl_actor: --envs {args.envs}: at least 1", file=sys.stderr)
         return 2
+    one_blas_thread()
     try:
         from . import actor
         import iceoryx2  # noqa: F401
@@ -121,4 +174,6 @@ def main(argv: list[str] | None = None) -> int:
         return describe_main(argv[1:])
     if argv and argv[0] == "serve":
         return serve_main(argv[1:])
+    if argv and argv[0] == "gym-speed":
+        return gym_speed_main(argv[1:])
     return run_main(argv)
