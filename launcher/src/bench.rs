@@ -3,9 +3,7 @@
 //! are against baselines measured in the same run.
 //!
 //! - Environment: Acrobot-v1 steps per second, one environment and a batch of
-//!   64 with random actions, on one core; beside them Gymnasium's, measured
-//!   by `scripts/gymnasium_speed.py` in the same run when `python3` has
-//!   gymnasium (optional).
+//!   64 with random actions, on one core.
 //! - Networks: DQN forward passes (batch 1 and 32) and full training updates
 //!   (256×256 and 512×512 hidden, batch 32, and `--preset tuned`'s 64×64,
 //!   batch 64: online and target forward, backward, Adam), with their FLOP
@@ -13,17 +11,20 @@
 //!   512×512×512 product, the core's practical matrix-multiply peak.
 //! - Transport: transitions per second the learner takes in from two actors
 //!   over iceoryx2, and the latency of a DQN weight broadcast.
-//! - Python actors: transitions per second from 1 and from 2 Python actors
-//!   (`python -m rl_actor --random`, 4 Gymnasium Acrobot-v1 envs each), as
-//!   ratios to 1 and 2 Rust actors measured the same way in the same run;
-//!   skipped, with the reason, when the interpreter (`$RL_PYTHON`, else
-//!   `python3`) lacks rl_actor or its dependencies.
+//! - Python actors ([`python_actors`]): Gymnasium's own steps per second on
+//!   CartPole-v1 and Acrobot-v1, and a Python actor's transitions per second
+//!   on each with the random policy and with DQN's network, as ratios to
+//!   them; 2 Python actors against one, and 1 and 2 Rust actors for scale;
+//!   skipped, with the reason, when the interpreter (`--python`,
+//!   `$RL_PYTHON`, else `python3`) lacks rl_actor or its dependencies.
 //! - Replay memory: bytes per stored Acrobot transition.
 //! - End to end ([`crate::bench_end_to_end`]): wall seconds and env steps
 //!   until the 100-episode mean reaches −100, per agent and preset, in one
 //!   process and with two actors.
 
-use crate::bench_transport::{BenchActors, BenchPolicy, Ingest};
+mod python_actors;
+
+use crate::bench_transport::BenchPolicy;
 use anyhow::Result;
 use learner::agents::{Agent, Step};
 use learner::config::Config;
@@ -63,8 +64,9 @@ fn row(what: impl Into<String>, value: impl Into<String>, note: impl Into<String
     Row { what: what.into(), value: value.into(), note: note.into() }
 }
 
-/// Acrobot steps per second: one environment, then a batch of `k`.
-fn env_rows(budget: Duration) -> Vec<Row> {
+/// Acrobot steps per second: one environment, then a batch of `k`; with
+/// the one environment's rate.
+fn env_rows(budget: Duration) -> (Vec<Row>, f64) {
     let mut rows = Vec::new();
     let mut env = Acrobot::new();
     let mut rng = seeded(1);
@@ -102,31 +104,7 @@ fn env_rows(budget: Duration) -> Vec<Row> {
         format!("{:.2} M steps/s", batched / 1e6),
         "random actions, one core",
     ));
-    rows.push(match gymnasium_rate(budget) {
-        Some((rate, version)) => row(
-            format!("Gymnasium {version} Acrobot-v1, 1 env (Python)"),
-            format!("{:.1} k steps/s", rate / 1e3),
-            format!("scripts/gymnasium_speed.py, this run; the Rust env is {:.0}× faster", single / rate),
-        ),
-        None => row("Gymnasium Acrobot-v1 (Python)", "not measured", "python3 with gymnasium not found (optional)"),
-    });
-    rows
-}
-
-/// Gymnasium's Acrobot-v1 steps per second and version, from
-/// `scripts/gymnasium_speed.py` run by `python3` for `budget`; `None` when
-/// Python or gymnasium is missing.
-fn gymnasium_rate(budget: Duration) -> Option<(f64, String)> {
-    const SCRIPT: &str = include_str!("../../scripts/gymnasium_speed.py");
-    let out = std::process::Command::new("python3")
-        .args(["-c", SCRIPT, &budget.as_secs_f64().to_string()])
-        .stderr(std::process::Stdio::null())
-        .output()
-        .ok()?;
-    let text = String::from_utf8_lossy(&out.stdout);
-    let mut words = text.split_whitespace();
-    let rate = words.next()?.parse::<f64>().ok().filter(|r| *r > 0.0)?;
-    Some((rate, words.next().unwrap_or("?").to_string()))
+    (rows, single)
 }
 
 /// GFLOP/s of nalgebra's (matrixmultiply's) 512³ product: the reference peak.
@@ -211,69 +189,6 @@ fn network_rows(budget: Duration, peak: f64) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
-/// Environments per actor in the Python comparison.
-const PY_ENVS: usize = 4;
-
-/// Ingest from 1 and 2 Rust actors, then from 1 and 2 Python actors, all of
-/// [`PY_ENVS`] Acrobot envs with random actions and batches of 64; the Python
-/// rows as ratios to the Rust ones. A Python side that cannot run is a
-/// skipped row with the reason, never an error of the bench.
-fn python_rows(window: Duration, python: Option<&std::path::Path>) -> Result<Vec<Row>> {
-    let what = |lang: &str, n: usize| format!("ingest: {n} {lang} actor{}", if n == 1 { "" } else { "s" });
-    let figure = |m: &Ingest| match m.rate {
-        r if r >= 1e6 => format!("{:.2} M transitions/s", r / 1e6),
-        r => format!("{:.1} k transitions/s", r / 1e3),
-    };
-    let mut rows = Vec::new();
-    let mut rust = Vec::new();
-    for n in [1, 2] {
-        let m = crate::bench_transport::ingest(window, n, PY_ENVS, 64, BenchActors::Rust(BenchPolicy::Random))?;
-        rows.push(row(
-            what("Rust", n),
-            figure(&m),
-            format!(
-                "{PY_ENVS} Acrobot envs each, random policy, batches of 64; actors {:.0} %, learner {:.0} % of a core",
-                m.actor_cpu, m.learner_cpu
-            ),
-        ));
-        rust.push(m);
-    }
-    let py = crate::python::Python::find(python);
-    let mut python = Vec::new();
-    let failed = match py.check() {
-        Err(e) => Some(e),
-        Ok(()) => [1, 2]
-            .into_iter()
-            .try_for_each(|n| {
-                python.push(crate::bench_transport::ingest(window, n, PY_ENVS, 64, BenchActors::Python(&py))?);
-                anyhow::Ok(())
-            })
-            .err(),
-    };
-    if let Some(e) = failed {
-        for n in [1, 2] {
-            rows.push(row(what("Python", n), "skipped", format!("{e:#}")));
-        }
-        return Ok(rows);
-    }
-    for (i, (m, r)) in python.iter().zip(&rust).enumerate() {
-        let scaling = if i == 1 { format!(", {:.2}× 1 Python actor", m.rate / python[0].rate) } else { String::new() };
-        rows.push(row(
-            what("Python", i + 1),
-            figure(m),
-            format!(
-                "Python / Rust = {:.3}{scaling}; Gymnasium's Acrobot-v1 ×{PY_ENVS}, python -m rl_actor --random ({}); \
-                 actors {:.0} %, learner {:.0} % of a core",
-                m.rate / r.rate,
-                py.name(),
-                m.actor_cpu,
-                m.learner_cpu
-            ),
-        ));
-    }
-    Ok(rows)
-}
-
 /// Which parts of the benchmark to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Part {
@@ -321,7 +236,7 @@ fn end_to_end(quick: bool) -> Result<()> {
 /// The table of stages.
 fn stages(quick: bool, python: Option<&std::path::Path>) -> Result<()> {
     let budget = if quick { Duration::from_millis(300) } else { Duration::from_secs(2) };
-    let mut rows = env_rows(budget);
+    let (mut rows, env_rate) = env_rows(budget);
     let peak = matmul_peak(budget);
     rows.push(row("matmul 512×512×512 (nalgebra)", format!("{peak:.1} GFLOP/s"), "reference peak of this core"));
     rows.extend(network_rows(budget, peak)?);
@@ -338,7 +253,7 @@ fn stages(quick: bool, python: Option<&std::path::Path>) -> Result<()> {
         format!("{:.1} M transitions/s", alone / 1e6),
         format!("the same 2 processes without stepping, batches of 256 ({:.1}× the above)", alone / ingest),
     ));
-    rows.extend(python_rows(window, python)?);
+    rows.extend(python_actors::rows(window, python, env_rate)?);
     let dqn_params = Mlp::new(&[6, 256, 256, 3], false, 0.0)?.n_params();
     let (p50, p99) = crate::bench_transport::broadcast_latency(if quick { 100 } else { 400 })?;
     rows.push(row(

@@ -8,8 +8,11 @@
 //!   beside it, the transport alone — the same actors publishing their
 //!   first observations over and over, without stepping.
 //! - Python ingest: the same from 1 and from 2 Python actors (`python -m
-//!   rl_actor --random`, Gymnasium's Acrobot-v1), with the CPU share of each
-//!   actor process, beside 1 and 2 Rust actors measured the same way.
+//!   rl_actor`, Gymnasium's Acrobot-v1 or CartPole-v1, uniform actions
+//!   with `--random` or ε-greedy on the DQN network of Table 1 — what the
+//!   run spec says — with the weights this process publishes), with the CPU
+//!   share of each actor process, beside 1 and 2 Rust actors measured the
+//!   same way.
 //! - Broadcast: from the learner publishing DQN's weights to the moment the
 //!   last of 2 acting actors acts with them (each actor times it against the
 //!   publish time in the weights header).
@@ -26,7 +29,8 @@ use protocol::control::{EVERY_ACTOR, STOP};
 use protocol::ipc::{IpcError, RunSpace};
 use protocol::spec::{BehaviourPolicy, Head, NetworkShape};
 use protocol::{AlgoId, Control, RunSpec, WeightsHeader, unix_ns};
-use rlcore::nn::Mlp;
+use rlcore::nn::{Init, Mlp};
+use rlcore::rng::seeded;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -45,6 +49,9 @@ struct BenchLearner {
     actors: Vec<Child>,
     /// Whether the actors are Python ones (no JSON report).
     python: bool,
+    /// The network of the spec, and the weights `publish` sends.
+    net: Mlp,
+    params: Vec<f32>,
     last_connections: Instant,
     _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
     /// Last, so that it goes after every port (fields drop in order).
@@ -71,16 +78,55 @@ pub enum BenchPolicy {
     Synthetic,
 }
 
+/// How a benchmark's Python actors act.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PythonPolicy {
+    /// `--random`: uniform actions, no network.
+    Random,
+    /// ε-greedy (ε = 0.1) on the run spec's network, DQN's of Table 1, with
+    /// the weights the benchmark publishes: a forward pass per step.
+    Dqn,
+}
+
+impl PythonPolicy {
+    /// How a row names it.
+    pub fn label(self) -> &'static str {
+        match self {
+            PythonPolicy::Random => "random policy",
+            PythonPolicy::Dqn => "DQN 256×256 ε-greedy",
+        }
+    }
+}
+
 /// Which actor processes a benchmark starts.
 #[derive(Debug, Clone, Copy)]
 pub enum BenchActors<'a> {
-    /// `actor bench --mode …` (the binary beside this one).
+    /// `actor bench --mode …` (the binary beside this one); Acrobot only.
     Rust(BenchPolicy),
-    /// `PY -m rl_actor --random`: uniform actions, stepping Gymnasium's
-    /// Acrobot-v1. It waits for a first sound set of weights, which the
-    /// benchmark publishes.
-    Python(&'a Python),
+    /// `PY -m rl_actor [--random]`, stepping the Gymnasium env of the run
+    /// spec. It waits for a first sound set of weights, which the benchmark
+    /// publishes.
+    Python(&'a Python, PythonPolicy),
 }
+
+/// The environment a benchmark's actors step, as the run spec names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BenchEnv {
+    /// The spec's env name (a Python actor steps its Gymnasium twin).
+    pub name: &'static str,
+    /// Gymnasium's id, for rows.
+    pub gym_id: &'static str,
+    /// Observation size.
+    pub obs_dim: usize,
+    /// Actions.
+    pub n_actions: usize,
+}
+
+/// Acrobot-v1: built in (Rust actors) and Gymnasium's twin (Python actors).
+pub const ACROBOT: BenchEnv = BenchEnv { name: "acrobot-v1", gym_id: "Acrobot-v1", obs_dim: 6, n_actions: 3 };
+
+/// Gymnasium's CartPole-v1 (Python actors only).
+pub const CARTPOLE: BenchEnv = BenchEnv { name: "gym:CartPole-v1", gym_id: "CartPole-v1", obs_dim: 4, n_actions: 2 };
 
 /// How long a Python actor may take to import its modules, join and deliver
 /// its first transitions.
@@ -97,22 +143,30 @@ pub struct Ingest {
     pub learner_cpu: f64,
 }
 
-/// The DQN network of Table 1 the actors act with.
-fn dqn_net() -> Result<Mlp> {
-    Ok(Mlp::new(&[6, 256, 256, 3], false, 0.0)?)
+/// The DQN network of Table 1 the actors act with, for `env`.
+fn dqn_net(env: BenchEnv) -> Result<Mlp> {
+    Ok(Mlp::new(&[env.obs_dim, 256, 256, env.n_actions], false, 0.0)?)
 }
 
 impl BenchLearner {
-    /// Ports for `actors` actors of `envs` environments, and the actor
-    /// processes themselves (random policy or DQN's ε-greedy; Rust or Python).
-    fn start(name: &str, actors: usize, envs: usize, batch: usize, who: BenchActors) -> Result<BenchLearner> {
+    /// Ports for `actors` actors of `envs` environments of `env`, and the
+    /// actor processes themselves (random policy or DQN's ε-greedy; Rust or
+    /// Python).
+    fn start(
+        name: &str,
+        (actors, envs, batch): (usize, usize, usize),
+        env: BenchEnv,
+        who: BenchActors,
+    ) -> Result<BenchLearner> {
         let space = RunSpace::for_run(&format!("bench{}-{name}", std::process::id()))?;
         let node = space.node("learner")?;
         let flows = (0..actors).map(|i| space.transitions(&node, i, actors)).collect::<Result<Vec<_>, _>>()?;
-        let inbox = TransitionInbox::new(&flows, envs, 6, 3)?;
+        let inbox = TransitionInbox::new(&flows, envs, env.obs_dim, env.n_actions)?;
         let credit = (0..actors).map(|i| space.credit(&node, i)).collect::<Result<Vec<_>, _>>()?;
         let grants = CreditGrants::new(&credit)?;
-        let net = dqn_net()?;
+        let net = dqn_net(env)?;
+        let mut params = vec![0.0; net.n_params()];
+        net.init_params(&mut params, Init::XavierNormal, &mut seeded(2));
         let weights = WeightsPublisher::new(&space.weights(&node, actors)?, net.n_params())?;
         let control = space
             .control(&node, actors)?
@@ -124,7 +178,7 @@ impl BenchLearner {
         // What the actors build: DQN's network of Table 1, ε-greedy.
         let shape = NetworkShape { sizes: net.sizes(), bias: net.has_bias(), head: Head::QValues };
         let spec =
-            RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (actors, envs), batch, 1)?;
+            RunSpec::new(env.name, AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (actors, envs), batch, 1)?;
         let spec = SpecPublisher::publish(&space.spec(&node, actors)?, spec)?;
         let run_id = format!("bench{}-{name}", std::process::id());
         let mut children = Vec::new();
@@ -142,10 +196,13 @@ impl BenchLearner {
                     cmd.stdout(Stdio::piped()).stderr(Stdio::null());
                     cmd
                 }
-                BenchActors::Python(py) => {
+                BenchActors::Python(py, policy) => {
                     let mut cmd = Command::new(&py.program);
                     let envs = envs.to_string();
-                    cmd.args(["-m", "rl_actor", "--run", &run_id, "--index", &index, "--envs", &envs, "--random"]);
+                    cmd.args(["-m", "rl_actor", "--run", &run_id, "--index", &index, "--envs", &envs]);
+                    if policy == PythonPolicy::Random {
+                        cmd.arg("--random");
+                    }
                     // Its report is a line on stderr, read when it has stopped.
                     cmd.stdout(Stdio::null()).stderr(Stdio::piped());
                     cmd
@@ -163,28 +220,30 @@ impl BenchLearner {
             _episodes: episodes,
             control,
             actors: children,
-            python: matches!(who, BenchActors::Python(_)),
+            python: matches!(who, BenchActors::Python(..)),
+            params,
+            net,
             last_connections: Instant::now(),
             _node: node,
             _space: SpaceGuard(space),
         })
     }
 
+    /// Publish weights `sequence` (the network's Xavier-normal start, as a
+    /// learner's first broadcast; ε = 0.1).
     fn publish(&mut self, sequence: u64) -> Result<u64> {
-        let net = dqn_net()?;
-        let params = vec![0.01f32; net.n_params()];
         let header = WeightsHeader {
             version: sequence,
             sequence,
             published_ns: unix_ns(),
-            layout_hash: net.layout_hash(),
-            n_params: params.len() as u32,
+            layout_hash: self.net.layout_hash(),
+            n_params: self.params.len() as u32,
             epsilon: 0.1,
             tau: 1.0,
             algo: AlgoId::Dqn.code(),
             _pad: [0; 3],
         };
-        self.weights.publish(header, &params)?;
+        self.weights.publish(header, &self.params)?;
         Ok(sequence)
     }
 
@@ -274,19 +333,24 @@ impl Drop for BenchLearner {
 /// random policy and `envs` Acrobot environments each (stepping them, or
 /// not: `policy`), publishing batches of `batch`.
 pub fn ingest_processes(budget: Duration, envs: usize, batch: usize, policy: BenchPolicy) -> Result<f64> {
-    Ok(ingest(budget, 2, envs, batch, BenchActors::Rust(policy))?.rate)
+    Ok(ingest(budget, (2, envs, batch), ACROBOT, BenchActors::Rust(policy))?.rate)
 }
 
 /// Transitions per second into the learner from `actors` actor processes
-/// of `envs` environments each, publishing batches of `batch`, over
-/// `budget` after every actor has delivered and 300 ms more; with the CPU
-/// share of the actors and of this process meanwhile.
+/// of `envs` environments of `env` each, publishing batches of `batch`,
+/// over `budget` after every actor has delivered and 300 ms more; with the
+/// CPU share of the actors and of this process meanwhile.
 ///
 /// # Errors
 /// The ports or processes could not be made, an actor ended early, or one
 /// delivered nothing within a minute.
-pub fn ingest(budget: Duration, actors: usize, envs: usize, batch: usize, who: BenchActors) -> Result<Ingest> {
-    let mut b = BenchLearner::start(&format!("ingest{actors}"), actors, envs, batch, who)?;
+pub fn ingest(
+    budget: Duration,
+    (actors, envs, batch): (usize, usize, usize),
+    env: BenchEnv,
+    who: BenchActors,
+) -> Result<Ingest> {
+    let mut b = BenchLearner::start(&format!("ingest{actors}"), (actors, envs, batch), env, who)?;
     // A Python actor waits for sound weights before it acts.
     b.publish(1)?;
     let started = Instant::now();
@@ -338,7 +402,7 @@ pub fn ingest(budget: Duration, actors: usize, envs: usize, batch: usize, who: B
 /// later of 2 acting actor processes acts with them, over `rounds`
 /// broadcasts 5 ms apart.
 pub fn broadcast_latency(rounds: usize) -> Result<(f64, f64)> {
-    let mut b = BenchLearner::start("weights", 2, 4, 64, BenchActors::Rust(BenchPolicy::Dqn))?;
+    let mut b = BenchLearner::start("weights", (2, 4, 64), ACROBOT, BenchActors::Rust(BenchPolicy::Dqn))?;
     b.publish(1)?;
     let warm = Instant::now() + Duration::from_millis(300);
     while Instant::now() < warm {
@@ -377,7 +441,7 @@ pub fn broadcast_latency(rounds: usize) -> Result<(f64, f64)> {
 /// transitions granted every 100 ms) over `window`, and the transitions it
 /// delivered meanwhile.
 pub fn held_back_actor_cpu(window: Duration) -> Result<(f64, u64)> {
-    let mut b = BenchLearner::start("idle", 1, 4, 4, BenchActors::Rust(BenchPolicy::Dqn))?;
+    let mut b = BenchLearner::start("idle", (1, 4, 4), ACROBOT, BenchActors::Rust(BenchPolicy::Dqn))?;
     b.publish(1)?;
     let connect = Instant::now() + Duration::from_millis(500);
     while Instant::now() < connect {
@@ -424,7 +488,8 @@ mod tests {
         // `sh -m rl_actor …` stands in for an interpreter without rl_actor: it exits at once.
         let sh = Python { program: "/bin/sh".into(), source: "--python" };
         let t = Instant::now();
-        let err = ingest(Duration::from_millis(200), 1, 4, 64, BenchActors::Python(&sh)).unwrap_err().to_string();
+        let who = BenchActors::Python(&sh, PythonPolicy::Random);
+        let err = ingest(Duration::from_millis(200), (1, 4, 64), ACROBOT, who).unwrap_err().to_string();
         assert!(err.starts_with("actor 0 ended early (exit status: "), "{err}");
         assert!(err.contains("rl_actor"), "{err}");
         assert!(t.elapsed() < PYTHON_START_WITHIN, "it waited for the start-up bound");
@@ -433,7 +498,8 @@ mod tests {
     #[test]
     fn a_missing_interpreter_cannot_start() {
         let py = Python { program: "/nonexistent/python9".into(), source: "$RL_PYTHON" };
-        let err = ingest(Duration::from_millis(200), 1, 4, 64, BenchActors::Python(&py)).unwrap_err().to_string();
+        let who = BenchActors::Python(&py, PythonPolicy::Dqn);
+        let err = ingest(Duration::from_millis(200), (1, 4, 64), CARTPOLE, who).unwrap_err().to_string();
         assert_eq!(err, "cannot start /nonexistent/python9");
     }
 }

@@ -5,8 +5,11 @@ Python actor's transitions per second against.
 bench) makes each env with ``gymnasium.make`` (through :func:`envs.make`, so
 the names and checks are a run's), one env, and steps it with
 ``env.action_space.sample()`` actions, resetting when an episode ends, for
-``S`` seconds; it prints one JSON line per env:
-``{"env": ..., "gym_id": ..., "gymnasium": "1.4.0", "steps": N, "seconds": s, "steps_per_s": r}``.
+``S`` seconds; it prints one JSON line per env: ``{"env": ..., "gym_id":
+..., "gymnasium": "1.4.0", "steps": N, "seconds": s, "steps_per_s": r,
+"cpu_s": c, "steps_per_cpu_s": q}`` (``cpu_s`` the process's CPU time
+meanwhile: on a busy machine steps per CPU second vary less than per
+second).
 That is the plain Gymnasium loop with nothing of this package in it: the
 ceiling a Python actor that steps the same env cannot pass by much.
 """
@@ -30,7 +33,7 @@ def gym_speed(name: str, seconds: float) -> dict:
         env.reset(seed=1)
         env.action_space.seed(1)
         step, sample, reset = env.step, env.action_space.sample, env.reset
-        steps, start = 0, time.perf_counter()
+        steps, start, cpu0 = 0, time.perf_counter(), time.process_time()
         while True:
             for _ in range(CHUNK):
                 _, _, terminated, truncated, _ = step(sample())
@@ -40,6 +43,7 @@ def gym_speed(name: str, seconds: float) -> dict:
             elapsed = time.perf_counter() - start
             if elapsed >= seconds:
                 break
+        cpu = time.process_time() - cpu0
     finally:
         env.close()
     return {
@@ -49,4 +53,6 @@ def gym_speed(name: str, seconds: float) -> dict:
         "steps": steps,
         "seconds": elapsed,
         "steps_per_s": steps / elapsed,
+        "cpu_s": cpu,
+        "steps_per_cpu_s": steps / cpu if cpu > 0 else None,
     }

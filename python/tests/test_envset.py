@@ -145,6 +145,8 @@ class GymSpeedTest(unittest.TestCase):
             self.assertGreaterEqual(v["seconds"], 0.1)
             self.assertGreaterEqual(v["steps"], 1000)
             self.assertAlmostEqual(v["steps_per_s"], v["steps"] / v["seconds"])
+            self.assertTrue(0 < v["cpu_s"] <= v["seconds"] * 1.5, v)  # one thread (some slack for the clocks)
+            self.assertAlmostEqual(v["steps_per_cpu_s"], v["steps"] / v["cpu_s"])
 
     def test_bad_env_and_bad_seconds(self):
         r = rl_actor("gym-speed", "gym:NoSuchEnv-v0", "--seconds", "0.1")
