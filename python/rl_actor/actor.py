@@ -16,9 +16,14 @@
 7. Between steps take newer weights (by ``sequence``), stop on ``Control``
    STOP (publishing what is batched first).
 
-Per-step Python work is one forward pass, one policy draw and K env steps;
-transitions are written as rows of a numpy structured array
-(``TRANSITION_DTYPE``), never as ctypes objects.
+Per-step Python work is one forward pass (or a row of pre-drawn uniform
+actions with ``--random``), one policy draw, K env steps and one check of
+their K results as a block (:meth:`envs.EnvSet.step`); transitions are
+written as rows of a numpy structured array (``TRANSITION_DTYPE``), never as
+ctypes objects. The weights, control and credit subscribers are read every
+step: an empty ``receive()`` costs about 0.2 µs, and reading credit every
+step is what makes a new learner's smaller allowance count at once. The
+command line makes numpy's BLAS single-threaded (:func:`cli.one_blas_thread`).
 """
 
 from __future__ import annotations
