@@ -2,7 +2,7 @@
 //! rejected. A peer can send anything; nothing it sends may crash the
 //! receiver or be trained on unchecked.
 
-use crate::transition::{OBS_MAX, Transition};
+use crate::transition::{OBS_MAX, TransitionHeader, TransitionRef};
 use crate::weights::WeightsHeader;
 
 /// Why a message was refused.
@@ -30,11 +30,15 @@ pub enum Rejection {
     /// environment index the actor does not have.
     #[error("wrong actor or environment index")]
     Origin,
+    /// A transitions batch is not a whole number of the run's transitions
+    /// (a peer with another observation size or layout version).
+    #[error("batch length not a whole number of transitions")]
+    BatchLength,
 }
 
 impl Rejection {
     /// Every reason, in a fixed order (the index of [`Rejections`]' counters).
-    pub const ALL: [Rejection; 7] = [
+    pub const ALL: [Rejection; 8] = [
         Rejection::NonFinite,
         Rejection::ActionOutOfRange,
         Rejection::ObsSize,
@@ -42,6 +46,7 @@ impl Rejection {
         Rejection::ParamCount,
         Rejection::Algorithm,
         Rejection::Origin,
+        Rejection::BatchLength,
     ];
 
     fn index(self) -> usize {
@@ -54,14 +59,14 @@ impl Rejection {
 ///
 /// # Errors
 /// The first problem found.
-pub fn check_transition(t: &Transition, obs_dim: usize, n_actions: usize) -> Result<(), Rejection> {
-    if usize::from(t.obs_len) != obs_dim || obs_dim > OBS_MAX {
+pub fn check_transition(t: &TransitionRef<'_>, obs_dim: usize, n_actions: usize) -> Result<(), Rejection> {
+    if usize::from(t.obs_len) != obs_dim || t.obs.len() != obs_dim || obs_dim > OBS_MAX {
         return Err(Rejection::ObsSize);
     }
     if t.action as usize >= n_actions {
         return Err(Rejection::ActionOutOfRange);
     }
-    let finite = t.obs().iter().chain(t.next_obs()).all(|v| v.is_finite()) && t.reward.is_finite();
+    let finite = t.obs.iter().chain(t.next_obs).all(|v| v.is_finite()) && t.reward.is_finite();
     if !finite {
         return Err(Rejection::NonFinite);
     }
@@ -73,7 +78,7 @@ pub fn check_transition(t: &Transition, obs_dim: usize, n_actions: usize) -> Res
 ///
 /// # Errors
 /// [`Rejection::Origin`].
-pub fn check_origin(t: &Transition, actor: usize, envs: usize) -> Result<(), Rejection> {
+pub fn check_origin(t: &TransitionHeader, actor: usize, envs: usize) -> Result<(), Rejection> {
     if usize::from(t.actor) == actor && usize::from(t.env) < envs { Ok(()) } else { Err(Rejection::Origin) }
 }
 
@@ -141,7 +146,7 @@ impl EnvCount {
     /// # Errors
     /// [`Rejection::Origin`]: another actor, or an environment the actor
     /// does not have.
-    pub fn check(&mut self, t: &Transition) -> Result<(), Rejection> {
+    pub fn check(&mut self, t: &TransitionHeader) -> Result<(), Rejection> {
         if usize::from(t.actor) != self.actor {
             return Err(Rejection::Origin);
         }
@@ -216,27 +221,60 @@ impl Rejections {
 mod tests {
     use super::*;
 
-    fn good() -> Transition {
-        Transition { obs_len: 6, action: 2, reward: -1.0, ..Default::default() }
+    use crate::transition::{Batch, OwnedTransition, TransitionWord};
+
+    fn good() -> OwnedTransition {
+        OwnedTransition::zeros(TransitionHeader { action: 2, reward: -1.0, ..Default::default() }, 6)
+    }
+
+    /// Check `t` as the learner does: through the words it is published as.
+    fn check(t: &OwnedTransition, obs_dim: usize, n_actions: usize) -> Result<(), Rejection> {
+        let mut words: Vec<TransitionWord> = Vec::new();
+        t.append_to(&mut words);
+        let batch = Batch::new(&words, t.obs.len()).map_err(|_| Rejection::BatchLength)?;
+        batch.iter().try_for_each(|v| check_transition(&v, obs_dim, n_actions))
     }
 
     #[test]
     fn transitions_are_checked() {
-        assert_eq!(check_transition(&good(), 6, 3), Ok(()));
-        assert_eq!(check_transition(&Transition { action: 3, ..good() }, 6, 3), Err(Rejection::ActionOutOfRange));
-        assert_eq!(check_transition(&Transition { obs_len: 2, ..good() }, 6, 3), Err(Rejection::ObsSize));
+        assert_eq!(check(&good(), 6, 3), Ok(()));
+        let mut bad_action = good();
+        bad_action.header.action = 3;
+        assert_eq!(check(&bad_action, 6, 3), Err(Rejection::ActionOutOfRange));
+        let short = OwnedTransition::zeros(good().header, 2);
+        assert_eq!(check(&short, 6, 3), Err(Rejection::ObsSize));
         let mut nan = good();
         nan.next_obs[5] = f32::NAN;
-        assert_eq!(check_transition(&nan, 6, 3), Err(Rejection::NonFinite));
-        assert_eq!(check_transition(&Transition { reward: f32::INFINITY, ..good() }, 6, 3), Err(Rejection::NonFinite));
-        let from = Transition { actor: 1, env: 3, ..good() };
+        assert_eq!(check(&nan, 6, 3), Err(Rejection::NonFinite));
+        let mut inf = good();
+        inf.header.reward = f32::INFINITY;
+        assert_eq!(check(&inf, 6, 3), Err(Rejection::NonFinite));
+        let from = TransitionHeader { actor: 1, env: 3, ..good().header };
         assert_eq!(check_origin(&from, 1, 4), Ok(()));
         assert_eq!(check_origin(&from, 0, 4), Err(Rejection::Origin));
         assert_eq!(check_origin(&from, 1, 3), Err(Rejection::Origin));
     }
 
-    fn from(actor: u16, env: u16) -> Transition {
-        Transition { actor, env, ..good() }
+    #[test]
+    fn an_obs_len_that_is_not_the_stride_is_refused() {
+        // A peer that writes d = 6 in the header but sends 100-value strides
+        // (or the reverse) is refused, whichever way round.
+        let mut words = Vec::new();
+        good().append_to(&mut words);
+        words[3].bits = (words[3].bits & !0xffff) | 100; // obs_len, bytes 24..26
+        let batch = Batch::new(&words, 6).unwrap();
+        assert_eq!(batch.iter().map(|t| check_transition(&t, 6, 3)).collect::<Vec<_>>(), [Err(Rejection::ObsSize)]);
+        let big = OwnedTransition::zeros(good().header, 100);
+        assert_eq!(check(&big, 6, 3), Err(Rejection::ObsSize));
+        // A batch of another length than a whole number of strides.
+        let mut ragged = Vec::new();
+        good().append_to(&mut ragged);
+        ragged.pop();
+        assert!(Batch::new(&ragged, 6).is_err());
+    }
+
+    fn from(actor: u16, env: u16) -> TransitionHeader {
+        TransitionHeader { actor, env, ..good().header }
     }
 
     #[test]

@@ -23,7 +23,7 @@
 //! ```
 
 use crate::services::{InvalidRunId, Services};
-use crate::{Control, Credit, EpisodeResult, RunSpec, Status, Transition, WeightsHeader};
+use crate::{Control, Credit, EpisodeResult, RunSpec, Status, TransitionWord, WeightsHeader};
 use iceoryx2::node::{NodeCreationFailure, NodeView};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventPortFactory;
@@ -89,13 +89,13 @@ impl IpcError {
     }
 }
 
-/// The transitions flow of one actor: its `[Transition]` batches to the
+/// The transitions flow of one actor: its `[TransitionWord]` batches to the
 /// learner (a service per actor, `rl/<run>/transitions/<i>`, so the learner
 /// can take from every actor in turn), and the event that wakes the learner,
 /// shared by every actor (`rl/<run>/transitions`).
 pub struct TransitionFlow {
     /// The actor's publish-subscribe service.
-    pub samples: PortFactory<ipc::Service, [Transition], ()>,
+    pub samples: PortFactory<ipc::Service, [TransitionWord], ()>,
     /// The event service every actor notifies.
     pub wakeup: EventPortFactory<ipc::Service>,
 }
@@ -119,7 +119,7 @@ impl RunSpace {
         let samples_name = service_name(&format!("{}/{actor}", self.services.transitions))?;
         let samples = open_with_retry("transitions service", || {
             node.service_builder(&samples_name)
-                .publish_subscribe::<[Transition]>()
+                .publish_subscribe::<[TransitionWord]>()
                 .max_publishers(2)
                 .max_subscribers(2)
                 .max_nodes(4)

@@ -5,7 +5,9 @@
 //!   as the command-line spellings (`dqn`, `td-a2c`, ...). Environments go
 //!   by their names (`acrobot-v1`), as strings.
 //! - Messages, as `#[repr(C)]` zero-copy types with fixed iceoryx2 type
-//!   names, never serialised: [`Transition`] (published in slices),
+//!   names, never serialised: transitions (a [`TransitionHeader`] and the
+//!   observations, published as slices of [`TransitionWord`]s, viewed as
+//!   [`TransitionRef`]s through [`Batch`]),
 //!   [`EpisodeResult`], [`WeightsHeader`] (the user header of an `[f32]`
 //!   weights sample), [`Control`], [`Credit`] (the learner's flow control of
 //!   one actor) and [`Status`] (the learner's view of the run).
@@ -52,5 +54,8 @@ pub use ids::{AlgoId, UnknownId};
 pub use services::{InvalidRunId, Services};
 pub use spec::RunSpec;
 pub use status::Status;
-pub use transition::{OBS_MAX, TERMINATED, TRUNCATED, Transition};
+pub use transition::{
+    ACTIONS_MAX, Batch, BatchLengthError, HEADER_WORDS, OBS_MAX, OwnedTransition, TERMINATED, TRUNCATED,
+    TransitionHeader, TransitionRef, TransitionWord, stride_words, write_transition,
+};
 pub use weights::{WeightsHeader, unix_ns};

@@ -8,34 +8,39 @@
 //! byte offset, and with `skip_corrupt` skipped to the next good one.
 //!
 //! ```text
-//! preamble  8 B   "RLTDAT" (6 bytes), format version u16 LE (= 1)
+//! preamble  8 B   "RLTDAT" (6 bytes), format version u16 LE (= 2)
 //! header          length u32 LE, CRC32 u32 LE of the body, body = bincode(RecordingHeader)
 //! chunk*          "CHNK" (4 bytes), length u32 LE, CRC32 u32 LE of the body,
-//!                 body = bincode(Vec<Record>)
+//!                 body = n transitions, each its 32 + 8·d wire bytes
 //! ```
 //!
-//! bincode 2 with `config::standard().with_fixed_int_encoding()`:
-//! little-endian, fixed-width integers, a `String` or `Vec` as a u64 length
-//! and its items, a struct as its fields in order, an array as its items.
-//! A [`Record`] is therefore 74 bytes; the exact layout is in
-//! `protocol/README.md`.
+//! A chunk's body is the published batch itself: every transition exactly
+//! as it crossed shared memory (see `protocol::transition`), with `d` the
+//! header's `obs_dim`, so a record is byte for byte the published one. The
+//! header is bincode 2 with `config::standard().with_fixed_int_encoding()`:
+//! little-endian, fixed-width integers, a `String` as a u64 length and its
+//! bytes, a struct as its fields in order. The exact layout is in
+//! `protocol/README.md`. Version 1 files (fixed 74-byte bincode records) are
+//! refused with an error that names both versions.
 //!
 //! ```
 //! use protocol::recording::{RecordingHeader, RecordingReader, RecordingWriter};
 //! let path = std::env::temp_dir().join(format!("doc-{}.tdat", std::process::id()));
 //! let header = RecordingHeader::new("acrobot-v1", (6, 3), protocol::AlgoId::Dqn, 1, 0);
 //! let mut w = RecordingWriter::create(&path, &header).unwrap();
-//! w.append(&[protocol::Transition { obs_len: 6, ..Default::default() }]).unwrap();
+//! let t = protocol::OwnedTransition::zeros(Default::default(), 6);
+//! w.append(&protocol::OwnedTransition::batch(&[t])).unwrap();
 //! drop(w);
 //! let mut r = RecordingReader::open(&path).unwrap();
-//! assert_eq!(r.header().env, "acrobot-v1");
-//! assert_eq!(r.next_chunk(false).unwrap().unwrap().len(), 1);
+//! assert_eq!((r.header().env.as_str(), r.obs_dim()), ("acrobot-v1", 6));
+//! let chunk = r.next_chunk(false).unwrap().unwrap();
+//! assert_eq!(protocol::Batch::new(&chunk, r.obs_dim()).unwrap().len(), 1);
 //! assert!(r.next_chunk(false).unwrap().is_none());
 //! # std::fs::remove_file(&path).unwrap();
 //! ```
 
 use crate::framed::{FrameError, FrameFormat, LengthField};
-use crate::{AlgoId, OBS_MAX, Transition};
+use crate::{AlgoId, OBS_MAX, TransitionWord, stride_words};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -43,7 +48,7 @@ use std::path::{Path, PathBuf};
 /// The first six bytes of every recording.
 pub const MAGIC: [u8; 6] = *b"RLTDAT";
 /// The format version this code writes and reads.
-pub const FORMAT_VERSION: u16 = 1;
+pub const FORMAT_VERSION: u16 = 2;
 /// The first four bytes of every chunk.
 pub const CHUNK_MAGIC: [u8; 4] = *b"CHNK";
 /// Bytes of a chunk's frame before its body.
@@ -83,10 +88,10 @@ fn config() -> impl bincode::config::Config {
 pub struct RecordingHeader {
     /// Environment spelling (`acrobot-v1`).
     pub env: String,
-    /// Observation size.
-    pub obs_dim: u8,
+    /// Observation size `d` (1 to [`OBS_MAX`]): each record is `32 + 8·d` bytes.
+    pub obs_dim: u16,
     /// Number of actions.
-    pub n_actions: u8,
+    pub n_actions: u16,
     /// The algorithm the actor acted for (`dqn`).
     pub algo: String,
     /// The run seed.
@@ -104,72 +109,12 @@ impl RecordingHeader {
     pub fn new(env: &str, (obs_dim, n_actions): (usize, usize), algo: AlgoId, seed: u64, actor: u16) -> Self {
         RecordingHeader {
             env: env.to_string(),
-            obs_dim: obs_dim as u8,
-            n_actions: n_actions as u8,
+            obs_dim: obs_dim as u16,
+            n_actions: n_actions as u16,
             algo: algo.to_string(),
             seed,
             actor,
             created_unix_s: crate::unix_ns() / 1_000_000_000,
-        }
-    }
-}
-
-/// One transition as recorded: [`Transition`]'s fields, in this order.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Record {
-    /// Weights version the action was chosen with.
-    pub weights_version: u64,
-    /// `s` (the first `obs_len` values used).
-    pub obs: [f32; OBS_MAX],
-    /// `s'`.
-    pub next_obs: [f32; OBS_MAX],
-    /// `r`.
-    pub reward: f32,
-    /// Behaviour policy's probability of the action.
-    pub behaviour_prob: f32,
-    /// `a`.
-    pub action: u32,
-    /// Actor index.
-    pub actor: u16,
-    /// Environment index within the actor.
-    pub env: u16,
-    /// Bit 0 terminated, bit 1 truncated.
-    pub flags: u8,
-    /// Used observation values.
-    pub obs_len: u8,
-}
-
-impl From<&Transition> for Record {
-    fn from(t: &Transition) -> Self {
-        Record {
-            weights_version: t.weights_version,
-            obs: t.obs,
-            next_obs: t.next_obs,
-            reward: t.reward,
-            behaviour_prob: t.behaviour_prob,
-            action: t.action,
-            actor: t.actor,
-            env: t.env,
-            flags: t.flags,
-            obs_len: t.obs_len,
-        }
-    }
-}
-
-impl From<&Record> for Transition {
-    fn from(r: &Record) -> Self {
-        Transition {
-            weights_version: r.weights_version,
-            obs: r.obs,
-            next_obs: r.next_obs,
-            reward: r.reward,
-            behaviour_prob: r.behaviour_prob,
-            action: r.action,
-            actor: r.actor,
-            env: r.env,
-            flags: r.flags,
-            obs_len: r.obs_len,
-            ..Transition::default()
         }
     }
 }
@@ -212,6 +157,14 @@ pub enum RecordingError {
     CorruptHeader {
         /// The file.
         path: PathBuf,
+    },
+    /// The header's observation size is not one a transition can have.
+    #[error("{path}: the header says {obs_dim} observations, a transition carries 1 to {OBS_MAX}")]
+    ObsDim {
+        /// The file.
+        path: PathBuf,
+        /// What the header says.
+        obs_dim: u16,
     },
     /// A chunk fails its check (and corrupt chunks are not to be skipped).
     #[error("{path}: corrupt chunk at byte offset {offset} ({why}); --skip-corrupt skips it")]
@@ -292,7 +245,7 @@ impl std::fmt::Display for Damage {
 pub struct RecordingWriter {
     path: PathBuf,
     file: std::fs::File,
-    records: Vec<Record>,
+    stride: usize,
     buf: Vec<u8>,
     transitions: u64,
 }
@@ -308,26 +261,42 @@ impl RecordingWriter {
             .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string())))?;
         let mut head = Vec::with_capacity(HEADER.prefix_len() + body.len());
         HEADER.encode(&body, &mut head);
+        let d = usize::from(header.obs_dim);
+        if !(1..=OBS_MAX).contains(&d) {
+            return Err(RecordingError::ObsDim { path: path.to_path_buf(), obs_dim: header.obs_dim });
+        }
         let mut file = std::fs::File::create(path).map_err(io)?;
         file.write_all(&head).map_err(io)?;
-        Ok(RecordingWriter { path: path.to_path_buf(), file, records: Vec::new(), buf: Vec::new(), transitions: 0 })
+        Ok(RecordingWriter {
+            path: path.to_path_buf(),
+            file,
+            stride: stride_words(d),
+            buf: Vec::new(),
+            transitions: 0,
+        })
     }
 
-    /// Append one chunk holding `batch` (one write).
+    /// Append `batch`, whole transitions of the header's `obs_dim` as
+    /// published, as one chunk (one write; a batch larger than
+    /// [`MAX_CHUNK`] is split into as many chunks as it takes).
     ///
     /// # Errors
-    /// Writing failed.
-    pub fn append(&mut self, batch: &[Transition]) -> Result<(), RecordingError> {
+    /// Writing failed, or `batch` is not a whole number of transitions.
+    pub fn append(&mut self, batch: &[TransitionWord]) -> Result<(), RecordingError> {
         let io = |source| RecordingError::Io { path: self.path.clone(), source };
-        self.records.clear();
-        self.records.extend(batch.iter().map(Record::from));
+        if batch.len() % self.stride != 0 {
+            let why = format!("a batch of {} words is not a whole number of {}-word transitions", batch.len(), self.stride);
+            return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidInput, why)));
+        }
+        let per_chunk = (MAX_CHUNK / (8 * self.stride)) * self.stride;
         self.buf.clear();
-        let start = CHUNK.begin(&mut self.buf);
-        bincode::serde::encode_into_std_write(&self.records, &mut self.buf, config())
-            .map_err(|e| io(std::io::Error::other(e.to_string())))?;
-        CHUNK.seal(&mut self.buf, start);
+        for part in batch.chunks(per_chunk) {
+            let start = CHUNK.begin(&mut self.buf);
+            self.buf.extend(part.iter().flat_map(|w| w.bits.to_le_bytes()));
+            CHUNK.seal(&mut self.buf, start);
+        }
         self.file.write_all(&self.buf).map_err(io)?;
-        self.transitions += batch.len() as u64;
+        self.transitions += (batch.len() / self.stride) as u64;
         Ok(())
     }
 
@@ -401,6 +370,9 @@ impl RecordingReader {
         if used != body.len() {
             return Err(RecordingError::CorruptHeader { path });
         }
+        if !(1..=OBS_MAX).contains(&usize::from(header.obs_dim)) {
+            return Err(RecordingError::ObsDim { path, obs_dim: header.obs_dim });
+        }
         Ok(RecordingReader { path, data, pos, header, damage: Vec::new() })
     }
 
@@ -458,14 +430,20 @@ impl RecordingReader {
         Ok(())
     }
 
+    /// The observation size of its transitions (the header's, checked to be
+    /// 1 to [`OBS_MAX`]): view a chunk with `protocol::Batch::new(&chunk, obs_dim)`.
+    pub fn obs_dim(&self) -> usize {
+        usize::from(self.header.obs_dim)
+    }
+
     /// Damage found so far (a torn tail, skipped chunks).
     pub fn damage(&self) -> &[Damage] {
         &self.damage
     }
 
-    /// The chunk at `at`, if it is whole and sound: its transitions and its
-    /// length; `Err(why)` if it is damaged, `Ok(None)` if it is cut short.
-    fn chunk_at(&self, at: usize) -> Result<Option<(Vec<Transition>, usize)>, &'static str> {
+    /// The chunk at `at`, if it is whole and sound: its transitions' words and
+    /// its length; `Err(why)` if it is damaged, `Ok(None)` if it is cut short.
+    fn chunk_at(&self, at: usize) -> Result<Option<(Vec<TransitionWord>, usize)>, &'static str> {
         let (body, len) = match CHUNK.decode(&self.data[at..]) {
             Ok(frame) => (frame.body, frame.len),
             Err(FrameError::Truncated) => return Ok(None),
@@ -473,22 +451,22 @@ impl RecordingReader {
             Err(FrameError::TooLong) => return Err("impossible length"),
             Err(FrameError::Crc) => return Err("CRC mismatch"),
         };
-        match bincode::serde::decode_from_slice::<Vec<Record>, _>(body, config()) {
-            Ok((records, used)) if used == body.len() => {
-                Ok(Some((records.iter().map(Transition::from).collect(), len)))
-            }
-            _ => Err("undecodable body"),
+        if body.len() % (8 * stride_words(self.obs_dim())) != 0 {
+            return Err("body not a whole number of transitions");
         }
+        let words = body.chunks_exact(8).map(|b| TransitionWord { bits: u64::from_le_bytes(b.try_into().unwrap_or_default()) });
+        Ok(Some((words.collect(), len)))
     }
 
-    /// The next chunk's transitions; `None` at the end (a torn tail is
+    /// The next chunk's transitions, as published (whole transitions of
+    /// [`RecordingReader::obs_dim`]); `None` at the end (a torn tail is
     /// recorded as [`Damage::TornTail`]). A damaged chunk is an error, or
     /// with `skip_corrupt` recorded as [`Damage::Corrupt`] and skipped to the
     /// next sound chunk.
     ///
     /// # Errors
     /// [`RecordingError::CorruptChunk`] (without `skip_corrupt`).
-    pub fn next_chunk(&mut self, skip_corrupt: bool) -> Result<Option<Vec<Transition>>, RecordingError> {
+    pub fn next_chunk(&mut self, skip_corrupt: bool) -> Result<Option<Vec<TransitionWord>>, RecordingError> {
         loop {
             if self.pos >= self.data.len() {
                 return Ok(None);
@@ -527,19 +505,24 @@ impl RecordingReader {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::TERMINATED;
+    use crate::{Batch, OwnedTransition, TERMINATED, TransitionHeader};
 
-    fn batch(first: u64, n: usize) -> Vec<Transition> {
-        (0..n as u64)
-            .map(|i| Transition {
-                weights_version: first + i,
-                obs_len: 6,
-                action: (i % 3) as u32,
-                reward: -1.0,
-                flags: if i + 1 == n as u64 { TERMINATED } else { 0 },
-                ..Default::default()
+    fn batch(first: u64, n: usize) -> Vec<TransitionWord> {
+        let ts: Vec<OwnedTransition> = (0..n as u64)
+            .map(|i| {
+                let h = TransitionHeader {
+                    weights_version: first + i,
+                    action: (i % 3) as u32,
+                    reward: -1.0,
+                    flags: if i + 1 == n as u64 { TERMINATED } else { 0 },
+                    ..Default::default()
+                };
+                let mut t = OwnedTransition::zeros(h, 6);
+                t.obs[5] = i as f32;
+                t
             })
-            .collect()
+            .collect();
+        OwnedTransition::batch(&ts)
     }
 
     fn recording(chunks: usize) -> (PathBuf, Vec<u8>) {
@@ -562,15 +545,42 @@ mod tests {
         let mut r = RecordingReader::from_bytes(path, data)?;
         let mut versions = Vec::new();
         while let Some(chunk) = r.next_chunk(skip)? {
-            versions.extend(chunk.iter().map(|t| t.weights_version));
+            versions.extend(Batch::new(&chunk, r.obs_dim()).unwrap().iter().map(|t| t.weights_version));
         }
         Ok((versions, r.damage().to_vec()))
     }
 
     #[test]
-    fn a_record_is_74_bytes() {
-        let one = bincode::serde::encode_to_vec(Record::from(&batch(0, 1)[0]), config()).unwrap();
-        assert_eq!(one.len(), 74);
+    fn a_chunk_is_the_published_bytes() {
+        let (_, data) = recording(1);
+        let published = batch(0, 10);
+        let body = &data[header_len(&data) + CHUNK_FRAME..];
+        assert_eq!(body.len(), 10 * 80, "ten Acrobot transitions of 80 bytes");
+        let wire: Vec<u8> = published.iter().flat_map(|w| w.bits.to_le_bytes()).collect();
+        assert_eq!(body, &wire[..]);
+    }
+
+    #[test]
+    fn a_batch_larger_than_a_chunk_is_split_and_kept_whole() {
+        let path = std::env::temp_dir().join(format!("rec-big-{}.tdat", std::process::id()));
+        let d = OBS_MAX;
+        let mut w = RecordingWriter::create(&path, &RecordingHeader::new("gym:Big-v0", (d, 2), AlgoId::Dqn, 7, 0)).unwrap();
+        let per_chunk = MAX_CHUNK / (8 * stride_words(d));
+        let n = per_chunk + 3;
+        let mut words = vec![TransitionWord::default(); n * stride_words(d)];
+        for (i, slot) in words.chunks_exact_mut(stride_words(d)).enumerate() {
+            let h = TransitionHeader { weights_version: i as u64, ..Default::default() };
+            crate::write_transition(slot, &h, &vec![i as f32; d], &vec![0.5; d]);
+        }
+        w.append(&words).unwrap();
+        assert!(w.append(&words[1..]).is_err(), "a ragged batch is refused");
+        drop(w);
+        let mut r = RecordingReader::open(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let (first, second) = (r.next_chunk(false).unwrap().unwrap(), r.next_chunk(false).unwrap().unwrap());
+        assert_eq!((first.len() / stride_words(d), second.len() / stride_words(d)), (per_chunk, 3));
+        assert_eq!([first, second].concat(), words);
+        assert!(r.next_chunk(false).unwrap().is_none());
     }
 
     #[test]
@@ -642,9 +652,10 @@ mod tests {
         let (path, data) = recording(1);
         let msg = |d: Vec<u8>| RecordingReader::from_bytes(&path, d).err().map(|e| e.to_string()).unwrap_or_default();
         assert!(msg(b"PK\x03\x04 not ours".to_vec()).contains("wrong magic"));
-        let mut v2 = data.clone();
-        v2[6] = 2;
-        assert!(msg(v2).contains("format version 2"));
+        let mut v1 = data.clone();
+        v1[6] = 1;
+        let err = msg(v1);
+        assert!(err.contains("format version 1, this program reads version 2"), "{err}");
         assert!(msg(data[..11].to_vec()).contains("truncated header"));
         assert!(msg(data[..3].to_vec()).contains("truncated header"));
         let mut bad = data.clone();

@@ -6,7 +6,7 @@
 /// wakes the receivers.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Services {
-    /// Actors → learner: `[Transition]` batches.
+    /// Actors → learner: transition batches, `[TransitionWord]` slices.
     pub transitions: String,
     /// Actors → learner: `EpisodeResult`s.
     pub episodes: String,

@@ -24,8 +24,12 @@
 use crate::AlgoId;
 use iceoryx2::prelude::ZeroCopySend;
 
-/// The version of the [`RunSpec`] layout this crate writes and reads.
-pub const SPEC_VERSION: u32 = 1;
+/// The version of the [`RunSpec`] layout this crate writes and reads, and of
+/// the transitions a run carries: 2 since transitions became a header and
+/// `obs_dim` values each (`[TransitionWord]`, up to [`OBS_MAX`](crate::OBS_MAX)
+/// observations and [`ACTIONS_MAX`](crate::ACTIONS_MAX) actions), so that a
+/// peer built for version 1's fixed 80-byte `Transition` is refused by name.
+pub const SPEC_VERSION: u32 = 2;
 
 /// Bytes of the NUL-padded environment name (at most 63 bytes of UTF-8).
 pub const ENV_NAME_LEN: usize = 64;
@@ -373,6 +377,12 @@ impl RunSpec {
                 outputs: outputs as u64,
             });
         }
+        if obs_dim > crate::OBS_MAX {
+            return Err(SpecError::Range { what: "obs_dim", value: obs_dim as u64 });
+        }
+        if n_actions > crate::ACTIONS_MAX {
+            return Err(SpecError::Range { what: "n_actions", value: n_actions as u64 });
+        }
         for (what, value) in [
             ("actors", u64::from(self.actors)),
             ("envs_per_actor", self.envs_per_actor.into()),
@@ -487,7 +497,7 @@ mod tests {
         let good = dqn();
         type Damage = (fn(&mut RunSpec), &'static str);
         let damage: [Damage; 9] = [
-            (|s| s.version = 2, "version"),
+            (|s| s.version = 1, "version"),
             (|s| s.algo = 99, "algo"),
             (|s| s.policy = 0, "policy"),
             (|s| s.env = [b'x'; ENV_NAME_LEN], "name"),
@@ -519,5 +529,9 @@ mod tests {
         assert!(new(&"a".repeat(63), shape(&[6, 3])).is_ok());
         assert!(matches!(new("e", shape(&[6])), Err(SpecError::Sizes { .. })));
         assert!(matches!(new("e", shape(&[1; 17])), Err(SpecError::Sizes { .. })));
+        // Observations and actions as large as a transition carries, no larger.
+        assert!(new("e", shape(&[1024, 256])).is_ok());
+        assert!(new("e", shape(&[1025, 3])).unwrap_err().to_string().contains("obs_dim is 1025, out of range"));
+        assert!(new("e", shape(&[6, 257])).unwrap_err().to_string().contains("n_actions is 257, out of range"));
     }
 }

@@ -1,6 +1,7 @@
 //! The recording format is pinned by files written before the writer was
 //! last changed (the fuzz corpus): reading each and writing its header and
-//! chunks again must give the same bytes.
+//! chunks again must give the same bytes. A file of the old format version 1
+//! (fixed 74-byte records of at most 6 observations) is refused, clearly.
 
 use protocol::recording::{RecordingReader, RecordingWriter};
 
@@ -25,4 +26,11 @@ fn rewriting_an_old_recording_gives_the_same_bytes() {
         rewritten += 1;
     }
     assert_eq!(rewritten, 2);
+}
+
+#[test]
+fn a_version_1_recording_is_refused_by_name() {
+    let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/fuzz/corpus/recording/v1-two-chunks.tdat"));
+    let err = RecordingReader::open(path).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(err.contains("v1-two-chunks.tdat: recording format version 1, this program reads version 2"), "{err}");
 }

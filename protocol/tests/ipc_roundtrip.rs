@@ -1,11 +1,11 @@
-//! The message types cross iceoryx2 as declared: a `[Transition]` batch and
+//! The message types cross iceoryx2 as declared: a `[TransitionWord]` batch and
 //! a weights sample with its header, in a run's own iceoryx2 space, which is
 //! removed afterwards without a trace.
 
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use protocol::ipc::RunSpace;
-use protocol::{TRUNCATED, Transition, WeightsHeader};
+use protocol::{Batch, OwnedTransition, TRUNCATED, TransitionHeader, TransitionWord, WeightsHeader};
 
 #[test]
 fn transitions_and_weights_round_trip() {
@@ -16,26 +16,34 @@ fn transitions_and_weights_round_trip() {
 
         let svc = node
             .service_builder(&names.transitions.as_str().try_into().unwrap())
-            .publish_subscribe::<[Transition]>()
+            .publish_subscribe::<[TransitionWord]>()
             .subscriber_max_buffer_size(16)
             .open_or_create()
             .unwrap();
-        let publisher = svc.publisher_builder().initial_max_slice_len(64).create().unwrap();
+        let publisher = svc.publisher_builder().initial_max_slice_len(64 * protocol::stride_words(100)).create().unwrap();
         let subscriber = svc.subscriber_builder().create().unwrap();
-        let batch: Vec<Transition> = (0..64u32)
-            .map(|i| Transition {
-                action: i % 3,
-                obs_len: 6,
-                flags: if i == 63 { TRUNCATED } else { 0 },
-                weights_version: 5,
-                ..Default::default()
+        let d = 100;
+        let ts: Vec<OwnedTransition> = (0..64u32)
+            .map(|i| {
+                let h = TransitionHeader {
+                    action: i % 3,
+                    flags: if i == 63 { TRUNCATED } else { 0 },
+                    weights_version: 5,
+                    ..Default::default()
+                };
+                let mut t = OwnedTransition::zeros(h, d);
+                t.obs.iter_mut().enumerate().for_each(|(j, v)| *v = (i as usize * d + j) as f32);
+                t
             })
             .collect();
+        let batch = OwnedTransition::batch(&ts);
         let sample = publisher.loan_slice_uninit(batch.len()).unwrap().write_from_slice(&batch);
         assert_eq!(sample.send().unwrap(), 1);
         let got = subscriber.receive().unwrap().expect("a batch");
         assert_eq!(got.payload(), batch.as_slice());
-        assert!(got.payload()[63].truncated());
+        let back = Batch::new(got.payload(), d).unwrap();
+        assert_eq!(back.iter().map(|t| OwnedTransition::of(&t)).collect::<Vec<_>>(), ts);
+        assert!(back.iter().nth(63).unwrap().truncated());
 
         let weights = node
             .service_builder(&names.weights.as_str().try_into().unwrap())

@@ -11,11 +11,12 @@ use std::path::Path;
 fuzz_target!(|data: &[u8]| {
     for skip_corrupt in [false, true] {
         let Ok(mut reader) = RecordingReader::from_bytes(Path::new("fuzz.tdat"), data.to_vec()) else { return };
-        let mut transitions = 0usize;
+        let mut words = 0usize;
         while let Ok(Some(chunk)) = reader.next_chunk(skip_corrupt) {
-            transitions += chunk.len();
+            assert!(protocol::Batch::new(&chunk, reader.obs_dim()).is_ok(), "a chunk of whole transitions");
+            words += chunk.len();
         }
-        // A record takes 74 bytes: no chunk may decode more than the input holds.
-        assert!(transitions * 74 <= data.len());
+        // A word is 8 bytes of a chunk: no chunk may decode more than the input holds.
+        assert!(words * 8 <= data.len());
     }
 });
