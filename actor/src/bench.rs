@@ -5,7 +5,7 @@
 
 use crate::actor::Choosing;
 use crate::runtime::{ActorError, ActorOptions, ActorReport, Session, finish, play};
-use protocol::Transition;
+use protocol::TransitionHeader;
 use rlcore::env::{VecEnv, make};
 use rlcore::rng::derive_seed;
 
@@ -57,17 +57,15 @@ fn synthetic(session: &mut Session) -> Result<ActorReport, ActorError> {
         }
         let (actions, probs) = actor.select_actions(&obs);
         for e in 0..k {
-            let mut t = Transition {
+            let header = TransitionHeader {
                 behaviour_prob: probs[e],
                 action: actions[e] as u32,
                 actor: index,
                 env: e as u16,
-                obs_len: obs_dim as u8,
-                ..Transition::default()
+                ..TransitionHeader::default()
             };
-            t.obs[..obs_dim].copy_from_slice(&obs[e * obs_dim..(e + 1) * obs_dim]);
-            t.next_obs[..obs_dim].copy_from_slice(&obs[e * obs_dim..(e + 1) * obs_dim]);
-            session.transitions.add(t)?;
+            let span = e * obs_dim..(e + 1) * obs_dim;
+            session.transitions.add(&header, &obs[span.clone()], &obs[span])?;
         }
         added += k as u64;
         report.env_steps += k as u64;

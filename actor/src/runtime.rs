@@ -28,7 +28,7 @@ use protocol::control::{EVERY_ACTOR, STOP};
 use protocol::ipc::{IpcError, RunSpace, WeightsFlow};
 use protocol::recording::{RecordingHeader, RecordingWriter};
 use protocol::spec::SpecError;
-use protocol::{Control, EpisodeResult, OBS_MAX, RunSpec, TERMINATED, TRUNCATED, Transition, unix_ns};
+use protocol::{Control, EpisodeResult, OBS_MAX, RunSpec, TERMINATED, TRUNCATED, TransitionHeader, unix_ns};
 use rlcore::env::EnvId;
 use rlcore::env::{VecEnv, VecStep, make};
 use rlcore::rng::{derive_seed, seeded};
@@ -244,7 +244,8 @@ impl Session {
             )));
         }
         let (actors, index, seed) = (valid.actors, usize::from(opts.index), opts.seed.unwrap_or(valid.seed));
-        let mut transitions = TransitionPublisher::new(&space.transitions(&node, index, actors)?, valid.batch)?;
+        let mut transitions =
+            TransitionPublisher::new(&space.transitions(&node, index, actors)?, valid.batch, obs_dim)?;
         if let Some(dir) = &opts.record {
             let path = recording_path(dir, opts.index);
             std::fs::create_dir_all(dir)
@@ -412,7 +413,7 @@ pub fn play(
         envs.step(actions, &mut out)?;
         let next = envs.next_obs();
         for (e, step) in out.iter().enumerate() {
-            let mut t = Transition {
+            let header = TransitionHeader {
                 weights_version: version,
                 reward: step.reward as f32,
                 behaviour_prob: probs[e],
@@ -420,12 +421,10 @@ pub fn play(
                 actor: index,
                 env: e as u16,
                 flags: if step.terminated { TERMINATED } else { 0 } | if step.truncated { TRUNCATED } else { 0 },
-                obs_len: obs_dim as u8,
-                ..Transition::default()
+                ..TransitionHeader::default()
             };
-            t.obs[..obs_dim].copy_from_slice(&obs[e * obs_dim..(e + 1) * obs_dim]);
-            t.next_obs[..obs_dim].copy_from_slice(&next[e * obs_dim..(e + 1) * obs_dim]);
-            session.transitions.add(t)?;
+            let span = e * obs_dim..(e + 1) * obs_dim;
+            session.transitions.add(&header, &obs[span.clone()], &next[span])?;
             if step.done() {
                 report.episodes += 1;
                 let r = EpisodeResult {

@@ -157,7 +157,7 @@ impl FedLearner<'_> {
             Arrival::Accepted(t) => {
                 self.session.count_step();
                 let agent = &mut self.session.agent;
-                let finished = self.streams.push(t, |step| agent.observe(step));
+                let finished = self.streams.push(&t, |step| agent.observe(step));
                 if !self.lockstep
                     && self.session.agent.stats().updates >= self.version + self.broadcast_every
                     && let Err(e) = self.broadcast()
@@ -267,7 +267,7 @@ pub fn run_with(
         .map_err(|e| DistributedError::Options(e.to_string()))?;
     let spec = crate::run_spec::SpecPublisher::publish(&space.spec(&node, opts.actors)?, spec)?;
 
-    let mut streams = EpisodeStreams::new(feed, opts.actors, opts.envs);
+    let mut streams = EpisodeStreams::new(feed, opts.actors, opts.envs, obs_dim);
     if resumed.is_some() {
         streams.break_all();
     }

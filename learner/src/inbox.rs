@@ -11,20 +11,20 @@
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use protocol::Transition;
 use protocol::check::{Rejection, Rejections, check_origin, check_transition};
 use protocol::ipc::{IpcError, TransitionFlow};
+use protocol::{Batch, TransitionRef, TransitionWord};
 use std::time::Duration;
 
 /// What became of one received transition.
 #[derive(Debug, Clone, Copy)]
 pub enum Arrival<'a> {
     /// It passed every check.
-    Accepted(&'a Transition),
+    Accepted(TransitionRef<'a>),
     /// It was refused; `first` the first time this reason was seen.
     Rejected {
         /// The transition (untrusted: only its `actor`/`env` were checked, and only if `why` is not `Origin`).
-        t: &'a Transition,
+        t: TransitionRef<'a>,
         /// Why.
         why: Rejection,
         /// First rejection for this reason.
@@ -34,7 +34,7 @@ pub enum Arrival<'a> {
 
 /// Receives and checks transitions from every actor.
 pub struct TransitionInbox {
-    subscribers: Vec<Subscriber<ipc::Service, [Transition], ()>>,
+    subscribers: Vec<Subscriber<ipc::Service, [TransitionWord], ()>>,
     next: usize,
     listener: Listener<ipc::Service>,
     obs_dim: usize,
@@ -86,7 +86,11 @@ impl TransitionInbox {
     }
 
     /// Take one batch from actor `actor`, if one has arrived, handing every
-    /// transition of it to `f`; returns its length.
+    /// transition of it to `f`; returns its length. A batch that is not a
+    /// whole number of the run's transitions (a peer with another
+    /// observation size or layout) is refused whole: counted once as
+    /// [`Rejection::BatchLength`], named in the log the first time, and
+    /// its whole transitions' worth of credit consumed.
     ///
     /// # Errors
     /// Receiving failed.
@@ -95,9 +99,19 @@ impl TransitionInbox {
         let Some(sample) = subscriber.receive().map_err(|e| IpcError::port("receive transitions")(&e))? else {
             return Ok(None);
         };
-        let batch = sample.payload();
-        for t in batch {
-            match check_transition(t, self.obs_dim, self.n_actions).and_then(|()| check_origin(t, actor, self.envs)) {
+        let batch = match Batch::new(sample.payload(), self.obs_dim) {
+            Ok(batch) => batch,
+            Err(e) => {
+                if self.rejections.record(Rejection::BatchLength) {
+                    tracing::warn!(actor, "transitions refused: {e} (a foreign or wrong-version peer?)");
+                }
+                let whole = (e.words / e.stride) as u64;
+                self.consumed[actor] += whole;
+                return Ok(Some(whole as usize));
+            }
+        };
+        for t in batch.iter() {
+            match check_transition(&t, self.obs_dim, self.n_actions).and_then(|()| check_origin(&t, actor, self.envs)) {
                 Ok(()) => f(Arrival::Accepted(t)),
                 Err(why) => f(Arrival::Rejected { t, why, first: self.rejections.record(why) }),
             }

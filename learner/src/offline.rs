@@ -56,7 +56,7 @@ use crate::policy_file::{PolicyFileError, SavedPolicy};
 use crate::streams::step;
 use protocol::check::{EnvCount, Rejection, Rejections, check_transition};
 use protocol::recording::{Damage, RecordingError, RecordingHeader, RecordingReader};
-use protocol::{AlgoId, OBS_MAX, Transition};
+use protocol::{AlgoId, Batch, TransitionRef, TransitionWord};
 use rlcore::env::EnvError;
 use rlcore::env::EnvId;
 use rlcore::nn::NnError;
@@ -170,14 +170,34 @@ pub enum OfflineError {
 pub struct Loaded {
     /// Their environment.
     pub env: EnvId,
-    /// Every accepted transition, file after file, in recorded order.
-    pub transitions: Vec<Transition>,
+    /// Observations per transition (the environment's).
+    pub obs_dim: usize,
+    /// Every accepted transition, file after file, in recorded order, as
+    /// recorded (see [`Loaded::transitions`]).
+    pub words: Vec<TransitionWord>,
     /// One report per file.
     pub files: Vec<FileReport>,
 }
 
+impl Loaded {
+    /// The accepted transitions.
+    pub fn transitions(&self) -> impl Iterator<Item = TransitionRef<'_>> {
+        self.words.chunks_exact(protocol::stride_words(self.obs_dim)).map(TransitionRef::new)
+    }
+
+    /// How many were accepted.
+    pub fn len(&self) -> usize {
+        self.words.len() / protocol::stride_words(self.obs_dim)
+    }
+
+    /// None was accepted.
+    pub fn is_empty(&self) -> bool {
+        self.words.is_empty()
+    }
+}
+
 /// One (actor, env) of a file, followed from episode end to episode end.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Stream {
     /// Return of the episode so far.
     ret: f64,
@@ -186,7 +206,7 @@ struct Stream {
     /// A step of this episode was lost, rejected or out of order.
     broken: bool,
     /// `s'` of the previous step, if it did not end an episode (and was accepted).
-    next_obs: Option<[f32; OBS_MAX]>,
+    next_obs: Option<Vec<f32>>,
 }
 
 impl Stream {
@@ -220,16 +240,21 @@ impl Episodes<'_> {
     }
 
     /// An accepted step.
-    fn accept(&mut self, t: &Transition) {
+    fn accept(&mut self, t: &TransitionRef<'_>) {
         let s = self.stream(t.env);
         let continuous = s
             .next_obs
-            .is_none_or(|prev| prev[..t.obs().len()].iter().zip(t.obs()).all(|(a, b)| a.to_bits() == b.to_bits()));
+            .as_ref()
+            .is_none_or(|prev| prev.len() == t.obs.len() && prev.iter().zip(t.obs).all(|(a, b)| a.to_bits() == b.to_bits()));
         s.broken |= !continuous;
         s.ret += f64::from(t.reward);
         s.steps += 1;
-        s.next_obs = if t.done() { None } else { Some(t.next_obs) };
-        let s = *s;
+        match (&mut s.next_obs, t.done()) {
+            (_, true) => s.next_obs = None,
+            (Some(prev), false) => prev.copy_from_slice(t.next_obs),
+            (None, false) => s.next_obs = Some(t.next_obs.to_vec()),
+        }
+        let s = s.clone();
         if !continuous {
             self.report.discontinuities += 1;
         }
@@ -239,12 +264,12 @@ impl Episodes<'_> {
     }
 
     /// A rejected step of environment `t.env` (its origin was checked).
-    fn reject(&mut self, t: &Transition) {
+    fn reject(&mut self, t: &TransitionRef<'_>) {
         let s = self.stream(t.env);
         s.broken = true;
         s.steps += 1;
         s.next_obs = None;
-        let s = *s;
+        let s = s.clone();
         if t.done() {
             self.end(t.env, s);
         }
@@ -272,7 +297,8 @@ impl Episodes<'_> {
 /// # Errors
 /// See [`OfflineError`].
 pub fn load(files: &[PathBuf], env: Option<EnvId>, skip_corrupt: bool) -> Result<Loaded, OfflineError> {
-    let mut loaded = Loaded { env: env.unwrap_or(EnvId::AcrobotV1), transitions: Vec::new(), files: Vec::new() };
+    let first = env.unwrap_or(EnvId::AcrobotV1);
+    let mut loaded = Loaded { env: first, obs_dim: rlcore::env::spec(first).0, words: Vec::new(), files: Vec::new() };
     for (i, path) in files.iter().enumerate() {
         let mut reader = RecordingReader::open(path)?;
         let found: EnvId = reader
@@ -282,7 +308,7 @@ pub fn load(files: &[PathBuf], env: Option<EnvId>, skip_corrupt: bool) -> Result
             .map_err(|_| OfflineError::UnknownEnv { path: path.clone(), env: reader.header().env.clone() })?;
         match (env, i) {
             (Some(e), _) => reader.expect_env(e.as_str())?,
-            (None, 0) => loaded.env = found,
+            (None, 0) => (loaded.env, loaded.obs_dim) = (found, rlcore::env::spec(found).0),
             (None, _) if found != loaded.env => {
                 return Err(OfflineError::MixedEnvs {
                     path: path.clone(),
@@ -320,12 +346,21 @@ pub fn load(files: &[PathBuf], env: Option<EnvId>, skip_corrupt: bool) -> Result
             }
             let Some(chunk) = chunk else { break };
             episodes.report.chunks += 1;
-            for t in chunk {
+            // The reader gives whole transitions of the header's obs_dim,
+            // which expect_shape made the environment's.
+            let Ok(batch) = Batch::new(&chunk, reader.obs_dim()) else {
+                // Not possible from a sound reader; counted, never silent.
+                rejected.record(Rejection::BatchLength);
+                origin.lost();
+                episodes.lose();
+                continue;
+            };
+            for t in batch.iter() {
                 episodes.report.transitions += 1;
                 match origin.check(&t).and_then(|()| check_transition(&t, obs_dim, n_actions)) {
                     Ok(()) => {
                         episodes.accept(&t);
-                        loaded.transitions.push(t);
+                        loaded.words.extend_from_slice(t.words());
                     }
                     Err(Rejection::Origin) => {
                         rejected.record(Rejection::Origin);
@@ -394,17 +429,17 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     let loaded = load(&opts.files, Some(env), opts.skip_corrupt)?;
     // What gates an update is Dqn::learn_step's: a mini-batch of distinct
     // stored transitions (the memory is grown below to hold them all).
-    if loaded.transitions.len() < cfg.batch_size {
-        return Err(OfflineError::TooFew { have: loaded.transitions.len(), need: cfg.batch_size });
+    if loaded.len() < cfg.batch_size {
+        return Err(OfflineError::TooFew { have: loaded.len(), need: cfg.batch_size });
     }
     let (obs_dim, n_actions) = rlcore::env::spec(env);
     let mut cfg = cfg.clone();
-    cfg.memory_size = cfg.memory_size.max(loaded.transitions.len());
+    cfg.memory_size = cfg.memory_size.max(loaded.len());
     let mut dqn = Dqn::new(&cfg, obs_dim, n_actions)?;
-    for t in &loaded.transitions {
-        dqn.remember(&step(t, None));
+    for t in loaded.transitions() {
+        dqn.remember(&step(&t, None));
     }
-    let asked = opts.updates.unwrap_or(loaded.transitions.len() as u64);
+    let asked = opts.updates.unwrap_or(loaded.len() as u64);
     let start = Instant::now();
     let before = dqn.stats().updates;
     let mut bar = ProgressBar::new(asked, opts.progress);
@@ -425,7 +460,8 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     if let Some(path) = &opts.save {
         saved.save(path)?;
     }
-    Ok(OfflineReport { files: loaded.files, transitions: loaded.transitions.len(), updates, eval_returns, train_s })
+    let transitions = loaded.len();
+    Ok(OfflineReport { files: loaded.files, transitions, updates, eval_returns, train_s })
 }
 
 /// A progress bar on stderr, `updates 12000/50000  [####....]  24 %  3.1 k/s
@@ -487,39 +523,39 @@ impl ProgressBar {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use protocol::TERMINATED;
     use protocol::recording::RecordingWriter;
+    use protocol::{OwnedTransition, TERMINATED, TransitionHeader};
     use std::path::Path;
 
     /// One planned record: its transition and, if it is a step of an
     /// episode, which one (env, episode number).
     struct Planned {
-        t: Transition,
+        t: OwnedTransition,
         episode: Option<(u16, usize)>,
     }
 
     /// Two environments stepped in rounds, episodes of the given lengths per
     /// environment, observations continuous within an episode; `extra`
     /// records (foreign ones) inserted before the record they are keyed by.
-    fn plan(lengths: [&[usize]; 2], rounds: usize, extra: &[(usize, Transition)]) -> Vec<Planned> {
+    fn plan(lengths: [&[usize]; 2], rounds: usize, extra: &[(usize, OwnedTransition)]) -> Vec<Planned> {
         let mut out = Vec::new();
         let mut pos = [(0usize, 0usize, 0.0f32); 2]; // (episode, step in it, observation)
         for _ in 0..rounds {
             for env in 0..2u16 {
                 if let Some((_, t)) = extra.iter().find(|(at, _)| *at == out.len()) {
-                    out.push(Planned { t: *t, episode: None });
+                    out.push(Planned { t: t.clone(), episode: None });
                 }
                 let (episode, step, x) = &mut pos[usize::from(env)];
                 let len = lengths[usize::from(env)][*episode % lengths[usize::from(env)].len()];
                 let done = *step + 1 == len;
-                let mut t = Transition {
-                    obs_len: 6,
+                let h = TransitionHeader {
                     action: 1,
                     reward: -1.0,
                     env,
                     flags: if done { TERMINATED } else { 0 },
                     ..Default::default()
                 };
+                let mut t = OwnedTransition::zeros(h, 6);
                 (t.obs[0], t.next_obs[0]) = (*x, *x + 1.0);
                 out.push(Planned { t, episode: Some((env, *episode)) });
                 (*step, *x) = if done { (0, *x + 1000.0) } else { (*step + 1, *x + 1.0) };
@@ -543,9 +579,9 @@ mod tests {
         let mut at = std::fs::metadata(path).unwrap().len() as usize;
         for chunk in records.chunks(per_chunk) {
             offsets.push(at);
-            let ts: Vec<Transition> = chunk.iter().map(|p| p.t).collect();
-            w.append(&ts).unwrap();
-            at += 12 + 8 + 74 * ts.len();
+            let ts: Vec<OwnedTransition> = chunk.iter().map(|p| p.t.clone()).collect();
+            w.append(&OwnedTransition::batch(&ts)).unwrap();
+            at += 12 + 80 * ts.len();
         }
         drop(w);
         if let Some(c) = bad {
@@ -568,8 +604,8 @@ mod tests {
             let read = bad != Some(i / per_chunk);
             let e = eps.entry(key).or_insert((true, false, 0.0));
             e.0 &= read && !rejected.contains(&i);
-            e.1 |= read && p.t.done();
-            e.2 += f64::from(p.t.reward);
+            e.1 |= read && p.t.header.done();
+            e.2 += f64::from(p.t.header.reward);
         }
         let (mut whole, mut broken, mut sum) = (0, 0, 0.0);
         for (&(env, n), &(all, done, ret)) in &eps {
@@ -605,14 +641,14 @@ mod tests {
 
     #[test]
     fn rejected_and_foreign_records_are_counted_by_reason() {
-        let foreign = Transition { obs_len: 6, actor: 3, ..Default::default() };
-        let beyond = Transition { obs_len: 6, env: 2, ..Default::default() };
+        let foreign = OwnedTransition::zeros(TransitionHeader { actor: 3, ..Default::default() }, 6);
+        let beyond = OwnedTransition::zeros(TransitionHeader { env: 2, ..Default::default() }, 6);
         let mut records = plan([&[6], &[5]], 30, &[(10, foreign), (21, beyond)]);
         // A NaN in env 1's third episode, an action out of range in env 0's fifth.
         let nan = records.iter().position(|p| p.episode == Some((1, 2))).unwrap() + 2;
-        records[nan].t.reward = f32::NAN;
+        records[nan].t.header.reward = f32::NAN;
         let action = records.iter().position(|p| p.episode == Some((0, 4))).unwrap();
-        records[action].t.action = 3;
+        records[action].t.header.action = 3;
         let path = temp("rejected");
         write(&path, &records, 7, None);
         let loaded = load(std::slice::from_ref(&path), None, false).unwrap();
@@ -620,7 +656,7 @@ mod tests {
         assert_eq!(f.rejected.count(Rejection::Origin), 2);
         assert_eq!(f.rejected.count(Rejection::NonFinite), 1);
         assert_eq!(f.rejected.count(Rejection::ActionOutOfRange), 1);
-        assert_eq!(loaded.transitions.len(), records.len() - 4);
+        assert_eq!(loaded.len(), records.len() - 4);
         let (whole, broken, sum) = truth(&records, 7, None, &[nan, action]);
         assert_eq!((f.episodes, f.episodes_broken, broken, f.return_sum), (whole, 2, 2, sum));
         assert_eq!(f.discontinuities, 0, "foreign records are no step of any episode");

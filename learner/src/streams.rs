@@ -15,7 +15,7 @@
 //! reproducible.
 
 use crate::agents::{Feed, Step};
-use protocol::Transition;
+use protocol::{TransitionRef, TransitionWord, stride_words};
 
 /// An episode that ended, as the learner saw it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,27 +38,29 @@ struct Stream {
     length: u32,
     /// Steps of this episode were rejected: its return is not the episode's.
     broken: bool,
-    /// Held back until the next step's action is known.
-    pending: Option<Transition>,
-    /// The episode so far ([`Feed::Episodes`]).
-    episode: Vec<Transition>,
+    /// Held back until the next step's action is known: one transition's
+    /// words, or none (the buffer is reused: no allocation per step).
+    pending: Vec<TransitionWord>,
+    /// The episode so far ([`Feed::Episodes`]), its transitions' words.
+    episode: Vec<TransitionWord>,
 }
 
 /// Every environment of a run, followed separately.
 pub struct EpisodeStreams {
     feed: Feed,
     envs: usize,
+    stride: usize,
     streams: Vec<Stream>,
     broken_episodes: u64,
 }
 
 /// The agent's view of a wire transition.
-pub fn step(t: &Transition, next_action: Option<usize>) -> Step<'_> {
+pub fn step<'a>(t: &TransitionRef<'a>, next_action: Option<usize>) -> Step<'a> {
     Step {
-        obs: t.obs(),
+        obs: t.obs,
         action: t.action as usize,
         reward: t.reward,
-        next_obs: t.next_obs(),
+        next_obs: t.next_obs,
         terminated: t.terminated(),
         truncated: t.truncated(),
         next_action,
@@ -66,42 +68,45 @@ pub fn step(t: &Transition, next_action: Option<usize>) -> Step<'_> {
 }
 
 impl EpisodeStreams {
-    /// Streams for `actors` actors of `envs` environments each, fed as `feed`.
-    pub fn new(feed: Feed, actors: usize, envs: usize) -> Self {
-        EpisodeStreams { feed, envs, streams: vec![Stream::default(); actors * envs], broken_episodes: 0 }
+    /// Streams for `actors` actors of `envs` environments each, with
+    /// `obs_dim` observations, fed as `feed`.
+    pub fn new(feed: Feed, actors: usize, envs: usize, obs_dim: usize) -> Self {
+        let stride = stride_words(obs_dim);
+        EpisodeStreams { feed, envs, stride, streams: vec![Stream::default(); actors * envs], broken_episodes: 0 }
     }
 
-    fn index(&self, t: &Transition) -> usize {
+    fn index(&self, t: &TransitionRef<'_>) -> usize {
         usize::from(t.actor) * self.envs + usize::from(t.env)
     }
 
     /// Take one checked step (its actor and env already validated against the
     /// run's sizes); `learn` receives the steps to learn from now, in order.
     /// Returns the episode it ended, if it ended one that was received whole.
-    pub fn push(&mut self, t: &Transition, mut learn: impl FnMut(&Step<'_>)) -> Option<Finished> {
+    pub fn push(&mut self, t: &TransitionRef<'_>, mut learn: impl FnMut(&Step<'_>)) -> Option<Finished> {
         let i = self.index(t);
-        let feed = self.feed;
+        let (feed, stride) = (self.feed, self.stride);
         let s = &mut self.streams[i];
         s.ret += f64::from(t.reward);
         s.length += 1;
         match feed {
             Feed::Steps => learn(&step(t, None)),
             Feed::StepsWithNextAction => {
-                if let Some(prev) = s.pending.take() {
-                    learn(&step(&prev, Some(t.action as usize)));
+                if !s.pending.is_empty() {
+                    learn(&step(&TransitionRef::new(&s.pending), Some(t.action as usize)));
+                    s.pending.clear();
                 }
                 if t.done() {
                     learn(&step(t, None));
                 } else {
-                    s.pending = Some(*t);
+                    s.pending.extend_from_slice(t.words());
                 }
             }
             Feed::Episodes => {
-                s.episode.push(*t);
+                s.episode.extend_from_slice(t.words());
                 if t.done() {
                     if !s.broken {
-                        for prev in &s.episode {
-                            learn(&step(prev, None));
+                        for prev in s.episode.chunks_exact(stride) {
+                            learn(&step(&TransitionRef::new(prev), None));
                         }
                     }
                     s.episode.clear();
@@ -138,7 +143,7 @@ impl EpisodeStreams {
         let i = usize::from(actor) * self.envs + usize::from(env);
         if let Some(s) = self.streams.get_mut(i) {
             s.broken = true;
-            s.pending = None;
+            s.pending.clear();
             s.episode.clear();
         }
     }
@@ -152,14 +157,21 @@ impl EpisodeStreams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use protocol::{TERMINATED, TRUNCATED};
+    use protocol::{OwnedTransition, TERMINATED, TRUNCATED, TransitionHeader};
 
-    fn t(actor: u16, env: u16, action: u32, flags: u8) -> Transition {
-        Transition { actor, env, action, reward: -1.0, flags, obs_len: 6, ..Transition::default() }
+    fn t(actor: u16, env: u16, action: u32, flags: u8) -> OwnedTransition {
+        OwnedTransition::zeros(TransitionHeader { actor, env, action, reward: -1.0, flags, ..Default::default() }, 6)
+    }
+
+    /// Push `t` through its words, as the inbox hands it on.
+    fn push(streams: &mut EpisodeStreams, t: &OwnedTransition, learn: impl FnMut(&Step<'_>)) -> Option<Finished> {
+        let mut words = Vec::new();
+        t.append_to(&mut words);
+        streams.push(&TransitionRef::new(&words), learn)
     }
 
     /// Steps of two environments, interleaved: (env, action, flags).
-    fn interleaved() -> Vec<Transition> {
+    fn interleaved() -> Vec<OwnedTransition> {
         vec![t(0, 0, 0, 0), t(0, 1, 1, 0), t(0, 0, 2, 0), t(0, 1, 0, TRUNCATED), t(0, 0, 1, TERMINATED)]
     }
 
@@ -167,13 +179,14 @@ mod tests {
     type Learned = (u16, u32, Option<usize>);
 
     fn run(feed: Feed) -> (Vec<Learned>, Vec<Finished>) {
-        let mut streams = EpisodeStreams::new(feed, 1, 2);
+        let mut streams = EpisodeStreams::new(feed, 1, 2, 6);
         let (mut learned, mut finished) = (Vec::new(), Vec::new());
-        for x in interleaved() {
+        for mut y in interleaved() {
             // Tag each learned step by its reward-free identity: (env via obs[0], action, a').
-            let mut y = x;
-            y.obs[0] = f32::from(x.env);
-            finished.extend(streams.push(&y, |s| learned.push((s.obs[0] as u16, s.action as u32, s.next_action))));
+            y.obs[0] = f32::from(y.header.env);
+            finished.extend(push(&mut streams, &y, |s| {
+                learned.push((s.obs[0] as u16, s.action as u32, s.next_action))
+            }));
         }
         (learned, finished)
     }
@@ -199,13 +212,13 @@ mod tests {
 
     #[test]
     fn an_episode_with_a_rejected_step_is_neither_learned_whole_nor_reported() {
-        let mut streams = EpisodeStreams::new(Feed::Episodes, 1, 2);
+        let mut streams = EpisodeStreams::new(Feed::Episodes, 1, 2, 6);
         let mut learned = 0;
-        assert!(streams.push(&t(0, 0, 0, 0), |_| learned += 1).is_none());
+        assert!(push(&mut streams, &t(0, 0, 0, 0), |_| learned += 1).is_none());
         streams.reject(0, 0);
-        assert!(streams.push(&t(0, 0, 0, TERMINATED), |_| learned += 1).is_none());
+        assert!(push(&mut streams, &t(0, 0, 0, TERMINATED), |_| learned += 1).is_none());
         assert_eq!((learned, streams.broken_episodes()), (0, 1));
-        assert!(streams.push(&t(0, 0, 0, TERMINATED), |_| learned += 1).is_some());
+        assert!(push(&mut streams, &t(0, 0, 0, TERMINATED), |_| learned += 1).is_some());
         assert_eq!(learned, 1);
     }
 }

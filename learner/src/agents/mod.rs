@@ -45,8 +45,8 @@ use rlcore::rng::{Rng, derive_seed, seeded};
 use rlcore::state::{State, StateError, get_rng, put_rng};
 
 /// One environment step as an agent sees it: `(s, a, r, s')` and how the
-/// episode stands after it. (The wire's `protocol::Transition` is what an
-/// actor publishes; `learner::streams::step` turns one into a `Step`.)
+/// episode stands after it. (The wire's `protocol::TransitionRef` is a view
+/// of what an actor publishes; `learner::streams::step` turns one into a `Step`.)
 #[derive(Debug, Clone, Copy)]
 pub struct Step<'a> {
     /// Observation `s` the action was chosen on.

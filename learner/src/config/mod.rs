@@ -280,7 +280,7 @@ impl Config {
 
     /// The environment's sizes against `obs_dim`/`n_actions`: a built-in has
     /// its own (the keys are refused), a `gym:` one's must fit the wire
-    /// (1 to [`protocol::OBS_MAX`] observations, 1 to 65536 actions).
+    /// (1 to [`protocol::OBS_MAX`] observations, 1 to [`protocol::ACTIONS_MAX`] actions).
     fn validate_env(&self) -> Result<(), ConfigError> {
         if self.env.is_gym() {
             if let Some(d) = self.obs_dim
@@ -289,12 +289,12 @@ impl Config {
                 return Err(ConfigError::ObsTooLarge { env: self.env.to_string(), obs_dim: d });
             }
             if let Some(n) = self.n_actions
-                && !(1..=65_536).contains(&n)
+                && !(1..=protocol::ACTIONS_MAX).contains(&n)
             {
                 return Err(ConfigError::Invalid {
                     key: "n_actions",
                     value: n.to_string(),
-                    expected: "from 1 to 65536 discrete actions",
+                    expected: "from 1 to 256 discrete actions (protocol::ACTIONS_MAX)",
                 });
             }
         } else {
@@ -527,8 +527,10 @@ mod tests {
             let text = format!("algo = \"dqn\"\nenv = \"gym:Foo-v0\"\n{extra}");
             Config::resolve(&[&toml::from_str::<Overrides>(&text).unwrap()])
         };
-        let err = gym("obs_dim = 7\nn_actions = 2").unwrap_err().to_string();
-        assert_eq!(err, "gym:Foo-v0 has 7 observation values; a transition carries at most 6 (protocol::OBS_MAX)");
+        let err = gym("obs_dim = 1025\nn_actions = 2").unwrap_err().to_string();
+        assert_eq!(err, "gym:Foo-v0 has 1025 observation values; a transition carries at most 1024 (protocol::OBS_MAX)");
+        assert!(gym("obs_dim = 1024\nn_actions = 256").is_ok(), "the largest a transition carries");
+        assert!(matches!(gym("obs_dim = 4\nn_actions = 257"), Err(ConfigError::Invalid { key: "n_actions", .. })));
         assert!(matches!(gym("obs_dim = 0\nn_actions = 2"), Err(ConfigError::ObsTooLarge { obs_dim: 0, .. })));
         assert!(matches!(gym("obs_dim = 4\nn_actions = 0"), Err(ConfigError::Invalid { key: "n_actions", .. })));
         let builtin: Overrides = toml::from_str("algo = \"dqn\"\nobs_dim = 6").unwrap();
