@@ -74,11 +74,14 @@ impl EnvName {
     }
 }
 
-/// Gymnasium's id of a built-in environment (the one it is an exact port of).
+/// Gymnasium's id of a built-in environment (the one it is an exact port
+/// of; the test-only `probe-100` has none in Gymnasium, and its name here
+/// is registered nowhere).
 pub fn gym_twin(id: EnvId) -> &'static str {
     match id {
         EnvId::AcrobotV1 => "Acrobot-v1",
         EnvId::MountainCarV0 => "MountainCar-v0",
+        EnvId::Probe100 => "rl-probe-100",
     }
 }
 

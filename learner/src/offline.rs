@@ -242,10 +242,9 @@ impl Episodes<'_> {
     /// An accepted step.
     fn accept(&mut self, t: &TransitionRef<'_>) {
         let s = self.stream(t.env);
-        let continuous = s
-            .next_obs
-            .as_ref()
-            .is_none_or(|prev| prev.len() == t.obs.len() && prev.iter().zip(t.obs).all(|(a, b)| a.to_bits() == b.to_bits()));
+        let continuous = s.next_obs.as_ref().is_none_or(|prev| {
+            prev.len() == t.obs.len() && prev.iter().zip(t.obs).all(|(a, b)| a.to_bits() == b.to_bits())
+        });
         s.broken |= !continuous;
         s.ret += f64::from(t.reward);
         s.steps += 1;

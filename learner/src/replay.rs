@@ -2,8 +2,10 @@
 //! the last `capacity` transitions, sampled uniformly.
 //!
 //! Storage is one array per field (structure of arrays), so a transition of
-//! Acrobot-v1 costs `2·6·4` bytes of observations, 4 of reward, 1 of action and
-//! 1 of flags: 54 bytes, with no per-transition padding or pointer.
+//! `d` observations costs `2·d·4` bytes of observations, 4 of reward, 1 of
+//! action and 1 of flags (Acrobot-v1: 54 bytes), with no per-transition
+//! padding or pointer, whatever `d` (see [`ReplayBuffer::memory_bytes`]).
+//! Actions are stored as bytes: a run has at most 256 (`protocol::ACTIONS_MAX`).
 //!
 //! ```
 //! use learner::replay::{Minibatch, ReplayBuffer};
@@ -148,6 +150,15 @@ impl ReplayBuffer {
         Ok(())
     }
 
+    /// Bytes of storage the memory holds (allocated now, at its capacity).
+    pub fn memory_bytes(&self) -> usize {
+        self.obs.capacity() * size_of::<f32>()
+            + self.next_obs.capacity() * size_of::<f32>()
+            + self.actions.capacity() * size_of::<u8>()
+            + self.rewards.capacity() * size_of::<f32>()
+            + self.terminated.capacity() * size_of::<u8>()
+    }
+
     /// Bytes of storage per transition.
     pub fn bytes_per_transition(&self) -> usize {
         2 * self.obs_dim * size_of::<f32>() + size_of::<u8>() + size_of::<f32>() + size_of::<u8>()
@@ -205,11 +216,23 @@ mod tests {
     fn an_acrobot_transition_fits_in_80_bytes_at_a_million() {
         let rb = ReplayBuffer::new(1_000_000, 6);
         assert_eq!(rb.bytes_per_transition(), 54);
-        let total = rb.obs.capacity() * 4
-            + rb.next_obs.capacity() * 4
-            + rb.actions.capacity()
-            + rb.rewards.capacity() * 4
-            + rb.terminated.capacity();
-        assert!(total <= 80 * 1_000_000, "{total} bytes");
+        assert!(rb.memory_bytes() <= 80 * 1_000_000, "{} bytes", rb.memory_bytes());
+    }
+
+    #[test]
+    fn memory_is_within_a_tenth_of_the_raw_size_for_every_observation_size() {
+        let capacity = 10_000;
+        for d in [1usize, 4, 6, 100, 512] {
+            let mut rb = ReplayBuffer::new(capacity, d);
+            // Filled past capacity: the ring reuses its storage, it never grows.
+            for i in 0..capacity + 7 {
+                let obs = vec![i as f32; d];
+                rb.push(&obs, (i % 256) as u8, -1.0, &obs, false);
+            }
+            let raw = capacity * (2 * d * 4 + 4 + 1 + 1);
+            let used = rb.memory_bytes();
+            assert!(used * 10 <= raw * 11, "d = {d}: {used} bytes for {raw} raw");
+            assert_eq!(rb.bytes_per_transition() * capacity, raw);
+        }
     }
 }

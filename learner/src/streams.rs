@@ -184,9 +184,8 @@ mod tests {
         for mut y in interleaved() {
             // Tag each learned step by its reward-free identity: (env via obs[0], action, a').
             y.obs[0] = f32::from(y.header.env);
-            finished.extend(push(&mut streams, &y, |s| {
-                learned.push((s.obs[0] as u16, s.action as u32, s.next_action))
-            }));
+            finished
+                .extend(push(&mut streams, &y, |s| learned.push((s.obs[0] as u16, s.action as u32, s.next_action))));
         }
         (learned, finished)
     }

@@ -267,13 +267,7 @@ impl RecordingWriter {
         }
         let mut file = std::fs::File::create(path).map_err(io)?;
         file.write_all(&head).map_err(io)?;
-        Ok(RecordingWriter {
-            path: path.to_path_buf(),
-            file,
-            stride: stride_words(d),
-            buf: Vec::new(),
-            transitions: 0,
-        })
+        Ok(RecordingWriter { path: path.to_path_buf(), file, stride: stride_words(d), buf: Vec::new(), transitions: 0 })
     }
 
     /// Append `batch`, whole transitions of the header's `obs_dim` as
@@ -285,7 +279,8 @@ impl RecordingWriter {
     pub fn append(&mut self, batch: &[TransitionWord]) -> Result<(), RecordingError> {
         let io = |source| RecordingError::Io { path: self.path.clone(), source };
         if batch.len() % self.stride != 0 {
-            let why = format!("a batch of {} words is not a whole number of {}-word transitions", batch.len(), self.stride);
+            let why =
+                format!("a batch of {} words is not a whole number of {}-word transitions", batch.len(), self.stride);
             return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidInput, why)));
         }
         let per_chunk = (MAX_CHUNK / (8 * self.stride)) * self.stride;
@@ -454,7 +449,8 @@ impl RecordingReader {
         if body.len() % (8 * stride_words(self.obs_dim())) != 0 {
             return Err("body not a whole number of transitions");
         }
-        let words = body.chunks_exact(8).map(|b| TransitionWord { bits: u64::from_le_bytes(b.try_into().unwrap_or_default()) });
+        let words =
+            body.chunks_exact(8).map(|b| TransitionWord { bits: u64::from_le_bytes(b.try_into().unwrap_or_default()) });
         Ok(Some((words.collect(), len)))
     }
 
@@ -564,7 +560,8 @@ mod tests {
     fn a_batch_larger_than_a_chunk_is_split_and_kept_whole() {
         let path = std::env::temp_dir().join(format!("rec-big-{}.tdat", std::process::id()));
         let d = OBS_MAX;
-        let mut w = RecordingWriter::create(&path, &RecordingHeader::new("gym:Big-v0", (d, 2), AlgoId::Dqn, 7, 0)).unwrap();
+        let mut w =
+            RecordingWriter::create(&path, &RecordingHeader::new("gym:Big-v0", (d, 2), AlgoId::Dqn, 7, 0)).unwrap();
         let per_chunk = MAX_CHUNK / (8 * stride_words(d));
         let n = per_chunk + 3;
         let mut words = vec![TransitionWord::default(); n * stride_words(d)];

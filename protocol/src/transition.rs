@@ -239,7 +239,11 @@ impl<'a> Batch<'a> {
     /// observation size or another layout.
     pub fn new(words: &'a [TransitionWord], d: usize) -> Result<Self, BatchLengthError> {
         let stride = stride_words(d);
-        if words.len() % stride == 0 { Ok(Batch { words, d }) } else { Err(BatchLengthError { words: words.len(), stride, d }) }
+        if words.len() % stride == 0 {
+            Ok(Batch { words, d })
+        } else {
+            Err(BatchLengthError { words: words.len(), stride, d })
+        }
     }
 
     /// Transitions in the batch.
@@ -272,7 +276,11 @@ pub struct OwnedTransition {
 impl OwnedTransition {
     /// `header` with zero observations of size `d` (`obs_len` set to `d`).
     pub fn zeros(header: TransitionHeader, d: usize) -> Self {
-        OwnedTransition { header: TransitionHeader { obs_len: d as u16, ..header }, obs: vec![0.0; d], next_obs: vec![0.0; d] }
+        OwnedTransition {
+            header: TransitionHeader { obs_len: d as u16, ..header },
+            obs: vec![0.0; d],
+            next_obs: vec![0.0; d],
+        }
     }
 
     /// A copy of a view.
@@ -367,7 +375,8 @@ mod tests {
         let d = 100;
         let ts: Vec<OwnedTransition> = (0..5u32)
             .map(|i| {
-                let mut t = OwnedTransition::zeros(TransitionHeader { action: i, env: i as u16, ..Default::default() }, d);
+                let mut t =
+                    OwnedTransition::zeros(TransitionHeader { action: i, env: i as u16, ..Default::default() }, d);
                 t.obs.iter_mut().enumerate().for_each(|(j, v)| *v = (i * 1000 + j as u32) as f32);
                 t.next_obs.iter_mut().enumerate().for_each(|(j, v)| *v = -((i * 1000 + j as u32) as f32));
                 t

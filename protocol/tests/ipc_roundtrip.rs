@@ -20,7 +20,8 @@ fn transitions_and_weights_round_trip() {
             .subscriber_max_buffer_size(16)
             .open_or_create()
             .unwrap();
-        let publisher = svc.publisher_builder().initial_max_slice_len(64 * protocol::stride_words(100)).create().unwrap();
+        let publisher =
+            svc.publisher_builder().initial_max_slice_len(64 * protocol::stride_words(100)).create().unwrap();
         let subscriber = svc.subscriber_builder().create().unwrap();
         let d = 100;
         let ts: Vec<OwnedTransition> = (0..64u32)

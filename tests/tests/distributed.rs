@@ -185,7 +185,7 @@ fn two_runs_at_once_do_not_interfere() {
 fn bad_messages_from_a_peer_are_rejected_and_counted() {
     use iceoryx2::service::port_factory::PortFactory as _;
     use protocol::ipc::RunSpace;
-    use protocol::{Transition, WeightsHeader};
+    use protocol::{OwnedTransition, TransitionHeader, WeightsHeader};
 
     let dir = scratch("dist-bad");
     let metrics = dir.join("m.jsonl");
@@ -207,9 +207,10 @@ fn bad_messages_from_a_peer_are_rejected_and_counted() {
     {
         let node = space.node("intruder").unwrap();
         let flow = space.transitions(&node, 1, 2).unwrap();
-        let publisher = flow.samples.publisher_builder().initial_max_slice_len(2).create().unwrap();
-        let nan = Transition { obs_len: 6, reward: f32::NAN, actor: 1, ..Default::default() };
-        let bad_action = Transition { obs_len: 6, action: 9, actor: 1, ..Default::default() };
+        let publisher = flow.samples.publisher_builder().initial_max_slice_len(2 * 10).create().unwrap();
+        let nan = OwnedTransition::zeros(TransitionHeader { reward: f32::NAN, actor: 1, ..Default::default() }, 6);
+        let bad_action = OwnedTransition::zeros(TransitionHeader { action: 9, actor: 1, ..Default::default() }, 6);
+        let batch = OwnedTransition::batch(&[nan, bad_action]);
         // Until the learner's subscriber is there.
         let start = std::time::Instant::now();
         while flow.samples.dynamic_config().number_of_subscribers() == 0 {
@@ -217,7 +218,7 @@ fn bad_messages_from_a_peer_are_rejected_and_counted() {
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
         std::thread::sleep(std::time::Duration::from_millis(200));
-        let reached = publisher.loan_slice_uninit(2).unwrap().write_from_slice(&[nan, bad_action]).send().unwrap();
+        let reached = publisher.loan_slice_uninit(batch.len()).unwrap().write_from_slice(&batch).send().unwrap();
         assert_eq!(reached, 1, "the learner did not get the injected batch");
         flow.wakeup.notifier_builder().create().unwrap().notify().unwrap();
 

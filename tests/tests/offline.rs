@@ -10,7 +10,7 @@ use integration_tests::{bin, scratch};
 use learner::offline::load;
 use protocol::check::Rejection;
 use protocol::recording::{RecordingHeader, RecordingWriter};
-use protocol::{AlgoId, TERMINATED, Transition};
+use protocol::{AlgoId, OwnedTransition, TERMINATED, TransitionHeader};
 use rlcore::env::EnvId;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -74,28 +74,28 @@ fn a_recorded_dqn_run_teaches_an_offline_dqn() {
 }
 
 /// A small valid recording of `env`, with `episodes` episodes of 10 steps.
-fn write_recording(path: &Path, env: EnvId, episodes: usize, poison: impl Fn(usize, &mut Transition)) {
+fn write_recording(path: &Path, env: EnvId, episodes: usize, poison: impl Fn(usize, &mut OwnedTransition)) {
     let (obs_dim, n_actions) = if env == EnvId::AcrobotV1 { (6, 3) } else { (2, 3) };
     let mut w =
         RecordingWriter::create(path, &RecordingHeader::new(env.as_str(), (obs_dim, n_actions), AlgoId::Dqn, 1, 0))
             .unwrap();
     for e in 0..episodes {
-        let batch: Vec<Transition> = (0..10)
+        let batch: Vec<OwnedTransition> = (0..10)
             .map(|i| {
-                let mut t = Transition {
-                    obs_len: obs_dim as u8,
+                let h = TransitionHeader {
                     action: (i % 3) as u32,
                     reward: -1.0,
                     flags: if i == 9 { TERMINATED } else { 0 },
                     ..Default::default()
                 };
+                let mut t = OwnedTransition::zeros(h, obs_dim);
                 t.obs[0] = i as f32 / 10.0;
                 t.next_obs[0] = (i + 1) as f32 / 10.0;
                 poison(e * 10 + i, &mut t);
                 t
             })
             .collect();
-        w.append(&batch).unwrap();
+        w.append(&OwnedTransition::batch(&batch)).unwrap();
     }
 }
 
@@ -181,9 +181,9 @@ fn damage_is_found_named_and_skipped_on_request() {
     let poisoned = dir.join("poisoned.tdat");
     // Four episodes: the 37 that pass are more than a mini-batch (32).
     write_recording(&poisoned, EnvId::AcrobotV1, 4, |i, t| match i {
-        3 => t.reward = f32::NAN,
+        3 => t.header.reward = f32::NAN,
         7 => t.next_obs[2] = f32::INFINITY,
-        15 => t.action = 3,
+        15 => t.header.action = 3,
         _ => {}
     });
     let out = offline(&[poisoned], &[]);
@@ -196,16 +196,16 @@ fn damage_is_found_named_and_skipped_on_request() {
 /// in chunks of `per_chunk` records so that chunks and episodes do not
 /// line up; returns each chunk's byte offset.
 fn write_unaligned(path: &Path, header: &RecordingHeader, episodes: usize, len: usize, per_chunk: usize) -> Vec<usize> {
-    let records: Vec<Transition> = (0..episodes * len)
+    let records: Vec<OwnedTransition> = (0..episodes * len)
         .map(|i| {
-            let mut t = Transition {
-                obs_len: header.obs_dim,
+            let h = TransitionHeader {
                 action: 1,
                 reward: -1.0,
                 actor: header.actor,
                 flags: if i % len == len - 1 { TERMINATED } else { 0 },
                 ..Default::default()
             };
+            let mut t = OwnedTransition::zeros(h, usize::from(header.obs_dim));
             (t.obs[0], t.next_obs[0]) = (i as f32, i as f32 + 1.0);
             t
         })
@@ -214,7 +214,7 @@ fn write_unaligned(path: &Path, header: &RecordingHeader, episodes: usize, len: 
     let mut offsets = Vec::new();
     for chunk in records.chunks(per_chunk) {
         offsets.push(std::fs::metadata(path).unwrap().len() as usize);
-        w.append(chunk).unwrap();
+        w.append(&OwnedTransition::batch(chunk)).unwrap();
     }
     offsets
 }
@@ -284,28 +284,28 @@ fn records_of_a_foreign_actor_or_environment_are_rejected_and_counted() {
     let dir = scratch("offline-foreign");
     let path = dir.join("r.tdat");
     let header = acrobot(2);
-    let mut records: Vec<Transition> = (0..40)
+    let mut records: Vec<OwnedTransition> = (0..40)
         .map(|i| {
-            let mut t = Transition {
-                obs_len: 6,
+            let h = TransitionHeader {
                 reward: -1.0,
                 actor: 2,
                 flags: if i % 10 == 9 { TERMINATED } else { 0 },
                 ..Default::default()
             };
+            let mut t = OwnedTransition::zeros(h, 6);
             (t.obs[0], t.next_obs[0]) = (i as f32, i as f32 + 1.0);
             t
         })
         .collect();
-    let mut foreign = records[12];
-    foreign.actor = 0;
+    let mut foreign = records[12].clone();
+    foreign.header.actor = 0;
     records.insert(13, foreign);
-    let mut beyond = records[24];
-    beyond.env = 1;
+    let mut beyond = records[24].clone();
+    beyond.header.env = 1;
     records.insert(25, beyond);
     let mut w = RecordingWriter::create(&path, &header).unwrap();
     for chunk in records.chunks(8) {
-        w.append(chunk).unwrap();
+        w.append(&OwnedTransition::batch(chunk)).unwrap();
     }
     drop(w);
     let out = learn(std::slice::from_ref(&path), &["--updates", "5"]);

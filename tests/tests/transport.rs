@@ -6,7 +6,7 @@ use actor::adder::TransitionPublisher;
 use learner::inbox::{Arrival, TransitionInbox};
 use protocol::check::Rejection;
 use protocol::ipc::RunSpace;
-use protocol::{TERMINATED, Transition};
+use protocol::{TERMINATED, TransitionHeader};
 use std::time::Duration;
 
 #[test]
@@ -15,14 +15,13 @@ fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
     {
         let (actor_node, learner_node) = (space.node("actor-0").unwrap(), space.node("learner").unwrap());
         let mut inbox = TransitionInbox::new(&[space.transitions(&learner_node, 0, 1).unwrap()], 1, 6, 3).unwrap();
-        let mut publisher = TransitionPublisher::new(&space.transitions(&actor_node, 0, 1).unwrap(), 64).unwrap();
+        let mut publisher = TransitionPublisher::new(&space.transitions(&actor_node, 0, 1).unwrap(), 64, 6).unwrap();
         // Attach the subscriber before the first batch (iceoryx2 connects lazily).
         assert_eq!(inbox.drain(usize::MAX, |_| {}).unwrap(), 0);
 
         for i in 0..1000u64 {
-            let mut t = Transition {
+            let mut t = TransitionHeader {
                 weights_version: i,
-                obs_len: 6,
                 action: (i % 3) as u32,
                 reward: -1.0,
                 flags: if i % 97 == 0 { TERMINATED } else { 0 },
@@ -33,7 +32,8 @@ fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
             } else if i % 100 == 0 {
                 t.reward = f32::NAN;
             }
-            publisher.add(t).unwrap();
+            let obs = [i as f32; 6];
+            publisher.add(&t, &obs, &obs).unwrap();
         }
         publisher.flush().unwrap();
         assert_eq!(publisher.published(), 1000);

@@ -528,7 +528,10 @@ mod tests {
             Config::resolve(&[&toml::from_str::<Overrides>(&text).unwrap()])
         };
         let err = gym("obs_dim = 1025\nn_actions = 2").unwrap_err().to_string();
-        assert_eq!(err, "gym:Foo-v0 has 1025 observation values; a transition carries at most 1024 (protocol::OBS_MAX)");
+        assert_eq!(
+            err,
+            "gym:Foo-v0 has 1025 observation values; a transition carries at most 1024 (protocol::OBS_MAX)"
+        );
         assert!(gym("obs_dim = 1024\nn_actions = 256").is_ok(), "the largest a transition carries");
         assert!(matches!(gym("obs_dim = 4\nn_actions = 257"), Err(ConfigError::Invalid { key: "n_actions", .. })));
         assert!(matches!(gym("obs_dim = 0\nn_actions = 2"), Err(ConfigError::ObsTooLarge { obs_dim: 0, .. })));

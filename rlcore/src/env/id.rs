@@ -13,16 +13,20 @@ pub enum EnvId {
     /// Gymnasium's `MountainCar-v0`: 2 observations, 3 actions, 200-step limit.
     #[serde(rename = "mountaincar-v0")]
     MountainCarV0,
+    /// **For tests only**: `probe-100`, 100 distinct, recomputable observation
+    /// values, 4 actions that change nothing (`rlcore::env::probe`).
+    #[serde(rename = "probe-100")]
+    Probe100,
 }
 
 /// A name that is not one of the built-in environments.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown environment '{0}' (expected one of: acrobot-v1, mountaincar-v0)")]
+#[error("unknown environment '{0}' (expected one of: acrobot-v1, mountaincar-v0, probe-100)")]
 pub struct UnknownEnv(pub String);
 
 impl EnvId {
     /// Every built-in environment.
-    pub const ALL: &'static [EnvId] = &[EnvId::AcrobotV1, EnvId::MountainCarV0];
+    pub const ALL: &'static [EnvId] = &[EnvId::AcrobotV1, EnvId::MountainCarV0, EnvId::Probe100];
 
     /// The command-line spelling (`acrobot-v1`), also what recordings and
     /// the run spec carry.
@@ -30,6 +34,7 @@ impl EnvId {
         match self {
             EnvId::AcrobotV1 => "acrobot-v1",
             EnvId::MountainCarV0 => "mountaincar-v0",
+            EnvId::Probe100 => "probe-100",
         }
     }
 }

@@ -19,11 +19,13 @@
 mod acrobot;
 mod id;
 mod mountain_car;
+pub mod probe;
 mod vec_env;
 
 pub use acrobot::Acrobot;
 pub use id::{EnvId, UnknownEnv};
 pub use mountain_car::MountainCar;
+pub use probe::Probe100;
 pub use vec_env::{VecEnv, VecStep};
 
 use crate::rng::Rng;
@@ -89,6 +91,7 @@ impl EnvSpec {
         match id {
             EnvId::AcrobotV1 => Acrobot::SPEC,
             EnvId::MountainCarV0 => MountainCar::SPEC,
+            EnvId::Probe100 => Probe100::SPEC,
         }
     }
 }
@@ -133,6 +136,7 @@ pub fn make(id: EnvId) -> Box<dyn Env> {
     match id {
         EnvId::AcrobotV1 => Box::new(Acrobot::new()),
         EnvId::MountainCarV0 => Box::new(MountainCar::new()),
+        EnvId::Probe100 => Box::new(Probe100::new()),
     }
 }
 
@@ -231,7 +235,7 @@ mod tests {
 
     #[test]
     fn specs_agree_with_the_environments() {
-        for id in [EnvId::AcrobotV1, EnvId::MountainCarV0] {
+        for &id in EnvId::ALL {
             let env = make(id);
             assert_eq!(env.spec(), EnvSpec::of(id));
             assert_eq!(env.id(), id);
