@@ -18,7 +18,7 @@
 
 Per-step Python work is one forward pass, one policy draw and K env steps;
 transitions are written as rows of a numpy structured array
-(``TRANSITION_DTYPE``), never as ctypes objects.
+(``transition_dtype(obs_dim)``), never as ctypes objects.
 """
 
 from __future__ import annotations
@@ -35,12 +35,13 @@ from . import envs as envs_mod
 from .messages import (
     COMMAND_STOP,
     EVERY_ACTOR,
-    TRANSITION_DTYPE,
     Control,
     Credit,
     EpisodeResult,
-    Transition,
+    TransitionWord,
     WeightsHeader,
+    stride_words,
+    transition_dtype,
 )
 from .network import Mlp
 from .policy import epsilon_greedy, softmax
@@ -172,10 +173,10 @@ class Actor:
         i = self.index
         self.transitions = (
             self._service(f"transitions/{i}")
-            .publish_subscribe(iox2.Slice[Transition])
+            .publish_subscribe(iox2.Slice[TransitionWord])
             .open()
             .publisher_builder()
-            .initial_max_slice_len(spec.batch)
+            .initial_max_slice_len(spec.batch * stride_words(spec.obs_dim))
             .create()
         )
         self.transitions_event = self._service("transitions").event().open().notifier_builder().create()
@@ -278,9 +279,11 @@ class Actor:
         n = self.n_batched
         if n == 0:
             return
-        sample = self.transitions.loan_slice_uninit(n)
-        view = np.ctypeslib.as_array((ctypes.c_uint8 * (n * TRANSITION_DTYPE.itemsize)).from_address(sample.payload_ptr))
-        view.view(TRANSITION_DTYPE)[:] = self.batch[:n]
+        # loan_slice_uninit counts elements (words); the bytes are copied whole, padding included.
+        itemsize = self.batch.dtype.itemsize
+        sample = self.transitions.loan_slice_uninit(n * itemsize // 8)
+        view = np.ctypeslib.as_array((ctypes.c_uint8 * (n * itemsize)).from_address(sample.payload_ptr))
+        view[:] = self.batch[:n].view(np.uint8)
         sample.assume_init().send()
         self.transitions_event.notify()
         self.published += n
@@ -312,7 +315,7 @@ class Actor:
         self.credit = None
         self.consumed0 = 0
         self.published = 0
-        self.batch = np.zeros(spec.batch, dtype=TRANSITION_DTYPE)
+        self.batch = np.zeros(spec.batch, dtype=transition_dtype(spec.obs_dim))
         self.n_batched = 0
 
         # Step 4: the first weights.
@@ -395,8 +398,8 @@ class Actor:
             rows = self.batch[start : start + take]
             src = slice(done, done + take)
             rows["weights_version"] = self.header.version
-            rows["obs"][:, :d] = obs[src]
-            rows["next_obs"][:, :d] = next_obs[src]
+            rows["obs"] = obs[src]
+            rows["next_obs"] = next_obs[src]
             rows["reward"] = rewards[src]
             rows["behaviour_prob"] = probs[src]
             rows["action"] = actions[src]

@@ -24,7 +24,7 @@ import importlib
 
 import numpy as np
 
-from .spec import OBS_MAX
+from .spec import ACTIONS_MAX, OBS_MAX
 
 BUILTIN = {"acrobot-v1": "Acrobot-v1", "mountaincar-v0": "MountainCar-v0"}
 
@@ -77,9 +77,10 @@ def make(name: str):
     obs_dim = int(obs_space.shape[0])
     if obs_dim > OBS_MAX:
         env.close()
-        raise EnvError(
-            f"{name} gives {obs_dim} observations; a protocol::Transition carries at most {OBS_MAX} (OBS_MAX)"
-        )
+        raise EnvError(f"{name} gives {obs_dim} observations; a transition carries at most {OBS_MAX} (OBS_MAX)")
+    if int(act_space.n) > ACTIONS_MAX:
+        env.close()
+        raise EnvError(f"{name} has {act_space.n} actions; a run may have at most {ACTIONS_MAX} (ACTIONS_MAX)")
     return env, obs_dim, int(act_space.n)
 
 

@@ -1,9 +1,11 @@
 """The run's messages besides the spec, as ctypes structures under the
 iceoryx2 type names, sizes and offsets of ``protocol/README.md``.
 
-``TRANSITION_DTYPE`` is a numpy structured dtype that mirrors
-``rl::Transition`` byte for byte, so a whole batch is written with numpy
-straight into a loaned slice (no ctypes object per transition).
+``transition_dtype(d)`` is a numpy structured dtype that mirrors one
+transition of a run with ``d`` observation values byte for byte (a 32-byte
+header, then ``obs`` and ``next_obs``), so a whole batch is written with numpy
+and copied straight into a loaned ``[TransitionWord]`` slice (no ctypes
+object per transition).
 """
 
 from __future__ import annotations
@@ -12,34 +14,50 @@ import ctypes
 
 import numpy as np
 
-from .spec import OBS_MAX
-
 FLAG_TERMINATED = 1
 FLAG_TRUNCATED = 2
 COMMAND_STOP = 1
 EVERY_ACTOR = 0xFFFF
 
 
-class Transition(ctypes.Structure):
-    """``rl::Transition``, 80 bytes, alignment 8."""
+class TransitionWord(ctypes.Structure):
+    """``rl::TransitionWord``, 8 bytes, alignment 8: the element of a ``transitions/I`` slice.
 
-    _fields_ = [
-        ("weights_version", ctypes.c_uint64),
-        ("obs", ctypes.c_float * OBS_MAX),
-        ("next_obs", ctypes.c_float * OBS_MAX),
-        ("reward", ctypes.c_float),
-        ("behaviour_prob", ctypes.c_float),
-        ("action", ctypes.c_uint32),
-        ("actor", ctypes.c_uint16),
-        ("env", ctypes.c_uint16),
-        ("flags", ctypes.c_uint8),
-        ("obs_len", ctypes.c_uint8),
-        ("_pad", ctypes.c_uint8 * 6),
-    ]
+    A batch of ``n`` transitions of a run with ``obs_dim`` = d is a slice of
+    ``n * stride_words(d)`` words, each transition laid out as
+    :func:`transition_dtype` says.
+    """
+
+    _fields_ = [("bits", ctypes.c_uint64)]
 
     @staticmethod
     def type_name() -> str:
-        return "rl::Transition"
+        return "rl::TransitionWord"
+
+
+#: Words of a transition's header (32 bytes).
+HEADER_WORDS = 4
+
+
+def stride_words(d: int) -> int:
+    """Words of one transition with ``d`` observation values: ``4 + d`` (``32 + 8·d`` bytes)."""
+    return HEADER_WORDS + d
+
+
+def transition_dtype(d: int) -> np.dtype:
+    """One transition of a run with ``obs_dim`` = ``d`` as a numpy record, byte for byte the wire's.
+
+    The bytes 27..32 are padding: they stay as the array was made (``np.zeros``: zero).
+    """
+    return np.dtype(
+        {
+            "names": ["weights_version", "reward", "behaviour_prob", "action", "actor", "env", "obs_len", "flags",
+                      "obs", "next_obs"],
+            "formats": ["<u8", "<f4", "<f4", "<u4", "<u2", "<u2", "<u2", "u1", ("<f4", (d,)), ("<f4", (d,))],
+            "offsets": [0, 8, 12, 16, 20, 22, 24, 26, 32, 32 + 4 * d],
+            "itemsize": 8 * stride_words(d),
+        }
+    )
 
 
 class EpisodeResult(ctypes.Structure):
@@ -126,19 +144,8 @@ class Control(ctypes.Structure):
         return "rl::Control"
 
 
-SIZES = {Transition: 80, EpisodeResult: 24, WeightsHeader: 48, Credit: 24, Status: 64, Control: 16}
+SIZES = {TransitionWord: 8, EpisodeResult: 24, WeightsHeader: 48, Credit: 24, Status: 64, Control: 16}
 for _cls, _size in SIZES.items():
     assert ctypes.sizeof(_cls) == _size, (_cls.__name__, ctypes.sizeof(_cls))
     assert ctypes.alignment(_cls) == 8, _cls.__name__
-
-#: ``rl::Transition`` as a numpy record; its field offsets are ctypes' (checked below).
-TRANSITION_DTYPE = np.dtype(
-    {
-        "names": [n for n, _ in Transition._fields_ if n != "_pad"],
-        "formats": ["<u8", ("<f4", OBS_MAX), ("<f4", OBS_MAX), "<f4", "<f4", "<u4", "<u2", "<u2", "u1", "u1"],
-        "offsets": [getattr(Transition, n).offset for n, _ in Transition._fields_ if n != "_pad"],
-        "itemsize": ctypes.sizeof(Transition),
-    }
-)
-assert TRANSITION_DTYPE.itemsize == 80
-assert [TRANSITION_DTYPE.fields[n][1] for n in TRANSITION_DTYPE.names] == [0, 8, 32, 56, 60, 64, 68, 70, 72, 73]
+assert transition_dtype(6).itemsize == 80

@@ -11,9 +11,11 @@ from __future__ import annotations
 import ctypes
 from dataclasses import dataclass
 
-VERSION = 1
-#: Observation values a ``Transition`` carries (``obs``/``next_obs`` are f32 × 6).
-OBS_MAX = 6
+VERSION = 2
+#: The most observation values a run's transitions may carry (``protocol::OBS_MAX``).
+OBS_MAX = 1024
+#: The most actions a run may have (``protocol::ACTIONS_MAX``).
+ACTIONS_MAX = 256
 MAX_SIZES = 16
 
 ALGOS = {1: "q", 2: "sarsa", 3: "dqn", 4: "dqn-sarsa", 5: "reinforce", 6: "mc-a2c", 7: "td-a2c"}
@@ -140,7 +142,9 @@ class RunSpec:
         if raw.n_params != want_params:
             raise SpecError(f"run spec n_params {raw.n_params}, its sizes give {want_params}")
         if raw.obs_dim > OBS_MAX:
-            raise SpecError(f"run spec obs_dim {raw.obs_dim} exceeds the {OBS_MAX} values a Transition carries")
+            raise SpecError(f"run spec obs_dim {raw.obs_dim} exceeds the {OBS_MAX} values a transition carries")
+        if raw.n_actions > ACTIONS_MAX:
+            raise SpecError(f"run spec n_actions {raw.n_actions} exceeds the {ACTIONS_MAX} actions a run may have")
         return RunSpec(
             algo=raw.algo,
             policy=raw.policy,

@@ -38,11 +38,11 @@ class DescribeTest(unittest.TestCase):
         self.assertIn("not Discrete", r.stderr)
 
     def test_too_many_observations(self):
-        # LunarLander needs Box2D; a registered env of our own with 8 observations does not.
+        # A registered env of our own with more observations than a transition carries.
         r = describe("gym:Wide-v0", "--gym-module", "tests.wide_env")
         self.assertEqual(r.returncode, 2, r.stdout)
-        self.assertIn("8 observations", r.stderr)
-        self.assertIn("at most 6", r.stderr)
+        self.assertIn("1025 observations", r.stderr)
+        self.assertIn("at most 1024", r.stderr)
 
     def test_missing_module(self):
         r = describe("gym:CartPole-v1", "--gym-module", "no_such_module_xyz")

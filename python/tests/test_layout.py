@@ -15,7 +15,7 @@ class LayoutTest(unittest.TestCase):
     def test_sizes_alignment_and_type_names(self):
         for cls, size, name in [
             (s.RawRunSpec, 176, "rl::RunSpec"),
-            (m.Transition, 80, "rl::Transition"),
+            (m.TransitionWord, 8, "rl::TransitionWord"),
             (m.EpisodeResult, 24, "rl::EpisodeResult"),
             (m.WeightsHeader, 48, "rl::WeightsHeader"),
             (m.Credit, 24, "rl::Credit"),
@@ -31,14 +31,14 @@ class LayoutTest(unittest.TestCase):
                     head=81, actors=82, envs_per_actor=84, sizes=88, batch=152, n_params=156, seed=160, layout_hash=168)
         self.assertEqual(offsets(s.RawRunSpec), want)
 
-    def test_transition_offsets_ctypes_and_numpy(self):
-        want = dict(weights_version=0, obs=8, next_obs=32, reward=56, behaviour_prob=60, action=64, actor=68, env=70,
-                    flags=72, obs_len=73)
-        got = offsets(m.Transition)
-        self.assertEqual(got.pop("_pad"), 74)
-        self.assertEqual(got, want)
-        self.assertEqual({n: m.TRANSITION_DTYPE.fields[n][1] for n in m.TRANSITION_DTYPE.names}, want)
-        self.assertEqual(m.TRANSITION_DTYPE.itemsize, 80)
+    def test_transition_offsets_for_every_observation_size(self):
+        for d in [1, 2, 6, 100, 512, 1024]:
+            dt = m.transition_dtype(d)
+            want = dict(weights_version=0, reward=8, behaviour_prob=12, action=16, actor=20, env=22, obs_len=24,
+                        flags=26, obs=32, next_obs=32 + 4 * d)
+            self.assertEqual({n: dt.fields[n][1] for n in dt.names}, want, d)
+            self.assertEqual(dt.itemsize, 32 + 8 * d, d)
+            self.assertEqual(m.stride_words(d) * 8, dt.itemsize, d)
 
     def test_other_offsets(self):
         self.assertEqual(offsets(m.EpisodeResult), dict(ret=0, weights_version=8, length=16, actor=20, env=22))
@@ -52,14 +52,21 @@ class LayoutTest(unittest.TestCase):
     def test_numpy_rows_land_at_the_ctypes_offsets(self):
         import numpy as np
 
-        rows = np.zeros(2, dtype=m.TRANSITION_DTYPE)
-        rows[1]["obs"][:3] = [1.5, 2.5, 3.5]
+        import struct
+
+        d = 3
+        rows = np.zeros(2, dtype=m.transition_dtype(d))
+        rows[1]["weights_version"] = 0x0102030405060708
+        rows[1]["obs"] = [1.5, 2.5, 3.5]
+        rows[1]["next_obs"] = [-1.0, -2.0, -3.0]
         rows[1]["action"] = 2
         rows[1]["env"] = 7
+        rows[1]["obs_len"] = d
         rows[1]["flags"] = 3
-        t = m.Transition.from_buffer_copy(rows.tobytes()[80:])
-        self.assertEqual(list(t.obs)[:4], [1.5, 2.5, 3.5, 0.0])
-        self.assertEqual((t.action, t.env, t.flags), (2, 7, 3))
+        b = rows.tobytes()[56:]  # the second transition: 32 + 8·3 bytes on
+        self.assertEqual(len(b), 56)
+        self.assertEqual(struct.unpack_from("<QffIHHHB5x", b), (0x0102030405060708, 0.0, 0.0, 2, 0, 7, 3, 3))
+        self.assertEqual(struct.unpack_from("<6f", b, 32), (1.5, 2.5, 3.5, -1.0, -2.0, -3.0))
 
 
 class LayoutHashTest(unittest.TestCase):
@@ -101,7 +108,7 @@ def _fnv(data: bytes) -> int:
 
 def good_spec(**over):
     raw = s.RawRunSpec()
-    raw.version = 1
+    raw.version = 2
     raw.algo, raw.policy, raw.activation, raw.bias = 3, 1, 1, 0
     name = b"acrobot-v1"
     raw.env[: len(name)] = list(name)
@@ -123,7 +130,7 @@ class SpecDecodeTest(unittest.TestCase):
 
     def test_faults_are_named(self):
         for over, words in [
-            (dict(version=2), "version 2"),
+            (dict(version=1), "version 1"),
             (dict(algo=9), "algorithm code 9"),
             (dict(layout_hash=1), "layout_hash"),
             (dict(n_params=5), "n_params 5"),

@@ -1,4 +1,5 @@
-"""Test environments registered with Gymnasium: one with 8 observations, one that returns NaN at step 3."""
+"""Test environments registered with Gymnasium: one with 1025 observations (one more than a transition carries),
+one that returns NaN at step 3."""
 
 import gymnasium
 import numpy as np
@@ -6,15 +7,15 @@ from gymnasium import spaces
 
 
 class Wide(gymnasium.Env):
-    observation_space = spaces.Box(-1.0, 1.0, shape=(8,), dtype=np.float32)
+    observation_space = spaces.Box(-1.0, 1.0, shape=(1025,), dtype=np.float32)
     action_space = spaces.Discrete(2)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        return np.zeros(8, np.float32), {}
+        return np.zeros(1025, np.float32), {}
 
     def step(self, action):
-        return np.zeros(8, np.float32), 0.0, False, False, {}
+        return np.zeros(1025, np.float32), 0.0, False, False, {}
 
 
 class NaNAt3(gymnasium.Env):

@@ -155,7 +155,7 @@ fn a_users_registered_env_works_with_gym_module() {
         "import gymnasium, numpy as np\n\
          gymnasium.register(id='MyCart-v0', entry_point='gymnasium.envs.classic_control:CartPoleEnv', max_episode_steps=50)\n\
          class Wide(gymnasium.Env):\n\
-         \x20   observation_space = gymnasium.spaces.Box(-1.0, 1.0, (8,), np.float32)\n\
+         \x20   observation_space = gymnasium.spaces.Box(-1.0, 1.0, (1025,), np.float32)\n\
          \x20   action_space = gymnasium.spaces.Discrete(2)\n\
          gymnasium.register(id='Wide-v0', entry_point=Wide)\n",
     )
@@ -186,7 +186,7 @@ fn a_users_registered_env_works_with_gym_module() {
         .env("PYTHONPATH", &dir)
         .output()
         .unwrap();
-    fails_saying(&out, &["gym:Wide-v0: ", "8", "6"]);
+    fails_saying(&out, &["gym:Wide-v0: ", "1025", "1024"]);
     // Without the module, Gymnasium does not know the id; with it, eval plays it (at most 50 steps an episode).
     let out = launcher(&["--actors", "1", "--env", "gym:MyCart-v0", "--algo", "td-a2c"], Some(&py));
     fails_saying(&out, &["gym:MyCart-v0: "]);

@@ -3,13 +3,17 @@
 //! Rust actor records what it publishes, the learner replays what it took.
 //! The recording's transitions are the recomputed ones, bit for bit, and the
 //! learner's replay memory (read back from its final checkpoint) holds them
-//! in the order they were taken, bit for bit.
+//! in the order they were taken, bit for bit. A Python actor stepping a
+//! Gymnasium env of 100 values (registered by a module of the test's own)
+//! trains the learner with nothing rejected, and its replay holds the
+//! values the env gave, bit for bit.
 
-use integration_tests::{launch, scratch};
+use integration_tests::{bin, launch, python_or_skip, read_metrics, scratch};
 use learner::checkpoint::CheckpointDir;
 use protocol::recording::RecordingReader;
 use protocol::{Batch, OwnedTransition, TERMINATED, TransitionHeader, TransitionWord, stride_words};
 use rlcore::env::probe::{PROBE_OBS, probe_length, probe_obs};
+use std::process::Command;
 
 /// What the actor must have published for a recorded transition: the
 /// observations recomputed from the key and step it carries (`obs[0]`,
@@ -119,4 +123,73 @@ fn a_100_value_observation_crosses_actor_replay_and_recording_byte_exact() {
         assert_eq!(terminated[i] == 1, t.terminated(), "replay terminated {i}");
     }
     assert_eq!(stride_words(d) * 8, 832, "a 100-value transition is 832 bytes on the wire");
+}
+
+/// The Gymnasium env's observation after `t` steps of the episode with
+/// `key`: `[key, t, ±(j + t/64) for j in 2..100]`, every value exact in f32.
+fn gym_probe_obs(key: f32, t: f32) -> Vec<f32> {
+    let mut v = vec![key, t];
+    v.extend((2..100).map(|j| if j % 2 == 1 { -(j as f32 + t / 64.0) } else { j as f32 + t / 64.0 }));
+    v
+}
+
+const GYM_PROBE: &str = "\
+import gymnasium, numpy as np
+class Probe(gymnasium.Env):
+    observation_space = gymnasium.spaces.Box(-1e3, 1e3, (100,), np.float32)
+    action_space = gymnasium.spaces.Discrete(3)
+    def _obs(self):
+        j = np.arange(100, dtype=np.float32)
+        v = (j + np.float32(self.t) / np.float32(64)) * np.where(j % 2 == 1, -1, 1).astype(np.float32)
+        v[0], v[1] = self.key, self.t
+        return v.astype(np.float32)
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.key, self.t = int(self.np_random.integers(0, 500)), 0
+        return self._obs(), {}
+    def step(self, action):
+        self.t += 1
+        return self._obs(), -1.0, self.t >= 12, False, {}
+gymnasium.register(id='Probe100-v0', entry_point=Probe)
+";
+
+#[test]
+fn a_python_actor_on_a_100_value_gym_env_trains_with_nothing_rejected() {
+    let Some(py) = python_or_skip("a_python_actor_on_a_100_value_gym_env") else { return };
+    let dir = scratch("wide-obs-gym");
+    std::fs::write(dir.join("probe_envs.py"), GYM_PROBE).unwrap();
+    let (ckpt, metrics) = (dir.join("ckpt"), dir.join("m.jsonl"));
+    let out = Command::new(bin("launcher"))
+        .args(["--actors", "1", "--env", "gym:Probe100-v0", "--gym-module", "probe_envs", "--algo", "dqn"])
+        .args(["--hidden", "16", "--episodes", "20", "--max-seconds", "120", "-q", "--checkpoint-dir"])
+        .arg(&ckpt)
+        .arg("--metrics")
+        .arg(&metrics)
+        .env("RL_PYTHON", &py)
+        .env("PYTHONPATH", &dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("100 observations, 3 actions"), "{stderr}");
+    let (_, summary) = read_metrics(&metrics);
+    assert_eq!((summary["episodes"].as_u64(), summary["env"].as_str()), (Some(20), Some("gym:Probe100-v0")));
+    assert_eq!(summary["distributed"]["transitions_rejected"], 0, "{summary}");
+
+    // Every stored transition is the env's, bit for bit.
+    let newest = std::fs::read_dir(&ckpt).unwrap().flatten().map(|e| e.path()).max().expect("a checkpoint");
+    let state = CheckpointDir::read(&newest).unwrap().state;
+    let len = state.get_u64("agent.replay.len").unwrap() as usize;
+    assert!(len >= 20 * 12, "{len} transitions replayed");
+    let (obs, next_obs) =
+        (state.get_f32s("agent.replay.obs").unwrap(), state.get_f32s("agent.replay.next_obs").unwrap());
+    let terminated = state.get_bytes("agent.replay.terminated").unwrap();
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for i in 0..len {
+        let s = &obs[i * 100..(i + 1) * 100];
+        let (key, t) = (s[0], s[1]);
+        assert_eq!(bits(s), bits(&gym_probe_obs(key, t)), "replay obs {i}");
+        assert_eq!(bits(&next_obs[i * 100..(i + 1) * 100]), bits(&gym_probe_obs(key, t + 1.0)), "replay next_obs {i}");
+        assert_eq!(terminated[i] == 1, t + 1.0 >= 12.0, "replay terminated {i}");
+    }
 }
