@@ -278,7 +278,7 @@ impl RecordingWriter {
     /// Writing failed, or `batch` is not a whole number of transitions.
     pub fn append(&mut self, batch: &[TransitionWord]) -> Result<(), RecordingError> {
         let io = |source| RecordingError::Io { path: self.path.clone(), source };
-        if batch.len() % self.stride != 0 {
+        if !batch.len().is_multiple_of(self.stride) {
             let why =
                 format!("a batch of {} words is not a whole number of {}-word transitions", batch.len(), self.stride);
             return Err(io(std::io::Error::new(std::io::ErrorKind::InvalidInput, why)));
@@ -446,7 +446,7 @@ impl RecordingReader {
             Err(FrameError::TooLong) => return Err("impossible length"),
             Err(FrameError::Crc) => return Err("CRC mismatch"),
         };
-        if body.len() % (8 * stride_words(self.obs_dim())) != 0 {
+        if !body.len().is_multiple_of(8 * stride_words(self.obs_dim())) {
             return Err("body not a whole number of transitions");
         }
         let words =

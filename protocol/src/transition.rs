@@ -239,7 +239,7 @@ impl<'a> Batch<'a> {
     /// observation size or another layout.
     pub fn new(words: &'a [TransitionWord], d: usize) -> Result<Self, BatchLengthError> {
         let stride = stride_words(d);
-        if words.len() % stride == 0 {
+        if words.len().is_multiple_of(stride) {
             Ok(Batch { words, d })
         } else {
             Err(BatchLengthError { words: words.len(), stride, d })
