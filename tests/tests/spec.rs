@@ -104,7 +104,7 @@ fn a_foreign_peer_reads_the_spec_by_the_readmes_offsets() {
         assert!(status.success(), "{algo}: the learner failed");
 
         // Decoded by the README's table only.
-        assert_eq!(u32_at(&b, 0), 1, "{algo}: spec version");
+        assert_eq!(u32_at(&b, 0), 2, "{algo}: spec version");
         assert_eq!(b[4], algo.parse::<AlgoId>().unwrap().code(), "{algo}");
         let env_len = b[8..72].iter().position(|&c| c == 0).expect("a NUL-terminated name");
         assert_eq!(&b[8..8 + env_len], b"acrobot-v1");
