@@ -64,6 +64,46 @@ fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
     assert!(space.segments().is_empty(), "shared memory left behind");
 }
 
+/// A peer whose batches are not whole transitions of the run's observation
+/// size (another `obs_dim`, or an old layout) is refused batch by batch,
+/// counted once per batch and never handed on; a good batch after it is.
+#[test]
+fn a_batch_of_another_observation_size_is_refused_whole() {
+    use iceoryx2::prelude::*;
+    use protocol::{OwnedTransition, TransitionWord};
+
+    let space = RunSpace::for_run(&format!("t{}-ragged", std::process::id())).unwrap();
+    {
+        let (peer_node, learner_node) = (space.node("actor-0").unwrap(), space.node("learner").unwrap());
+        let mut inbox = TransitionInbox::new(&[space.transitions(&learner_node, 0, 1).unwrap()], 1, 100, 3).unwrap();
+        let flow = space.transitions(&peer_node, 0, 1).unwrap();
+        let publisher = flow.samples.publisher_builder().initial_max_slice_len(1000).create().unwrap();
+        assert_eq!(inbox.drain(usize::MAX, |_| {}).unwrap(), 0);
+        let send = |words: &[TransitionWord]| {
+            publisher.loan_slice_uninit(words.len()).unwrap().write_from_slice(words).send().unwrap();
+        };
+        // Three transitions of 6 values (30 words) where each should be 104 words.
+        send(&OwnedTransition::batch(&vec![OwnedTransition::zeros(TransitionHeader::default(), 6); 3]));
+        // Two good ones of 100 values.
+        send(&OwnedTransition::batch(&vec![OwnedTransition::zeros(TransitionHeader::default(), 100); 2]));
+        let mut accepted = 0;
+        let taken = inbox
+            .drain(usize::MAX, |a| match a {
+                Arrival::Accepted(t) => {
+                    assert_eq!(t.obs.len(), 100);
+                    accepted += 1;
+                }
+                Arrival::Rejected { why, .. } => panic!("a transition of a refused batch was handed on: {why}"),
+            })
+            .unwrap();
+        assert_eq!((taken, accepted), (2, 2));
+        assert_eq!(inbox.rejections().count(Rejection::BatchLength), 1);
+        assert_eq!(inbox.rejections().total(), 1);
+    }
+    space.remove_leftovers();
+    assert!(space.segments().is_empty(), "shared memory left behind");
+}
+
 /// Weights reach an actor that joins late, newer versions replace older ones,
 /// and weights for another network (or with a NaN) are refused, counted, and
 /// the actor keeps acting with what it had.

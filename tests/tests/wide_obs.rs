@@ -102,6 +102,14 @@ fn a_100_value_observation_crosses_actor_replay_and_recording_byte_exact() {
         next_step[env] = if t.done() { None } else { Some((t.obs[0], t.obs[1] + 1.0)) };
     }
 
+    // `learner inspect` reads it as the learner's offline reader does: every record accepted.
+    let inspect = Command::new(bin("learner")).arg("inspect").arg(rec.join("actor-0.tdat")).output().unwrap();
+    let text = String::from_utf8_lossy(&inspect.stdout);
+    assert!(inspect.status.success(), "{}", String::from_utf8_lossy(&inspect.stderr));
+    assert!(text.contains("probe-100 (100 observations, 4 actions)"), "{text}");
+    assert!(text.contains(&format!("{} transitions (0 rejected)", batch.len())), "{text}");
+    assert!(text.contains("0 discontinuities; environments: 3"), "{text}");
+
     // The learner's replay memory, saved in its final checkpoint: the
     // recorded transitions it took, in order, bit for bit.
     let newest = std::fs::read_dir(&ckpt).unwrap().flatten().map(|e| e.path()).max().expect("a checkpoint");
