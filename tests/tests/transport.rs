@@ -69,7 +69,6 @@ fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
 /// counted once per batch and never handed on; a good batch after it is.
 #[test]
 fn a_batch_of_another_observation_size_is_refused_whole() {
-    use iceoryx2::prelude::*;
     use protocol::{OwnedTransition, TransitionWord};
 
     let space = RunSpace::for_run(&format!("t{}-ragged", std::process::id())).unwrap();
