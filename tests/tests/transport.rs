@@ -6,7 +6,7 @@ use actor::adder::TransitionPublisher;
 use learner::inbox::{Arrival, TransitionInbox};
 use protocol::check::Rejection;
 use protocol::ipc::RunSpace;
-use protocol::{TERMINATED, Transition};
+use protocol::{TERMINATED, TransitionHeader};
 use std::time::Duration;
 
 #[test]
@@ -15,14 +15,13 @@ fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
     {
         let (actor_node, learner_node) = (space.node("actor-0").unwrap(), space.node("learner").unwrap());
         let mut inbox = TransitionInbox::new(&[space.transitions(&learner_node, 0, 1).unwrap()], 1, 6, 3).unwrap();
-        let mut publisher = TransitionPublisher::new(&space.transitions(&actor_node, 0, 1).unwrap(), 64).unwrap();
+        let mut publisher = TransitionPublisher::new(&space.transitions(&actor_node, 0, 1).unwrap(), 64, 6).unwrap();
         // Attach the subscriber before the first batch (iceoryx2 connects lazily).
         assert_eq!(inbox.drain(usize::MAX, |_| {}).unwrap(), 0);
 
         for i in 0..1000u64 {
-            let mut t = Transition {
+            let mut t = TransitionHeader {
                 weights_version: i,
-                obs_len: 6,
                 action: (i % 3) as u32,
                 reward: -1.0,
                 flags: if i % 97 == 0 { TERMINATED } else { 0 },
@@ -33,7 +32,8 @@ fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
             } else if i % 100 == 0 {
                 t.reward = f32::NAN;
             }
-            publisher.add(t).unwrap();
+            let obs = [i as f32; 6];
+            publisher.add(&t, &obs, &obs).unwrap();
         }
         publisher.flush().unwrap();
         assert_eq!(publisher.published(), 1000);
@@ -59,6 +59,45 @@ fn batches_arrive_in_order_and_bad_transitions_are_counted_not_used() {
             vec![(Rejection::ActionOutOfRange, 0), (Rejection::NonFinite, 100)],
             "logged once per reason"
         );
+    }
+    space.remove_leftovers();
+    assert!(space.segments().is_empty(), "shared memory left behind");
+}
+
+/// A peer whose batches are not whole transitions of the run's observation
+/// size (another `obs_dim`, or an old layout) is refused batch by batch,
+/// counted once per batch and never handed on; a good batch after it is.
+#[test]
+fn a_batch_of_another_observation_size_is_refused_whole() {
+    use protocol::{OwnedTransition, TransitionWord};
+
+    let space = RunSpace::for_run(&format!("t{}-ragged", std::process::id())).unwrap();
+    {
+        let (peer_node, learner_node) = (space.node("actor-0").unwrap(), space.node("learner").unwrap());
+        let mut inbox = TransitionInbox::new(&[space.transitions(&learner_node, 0, 1).unwrap()], 1, 100, 3).unwrap();
+        let flow = space.transitions(&peer_node, 0, 1).unwrap();
+        let publisher = flow.samples.publisher_builder().initial_max_slice_len(1000).create().unwrap();
+        assert_eq!(inbox.drain(usize::MAX, |_| {}).unwrap(), 0);
+        let send = |words: &[TransitionWord]| {
+            publisher.loan_slice_uninit(words.len()).unwrap().write_from_slice(words).send().unwrap();
+        };
+        // Three transitions of 6 values (30 words) where each should be 104 words.
+        send(&OwnedTransition::batch(&vec![OwnedTransition::zeros(TransitionHeader::default(), 6); 3]));
+        // Two good ones of 100 values.
+        send(&OwnedTransition::batch(&vec![OwnedTransition::zeros(TransitionHeader::default(), 100); 2]));
+        let mut accepted = 0;
+        let taken = inbox
+            .drain(usize::MAX, |a| match a {
+                Arrival::Accepted(t) => {
+                    assert_eq!(t.obs.len(), 100);
+                    accepted += 1;
+                }
+                Arrival::Rejected { why, .. } => panic!("a transition of a refused batch was handed on: {why}"),
+            })
+            .unwrap();
+        assert_eq!((taken, accepted), (2, 2));
+        assert_eq!(inbox.rejections().count(Rejection::BatchLength), 1);
+        assert_eq!(inbox.rejections().total(), 1);
     }
     space.remove_leftovers();
     assert!(space.segments().is_empty(), "shared memory left behind");
