@@ -321,6 +321,9 @@ class Actor:
         self.consumed0 = 0
         self.published = 0
         self.batch = np.zeros(spec.batch, dtype=transition_dtype(spec.obs_dim))
+        # The fields that never change in a run are written once; _add writes the rest.
+        self.batch["actor"] = self.index
+        self.batch["obs_len"] = spec.obs_dim
         self.n_batched = 0
 
         # Step 4: the first weights.
@@ -396,7 +399,6 @@ class Actor:
     def _add(self, obs, next_obs, rewards, probs, actions, flags, env_index, spec: RunSpec) -> None:
         """Append the K transitions of one step to the batch, publishing each full batch."""
         k = obs.shape[0]
-        d = spec.obs_dim
         done = 0
         while done < k:
             start = self.n_batched
@@ -409,10 +411,8 @@ class Actor:
             rows["reward"] = rewards[src]
             rows["behaviour_prob"] = probs[src]
             rows["action"] = actions[src]
-            rows["actor"] = self.index
             rows["env"] = env_index[src]
             rows["flags"] = flags[src]
-            rows["obs_len"] = d
             self.n_batched += take
             done += take
             if self.n_batched == spec.batch:
