@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Record golden trajectories of Gymnasium's Acrobot-v1 and MountainCar-v0.
+"""Record golden trajectories of Gymnasium's Acrobot-v1, MountainCar-v0 and CartPole-v1.
 
 Purpose
     The Rust ports in ``rlcore/src/env/`` claim to reproduce Gymnasium's
@@ -12,13 +12,15 @@ How to run
     pip install gymnasium          # the recorded files name the version used
     python3 scripts/golden_gymnasium.py            # from the workspace root
     python3 scripts/golden_gymnasium.py --out-dir some/dir
+    python3 scripts/golden_gymnasium.py --envs CartPole-v1   # one file only
 
     The output is deterministic: no clock, no unseeded randomness; running it
     twice with the same gymnasium/numpy/libm gives identical files.
 
 What it writes
-    ``rlcore/tests/golden/acrobot_v1.jsonl`` and
-    ``rlcore/tests/golden/mountaincar_v0.jsonl``, JSON lines, three kinds:
+    ``rlcore/tests/golden/acrobot_v1.jsonl``,
+    ``rlcore/tests/golden/mountaincar_v0.jsonl`` and
+    ``rlcore/tests/golden/cartpole_v1.jsonl``, JSON lines, three kinds:
 
     * first line, the header:
       ``{"kind": "header", "env": ..., "gymnasium": ..., "numpy": ...,
@@ -32,7 +34,10 @@ What it writes
       trajectory stays within 1e-6 when the start state is perturbed by
       +-1e-9, i.e. whether a port may be expected to follow the whole episode
       from its start despite the chaotic dynamics. MountainCar episodes are
-      not chaotic and are all marked robust.
+      not chaotic and are all marked robust. CartPole (an inverted pendulum,
+      unstable under replayed actions: a difference of 1e-9 grows past 1e-6
+      in about 90 steps) gets the same check with every component compared
+      plainly.
     * ``{"kind": "probe", "s": ..., "a": ..., ...}`` lines: single steps from
       random states (numpy seed fixed) with every action, same fields as a
       step line without ``episode`` and ``t``; they come after the episodes.
@@ -65,6 +70,7 @@ import numpy as np
 PI = math.pi
 ACROBOT_MAX_STEPS = 500
 MOUNTAINCAR_MAX_STEPS = 200
+CARTPOLE_MAX_STEPS = 500
 
 
 # --------------------------------------------------------------------------
@@ -82,9 +88,14 @@ def alternating(period: int = 1):
     return lambda s, t: 0 if (t // period) % 2 == 0 else 2
 
 
-def random_actions(seed: int):
+def random_actions(seed: int, n: int = 3):
     rng = np.random.default_rng(seed)
-    return lambda s, t: int(rng.integers(0, 3))
+    return lambda s, t: int(rng.integers(0, n))
+
+
+def alternating_cartpole(period: int = 1):
+    """Push left for `period` steps, then right for `period` steps, and so on."""
+    return lambda s, t: (t // period) % 2
 
 
 def acrobot_pump(s, t):
@@ -97,6 +108,16 @@ def mountaincar_pump(s, t):
     return 2 if s[1] > 0 else 0
 
 
+def cartpole_balance(s, t):
+    """Push toward the side the pole falls to: balances for the whole 500 steps."""
+    return 1 if s[2] + 0.5 * s[3] > 0 else 0
+
+
+def cartpole_drift(s, t):
+    """Balance the pole but let the cart run off the track (ends at |x| > 2.4)."""
+    return 1 if s[2] + 0.5 * s[3] + 0.05 > 0 else 0
+
+
 def make_policy(spec):
     kind = spec[0]
     if kind == "const":
@@ -105,6 +126,14 @@ def make_policy(spec):
         return alternating(spec[1])
     if kind == "random":
         return random_actions(spec[1])
+    if kind == "random2":
+        return random_actions(spec[1], 2)
+    if kind == "alt2":
+        return alternating_cartpole(spec[1])
+    if kind == "balance-cartpole":
+        return cartpole_balance
+    if kind == "drift-cartpole":
+        return cartpole_drift
     if kind == "pump-acrobot":
         return acrobot_pump
     if kind == "pump-mountaincar":
@@ -175,11 +204,24 @@ def angle_diff(a: float, b: float) -> float:
     return min(abs(d), 2 * PI - abs(d))
 
 
-def acrobot_robust(env, start, steps, terminated, truncated) -> bool:
+def acrobot_dev(x, y) -> float:
+    return max(
+        angle_diff(x[0], y[0]),
+        angle_diff(x[1], y[1]),
+        abs(x[2] - y[2]),
+        abs(x[3] - y[3]),
+    )
+
+
+def plain_dev(x, y) -> float:
+    return max(abs(a - b) for a, b in zip(x, y))
+
+
+def robust(env, start, steps, terminated, truncated, dev=acrobot_dev) -> bool:
     """Same outcome and a close trajectory under +-1e-9 start perturbations."""
     actions = [st["a"] for st in steps]
     ref = [st["s2"] for st in steps]
-    for i in range(4):
+    for i in range(len(start)):
         for sign in (1.0, -1.0):
             pert = list(start)
             pert[i] += sign * 1e-9
@@ -187,13 +229,7 @@ def acrobot_robust(env, start, steps, terminated, truncated) -> bool:
             if len(states) != len(ref) or term != terminated or trunc != truncated:
                 return False
             for x, y in zip(states, ref):
-                dev = max(
-                    angle_diff(x[0], y[0]),
-                    angle_diff(x[1], y[1]),
-                    abs(x[2] - y[2]),
-                    abs(x[3] - y[3]),
-                )
-                if dev > 1e-6:
+                if dev(x, y) > 1e-6:
                     return False
     return True
 
@@ -278,6 +314,37 @@ def mountaincar_episodes():
     return eps
 
 
+def cartpole_episodes():
+    eps = []
+    # Whole episodes from Gymnasium's own reset distribution.
+    for seed in (0, 1):
+        eps.append((f"reset{seed}-balance", None, seed, ("balance-cartpole",), None))
+    eps.append(("reset3-drift", None, 3, ("drift-cartpole",), None))
+    eps.append(("reset2-drift", None, 2, ("drift-cartpole",), None))
+    for seed in (4, 5, 6):
+        eps.append((f"reset{seed}-random", None, seed, ("random2", seed), None))
+    eps.append(("reset7-push-left", None, 7, ("const", 0), None))
+    eps.append(("reset8-push-right", None, 8, ("const", 1), None))
+    eps.append(("reset9-alternating", None, 9, ("alt2", 1), None))
+    eps.append(("reset10-alternating-3", None, 10, ("alt2", 3), None))
+    eps.append(("zero-state-balance", [0.0, 0.0, 0.0, 0.0], 0, ("balance-cartpole",), None))
+
+    far = [
+        ("near-right-edge", [2.35, 1.0, 0.0, 0.0]),
+        ("near-left-edge", [-2.35, -1.0, 0.0, 0.0]),
+        ("at-right-edge", [2.4, 0.0, 0.0, 0.0]),
+        ("near-angle-limit", [0.0, 0.0, 0.2, 0.5]),
+        ("near-neg-angle-limit", [0.0, 0.0, -0.2, -0.5]),
+        ("fast-cart", [0.0, 8.0, 0.05, -2.0]),
+        ("spinning-pole", [0.5, -0.5, 0.1, 6.0]),
+        ("beyond-thresholds", [3.0, 0.0, 0.5, 0.0]),
+    ]
+    for i, (name, start) in enumerate(far):
+        for spec in (("const", 0), ("const", 1), ("random2", 300 + i)):
+            eps.append((f"{name}-{policy_name(spec)}", start, 0, spec, 30))
+    return eps
+
+
 def acrobot_probe_states():
     """Random states over the whole state space, and some beyond it."""
     rng = np.random.default_rng(12345)
@@ -288,6 +355,14 @@ def acrobot_probe_states():
         [-3 * PI, -3 * PI, -6 * PI, -14 * PI], [3 * PI, 3 * PI, 6 * PI, 14 * PI],
         size=(40, 4),
     )
+    return [floats(x) for x in np.concatenate([inside, beyond])]
+
+
+def cartpole_probe_states():
+    """Random states over the non-terminal region, and some beyond it."""
+    rng = np.random.default_rng(24680)
+    inside = rng.uniform([-2.4, -3.0, -0.21, -3.5], [2.4, 3.0, 0.21, 3.5], size=(250, 4))
+    beyond = rng.uniform([-4.8, -10.0, -0.8, -10.0], [4.8, 10.0, 0.8, 10.0], size=(50, 4))
     return [floats(x) for x in np.concatenate([inside, beyond])]
 
 
@@ -302,8 +377,10 @@ def mountaincar_probe_states():
 
 
 def write_file(
-    path: Path, env_id: str, episodes, probes, max_steps: int, chaotic: bool
+    path: Path, env_id: str, episodes, probes, max_steps: int, dev, n_actions: int = 3
 ):
+    """`dev` is the state distance of the robustness check, None for an env
+    whose episodes are all robust."""
     env = gym.make(env_id, disable_env_checker=True)
     lines = [
         {
@@ -319,8 +396,8 @@ def write_file(
         limit = max_steps if n is None else n
         start_state, steps, term, trunc = rollout(env, start, spec, limit, seed)
         complete = term or trunc
-        robust = (
-            acrobot_robust(env, start_state, steps, term, trunc) if chaotic else True
+        is_robust = (
+            robust(env, start_state, steps, term, trunc, dev) if dev else True
         )
         lines.append(
             {
@@ -333,13 +410,13 @@ def write_file(
                 "terminated": term,
                 "truncated": trunc,
                 "complete": complete,
-                "robust": robust,
+                "robust": is_robust,
             }
         )
         for t, st in enumerate(steps):
             lines.append({"kind": "step", "episode": i, "t": t, **st})
     for state in probes:
-        for a in range(3):
+        for a in range(n_actions):
             _, steps, _, _ = rollout(env, state, ("const", a), 1)
             lines.append({"kind": "probe", **steps[0]})
     env.close()
@@ -352,9 +429,24 @@ def write_file(
     n_robust = sum(1 for o in lines if o["kind"] == "episode" and o["robust"])
     print(
         f"{path}: {n_eps} episodes ({n_robust} robust), {n_steps} steps, "
-        f"{3 * len(probes)} probes, {path.stat().st_size} bytes",
+        f"{n_actions * len(probes)} probes, {path.stat().st_size} bytes",
         file=sys.stderr,
     )
+
+
+# Per env: file name, episodes, probe states, time limit, the distance of the
+# robustness check (None: every episode is robust) and the number of actions.
+FILES = {
+    "Acrobot-v1": (
+        "acrobot_v1.jsonl", acrobot_episodes, acrobot_probe_states, ACROBOT_MAX_STEPS, acrobot_dev, 3
+    ),
+    "MountainCar-v0": (
+        "mountaincar_v0.jsonl", mountaincar_episodes, mountaincar_probe_states, MOUNTAINCAR_MAX_STEPS, None, 3
+    ),
+    "CartPole-v1": (
+        "cartpole_v1.jsonl", cartpole_episodes, cartpole_probe_states, CARTPOLE_MAX_STEPS, plain_dev, 2
+    ),
+}
 
 
 def main() -> None:
@@ -366,23 +458,19 @@ def main() -> None:
         default=root / "rlcore" / "tests" / "golden",
         help="directory for the .jsonl files (default: rlcore/tests/golden)",
     )
+    parser.add_argument(
+        "--envs",
+        default=",".join(FILES),
+        help=f"comma list of the envs to record (default: all of {','.join(FILES)})",
+    )
     args = parser.parse_args()
-    write_file(
-        args.out_dir / "acrobot_v1.jsonl",
-        "Acrobot-v1",
-        acrobot_episodes(),
-        acrobot_probe_states(),
-        ACROBOT_MAX_STEPS,
-        chaotic=True,
-    )
-    write_file(
-        args.out_dir / "mountaincar_v0.jsonl",
-        "MountainCar-v0",
-        mountaincar_episodes(),
-        mountaincar_probe_states(),
-        MOUNTAINCAR_MAX_STEPS,
-        chaotic=False,
-    )
+    wanted = [e.strip() for e in args.envs.split(",") if e.strip()]
+    unknown = [e for e in wanted if e not in FILES]
+    if unknown or not wanted:
+        parser.error(f"unknown envs {unknown or args.envs!r}; choose from {','.join(FILES)}")
+    for env_id in wanted:
+        file, episodes, probes, max_steps, dev, n_actions = FILES[env_id]
+        write_file(args.out_dir / file, env_id, episodes(), probes(), max_steps, dev, n_actions)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 //! networks with their optimiser, the behaviour policies and the seeded
 //! random-number generator that makes every run reproducible.
 //!
-//! - [`env`](mod@env): Gymnasium's Acrobot-v1 and MountainCar-v0, ported exactly, and
+//! - [`env`](mod@env): Gymnasium's Acrobot-v1, MountainCar-v0 and CartPole-v1, ported exactly, and
 //!   [`env::VecEnv`], a batch of environments with auto-reset.
 //! - [`nn`]: multilayer perceptrons whose parameters live in one flat `f32`
 //!   buffer ([`nn::Mlp`]), losses, and Adam ([`nn::Adam`]).

@@ -8,7 +8,7 @@
 use std::f64::consts::PI;
 
 use rand::Rng as _;
-use rlcore::env::{Acrobot, Env, EnvError, MountainCar, VecEnv, VecStep, make};
+use rlcore::env::{Acrobot, CartPole, Env, EnvError, MountainCar, VecEnv, VecStep, make};
 use rlcore::rng::{derive_seed, seeded};
 use serde_json::Value;
 
@@ -240,6 +240,49 @@ fn mountaincar_whole_episodes_follow_gymnasium() {
     assert!(n(&|e| e.terminated && e.steps.len() > 50 && e.steps.last().unwrap().r == -1.0) >= 3);
 }
 
+#[test]
+fn cartpole_single_steps_match_gymnasium() {
+    let golden = load("cartpole_v1.jsonl", "CartPole-v1");
+    assert!(golden.steps.len() > 2000);
+    let (max_dev, exact) = replay_steps(&mut CartPole::new(), &golden, 0);
+    eprintln!(
+        "CartPole-v1 vs gymnasium {}: {} transitions, {exact} bit-identical, max deviation {max_dev:e}",
+        golden.gymnasium,
+        golden.steps.len()
+    );
+    // Both ways of ending, on both sides, are in the data.
+    assert!(golden.steps.iter().any(|s| s.term && s.r == 1.0));
+    assert!(golden.steps.iter().any(|s| s.term && s.s2[0] > 2.4 && s.s2[2].abs() <= 0.21));
+    assert!(golden.steps.iter().any(|s| s.term && s.s2[0] < -2.4 && s.s2[2].abs() <= 0.21));
+    assert!(golden.steps.iter().any(|s| s.term && s.s2[2] > 0.21 && s.s2[0].abs() <= 2.4));
+    assert!(golden.steps.iter().any(|s| s.term && s.s2[2] < -0.21 && s.s2[0].abs() <= 2.4));
+}
+
+#[test]
+fn cartpole_whole_episodes_follow_gymnasium() {
+    let golden = load("cartpole_v1.jsonl", "CartPole-v1");
+    let (followed, max_dev) = follow_episodes(&mut CartPole::new(), &golden, 0);
+    eprintln!("CartPole-v1: followed {followed} complete robust episodes, max deviation {max_dev:e}");
+    assert!(followed >= 20);
+    // Under replayed actions the pole is unstable (1e-9 grows past 1e-6 in
+    // ~90 steps), so the long episodes are not robust; the port still
+    // follows them, balanced for 500 steps or drifting off the track, to
+    // float32 rounding of every observation: its arithmetic is Gymnasium's.
+    let mut obs = [0.0f32; 4];
+    let mut env = CartPole::new();
+    let long: Vec<&Episode> = golden.episodes.iter().filter(|e| e.complete && e.steps.len() >= 150).collect();
+    assert!(long.iter().filter(|e| e.truncated).count() >= 3 && long.iter().any(|e| e.terminated));
+    for ep in long {
+        env.reset_to(&ep.start, &mut obs).expect("start");
+        for (t, st) in ep.steps.iter().enumerate() {
+            let out = env.step(st.a, &mut obs).expect("step within the episode");
+            assert_obs_close(&obs, &st.obs, &format!("{} step {t}", ep.name));
+            assert_eq!((out.terminated, out.truncated), (st.term, st.trunc), "{} step {t}", ep.name);
+        }
+        assert_eq!(env.step(0, &mut obs), Err(EnvError::EpisodeOver), "{}", ep.name);
+    }
+}
+
 // ----------------------------------------------------------------------------
 // Resets and errors
 
@@ -286,6 +329,32 @@ fn mountaincar_reset_distribution() {
         hi = hi.max(p);
     }
     assert!(lo < -0.599 && hi > -0.401);
+}
+
+#[test]
+fn cartpole_reset_is_uniform_small_and_kept_in_f64() {
+    let mut env = CartPole::new();
+    let mut rng = seeded(13);
+    let mut obs = [0.0f32; 4];
+    let mut sum = [0.0; 4];
+    let mut extreme = [0.0f64; 4];
+    let mut rounded = 0;
+    let n = 20_000;
+    for _ in 0..n {
+        env.reset(&mut rng, &mut obs);
+        for (i, &x) in env.state().iter().enumerate() {
+            assert!((-0.05..0.05).contains(&x), "{x}");
+            rounded += usize::from(f64::from(x as f32) == x);
+            sum[i] += x;
+            extreme[i] = extreme[i].max(x.abs());
+            assert_eq!(obs[i], x as f32);
+        }
+    }
+    assert!(rounded < 10, "{rounded} start values are f32 already: rounded like Acrobot's?");
+    for i in 0..4 {
+        assert!((sum[i] / n as f64).abs() < 0.0015, "mean of component {i}");
+        assert!(extreme[i] > 0.0499, "component {i} does not fill the range");
+    }
 }
 
 #[test]

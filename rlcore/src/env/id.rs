@@ -13,16 +13,19 @@ pub enum EnvId {
     /// Gymnasium's `MountainCar-v0`: 2 observations, 3 actions, 200-step limit.
     #[serde(rename = "mountaincar-v0")]
     MountainCarV0,
+    /// Gymnasium's `CartPole-v1`: 4 observations, 2 actions, 500-step limit.
+    #[serde(rename = "cartpole-v1")]
+    CartPoleV1,
 }
 
 /// A name that is not one of the built-in environments.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown environment '{0}' (expected one of: acrobot-v1, mountaincar-v0)")]
+#[error("unknown environment '{0}' (expected one of: acrobot-v1, mountaincar-v0, cartpole-v1)")]
 pub struct UnknownEnv(pub String);
 
 impl EnvId {
     /// Every built-in environment.
-    pub const ALL: &'static [EnvId] = &[EnvId::AcrobotV1, EnvId::MountainCarV0];
+    pub const ALL: &'static [EnvId] = &[EnvId::AcrobotV1, EnvId::MountainCarV0, EnvId::CartPoleV1];
 
     /// The command-line spelling (`acrobot-v1`), also what recordings and
     /// the run spec carry.
@@ -30,6 +33,7 @@ impl EnvId {
         match self {
             EnvId::AcrobotV1 => "acrobot-v1",
             EnvId::MountainCarV0 => "mountaincar-v0",
+            EnvId::CartPoleV1 => "cartpole-v1",
         }
     }
 }
@@ -60,6 +64,7 @@ mod tests {
             assert_eq!(serde_json::to_string(&e).unwrap(), format!("\"{e}\""));
         }
         assert_eq!("Acrobot-v1".parse::<EnvId>(), Ok(EnvId::AcrobotV1));
-        assert!("cartpole-v1".parse::<EnvId>().unwrap_err().to_string().contains("mountaincar-v0"));
+        assert_eq!("CartPole-v1".parse::<EnvId>(), Ok(EnvId::CartPoleV1));
+        assert!("cartpole-v0".parse::<EnvId>().unwrap_err().to_string().contains("mountaincar-v0"));
     }
 }

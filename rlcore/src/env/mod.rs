@@ -17,11 +17,13 @@
 //! ```
 
 mod acrobot;
+mod cart_pole;
 mod id;
 mod mountain_car;
 mod vec_env;
 
 pub use acrobot::Acrobot;
+pub use cart_pole::CartPole;
 pub use id::{EnvId, UnknownEnv};
 pub use mountain_car::MountainCar;
 pub use vec_env::{VecEnv, VecStep};
@@ -89,6 +91,7 @@ impl EnvSpec {
         match id {
             EnvId::AcrobotV1 => Acrobot::SPEC,
             EnvId::MountainCarV0 => MountainCar::SPEC,
+            EnvId::CartPoleV1 => CartPole::SPEC,
         }
     }
 }
@@ -133,6 +136,7 @@ pub fn make(id: EnvId) -> Box<dyn Env> {
     match id {
         EnvId::AcrobotV1 => Box::new(Acrobot::new()),
         EnvId::MountainCarV0 => Box::new(MountainCar::new()),
+        EnvId::CartPoleV1 => Box::new(CartPole::new()),
     }
 }
 
@@ -231,7 +235,7 @@ mod tests {
 
     #[test]
     fn specs_agree_with_the_environments() {
-        for id in [EnvId::AcrobotV1, EnvId::MountainCarV0] {
+        for &id in EnvId::ALL {
             let env = make(id);
             assert_eq!(env.spec(), EnvSpec::of(id));
             assert_eq!(env.id(), id);
