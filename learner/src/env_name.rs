@@ -1,5 +1,5 @@
 //! The environment a run names: a built-in one (`acrobot-v1`,
-//! `mountaincar-v0`, stepped in Rust) or any Gymnasium id (`gym:CartPole-v1`,
+//! `mountaincar-v0`, `cartpole-v1`, stepped in Rust) or any Gymnasium id (`gym:CartPole-v1`,
 //! stepped only by Python actors, `python -m rl_actor`).
 //!
 //! It is written as the plain string everywhere (`--env`, the TOML `env` key,
@@ -38,7 +38,7 @@ pub enum EnvName {
 /// A name that is neither a built-in environment nor a valid `gym:<Id>`.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "unknown environment '{0}' (expected acrobot-v1, mountaincar-v0, or gym:<Gymnasium id> such as gym:CartPole-v1)"
+    "unknown environment '{0}' (expected acrobot-v1, mountaincar-v0, cartpole-v1, or gym:<Gymnasium id> such as gym:CartPole-v1)"
 )]
 pub struct BadEnvName(pub String);
 
@@ -79,6 +79,7 @@ pub fn gym_twin(id: EnvId) -> &'static str {
     match id {
         EnvId::AcrobotV1 => "Acrobot-v1",
         EnvId::MountainCarV0 => "MountainCar-v0",
+        EnvId::CartPoleV1 => "CartPole-v1",
     }
 }
 
@@ -139,6 +140,7 @@ mod tests {
         }
         assert_eq!("Acrobot-v1".parse::<EnvName>().unwrap().gym_id(), "Acrobot-v1");
         assert_eq!(EnvName::Builtin(EnvId::MountainCarV0).gym_id(), "MountainCar-v0");
+        assert_eq!("cartpole-v1".parse::<EnvName>().unwrap().gym_id(), "CartPole-v1");
         let g: EnvName = "gym:ALE/Pong-v5".parse().unwrap();
         assert_eq!((g.as_str(), g.gym_id(), g.builtin(), g.is_gym()), ("gym:ALE/Pong-v5", "ALE/Pong-v5", None, true));
         let g: EnvName = "gym:my_pkg.envs:Grid-v0".parse().unwrap();
@@ -150,7 +152,10 @@ mod tests {
         let long = format!("gym:{}", "x".repeat(MAX_NAME_LEN));
         for s in ["", "cartpole", "gym:", "gym:Cart Pole-v1", "gym:Cart\0Pole", "gym:Café-v0", long.as_str()] {
             let err = s.parse::<EnvName>().unwrap_err().to_string();
-            assert!(err.contains("expected acrobot-v1, mountaincar-v0, or gym:<Gymnasium id>"), "{s}: {err}");
+            assert!(
+                err.contains("expected acrobot-v1, mountaincar-v0, cartpole-v1, or gym:<Gymnasium id>"),
+                "{s}: {err}"
+            );
         }
         let longest = format!("gym:{}", "x".repeat(MAX_NAME_LEN - GYM_PREFIX.len()));
         assert!(longest.parse::<EnvName>().is_ok());

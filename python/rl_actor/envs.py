@@ -26,7 +26,7 @@ import numpy as np
 
 from .spec import OBS_MAX
 
-BUILTIN = {"acrobot-v1": "Acrobot-v1", "mountaincar-v0": "MountainCar-v0"}
+BUILTIN = {"acrobot-v1": "Acrobot-v1", "mountaincar-v0": "MountainCar-v0", "cartpole-v1": "CartPole-v1"}
 
 
 class EnvError(RuntimeError):
