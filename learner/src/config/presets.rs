@@ -1,6 +1,6 @@
 //! The defaults a run starts from, per algorithm: Table 1 of the report
 //! (`--preset table1`) and the settings tuned here (`--preset tuned`), with
-//! CartPole's own for DQN on `gym:CartPole-v1`.
+//! CartPole's own for DQN and MC-A2C on `cartpole-v1` and `gym:CartPole-v1`.
 
 use super::{Config, Loss};
 use crate::env_name::EnvName;
@@ -139,10 +139,30 @@ impl Config {
         }
     }
 
-    /// `--preset tuned` for DQN on `gym:CartPole-v1`: settings that reach a
-    /// 100-episode mean of 475 (the goal Gymnasium sets for CartPole-v1),
-    /// found here from rl-zoo's DQN for CartPole-v1; `None` for the other
-    /// algorithms and environments, whose tuned preset is [`Config::tuned`].
+    /// `--preset tuned` on CartPole-v1 (the built-in `cartpole-v1` and
+    /// `gym:CartPole-v1` alike): settings that reach a 100-episode mean of
+    /// 475 (the goal Gymnasium sets for CartPole-v1), for DQN and MC-A2C;
+    /// `None` for the other algorithms and environments, whose tuned preset
+    /// is [`Config::tuned`] (on CartPole, REINFORCE and TD(0)-A2C reach 475
+    /// with it too, in more env steps: docs/performance.md).
+    ///
+    /// **MC-A2C**, the fastest agent here on CartPole (`launcher --actors 0
+    /// --env cartpole-v1 --algo mc-a2c --preset tuned --until-mean100 475`:
+    /// about 0.1 s): the Acrobot preset already reaches 475, after 69.9 k /
+    /// 70.9 k / 54.8 k env steps on seeds 1 / 2 / 3; changed from it:
+    ///
+    /// - one hidden layer of 64 instead of 128, and α = 1.5·10⁻² instead of
+    ///   10⁻²: 54.0 k / 53.9 k / 56.7 k env steps on seeds 1–3 (a sweep of
+    ///   64, 128, 256 or 64×64 and α from 3·10⁻³ to 3·10⁻², γ 0.98–0.995 on
+    ///   those seeds; γ stays 0.99), and 58.8 k / 54.4 k / 51.8 k on seeds
+    ///   11 / 12 / 13 that the sweep did not use. The floor is 47.5 k (100
+    ///   episodes of at least 475 steps).
+    ///
+    /// Kept from Table 1 and the Acrobot preset: biases, Adam without
+    /// learning-rate decay, softmax with τ = 1, two networks, one update per
+    /// episode on its mean loss.
+    ///
+    /// **DQN** (found on `gym:CartPole-v1` from rl-zoo's DQN for CartPole-v1).
     /// The Acrobot preset peaks near 400–460 on CartPole and falls back;
     /// every change from it, and why (the sweep is in docs/performance.md):
     ///
@@ -159,27 +179,38 @@ impl Config {
     /// - α = 10⁻³ decayed by 0.997 per episode: rl-zoo's α = 2.3·10⁻³
     ///   without decay peaked at a mean of 359 on seed 1, α = 10⁻³ without
     ///   decay at 382, and both fall back, as the Acrobot preset does; the
-    ///   decay keeps the policy it reaches.
+    ///   decay keeps the policy it reaches;
+    /// - biases (the gym default, set here so that the built-in
+    ///   `cartpole-v1` has them too).
     ///
     /// Kept from the Acrobot preset: Huber loss, mini-batches of 64, 1000
-    /// transitions before the first update, γ = 0.99 (and biases, the gym
-    /// default). Measured in `--lockstep 8` with 2 Python actors: 475 after
-    /// 507 / 450 / 385 episodes on seeds 1 / 2 / 3 and 384 / 648 / 431 on
-    /// seeds 11 / 12 / 13 that no search used.
+    /// transitions before the first update, γ = 0.99. Measured in
+    /// `--lockstep 8` with 2 Python actors: 475 after 507 / 450 / 385
+    /// episodes on seeds 1 / 2 / 3 and 384 / 648 / 431 on seeds 11 / 12 / 13
+    /// that no search used. In one process on the built-in `cartpole-v1` it
+    /// is slow (about 1200 updates/s of a 256×256 network: 400 k env steps
+    /// take 170 s) and seed 1 peaked at a mean of 456 in 3000 episodes.
     pub fn tuned_for(algo: AlgoId, env: &EnvName) -> Option<Config> {
-        let cartpole = matches!(env, EnvName::Gym(id) if id == "gym:CartPole-v1");
-        (cartpole && algo == AlgoId::Dqn).then(|| Config {
-            hidden: vec![256, 256],
-            memory_size: 100_000,
-            updates_per_step: 0.5,
-            target_period: 128,
-            epsilon: 1.0,
-            epsilon_decay: 0.97,
-            epsilon_decay_start: 0,
-            lr: 1e-3,
-            lr_decay: 0.997,
-            ..Config::tuned(algo)
-        })
+        if env.gym_id() != "CartPole-v1" {
+            return None;
+        }
+        match algo {
+            AlgoId::Dqn => Some(Config {
+                hidden: vec![256, 256],
+                memory_size: 100_000,
+                updates_per_step: 0.5,
+                target_period: 128,
+                epsilon: 1.0,
+                epsilon_decay: 0.97,
+                epsilon_decay_start: 0,
+                lr: 1e-3,
+                lr_decay: 0.997,
+                bias: true,
+                ..Config::tuned(algo)
+            }),
+            AlgoId::McA2c => Some(Config { hidden: vec![64], lr: 1.5e-2, ..Config::tuned(algo) }),
+            _ => None,
+        }
     }
 
     /// The defaults of `preset` for `algo` (on Acrobot-v1's tuned preset).
@@ -196,6 +227,34 @@ impl Config {
         match preset {
             Preset::Tuned => Config::tuned_for(algo, env).unwrap_or_else(|| Config::tuned(algo)),
             Preset::Table1 => Config::defaults(algo),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cartpole_has_its_own_tuned_dqn_and_mc_a2c_built_in_or_through_gymnasium() {
+        for env in ["cartpole-v1", "gym:CartPole-v1"] {
+            let env: EnvName = env.parse().unwrap();
+            let dqn = Config::preset_for(AlgoId::Dqn, Preset::Tuned, &env);
+            assert_eq!((dqn.hidden.clone(), dqn.updates_per_step, dqn.bias), (vec![256, 256], 0.5, true), "{env}");
+            let mc = Config::preset_for(AlgoId::McA2c, Preset::Tuned, &env);
+            assert_eq!((mc.hidden.clone(), mc.lr, mc.bias), (vec![64], 1.5e-2, true), "{env}");
+            dqn.validate().unwrap();
+            mc.validate().unwrap();
+            // The other agents, and Table 1, are as on Acrobot.
+            for algo in [AlgoId::Reinforce, AlgoId::TdA2c, AlgoId::Q] {
+                assert_eq!(Config::preset_for(algo, Preset::Tuned, &env), Config::tuned(algo), "{algo:?} on {env}");
+            }
+            assert_eq!(Config::preset_for(AlgoId::McA2c, Preset::Table1, &env), Config::defaults(AlgoId::McA2c));
+        }
+        for env in ["acrobot-v1", "mountaincar-v0", "gym:Acrobot-v1", "gym:CartPole-v0"] {
+            let env: EnvName = env.parse().unwrap();
+            assert_eq!(Config::tuned_for(AlgoId::McA2c, &env), None, "{env}");
+            assert_eq!(Config::tuned_for(AlgoId::Dqn, &env), None, "{env}");
         }
     }
 }
