@@ -124,24 +124,26 @@ def positive_int(text):
     return n
 
 
-def run(algo, seed, budget, stop_at_goal, eval_episodes):
-    """Train one seed; return its row of figures."""
+def run(algo, seed, budget, stop_at_goal, eval_episodes, env_id=ENV_ID, goal_return=GOAL, zoo=None):
+    """Train one seed; return its row of figures. `env_id`, `goal_return` and
+    `zoo` (one entry of a table like ZOO) default to Acrobot-v1's;
+    scripts/cartpole_vs_sb3.py passes CartPole-v1's."""
     from stable_baselines3 import A2C, DQN, PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import VecNormalize
 
-    zoo = ZOO[algo]
+    zoo = zoo or ZOO[algo]
     kwargs = zoo["kwargs"]
     gamma = kwargs.get("gamma", 0.99)
 
-    env = make_vec_env(ENV_ID, n_envs=zoo["n_envs"], seed=seed)  # each env in a Monitor
+    env = make_vec_env(env_id, n_envs=zoo["n_envs"], seed=seed)  # each env in a Monitor
     if zoo["normalize"]:
         env = VecNormalize(env, gamma=gamma)
 
     class Goal(BaseCallback):
-        """Watches the Monitor's episode returns for the first 100-episode mean >= GOAL."""
+        """Watches the Monitor's episode returns for the first 100-episode mean >= goal_return."""
 
         def __init__(self):
             super().__init__()
@@ -165,7 +167,7 @@ def run(algo, seed, budget, stop_at_goal, eval_episodes):
                 if (
                     self.steps is None
                     and len(self.returns) == WINDOW
-                    and sum(self.returns) / WINDOW >= GOAL
+                    and sum(self.returns) / WINDOW >= goal_return
                 ):
                     self.steps = self.num_timesteps
                     self.wall_s = time.perf_counter() - self.start[0]
@@ -182,11 +184,15 @@ def run(algo, seed, budget, stop_at_goal, eval_episodes):
 
     # Greedy evaluation on a fresh env, with the training env's observation
     # statistics frozen and the raw rewards (as rl-zoo evaluates).
-    eval_env = make_vec_env(ENV_ID, n_envs=1, seed=seed + 10_000)
+    eval_env = make_vec_env(env_id, n_envs=1, seed=seed + 10_000)
     if zoo["normalize"]:
         eval_env = VecNormalize(eval_env, gamma=gamma, training=False, norm_reward=False)
         eval_env.obs_rms = env.obs_rms.copy()
-    mean, std = evaluate_policy(model, eval_env, n_eval_episodes=eval_episodes, deterministic=True)
+    mean, std = (
+        evaluate_policy(model, eval_env, n_eval_episodes=eval_episodes, deterministic=True)
+        if eval_episodes > 0
+        else (float("nan"), float("nan"))
+    )
     return {
         "algo": algo,
         "seed": seed,
