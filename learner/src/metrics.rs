@@ -1,5 +1,7 @@
 //! What a run reports: one record per episode, the EMA and 100-episode mean
-//! of returns, the first time each crossed the thresholds, and the summary.
+//! of returns, the first time each crossed the environment's thresholds
+//! ([`thresholds`]: Acrobot's −100 and −75, CartPole's 475 and 195), and the
+//! summary.
 //!
 //! # Terms
 //! - **EMA**: `ema ← (1 − α)·ema + α·G` with `α = ema_alpha` (0.05 by
@@ -15,14 +17,27 @@
 //! `{"summary": ...}` ([`Summary`]). Nothing but `wall_s` depends on the machine's speed, so two
 //! runs with one seed and config agree byte for byte once `wall_s` is removed.
 
+use crate::env_name::EnvName;
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
-/// The thresholds whose first crossing the summary reports.
+/// The thresholds whose first crossing the summary reports, on Acrobot-v1
+/// (and every env without its own: [`thresholds`]): Gymnasium's goal and the
+/// report's.
 pub const THRESHOLDS: [f64; 2] = [-100.0, -75.0];
+
+/// CartPole-v1's thresholds: Gymnasium's goal for v1 (475, what the
+/// benchmark stops at) and for v0 (195).
+pub const CARTPOLE_THRESHOLDS: [f64; 2] = [475.0, 195.0];
+
+/// The thresholds of environment `env`: CartPole-v1's for `cartpole-v1` and
+/// `gym:CartPole-v1`, [`THRESHOLDS`] for the others.
+pub fn thresholds(env: &EnvName) -> [f64; 2] {
+    if env.gym_id() == "CartPole-v1" { CARTPOLE_THRESHOLDS } else { THRESHOLDS }
+}
 
 /// One finished episode.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -65,27 +80,43 @@ pub struct Milestone {
 #[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct ReturnTracker {
     alpha: f64,
+    /// Not in checkpoints (their format stays): the session sets them from
+    /// the configuration's env, which a resumed run must share.
+    #[serde(skip, default = "acrobot_thresholds")]
+    thresholds: [f64; 2],
     ema: Option<f64>,
     window: VecDeque<f64>,
     window_sum: f64,
     best_ema: f64,
     best_mean100: f64,
-    ema_reached: [Option<Milestone>; THRESHOLDS.len()],
-    mean100_reached: [Option<Milestone>; THRESHOLDS.len()],
+    ema_reached: [Option<Milestone>; 2],
+    mean100_reached: [Option<Milestone>; 2],
+}
+
+fn acrobot_thresholds() -> [f64; 2] {
+    THRESHOLDS
 }
 
 impl ReturnTracker {
-    /// An empty tracker with EMA smoothing factor `alpha`.
+    /// An empty tracker with EMA smoothing factor `alpha` and the thresholds
+    /// of Acrobot-v1 ([`THRESHOLDS`]).
     pub fn new(alpha: f64) -> Self {
+        Self::with_thresholds(alpha, THRESHOLDS)
+    }
+
+    /// An empty tracker with EMA smoothing factor `alpha` whose milestones
+    /// are the first crossings of `thresholds` ([`thresholds`] of the env).
+    pub fn with_thresholds(alpha: f64, thresholds: [f64; 2]) -> Self {
         ReturnTracker {
             alpha,
+            thresholds,
             ema: None,
             window: VecDeque::with_capacity(100),
             window_sum: 0.0,
             best_ema: f64::NEG_INFINITY,
             best_mean100: f64::NEG_INFINITY,
-            ema_reached: [None; THRESHOLDS.len()],
-            mean100_reached: [None; THRESHOLDS.len()],
+            ema_reached: [None; 2],
+            mean100_reached: [None; 2],
         }
     }
 
@@ -107,7 +138,7 @@ impl ReturnTracker {
         if full {
             self.best_mean100 = self.best_mean100.max(mean100);
         }
-        for (i, &t) in THRESHOLDS.iter().enumerate() {
+        for (i, &t) in self.thresholds.iter().enumerate() {
             if ema >= t && self.ema_reached[i].is_none() {
                 self.ema_reached[i] = Some(at);
             }
@@ -134,18 +165,29 @@ impl ReturnTracker {
         (self.window.len() == 100).then(|| self.window_sum / 100.0)
     }
 
-    /// When the EMA first reached each of [`THRESHOLDS`].
+    /// The thresholds whose first crossings it records (after a checkpoint
+    /// is read back, [`THRESHOLDS`] until [`Self::set_thresholds`]).
+    pub fn thresholds(&self) -> [f64; 2] {
+        self.thresholds
+    }
+
+    /// Record crossings of `thresholds` from now on (a resumed run's env's).
+    pub fn set_thresholds(&mut self, thresholds: [f64; 2]) {
+        self.thresholds = thresholds;
+    }
+
+    /// When the EMA first reached each of the thresholds.
     pub fn ema_reached(&self) -> &[Option<Milestone>] {
         &self.ema_reached
     }
 
-    /// When the full 100-episode mean first reached each of [`THRESHOLDS`].
+    /// When the full 100-episode mean first reached each of the thresholds.
     pub fn mean100_reached(&self) -> &[Option<Milestone>] {
         &self.mean100_reached
     }
 
-    fn milestones(m: &[Option<Milestone>]) -> BTreeMap<String, Option<Milestone>> {
-        THRESHOLDS.iter().zip(m).map(|(t, m)| (format!("{t}"), *m)).collect()
+    fn milestones(&self, m: &[Option<Milestone>]) -> BTreeMap<String, Option<Milestone>> {
+        self.thresholds.iter().zip(m).map(|(t, m)| (format!("{t}"), *m)).collect()
     }
 }
 
@@ -272,8 +314,8 @@ impl Summary {
             final_ema: tracker.ema(),
             best_ema: tracker.best_ema,
             best_mean100: tracker.best_mean100.is_finite().then_some(tracker.best_mean100),
-            ema_reached: ReturnTracker::milestones(&tracker.ema_reached),
-            mean100_reached: ReturnTracker::milestones(&tracker.mean100_reached),
+            ema_reached: tracker.milestones(&tracker.ema_reached),
+            mean100_reached: tracker.milestones(&tracker.mean100_reached),
             wall_s,
             distributed: None,
         }
@@ -382,6 +424,36 @@ mod tests {
         assert_eq!(t.ema_reached()[0].unwrap().episode, 6);
         assert_eq!(t.mean100_reached()[0].unwrap().episode, 100);
         assert!(t.ema_reached()[1].is_none());
+    }
+
+    #[test]
+    fn cartpole_milestones_are_its_goals_and_survive_a_checkpoint() {
+        let cartpole: EnvName = "cartpole-v1".parse().unwrap();
+        assert_eq!(thresholds(&cartpole), [475.0, 195.0]);
+        assert_eq!(thresholds(&"gym:CartPole-v1".parse().unwrap()), [475.0, 195.0]);
+        assert_eq!(thresholds(&"acrobot-v1".parse().unwrap()), THRESHOLDS);
+        let mut t = ReturnTracker::with_thresholds(0.05, thresholds(&cartpole));
+        for i in 1..=99 {
+            t.record(300.0, at(i));
+        }
+        assert!(t.mean100_reached().iter().all(Option::is_none), "not before 100 episodes");
+        t.record(300.0, at(100));
+        assert_eq!((t.mean100_reached()[0], t.mean100_reached()[1]), (None, Some(at(100))));
+        // Each 500 replacing a 300 adds 2: 300 + 2·88 = 476 ≥ 475.
+        for i in 101..=200 {
+            t.record(500.0, at(i));
+        }
+        assert_eq!(t.mean100_reached()[0], Some(at(188)));
+        let s = Summary::new("mc-a2c", "cartpole-v1", 1, 200, 2000, 200, 0, StopReason::Episodes, &t, 0.0);
+        assert_eq!(s.mean100_reached.keys().collect::<Vec<_>>(), ["195", "475"]);
+        assert_eq!((s.mean100_reached["475"], s.ema_reached["195"]), (Some(at(188)), Some(at(1))));
+        // A checkpoint keeps the milestones; the session puts the thresholds back.
+        let bytes = bincode::serde::encode_to_vec(&t, bincode::config::standard()).unwrap();
+        let (mut back, _): (ReturnTracker, _) =
+            bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).unwrap();
+        assert_eq!(back.thresholds(), THRESHOLDS);
+        back.set_thresholds(thresholds(&cartpole));
+        assert_eq!(back.mean100_reached(), t.mean100_reached());
     }
 
     #[test]

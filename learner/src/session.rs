@@ -175,7 +175,7 @@ impl<'a> Session<'a> {
             n_actions,
             observer,
             outputs,
-            tracker: ReturnTracker::new(cfg.ema_alpha),
+            tracker: ReturnTracker::with_thresholds(cfg.ema_alpha, crate::metrics::thresholds(&cfg.env)),
             rules: Rules::new(cfg),
             start: Instant::now(),
             episode: 0,
@@ -198,6 +198,7 @@ impl<'a> Session<'a> {
         self.agent.load(&c.state)?;
         (self.tracker, self.rules, self.episode, self.env_steps, self.lag, self.best_eval) =
             (c.tracker, c.rules, c.episode, c.env_steps, c.lag, c.best_eval);
+        self.tracker.set_thresholds(crate::metrics::thresholds(&self.cfg.env));
         self.start -= Duration::from_secs_f64(c.wall_s.max(0.0));
         self.saved_at = self.agent.stats().updates;
         Ok(c.state)
