@@ -109,13 +109,13 @@ ZOO = {
 }
 
 
-def ours(algo, mode, seed, episodes, python):
+def ours(launcher, algo, mode, seed, episodes, python):
     """One run of our launcher; its row of figures."""
     env = {"1 process": ["--actors", "0", "--env", "cartpole-v1"],
            "2 Python actors": ["--actors", "2", "--env", "gym:CartPole-v1"]}[mode]
     with tempfile.TemporaryDirectory() as d:
         metrics = os.path.join(d, "m.jsonl")
-        cmd = [LAUNCHER, *env, "--algo", algo, "--preset", "tuned", "--until-mean100", f"{GOAL:g}",
+        cmd = [launcher, *env, "--algo", algo, "--preset", "tuned", "--until-mean100", f"{GOAL:g}",
                "--seed", str(seed), "--episodes", str(episodes), "--metrics", metrics, "-q"]
         child_env = dict(os.environ, RL_PYTHON=python) if python else None
         start = time.perf_counter()
@@ -208,6 +208,8 @@ def main():
                    help="SB3 agents, comma list of ppo,a2c,dqn (default: all)")
     p.add_argument("--ours", default="mc-a2c,reinforce,td-a2c",
                    help="our agents (launcher --algo), comma list (default mc-a2c,reinforce,td-a2c)")
+    p.add_argument("--launcher", default=LAUNCHER,
+                   help="our launcher binary, with learner and actor beside it (default target/release/launcher)")
     p.add_argument("--episodes", type=int, default=3000, help="our episode budget per run (default 3000)")
     p.add_argument("--python", default=os.environ.get("RL_PYTHON") or sys.executable,
                    help="interpreter of the Python actors (default $RL_PYTHON, else this one)")
@@ -217,8 +219,8 @@ def main():
     p.add_argument("--json", metavar="PATH", help="also write the rows, versions and command to PATH")
     a = p.parse_args()
 
-    if not os.path.exists(LAUNCHER):
-        sys.exit(f"{LAUNCHER} is missing: run cargo build --release first")
+    if not os.path.exists(a.launcher):
+        sys.exit(f"{a.launcher} is missing: run cargo build --release first")
     try:
         import torch
     except ImportError as e:
@@ -250,7 +252,7 @@ def main():
     for algo in [x.strip() for x in a.ours.split(",") if x.strip()]:
         for mode in modes:
             for seed in a.seeds:
-                show(ours(algo, mode, seed, a.episodes, python))
+                show(ours(a.launcher, algo, mode, seed, a.episodes, python))
     for algo in a.sb3:
         for seed in a.seeds:
             show(sb3(algo, seed, a.eval_episodes))

@@ -109,6 +109,9 @@ impl Env for CartPole {
         let s = euler(&self.state, force);
         self.state = s;
         let [x, _, theta, _] = s;
+        // Gymnasium's comparisons, so that NaN (from absurd start states)
+        // does not terminate, as there; `contains` would.
+        #[allow(clippy::manual_range_contains)]
         let terminated = x < -X_THRESHOLD || x > X_THRESHOLD || theta < -THETA_THRESHOLD || theta > THETA_THRESHOLD;
         write_obs(&s, obs);
         // Gymnasium pays 1 on the step that ends the episode too.
