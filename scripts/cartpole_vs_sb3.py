@@ -147,6 +147,7 @@ def sb3(algo, seed, eval_episodes):
         "goal_wall_s": r["goal_wall_s"],
         "goal_cpu_s": r["goal_cpu_s"],
         "episodes": r["episodes"],
+        "best_mean100": r["best_mean100"],
         "budget": zoo["n_timesteps"],
         "env_steps_per_s": r["env_steps_per_s"],
     }
@@ -180,10 +181,13 @@ def table(rows):
         "|---|---|---|---|---|---|---|---|",
     ]
     for agent, mode, got, n, steps, wall, rs in stats:
-        per_seed = ", ".join(
-            f"{r['seed']}: " + ("—" if r["goal_env_steps"] is None else f"{r['goal_env_steps']} / {r['goal_wall_s']:.2f}")
-            for r in rs
-        )
+        def cell(r):
+            if r["goal_env_steps"] is not None:
+                return f"{r['goal_env_steps']} / {r['goal_wall_s']:.2f}"
+            best = r.get("best_mean100")
+            return "—" if best is None else f"— (best {best:.0f})"
+
+        per_seed = ", ".join(f"{r['seed']}: {cell(r)}" for r in rs)
         wall_ratio = f"1/{best[5] / wall:.0f}" if best and wall and agent.startswith("ours") else ("1" if best and agent == best[0] else "")
         if best and wall and agent.startswith("SB3") and agent != best[0]:
             wall_ratio = f"{wall / best[5]:.1f}×"
@@ -245,8 +249,10 @@ def main():
     def show(r):
         rows.append(r)
         got = r["goal_env_steps"]
+        best = r.get("best_mean100")
         print(f"  {r['agent']} ({r['mode']}) seed {r['seed']}: "
-              + ("not reached" if got is None else f"{got} env steps, {r['goal_wall_s']:.2f} s"), flush=True)
+              + (f"not reached (best 100-episode mean {best})" if got is None else f"{got} env steps, {r['goal_wall_s']:.2f} s"),
+              flush=True)
 
     modes = ["1 process"] + ([] if a.no_python_actors else ["2 Python actors"])
     for algo in [x.strip() for x in a.ours.split(",") if x.strip()]:

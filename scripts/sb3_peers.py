@@ -149,6 +149,7 @@ def run(algo, seed, budget, stop_at_goal, eval_episodes, env_id=ENV_ID, goal_ret
             super().__init__()
             self.returns = collections.deque(maxlen=WINDOW)
             self.episodes = 0
+            self.best_mean = None
             self.start = (0.0, 0.0)
             self.steps = None
             self.wall_s = None
@@ -164,6 +165,9 @@ def run(algo, seed, budget, stop_at_goal, eval_episodes, env_id=ENV_ID, goal_ret
                     continue
                 self.episodes += 1
                 self.returns.append(float(ep["r"]))
+                if len(self.returns) == WINDOW:
+                    mean = sum(self.returns) / WINDOW
+                    self.best_mean = mean if self.best_mean is None else max(self.best_mean, mean)
                 if (
                     self.steps is None
                     and len(self.returns) == WINDOW
@@ -202,6 +206,7 @@ def run(algo, seed, budget, stop_at_goal, eval_episodes, env_id=ENV_ID, goal_ret
         "goal_cpu_s": goal.cpu_s,
         "env_steps": steps,
         "episodes": goal.episodes,
+        "best_mean100": goal.best_mean,
         "train_wall_s": train_s,
         "train_cpu_s": train_cpu_s,
         "env_steps_per_s": steps / train_s,
