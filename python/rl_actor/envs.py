@@ -36,7 +36,7 @@ import numpy as np
 
 from .spec import ACTIONS_MAX, OBS_MAX
 
-BUILTIN = {"acrobot-v1": "Acrobot-v1", "mountaincar-v0": "MountainCar-v0"}
+BUILTIN = {"acrobot-v1": "Acrobot-v1", "mountaincar-v0": "MountainCar-v0", "cartpole-v1": "CartPole-v1"}
 
 
 class EnvError(RuntimeError):

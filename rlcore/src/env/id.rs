@@ -13,6 +13,9 @@ pub enum EnvId {
     /// Gymnasium's `MountainCar-v0`: 2 observations, 3 actions, 200-step limit.
     #[serde(rename = "mountaincar-v0")]
     MountainCarV0,
+    /// Gymnasium's `CartPole-v1`: 4 observations, 2 actions, 500-step limit.
+    #[serde(rename = "cartpole-v1")]
+    CartPoleV1,
     /// **For tests only**: `probe-100`, 100 distinct, recomputable observation
     /// values, 4 actions that change nothing (`rlcore::env::probe`).
     #[serde(rename = "probe-100")]
@@ -21,12 +24,12 @@ pub enum EnvId {
 
 /// A name that is not one of the built-in environments.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown environment '{0}' (expected one of: acrobot-v1, mountaincar-v0, probe-100)")]
+#[error("unknown environment '{0}' (expected one of: acrobot-v1, mountaincar-v0, cartpole-v1, probe-100)")]
 pub struct UnknownEnv(pub String);
 
 impl EnvId {
     /// Every built-in environment.
-    pub const ALL: &'static [EnvId] = &[EnvId::AcrobotV1, EnvId::MountainCarV0, EnvId::Probe100];
+    pub const ALL: &'static [EnvId] = &[EnvId::AcrobotV1, EnvId::MountainCarV0, EnvId::CartPoleV1, EnvId::Probe100];
 
     /// The command-line spelling (`acrobot-v1`), also what recordings and
     /// the run spec carry.
@@ -34,6 +37,7 @@ impl EnvId {
         match self {
             EnvId::AcrobotV1 => "acrobot-v1",
             EnvId::MountainCarV0 => "mountaincar-v0",
+            EnvId::CartPoleV1 => "cartpole-v1",
             EnvId::Probe100 => "probe-100",
         }
     }
@@ -65,6 +69,7 @@ mod tests {
             assert_eq!(serde_json::to_string(&e).unwrap(), format!("\"{e}\""));
         }
         assert_eq!("Acrobot-v1".parse::<EnvId>(), Ok(EnvId::AcrobotV1));
-        assert!("cartpole-v1".parse::<EnvId>().unwrap_err().to_string().contains("mountaincar-v0"));
+        assert_eq!("CartPole-v1".parse::<EnvId>(), Ok(EnvId::CartPoleV1));
+        assert!("cartpole-v0".parse::<EnvId>().unwrap_err().to_string().contains("mountaincar-v0"));
     }
 }
