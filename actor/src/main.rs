@@ -32,7 +32,7 @@ struct Cli {
     /// Also write every published transition to `DIR/actor-<index>.tdat` [run mode].
     #[arg(long, value_name = "DIR")]
     record: Option<PathBuf>,
-    /// acrobot-v1 or mountaincar-v0 [standalone mode; in a run the learner's spec names it].
+    /// acrobot-v1, mountaincar-v0 or cartpole-v1 [standalone mode; in a run the learner's spec names it].
     #[arg(long)]
     env: Option<EnvId>,
     /// Steps of each environment [standalone mode; default 10000].

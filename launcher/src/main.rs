@@ -74,7 +74,7 @@ struct Cli {
 enum Command {
     /// Serve an environment over JSON lines on stdin/stdout (see launcher/src/env_driver.rs).
     Env {
-        /// acrobot-v1 or mountaincar-v0.
+        /// acrobot-v1, mountaincar-v0 or cartpole-v1.
         #[arg(long, default_value = "acrobot-v1")]
         env: EnvId,
     },
@@ -344,7 +344,7 @@ fn eval(
         matches!((&trained_on, &env), (EnvName::Builtin(id), EnvName::Gym(_)) if env.gym_id() == gym_twin(*id));
     if env != trained_on && !on_twin {
         bail!(
-            "{}: a policy for {trained_on}, not {env} (a built-in's policy also plays on its Gymnasium twin: acrobot-v1 on gym:Acrobot-v1, mountaincar-v0 on gym:MountainCar-v0)",
+            "{}: a policy for {trained_on}, not {env} (a built-in's policy also plays on its Gymnasium twin: acrobot-v1 on gym:Acrobot-v1, mountaincar-v0 on gym:MountainCar-v0, cartpole-v1 on gym:CartPole-v1)",
             weights.display()
         );
     }

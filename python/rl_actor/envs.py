@@ -3,7 +3,7 @@ checks on what it gives back.
 
 Names: ``gym:<Id>`` is ``gymnasium.make("<Id>")``; the built-in spellings map
 to their Gymnasium twins (``acrobot-v1`` → ``Acrobot-v1``, ``mountaincar-v0``
-→ ``MountainCar-v0``). ``--gym-module M`` imports ``M`` first, so an env a
+→ ``MountainCar-v0``, ``cartpole-v1`` → ``CartPole-v1``). ``--gym-module M`` imports ``M`` first, so an env a
 user's module registers exists. The observation space must be a 1-D ``Box``
 of at most ``OBS_MAX`` values and the action space ``Discrete``.
 

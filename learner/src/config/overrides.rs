@@ -20,7 +20,7 @@ pub struct Overrides {
     /// Defaults to start from: table1 (the report's Table 1) or tuned (settings that reach a 100-episode mean of -100 in few env steps; for dqn on gym:CartPole-v1, a mean of 475; see docs/performance.md) [default: table1].
     #[arg(long)]
     pub preset: Option<Preset>,
-    /// Environment: acrobot-v1, mountaincar-v0, or gym:ID (any Gymnasium id, stepped by Python actors; see the README) [default: acrobot-v1].
+    /// Environment: acrobot-v1, mountaincar-v0, cartpole-v1, or gym:ID (any Gymnasium id, stepped by Python actors; see the README) [default: acrobot-v1].
     #[arg(long)]
     pub env: Option<EnvName>,
     /// Observation size of a gym: environment: the launcher's key (from the environment itself), not a user's.
