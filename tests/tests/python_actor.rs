@@ -71,6 +71,10 @@ fn py_actor(python: &PathBuf, run: &str, index: u16, extra: &[&str]) -> Child {
         .expect("start the Python actor")
 }
 
+/// Within the budget of the Rust actors' test (`dqn_with_two_actors_reaches_an_ema_of_minus_100_and_cleans_up`
+/// in distributed.rs: 800 episodes). Measured with `launcher --actors 2 --algo dqn --seed S --until-ema -100`:
+/// Rust actors on acrobot-v1 after 497 / 492 / 510 episodes (seeds 1 / 2 / 3), Python actors on
+/// gym:Acrobot-v1 (`--python-actors 2`) after 535 / 558 / 488.
 #[test]
 fn two_python_actors_train_dqn_to_the_ema_goal() {
     let Some(python) = python() else { return };
@@ -78,7 +82,7 @@ fn two_python_actors_train_dqn_to_the_ema_goal() {
     let run = format!("t{}-pydqn", std::process::id());
     let metrics = dir.join("metrics.jsonl");
     let mut learner = Command::new(bin("learner"))
-        .args(["--run", &run, "--actors", "2", "--algo", "dqn", "--until-ema", "-100", "--episodes", "1500"])
+        .args(["--run", &run, "--actors", "2", "--algo", "dqn", "--until-ema", "-100", "--episodes", "800"])
         .args(["--seed", "3", "--idle-timeout", "60", "-q", "--metrics"])
         .arg(&metrics)
         .stderr(Stdio::piped())
