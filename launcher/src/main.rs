@@ -7,6 +7,8 @@
 //! - `launcher --actors 2 --env gym:CartPole-v1 --algo dqn`: a learner and two
 //!   Python actors (`python -m rl_actor`) stepping Gymnasium environments.
 //! - `launcher env --env acrobot-v1`: JSON-lines environment driver.
+//! - `launcher --actors 2 --remote-actors 4 --listen tls/0.0.0.0:7447 --tls DIR`: and 4 actors
+//!   on other hosts, which join with `launcher join --connect tls/HOST:7447 --tls DIR --actors 4`.
 //! - `launcher bench [--quick] [--only stages|end-to-end]`: the benchmark tables.
 
 mod bench;
@@ -17,6 +19,7 @@ mod experiment;
 mod figure;
 mod gym_eval;
 mod python;
+mod remote;
 mod run;
 mod status;
 mod supervise;
@@ -42,6 +45,8 @@ struct Cli {
     actors: usize,
     #[command(flatten)]
     dist: learner::cli::RunArgs,
+    #[command(flatten)]
+    remote: remote::RemoteArgs,
     /// Every actor also writes what it publishes to `DIR/actor-<i>.tdat` (see protocol::recording).
     #[arg(long, value_name = "DIR")]
     record: Option<std::path::PathBuf>,
@@ -72,6 +77,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run actors on this host for a run on another host (started there with --remote-actors and --listen); everything but the endpoint, credentials and actor count comes from the run.
+    Join(remote::JoinArgs),
     /// Serve an environment over JSON lines on stdin/stdout (see launcher/src/env_driver.rs).
     Env {
         /// acrobot-v1 or mountaincar-v0.
@@ -170,6 +177,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             env_driver::run(env, stdin.lock(), std::io::stdout().lock())?;
             Ok(())
         }
+        Some(Command::Join(args)) => remote::join(&args, cli.verbose),
         Some(Command::Bench { quick, only, python }) => bench::run(quick, only, python.as_deref()),
         Some(Command::Eval { weights, env, python, gym_module, episodes, seed, json }) => {
             let python = python.as_deref();
@@ -192,7 +200,9 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
 
 fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     let args: &TrainArgs = &cli.train;
+    let remote = cli.remote.resolve()?;
     if cli.actors == 0
+        && remote.is_none()
         && let Some((_, flag)) = ACTOR_FLAGS.iter().find(|(id, _)| learner::cli::given(matches, id))
     {
         bail!("{flag} does nothing with --actors 0 (training in this process): only a run with actors uses it");
@@ -206,7 +216,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             args.config.as_deref().unwrap_or(std::path::Path::new("the config file")).display()
         );
     }
-    if cli.actors > 0 {
+    if cli.actors > 0 || remote.is_some() {
         if cli.dist.envs == 0 {
             bail!("--envs must be at least 1");
         }
@@ -231,6 +241,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             restart_backoff,
             record: record.as_deref(),
             actors: cli.actors,
+            remote,
             dist: &cli.dist,
             status_every,
             metrics: args.metrics.as_deref(),

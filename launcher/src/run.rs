@@ -35,8 +35,10 @@ pub struct PythonActors {
 pub struct RunFlags<'a> {
     /// The Python actors, if any.
     pub python: Option<PythonActors>,
-    /// Actor processes.
+    /// Actor processes on this host.
     pub actors: usize,
+    /// Actors on other hosts, through a bridge (`--remote-actors`, `--listen`).
+    pub remote: Option<crate::remote::Remote>,
     /// Where the actors record, if they do.
     pub record: Option<&'a Path>,
     /// Checkpointing of the learner.
@@ -127,11 +129,12 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", config_path.display()))?;
 
     let dist = flags.dist;
+    let all_actors = flags.actors + flags.remote.as_ref().map_or(0, |r| r.count);
     let mut learner_args = vec![
         "--run".to_string(),
         id.clone(),
         "--actors".into(),
-        flags.actors.to_string(),
+        all_actors.to_string(),
         "--envs".into(),
         dist.envs.to_string(),
         "--broadcast-every".into(),
@@ -152,7 +155,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     let verbose = (flags.verbose > 0).then(|| format!("-{}", "v".repeat(usize::from(flags.verbose))));
     learner_args.extend(verbose.clone());
     let first_python = flags.actors - flags.python.as_ref().map_or(0, |p| p.count);
-    let actors = (0..flags.actors)
+    let mut actors: Vec<Child> = (0..flags.actors)
         .map(|i| {
             if let Some(py) = flags.python.as_ref().filter(|_| i >= first_python) {
                 let mut args = vec!["-m".to_string(), "rl_actor".into(), "--run".into(), id.clone()];
@@ -171,6 +174,9 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
             Child { name: format!("actor-{i}"), program: actor_bin.clone(), args }
         })
         .collect();
+    if let Some(remote) = &flags.remote {
+        actors.push(remote.home_child(&id, flags.actors, verbose.as_deref())?);
+    }
     // Checkpoints: where the user asked, or in the run's directory, so a
     // learner that dies can always be restarted from its last one.
     let ck = &flags.checkpoints;
@@ -209,8 +215,14 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         k => format!("{} actors ({} Rust, {k} Python)", flags.actors, flags.actors - k),
     };
     eprintln!("launcher: run {id}: learner and {kinds} ({} environments each, {mode})", dist.envs);
+    if let Some(r) = &flags.remote {
+        eprintln!(
+            "launcher: run {id}: waiting for {} remote actors (indices {}..{all_actors}) at {:?}",
+            r.count, flags.actors, r.link.side
+        );
+    }
     tracing::info!(run = %id, config = %config_path.display(), "starting the learner and actors");
-    let status = (!flags.quiet).then(|| StatusLine::spawn(&id, flags.actors, flags.status_every));
+    let status = (!flags.quiet).then(|| StatusLine::spawn(&id, all_actors, flags.status_every));
     let outcome = supervise::run(plan);
     if let Some(s) = status {
         s.stop();

@@ -1,0 +1,92 @@
+//! Messages as raw bytes: the bridge forwards what iceoryx2 holds without
+//! interpreting it, so it needs to view a message (or a slice of them) as
+//! its bytes and to fill a loaned shared-memory slice from bytes that came
+//! over the network. [`Plain`] marks the types for which both are sound.
+
+use std::mem::{MaybeUninit, size_of};
+
+/// A `#[repr(C)]` type whose every byte is initialised (padding spelled out
+/// as fields) and for which every bit pattern is a valid value: integers,
+/// floats and arrays of them. Such a value can be read from, and written as,
+/// its bytes.
+///
+/// # Safety
+/// Implement only for types that satisfy the above; the bridge copies bytes
+/// from the network into them.
+pub unsafe trait Plain: Copy + 'static {}
+
+// SAFETY: every message of `protocol` is #[repr(C)] with explicit padding
+// fields and only integer, float and byte-array fields.
+unsafe impl Plain for protocol::Transition {}
+// SAFETY: as above.
+unsafe impl Plain for protocol::EpisodeResult {}
+// SAFETY: as above.
+unsafe impl Plain for protocol::Credit {}
+// SAFETY: as above.
+unsafe impl Plain for protocol::Control {}
+// SAFETY: as above.
+unsafe impl Plain for protocol::Status {}
+// SAFETY: as above.
+unsafe impl Plain for protocol::RunSpec {}
+// SAFETY: as above.
+unsafe impl Plain for protocol::WeightsHeader {}
+// SAFETY: a float; every bit pattern is one.
+unsafe impl Plain for f32 {}
+
+/// The bytes of `values`.
+pub fn bytes_of<T: Plain>(values: &[T]) -> &[u8] {
+    // SAFETY: T is Plain, so all of its bytes are initialised; the length
+    // is that of the slice in bytes.
+    unsafe { std::slice::from_raw_parts(values.as_ptr().cast::<u8>(), std::mem::size_of_val(values)) }
+}
+
+/// One value read from the first `size_of::<T>()` bytes of `bytes`
+/// (unaligned); `None` if `bytes` is not exactly that long.
+pub fn read<T: Plain>(bytes: &[u8]) -> Option<T> {
+    if bytes.len() != size_of::<T>() {
+        return None;
+    }
+    // SAFETY: the length was checked, T is Plain (any bit pattern is valid),
+    // and read_unaligned has no alignment requirement.
+    Some(unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<T>()) })
+}
+
+/// How many `T` `bytes` holds; `None` if its length is not a whole number of them.
+pub fn count<T: Plain>(bytes: &[u8]) -> Option<usize> {
+    let size = size_of::<T>();
+    (size > 0 && bytes.len() % size == 0).then_some(bytes.len() / size)
+}
+
+/// Fill `dst` with `src` (exactly `dst.len() * size_of::<T>()` bytes).
+///
+/// # Panics
+/// Never for a caller that checked the length with [`count`]; a mismatched
+/// length is a programming error and asserts.
+pub fn fill<T: Plain>(dst: &mut [MaybeUninit<T>], src: &[u8]) {
+    assert_eq!(std::mem::size_of_val(dst), src.len(), "fill: the caller checks the length");
+    // SAFETY: the lengths match (asserted), the regions cannot overlap (one
+    // is a loaned sample, the other a received buffer), and T is Plain.
+    unsafe { std::ptr::copy_nonoverlapping(src.as_ptr(), dst.as_mut_ptr().cast::<u8>(), src.len()) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_transition_goes_through_bytes_unchanged() {
+        let t = protocol::Transition { reward: -1.0, action: 2, actor: 3, env: 1, obs_len: 6, ..Default::default() };
+        let batch = [t, protocol::Transition { action: 1, ..t }];
+        let bytes = bytes_of(&batch);
+        assert_eq!(bytes.len(), 160);
+        assert_eq!(count::<protocol::Transition>(bytes), Some(2));
+        assert_eq!(count::<protocol::Transition>(&bytes[..159]), None);
+        let mut out = [MaybeUninit::<protocol::Transition>::uninit(); 2];
+        fill(&mut out, bytes);
+        // SAFETY: fill wrote both.
+        let out = out.map(|t| unsafe { t.assume_init() });
+        assert_eq!(out, batch);
+        assert_eq!(read::<protocol::Transition>(&bytes[80..]), Some(batch[1]));
+        assert_eq!(read::<protocol::Transition>(&bytes[1..]), None);
+    }
+}
