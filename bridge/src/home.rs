@@ -82,6 +82,9 @@ pub struct HomeCounters {
 /// # Errors
 /// The run's services, or the zenoh session, could not be opened.
 pub fn run(opts: &HomeOptions) -> Result<Arc<HomeCounters>, BridgeError> {
+    if opts.count == 0 {
+        return Err(BridgeError::Usage("--count must be at least 1 (the remote actors this run takes)".into()));
+    }
     let space = RunSpace::for_run(&opts.run)?;
     let node = space.node("bridge-home")?;
     let spec = read_spec(&space, &node, opts.spec_timeout)?;
@@ -392,9 +395,8 @@ fn link_to_learner(
                     refusals.note("an episodes frame that is not a whole number of episodes", counters);
                     continue;
                 };
-                for k in 0..n {
-                    let e = plain::read::<EpisodeResult>(&f.body[k * 24..(k + 1) * 24]);
-                    if let Some(e) = e {
+                for bytes in f.body.chunks_exact(std::mem::size_of::<EpisodeResult>()).take(n) {
+                    if let Some(e) = plain::read::<EpisodeResult>(bytes) {
                         // Nobody may be watching (a quiet launcher): not an error.
                         let _ = episodes.send_copy(e);
                     }

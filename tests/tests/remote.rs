@@ -1,0 +1,349 @@
+//! Actors on another host, over the bridge (zenoh with mutual TLS), with two
+//! "hosts" simulated on this machine: the test makes a private network
+//! namespace (`unshare -n`, its own loopback: no traffic leaves it), and in
+//! it one private mount namespace per host with its own tmpfs on `/dev/shm`
+//! and `/tmp`, so iceoryx2 cannot cross between the hosts and only the
+//! bridges' TLS link can. Needs root (CI runs as root); elsewhere each test
+//! says why it is skipped. Certificates are made with `openssl` as
+//! `deploy/two-hosts.md` shows. Everything a test reads afterwards lives
+//! under `target/` (each host's `/tmp` is private and gone at the end), and
+//! every process is bounded in time.
+
+use integration_tests::{bin, read_metrics};
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+/// Whether this machine lets the test make namespaces; `None` with the
+/// reason when it does not.
+fn namespaces_or_skip(test: &str) -> Option<()> {
+    let ok = Command::new("unshare")
+        .args(["-n", "-m", "--propagation", "private", "true"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        eprintln!(
+            "{test}: skipped: `unshare -n -m` was refused (needs root, as CI runs): the two-host tests need private network and mount namespaces"
+        );
+        return None;
+    }
+    if Command::new("openssl").arg("version").stdout(Stdio::null()).status().is_err() {
+        eprintln!("{test}: skipped: openssl is not installed (the test makes its certificates with it)");
+        return None;
+    }
+    Some(())
+}
+
+/// The launcher, with the bridge built beside it (the shared helper builds
+/// the launcher, learner and actor only).
+fn launcher() -> PathBuf {
+    static BRIDGE: OnceLock<()> = OnceLock::new();
+    let launcher = bin("launcher");
+    BRIDGE.get_or_init(|| {
+        let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+        cmd.args(["build", "--bins", "-p", "bridge"]);
+        if launcher.parent().and_then(Path::file_name).is_some_and(|p| p == "release") {
+            cmd.arg("--release");
+        }
+        assert!(cmd.status().expect("cargo build").success(), "cargo build of the bridge failed");
+    });
+    launcher
+}
+
+/// A fresh directory under target/ (visible from every host's namespace).
+fn workdir(test: &str) -> PathBuf {
+    let profile = launcher().parent().expect("target/<profile>").to_path_buf();
+    let dir = profile.join("remote-tests").join(format!("{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create the test's directory");
+    dir
+}
+
+/// A CA and, for each of `hosts`, `DIR/<host>/{ca,cert,key}.pem` signed by it
+/// (the commands of deploy/two-hosts.md).
+fn certificates(dir: &Path, ca: &str, hosts: &[&str]) {
+    let script = format!(
+        r#"set -e
+cd '{dir}'
+openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:P-256 -nodes -days 30 -subj "/CN={ca}" \
+  -addext basicConstraints=critical,CA:TRUE -addext keyUsage=critical,keyCertSign,cRLSign \
+  -keyout {ca}.key -out {ca}.pem
+for host in {hosts}; do
+  mkdir -p $host
+  openssl req -newkey ec -pkeyopt ec_paramgen_curve:P-256 -nodes -subj "/CN=$host" -keyout $host/key.pem -out $host/req.csr
+  printf 'subjectAltName=DNS:localhost,IP:127.0.0.1\nextendedKeyUsage=serverAuth,clientAuth\n' > $host/ext.cnf
+  openssl x509 -req -in $host/req.csr -CA {ca}.pem -CAkey {ca}.key -CAcreateserial -days 30 -extfile $host/ext.cnf -out $host/cert.pem
+  cp {ca}.pem $host/ca.pem
+done
+"#,
+        dir = dir.display(),
+        hosts = hosts.join(" ")
+    );
+    let out = Command::new("sh").arg("-c").arg(&script).output().expect("run openssl");
+    assert!(out.status.success(), "openssl failed: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// A process on a simulated host (whose mount namespace has a fresh tmpfs on
+/// /dev/shm and /tmp): its stderr goes to `DIR/<name>.log`, its exit code to
+/// `DIR/<name>.rc`, its pid to `DIR/<name>.pid`; what is left in the host's
+/// `/dev/shm` once all of its processes ended goes to `DIR/<host>.shm`.
+struct HostProcess {
+    name: &'static str,
+    line: String,
+}
+
+/// The network namespace with its hosts' processes, started together.
+struct Hosts {
+    dir: PathBuf,
+    child: Child,
+}
+
+impl Hosts {
+    /// Start each host's processes, every host in a mount namespace of its
+    /// own, all in one private network namespace; the whole is killed after
+    /// `limit`.
+    fn start(dir: &Path, hosts: &[(&str, Vec<HostProcess>)], limit: Duration) -> Hosts {
+        let d = dir.display();
+        let mut script = String::from("set -u\nip link set lo up\n");
+        for (host, processes) in hosts {
+            let mut text = format!("mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp || exit 1\ncd {d}\n");
+            for p in processes {
+                let n = p.name;
+                text.push_str(&format!(
+                    "( {line} 2> {n}.log & pid=$!; echo $pid > {n}.pid; wait $pid; echo $? > {n}.rc ) &\n",
+                    line = p.line
+                ));
+            }
+            text.push_str(&format!("wait\nls -A /dev/shm > {host}.shm\n"));
+            std::fs::write(dir.join(format!("{host}.sh")), text).expect("write a host's script");
+            script.push_str(&format!("unshare -m --propagation private sh {d}/{host}.sh &\n"));
+        }
+        script.push_str("wait\n");
+        std::fs::write(dir.join("hosts.sh"), &script).expect("write the script");
+        let child = Command::new("timeout")
+            .args(["-s", "KILL", &limit.as_secs().to_string(), "unshare", "-n", "sh"])
+            .arg(dir.join("hosts.sh"))
+            .stdin(Stdio::null())
+            .spawn()
+            .expect("start unshare");
+        Hosts { dir: dir.to_path_buf(), child }
+    }
+
+    /// Wait for every process to end (the time limit bounds it).
+    fn wait(&mut self) {
+        let status = self.child.wait().expect("wait for the hosts");
+        assert!(status.success(), "the hosts' script ended with {status} (killed at the time limit?)");
+    }
+
+    fn rc(&self, name: &str) -> String {
+        std::fs::read_to_string(self.dir.join(format!("{name}.rc"))).unwrap_or_default().trim().to_string()
+    }
+
+    fn log(&self, name: &str) -> String {
+        std::fs::read_to_string(self.dir.join(format!("{name}.log"))).unwrap_or_default()
+    }
+
+    fn shm_left(&self, name: &str) -> String {
+        std::fs::read_to_string(self.dir.join(format!("{name}.shm"))).expect("the host's /dev/shm listing")
+    }
+}
+
+fn learner_host(name: &'static str, launcher: &Path, port: u16, local: usize, remote: usize, extra: &str) -> HostProcess {
+    HostProcess {
+        name,
+        line: format!(
+            "{l} --actors {local} --remote-actors {remote} --listen tls/127.0.0.1:{port} --tls learner \
+             --algo dqn --seed 1 -q -v --metrics {name}.jsonl {extra}",
+            l = launcher.display()
+        ),
+    }
+}
+
+fn remote_host(name: &'static str, launcher: &Path, port: u16, actors: usize, tls: &str, extra: &str) -> HostProcess {
+    HostProcess {
+        name,
+        line: format!(
+            "{l} join --connect tls/127.0.0.1:{port} --tls {tls} --actors {actors} --host {name} {extra}",
+            l = launcher.display()
+        ),
+    }
+}
+
+/// The actor indices the episodes of a metrics file came from.
+fn actors_of(episodes: &[serde_json::Value]) -> BTreeSet<u64> {
+    episodes.iter().filter_map(|e| e["actor"].as_u64()).collect()
+}
+
+fn port(offset: u16) -> u16 {
+    // Each test has its own network namespace: any port is free; vary anyway.
+    17_000 + offset
+}
+
+#[test]
+fn dqn_with_two_local_and_two_remote_actors_reaches_the_goal() {
+    if namespaces_or_skip("dqn_with_two_local_and_two_remote_actors_reaches_the_goal").is_none() {
+        return;
+    }
+    let l = launcher();
+    let dir = workdir("goal");
+    certificates(&dir, "ca", &["learner", "worker"]);
+    let goal = "--episodes 1500 --until-ema -100 --max-seconds 200";
+    let mut hosts = Hosts::start(
+        &dir,
+        &[
+            ("learner-host", vec![learner_host("home", &l, port(1), 2, 2, goal)]),
+            ("remote-host", vec![remote_host("worker", &l, port(1), 2, "worker", "")]),
+        ],
+        Duration::from_secs(280),
+    );
+    hosts.wait();
+    assert_eq!(hosts.rc("home"), "0", "learner's host: {}", hosts.log("home"));
+    assert_eq!(hosts.rc("worker"), "0", "remote host: {}", hosts.log("worker"));
+    let (episodes, summary) = read_metrics(&dir.join("home.jsonl"));
+    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
+    assert_eq!(summary["distributed"]["actors"], 4);
+    assert_eq!(summary["distributed"]["transitions_rejected"], 0);
+    assert_eq!(actors_of(&episodes), BTreeSet::from([0, 1, 2, 3]), "episodes from every actor, local and remote");
+    assert!(hosts.log("worker").contains("joined run"), "{}", hosts.log("worker"));
+    for host in ["learner-host", "remote-host"] {
+        assert_eq!(hosts.shm_left(host).trim(), "", "{host}'s /dev/shm is not empty");
+    }
+}
+
+#[test]
+fn a_peer_without_the_runs_certificates_is_refused_and_a_second_run_does_not_cross() {
+    if namespaces_or_skip("a_peer_without_the_runs_certificates_is_refused_and_a_second_run_does_not_cross").is_none() {
+        return;
+    }
+    let l = launcher();
+    let dir = workdir("refused");
+    certificates(&dir, "ca", &["learner", "worker"]);
+    // An intruder's certificate, signed by a CA of its own.
+    certificates(&dir, "other-ca", &["intruder"]);
+    let bridge = l.with_file_name("bridge");
+    let short = "--episodes 40 --max-seconds 100";
+    let mut hosts = Hosts::start(
+        &dir,
+        &[
+            ("learner-host", vec![learner_host("run-a", &l, port(2), 1, 1, short), learner_host("run-b", &l, port(3), 1, 1, short)]),
+            ("remote-host", vec![remote_host("worker", &l, port(2), 1, "worker", ""), remote_host("worker2", &l, port(3), 1, "worker", "")]),
+            ("third-host", vec![HostProcess {
+                name: "intruder",
+                line: format!(
+                    "{b} away --connect tls/127.0.0.1:{p} --tls intruder --actors 1 --host intruder --silence 8",
+                    b = bridge.display(),
+                    p = port(2)
+                ),
+            },
+            // The worker's good certificate, but asking run A's endpoint for a run that is not there.
+            HostProcess {
+                name: "wrong-run",
+                line: format!(
+                    "{b} away --connect tls/127.0.0.1:{p} --tls worker --actors 1 --host lost --run no-such-run --silence 8",
+                    b = bridge.display(),
+                    p = port(2)
+                ),
+            }]),
+        ],
+        Duration::from_secs(200),
+    );
+    hosts.wait();
+    for run in ["run-a", "run-b", "worker", "worker2"] {
+        assert_eq!(hosts.rc(run), "0", "{run}: {}", hosts.log(run));
+    }
+    for host in ["learner-host", "remote-host", "third-host"] {
+        assert_eq!(hosts.shm_left(host).trim(), "", "{host}'s /dev/shm is not empty");
+    }
+    assert_ne!(hosts.rc("intruder"), "0", "the intruder joined: {}", hosts.log("intruder"));
+    assert!(
+        hosts.log("run-a").contains("Can not accept TLS connection"),
+        "run A's bridge did not log the refusal: {}",
+        hosts.log("run-a")
+    );
+    assert!(!hosts.log("run-a").contains("host=intruder"), "{}", hosts.log("run-a"));
+    assert_ne!(hosts.rc("wrong-run"), "0");
+    assert!(hosts.log("wrong-run").contains("no join within"), "{}", hosts.log("wrong-run"));
+    // Each run got exactly its own remote host, and only its own traffic.
+    for (run, worker) in [("run-a", "worker"), ("run-b", "worker2")] {
+        let (episodes, summary) = read_metrics(&dir.join(format!("{run}.jsonl")));
+        assert_eq!(actors_of(&episodes), BTreeSet::from([0, 1]), "{run}: {summary}");
+        assert_eq!(summary["distributed"]["transitions_rejected"], 0, "{run}");
+        assert!(hosts.log(run).contains(&format!("host={worker} first=1")), "{run}: {}", hosts.log(run));
+        let other = if worker == "worker" { "worker2" } else { "worker" };
+        assert!(!hosts.log(run).contains(&format!("host={other} ")), "{run} saw {other}: {}", hosts.log(run));
+        assert!(hosts.log(run).contains("refused=0"), "{run}: {}", hosts.log(run));
+    }
+}
+
+/// The pid of the child of `parent` whose command is `name`.
+fn child_named(parent: u32, name: &str) -> Option<u32> {
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+        let pid: u32 = e.file_name().to_str()?.parse().ok()?;
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+        let (comm, rest) = stat.split_once(" (")?.1.rsplit_once(") ")?;
+        let ppid: u32 = rest.split_whitespace().nth(1)?.parse().ok()?;
+        (ppid == parent && comm == name).then_some(pid)
+    })
+}
+
+fn lines_of(path: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(path)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .filter(|v: &serde_json::Value| v.get("episode").is_some())
+        .collect()
+}
+
+#[test]
+fn the_remote_bridge_killed_mid_run_comes_back_and_the_run_reaches_its_goal() {
+    if namespaces_or_skip("the_remote_bridge_killed_mid_run_comes_back_and_the_run_reaches_its_goal").is_none() {
+        return;
+    }
+    let l = launcher();
+    let dir = workdir("killed");
+    certificates(&dir, "ca", &["learner", "worker"]);
+    let goal = "--episodes 1500 --until-ema -100 --max-seconds 200";
+    let mut hosts = Hosts::start(
+        &dir,
+        &[
+            ("learner-host", vec![learner_host("home", &l, port(4), 2, 2, goal)]),
+            ("remote-host", vec![remote_host("worker", &l, port(4), 2, "worker", "--restart-backoff 0.5")]),
+        ],
+        Duration::from_secs(280),
+    );
+    let metrics = dir.join("home.jsonl");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    // Once the remote actors have finished episodes, kill their host's bridge.
+    let killed_at = loop {
+        assert!(Instant::now() < deadline, "no remote episodes within 120 s: {}", hosts.log("home"));
+        let episodes = lines_of(&metrics);
+        if episodes.iter().filter(|e| e["actor"].as_u64().is_some_and(|a| a >= 2)).count() >= 10 {
+            let join: u32 = std::fs::read_to_string(dir.join("worker.pid")).unwrap().trim().parse().unwrap();
+            let bridge = child_named(join, "bridge").expect("the remote host's bridge");
+            // SAFETY: kill(2) on a pid this test started (a child of its own launcher).
+            assert_eq!(unsafe { libc_kill(bridge as i32, 9) }, 0);
+            break episodes.len();
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    hosts.wait();
+    assert_eq!(hosts.rc("home"), "0", "learner's host: {}", hosts.log("home"));
+    assert_eq!(hosts.rc("worker"), "0", "remote host: {}", hosts.log("worker"));
+    assert!(hosts.log("worker").contains("restarting it and its actors"), "{}", hosts.log("worker"));
+    let (episodes, summary) = read_metrics(&metrics);
+    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
+    let after = actors_of(&episodes[killed_at..]);
+    assert!(after.contains(&2) && after.contains(&3), "the remote actors' episodes did not resume: {after:?}");
+    for host in ["learner-host", "remote-host"] {
+        assert_eq!(hosts.shm_left(host).trim(), "", "{host}'s /dev/shm is not empty");
+    }
+}
+
+unsafe extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
