@@ -20,7 +20,7 @@
 //! nothing came from the learner's host for `silence` (the launcher's join
 //! then restarts this host's bridge and actors, who count credit afresh).
 
-use crate::frame::{self, Kind, RunTag};
+use crate::frame::{self, Kind, RunTag, Sequenced};
 use crate::home::{Refusals, port};
 use crate::join::{JoinReply, JoinRequest};
 use crate::keys::Keys;
@@ -30,9 +30,13 @@ use crate::{BridgeError, signals};
 use iceoryx2::port::update_connections::UpdateConnections;
 use protocol::ipc::RunSpace;
 use protocol::{Control, Credit, EpisodeResult, RunSpec, Status, WeightsHeader};
+use std::collections::VecDeque;
 use std::mem::size_of;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
+use zenoh::bytes::ZBytes;
 use zenoh::qos::CongestionControl;
 
 /// What a remote host's bridge is told.
@@ -183,8 +187,6 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
         .map_err(port("weights publisher"))?;
     let control_pub = control.samples.publisher_builder().create().map_err(port("control publisher"))?;
     let status_pub = status.samples.publisher_builder().create().map_err(port("status publisher"))?;
-    let spec_pub = space.spec(&node, actors)?.samples.publisher_builder().create().map_err(port("spec publisher"))?;
-    spec_pub.send_copy(joined.spec).map_err(port("publish the spec"))?;
 
     let _token = session
         .liveliness()
@@ -195,13 +197,24 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
         .declare_subscriber(keys.down_all())
         .wait()
         .map_err(|e| BridgeError::Zenoh(format!("declare subscriber {}: {e}", keys.down_all())))?;
+    let outbox = Arc::new(Outbox::new(count));
+    let (ready_tx, ready) = std::sync::mpsc::channel();
     let up = {
-        let (space, session, keys) = (space.clone(), session.clone(), keys.clone());
+        let (space, session, keys, outbox) = (space.clone(), session.clone(), keys.clone(), outbox.clone());
         std::thread::Builder::new()
             .name("bridge-up".into())
-            .spawn(move || actors_to_link(&space, &session, &keys, tag, (first, count, actors)))
+            .spawn(move || actors_to_link(&space, &session, &keys, tag, (first, count, actors), &outbox, ready_tx))
             .map_err(|e| BridgeError::Usage(format!("cannot start a thread: {e}")))?
     };
+    // The actors start once the spec is there: only when this bridge's
+    // transitions subscribers exist (a batch published before would be lost).
+    if ready.recv_timeout(Duration::from_secs(10)).is_err() {
+        signals::request();
+        let why = up.join().map_or_else(|_| "it panicked".to_string(), |r| format!("{r:?}"));
+        return Err(BridgeError::Usage(format!("the actors → link loop did not start: {why}")));
+    }
+    let spec_pub = space.spec(&node, actors)?.samples.publisher_builder().create().map_err(port("spec publisher"))?;
+    spec_pub.send_copy(joined.spec).map_err(port("publish the spec"))?;
     tracing::info!(run = %joined.run, first, count, "remote host's bridge ready");
 
     let mut refusals = Refusals::default();
@@ -283,7 +296,9 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
                 for w in &credit_wakes {
                     w.notify().map_err(port("wake an actor"))?;
                 }
-                if c.command == protocol::control::STOP && c.actor == protocol::control::EVERY_ACTOR && stop_at.is_none()
+                if c.command == protocol::control::STOP
+                    && c.actor == protocol::control::EVERY_ACTOR
+                    && stop_at.is_none()
                 {
                     tracing::info!("the learner stopped the run");
                     stop_at = Some(Instant::now() + Duration::from_secs(2));
@@ -292,6 +307,15 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
             Kind::Status => {
                 if let Some(s) = plain::read::<Status>(f.body) {
                     let _ = status_pub.send_copy(s);
+                }
+            }
+            Kind::Ack => {
+                let i = usize::from(f.index);
+                if let (Some(k), Some((ack, _))) =
+                    (i.checked_sub(first).filter(|k| *k < count), Sequenced::split(f.body))
+                    && ack.epoch == outbox.epoch
+                {
+                    outbox.acked[k].fetch_max(ack.seq, Ordering::SeqCst);
                 }
             }
             Kind::Spec => {}
@@ -304,13 +328,38 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
     up
 }
 
-/// This host's actors → link: each batch as one frame, lossless.
+/// A batch not acknowledged within this long is sent again.
+pub const RESEND_AFTER: Duration = Duration::from_millis(300);
+
+/// What the two loops of a remote bridge share: its epoch (which process
+/// sent a batch) and, per index, the next batch the learner's host has not
+/// acknowledged.
+struct Outbox {
+    epoch: u64,
+    acked: Vec<AtomicU64>,
+}
+
+impl Outbox {
+    fn new(count: usize) -> Outbox {
+        let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+        Outbox {
+            epoch: now ^ (u64::from(std::process::id()) << 48),
+            acked: (0..count).map(|_| AtomicU64::new(0)).collect(),
+        }
+    }
+}
+
+/// This host's actors → link: each batch as one frame, numbered and kept
+/// until the learner's host acknowledges it (sent again after
+/// [`RESEND_AFTER`]), so a link that drops and comes back loses nothing.
 fn actors_to_link(
     space: &RunSpace,
     session: &zenoh::Session,
     keys: &Keys,
     tag: RunTag,
     (first, count, actors): (usize, usize, usize),
+    outbox: &Outbox,
+    ready: std::sync::mpsc::Sender<()>,
 ) -> Result<(), BridgeError> {
     let node = space.node("bridge-away-up")?;
     let mut subs = Vec::with_capacity(count);
@@ -323,7 +372,8 @@ fn actors_to_link(
         }
     }
     let Some(listener) = listener else { return Ok(()) };
-    let episodes = space.episodes(&node, actors)?.samples.subscriber_builder().create().map_err(port("episodes subscriber"))?;
+    let episodes =
+        space.episodes(&node, actors)?.samples.subscriber_builder().create().map_err(port("episodes subscriber"))?;
     let declare = |key: String| {
         session
             .declare_publisher(key.clone())
@@ -333,14 +383,41 @@ fn actors_to_link(
     };
     let pubs = (first..first + count).map(|i| declare(keys.transitions(i))).collect::<Result<Vec<_>, _>>()?;
     let episodes_pub = declare(keys.episodes())?;
+    let _ = ready.send(());
     let mut finished: Vec<EpisodeResult> = Vec::with_capacity(64);
+    // Per index: the batches sent and not yet acknowledged, oldest first.
+    let mut unacked: Vec<VecDeque<(u64, Instant, ZBytes)>> = vec![VecDeque::new(); count];
+    let mut next_seq = vec![0u64; count];
+    let put = |k: usize, bytes: ZBytes| {
+        pubs[k].put(bytes).wait().map_err(|e| BridgeError::Zenoh(format!("put transitions: {e}")))
+    };
     while !signals::requested() {
-        let _ = listener.timed_wait(|_| {}, Duration::from_millis(50));
+        let _ = listener.timed_wait(|_| {}, Duration::from_millis(20));
         for (k, sub) in subs.iter().enumerate() {
+            let acked = outbox.acked[k].load(Ordering::SeqCst);
+            while unacked[k].front().is_some_and(|(seq, _, _)| *seq < acked) {
+                unacked[k].pop_front();
+            }
+            // Not acknowledged in time (the link dropped and came back): again, in order.
+            for (_, sent, bytes) in unacked[k].iter_mut() {
+                if sent.elapsed() >= RESEND_AFTER {
+                    *sent = Instant::now();
+                    put(k, bytes.clone())?;
+                }
+            }
             while let Some(s) = sub.receive().map_err(port("receive transitions"))? {
-                let bytes = frame::encode(Kind::Transitions, (first + k) as u16, tag, &[plain::bytes_of(s.payload())]);
+                let at = Sequenced { epoch: outbox.epoch, seq: next_seq[k] };
+                let bytes = frame::encode(
+                    Kind::Transitions,
+                    (first + k) as u16,
+                    tag,
+                    &[&at.to_bytes(), plain::bytes_of(s.payload())],
+                );
                 drop(s);
-                pubs[k].put(bytes).wait().map_err(|e| BridgeError::Zenoh(format!("put transitions: {e}")))?;
+                let bytes = ZBytes::from(bytes);
+                put(k, bytes.clone())?;
+                unacked[k].push_back((at.seq, Instant::now(), bytes));
+                next_seq[k] += 1;
             }
         }
         finished.clear();

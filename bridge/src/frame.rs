@@ -39,12 +39,15 @@ pub enum Kind {
     Transitions = 6,
     /// `EpisodeResult`s, one after the other.
     Episodes = 7,
+    /// The learner's host has every transitions batch of the frame's actor
+    /// index before `next` from the sender `epoch` ([`Sequenced`]).
+    Ack = 8,
 }
 
 impl Kind {
     fn from_code(code: u8) -> Option<Kind> {
         use Kind::*;
-        [Spec, Weights, Credit, Control, Status, Transitions, Episodes].into_iter().find(|k| *k as u8 == code)
+        [Spec, Weights, Credit, Control, Status, Transitions, Episodes, Ack].into_iter().find(|k| *k as u8 == code)
     }
 }
 
@@ -92,6 +95,40 @@ pub struct Frame<'a> {
     pub index: u16,
     /// The message bytes.
     pub body: &'a [u8],
+}
+
+/// The first 16 bytes of a transitions or ack body: which remote bridge
+/// process sent it (`epoch`, chosen at its start) and the batch's number in
+/// its index's stream (`seq`; for an ack, the next one expected). A batch
+/// is sent again until acknowledged, so a link that drops and reconnects
+/// loses nothing, and the learner's bridge drops the copies it already has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sequenced {
+    /// The sending bridge's epoch.
+    pub epoch: u64,
+    /// The batch's number (an ack: the next expected).
+    pub seq: u64,
+}
+
+impl Sequenced {
+    /// Its 16 bytes.
+    pub fn to_bytes(self) -> [u8; 16] {
+        let mut b = [0u8; 16];
+        b[..8].copy_from_slice(&self.epoch.to_le_bytes());
+        b[8..].copy_from_slice(&self.seq.to_le_bytes());
+        b
+    }
+
+    /// Split a body into its sequence prefix and the rest.
+    pub fn split(body: &[u8]) -> Option<(Sequenced, &[u8])> {
+        let (head, rest) = (body.get(..16)?, body.get(16..)?);
+        let word = |r: &[u8]| {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(r);
+            u64::from_le_bytes(w)
+        };
+        Some((Sequenced { epoch: word(&head[..8]), seq: word(&head[8..]) }, rest))
+    }
 }
 
 /// Encode a frame whose body is `parts` one after the other.
@@ -153,5 +190,14 @@ mod tests {
         bad = bytes.clone();
         bad[4] = 99;
         assert_eq!(decode(&bad, tag), Err(FrameError::UnknownKind(99)));
+    }
+
+    #[test]
+    fn a_sequence_prefix_round_trips() {
+        let s = Sequenced { epoch: 7, seq: u64::MAX - 1 };
+        let mut body = s.to_bytes().to_vec();
+        body.extend_from_slice(b"xyz");
+        assert_eq!(Sequenced::split(&body), Some((s, &b"xyz"[..])));
+        assert_eq!(Sequenced::split(&body[..15]), None);
     }
 }

@@ -22,7 +22,7 @@
 //! indices' credit events and looks at the latest-value services every
 //! [`POLL`]; the link → learner loop blocks on the zenoh subscriber.
 
-use crate::frame::{self, Kind, RunTag};
+use crate::frame::{self, Kind, RunTag, Sequenced};
 use crate::join::{JoinReply, JoinRequest, Seats};
 use crate::keys::Keys;
 use crate::link::Link;
@@ -129,22 +129,15 @@ pub fn run(opts: &HomeOptions) -> Result<Arc<HomeCounters>, BridgeError> {
             .wait()
             .map_err(|e| BridgeError::Zenoh(format!("declare {}: {e}", keys.join())))?
     };
+    let watch = Arc::new(HostWatch { seats: seats.clone(), gone: Mutex::new(Default::default()) });
     let _hosts = {
-        let seats = seats.clone();
+        let watch = watch.clone();
         session
             .liveliness()
             .declare_subscriber(keys.hosts())
             .callback(move |sample| {
                 let host = sample.key_expr().as_str().rsplit('/').next().unwrap_or("?").to_string();
-                let range = seats.lock().map(|s| s.of(&host)).unwrap_or(None);
-                let range = range.map_or_else(|| "no actors".to_string(), |r| format!("actors {}..{}", r.start, r.end));
-                match sample.kind() {
-                    zenoh::sample::SampleKind::Put => tracing::info!(%host, %range, "remote host connected"),
-                    zenoh::sample::SampleKind::Delete => tracing::warn!(
-                        %host, %range,
-                        "remote host lost (its bridge ended or the link is down): its actors stop; the run goes on with the others"
-                    ),
-                }
+                watch.seen(&host, sample.kind() == zenoh::sample::SampleKind::Put);
             })
             .wait()
             .map_err(|e| BridgeError::Zenoh(format!("declare {}: {e}", keys.hosts())))?
@@ -159,7 +152,16 @@ pub fn run(opts: &HomeOptions) -> Result<Arc<HomeCounters>, BridgeError> {
             .spawn(move || link_to_learner(&space, &session, &keys, tag, (first, count, actors, batch), &counters))
             .map_err(|e| BridgeError::Usage(format!("cannot start a thread: {e}")))?
     };
-    let down = learner_to_link(&space, &node, &session, &keys, tag, (opts.first, opts.count, actors), &rejoined, &counters);
+    let down = learner_to_link(
+        &space,
+        &node,
+        &session,
+        &keys,
+        tag,
+        (opts.first, opts.count, actors),
+        (&rejoined, &watch),
+        &counters,
+    );
     signals::request();
     let up = up.join().unwrap_or_else(|_| Err(BridgeError::Usage("the link → learner thread panicked".into())));
     down?;
@@ -208,11 +210,13 @@ fn learner_to_link(
     keys: &Keys,
     tag: RunTag,
     (first, count, actors): (usize, usize, usize),
-    rejoined: &AtomicBool,
+    (rejoined, watch): (&AtomicBool, &HostWatch),
     counters: &HomeCounters,
 ) -> Result<(), BridgeError> {
-    let weights = space.weights(node, actors)?.samples.subscriber_builder().create().map_err(port("weights subscriber"))?;
-    let control = space.control(node, actors)?.samples.subscriber_builder().create().map_err(port("control subscriber"))?;
+    let weights =
+        space.weights(node, actors)?.samples.subscriber_builder().create().map_err(port("weights subscriber"))?;
+    let control =
+        space.control(node, actors)?.samples.subscriber_builder().create().map_err(port("control subscriber"))?;
     let status = space.status(node)?.samples.subscriber_builder().create().map_err(port("status subscriber"))?;
     let mut credit_subs = Vec::with_capacity(count);
     let mut listeners = Vec::with_capacity(count);
@@ -244,8 +248,9 @@ fn learner_to_link(
     let weights_pub = declare(keys.down("weights"), CongestionControl::Drop)?;
     let status_pub = declare(keys.down("status"), CongestionControl::Drop)?;
     let control_pub = declare(keys.down("control"), CongestionControl::Block)?;
-    let credit_pubs =
-        (first..first + count).map(|i| declare(keys.credit(i), CongestionControl::Block)).collect::<Result<Vec<_>, _>>()?;
+    let credit_pubs = (first..first + count)
+        .map(|i| declare(keys.credit(i), CongestionControl::Block))
+        .collect::<Result<Vec<_>, _>>()?;
 
     let put = |p: &zenoh::pubsub::Publisher<'_>, bytes: ZBytes| {
         p.put(bytes).wait().map_err(|e| BridgeError::Zenoh(format!("put on {}: {e}", p.key_expr())))
@@ -270,7 +275,8 @@ fn learner_to_link(
                 latest = Some(*s.payload());
             }
             if let Some(c) = latest {
-                let bytes = ZBytes::from(frame::encode(Kind::Credit, (first + k) as u16, tag, &[plain::bytes_of(&[c])]));
+                let bytes =
+                    ZBytes::from(frame::encode(Kind::Credit, (first + k) as u16, tag, &[plain::bytes_of(&[c])]));
                 put(&credit_pubs[k], bytes.clone())?;
                 last_credit[k] = Some(bytes);
             }
@@ -290,7 +296,8 @@ fn learner_to_link(
         while let Some(s) = weights.receive().map_err(port("receive weights"))? {
             let h: WeightsHeader = *s.user_header();
             if last_weights.as_ref().is_none_or(|(seq, _)| h.sequence > *seq) {
-                let bytes = frame::encode(Kind::Weights, 0, tag, &[plain::bytes_of(&[h]), plain::bytes_of(s.payload())]);
+                let bytes =
+                    frame::encode(Kind::Weights, 0, tag, &[plain::bytes_of(&[h]), plain::bytes_of(s.payload())]);
                 newest = Some((h.sequence, ZBytes::from(bytes)));
             }
         }
@@ -309,6 +316,7 @@ fn learner_to_link(
         let joined = rejoined.swap(false, Ordering::SeqCst);
         if joined || Instant::now() >= resend_at {
             resend_at = Instant::now() + RESEND;
+            watch.report_gone();
             for (k, c) in last_credit.iter().enumerate() {
                 if let Some(bytes) = c {
                     put(&credit_pubs[k], bytes.clone())?;
@@ -352,7 +360,20 @@ fn link_to_learner(
             wakeup = Some(flow.wakeup.notifier_builder().create().map_err(port("transitions notifier"))?);
         }
     }
-    let episodes = space.episodes(&node, actors)?.samples.publisher_builder().create().map_err(port("episodes publisher"))?;
+    let episodes =
+        space.episodes(&node, actors)?.samples.publisher_builder().create().map_err(port("episodes publisher"))?;
+    let acks = (first..first + count)
+        .map(|i| {
+            session
+                .declare_publisher(keys.ack(i))
+                .congestion_control(CongestionControl::Block)
+                .express(true)
+                .wait()
+                .map_err(|e| BridgeError::Zenoh(format!("declare publisher {}: {e}", keys.ack(i))))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    // Per remote index: the sending bridge's epoch and the next batch expected from it.
+    let mut expected: Vec<Option<Sequenced>> = vec![None; count];
     let sub = session
         .declare_subscriber(keys.up_all())
         .wait()
@@ -375,11 +396,46 @@ fn link_to_learner(
         match f.kind {
             Kind::Transitions => {
                 let i = usize::from(f.index);
-                let Some(p) = i.checked_sub(first).and_then(|k| publishers.get(k)) else {
+                let Some(k) = i.checked_sub(first).filter(|k| *k < count) else {
                     refusals.note(&format!("transitions for actor {i}, not a remote index"), counters);
                     continue;
                 };
-                let n = publish_raw(p, f.body)?;
+                let Some((at, batch)) = Sequenced::split(f.body) else {
+                    refusals.note("a transitions frame without its sequence number", counters);
+                    continue;
+                };
+                let next = match expected[k] {
+                    // A copy of a batch already published (sent again after a reconnect).
+                    Some(e) if e.epoch == at.epoch && at.seq < e.seq => None,
+                    // One was lost with a dropped link: wait for it (the
+                    // remote bridge sends every unacknowledged batch again, in order).
+                    Some(e) if e.epoch == at.epoch && at.seq > e.seq => {
+                        tracing::debug!(
+                            actor = i,
+                            missing = at.seq - e.seq,
+                            "a batch out of order; waiting for the missing one"
+                        );
+                        None
+                    }
+                    // The first batch of a (re)started remote bridge, or the next one.
+                    _ => Some(at.seq + 1),
+                };
+                let ack = |next: u64| {
+                    let bytes = frame::encode(
+                        Kind::Ack,
+                        i as u16,
+                        tag,
+                        &[&Sequenced { epoch: at.epoch, seq: next }.to_bytes()],
+                    );
+                    acks[k].put(bytes).wait().map_err(|e| BridgeError::Zenoh(format!("put an ack: {e}")))
+                };
+                let Some(next) = next else {
+                    ack(expected[k].map_or(0, |e| e.seq))?;
+                    continue;
+                };
+                let n = publish_raw(&publishers[k], batch)?;
+                expected[k] = Some(Sequenced { epoch: at.epoch, seq: next });
+                ack(next)?;
                 let Some(n) = n else {
                     refusals.note("a transitions frame that is not a whole number of transitions", counters);
                     continue;
@@ -425,6 +481,53 @@ pub fn publish_raw<T: Plain + std::fmt::Debug + ZeroCopySend>(
     let sample = unsafe { sample.assume_init() };
     sample.send().map_err(port("send transitions"))?;
     Ok(Some(n))
+}
+
+/// How long a remote host may stay disconnected before it is reported gone
+/// (zenoh's client reconnects by itself within milliseconds after a dropped
+/// link; a host that stays away this long has died or lost its network).
+pub const GONE_AFTER: Duration = Duration::from_secs(10);
+
+/// Which remote hosts are connected (their liveliness tokens), and reporting
+/// those gone for [`GONE_AFTER`].
+struct HostWatch {
+    seats: Arc<Mutex<Seats>>,
+    /// Disconnected hosts: since when, and whether reported.
+    gone: Mutex<std::collections::HashMap<String, (Instant, bool)>>,
+}
+
+impl HostWatch {
+    fn range(&self, host: &str) -> String {
+        let range = self.seats.lock().map(|s| s.of(host)).unwrap_or(None);
+        range.map_or_else(|| "no actors".to_string(), |r| format!("actors {}..{}", r.start, r.end))
+    }
+
+    fn seen(&self, host: &str, connected: bool) {
+        let Ok(mut gone) = self.gone.lock() else { return };
+        let range = self.range(host);
+        if connected {
+            match gone.remove(host) {
+                Some((_, true)) => tracing::warn!(%host, %range, "remote host back"),
+                _ => tracing::info!(%host, %range, "remote host connected"),
+            }
+        } else {
+            tracing::info!(%host, %range, "remote host's link closed; waiting for it to reconnect");
+            gone.insert(host.to_string(), (Instant::now(), false));
+        }
+    }
+
+    fn report_gone(&self) {
+        let Ok(mut gone) = self.gone.lock() else { return };
+        for (host, (since, reported)) in gone.iter_mut() {
+            if !*reported && since.elapsed() >= GONE_AFTER {
+                *reported = true;
+                tracing::warn!(
+                    %host, range = %self.range(host),
+                    "remote host gone for {GONE_AFTER:?} (its bridge died, or its link): the run goes on without its actors"
+                );
+            }
+        }
+    }
 }
 
 /// Refused frames: counted, the first of each reason logged (then every 1000th).

@@ -7,6 +7,7 @@
 //! | `rl/RUN/join` | queryable of the learner's bridge | a remote host asks for its actor indices |
 //! | `rl/RUN/down/spec`, `…/weights`, `…/control`, `…/status` | learner's host → every remote host | latest values (weights once per host) |
 //! | `rl/RUN/down/credit/I` | learner's host → the host of actor I | the learner's grants |
+//! | `rl/RUN/down/ack/I` | learner's host → the host of actor I | batches of I it has (they are sent again until then) |
 //! | `rl/RUN/up/transitions/I` | actor I's host → learner's host | batches, lossless |
 //! | `rl/RUN/up/episodes` | remote hosts → learner's host | episode results |
 //! | `rl/RUN/host/H` | liveliness token of remote host H | who is connected |
@@ -46,6 +47,11 @@ impl Keys {
     /// Actor `i`'s credit.
     pub fn credit(&self, i: usize) -> String {
         format!("rl/{}/down/credit/{i}", self.run)
+    }
+
+    /// The learner's host's acknowledgement of actor `i`'s batches.
+    pub fn ack(&self, i: usize) -> String {
+        format!("rl/{}/down/ack/{i}", self.run)
     }
 
     /// Everything from the remote hosts.

@@ -74,11 +74,7 @@ impl Link {
         }
         for file in ["ca.pem", "cert.pem", "key.pem"] {
             if let Err(e) = std::fs::metadata(tls.join(file)) {
-                return Err(LinkError::Credentials {
-                    dir: tls.display().to_string(),
-                    file,
-                    reason: e.to_string(),
-                });
+                return Err(LinkError::Credentials { dir: tls.display().to_string(), file, reason: e.to_string() });
             }
         }
         Ok(Link { side, tls: std::path::absolute(tls).unwrap_or_else(|_| tls.to_path_buf()) })

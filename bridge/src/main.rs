@@ -118,7 +118,9 @@ fn init_logs(verbose: u8) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(format!("{default},zenoh_link_tls=debug")));
     set_log_level([LogLevel::Warn, LogLevel::Info, LogLevel::Debug, LogLevel::Trace][usize::from(verbose.min(3))]);
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr)
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_target(true)
         .try_init();

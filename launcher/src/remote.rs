@@ -128,7 +128,8 @@ pub fn join(args: &JoinArgs, verbose: u8) -> anyhow::Result<()> {
     if !bridge::keys::valid_host(&host) {
         bail!("--host {host}: use 1-64 characters of A-Z a-z 0-9 . _ -");
     }
-    let opts = bridge::away::AwayOptions { run: args.run.clone(), host: host.clone(), actors: args.actors, link, silence };
+    let opts =
+        bridge::away::AwayOptions { run: args.run.clone(), host: host.clone(), actors: args.actors, link, silence };
     let verbose = (verbose > 0).then(|| format!("-{}", "v".repeat(usize::from(verbose))));
     let mut failures = 0u32;
     loop {
@@ -137,16 +138,16 @@ pub fn join(args: &JoinArgs, verbose: u8) -> anyhow::Result<()> {
             bridge::away::join(&session, &opts)?
         };
         let (first, end) = (joined.first, joined.first + joined.count);
-        eprintln!("launcher: joined run {} as host {host}: actors {first}..{end} of {}", joined.run, joined.spec.actors);
+        eprintln!(
+            "launcher: joined run {} as host {host}: actors {first}..{end} of {}",
+            joined.run, joined.spec.actors
+        );
         let plan = plan(args, &opts, &joined, (&bridge_bin, &actor_bin), verbose.as_deref(), backoff);
         let outcome = supervise::run(plan);
         let removed = protocol::ipc::RunSpace::for_run(&joined.run).map(|s| s.remove_leftovers()).unwrap_or(0);
         let outcome = outcome?;
         if outcome.learner_status.success() {
-            eprintln!(
-                "launcher: run {} ended on this host; {removed} shared-memory segments removed",
-                joined.run
-            );
+            eprintln!("launcher: run {} ended on this host; {removed} shared-memory segments removed", joined.run);
             return Ok(());
         }
         failures += 1;
@@ -177,7 +178,12 @@ fn plan(
     backoff: Duration,
 ) -> Plan {
     let mut bridge_args = vec!["away".to_string(), "--connect".into(), args.connect.clone()];
-    bridge_args.extend(["--tls".into(), opts.link.tls.display().to_string(), "--actors".into(), args.actors.to_string()]);
+    bridge_args.extend([
+        "--tls".into(),
+        opts.link.tls.display().to_string(),
+        "--actors".into(),
+        args.actors.to_string(),
+    ]);
     bridge_args.extend(["--run".into(), joined.run.clone(), "--host".into(), opts.host.clone()]);
     bridge_args.extend(["--silence".into(), args.silence.to_string()]);
     bridge_args.extend(verbose.map(str::to_string));

@@ -151,7 +151,14 @@ impl Hosts {
     }
 }
 
-fn learner_host(name: &'static str, launcher: &Path, port: u16, local: usize, remote: usize, extra: &str) -> HostProcess {
+fn learner_host(
+    name: &'static str,
+    launcher: &Path,
+    port: u16,
+    local: usize,
+    remote: usize,
+    extra: &str,
+) -> HostProcess {
     HostProcess {
         name,
         line: format!(
@@ -228,25 +235,39 @@ fn a_peer_without_the_runs_certificates_is_refused_and_a_second_run_does_not_cro
     let mut hosts = Hosts::start(
         &dir,
         &[
-            ("learner-host", vec![learner_host("run-a", &l, port(2), 1, 1, short), learner_host("run-b", &l, port(3), 1, 1, short)]),
-            ("remote-host", vec![remote_host("worker", &l, port(2), 1, "worker", ""), remote_host("worker2", &l, port(3), 1, "worker", "")]),
-            ("third-host", vec![HostProcess {
-                name: "intruder",
-                line: format!(
-                    "{b} away --connect tls/127.0.0.1:{p} --tls intruder --actors 1 --host intruder --silence 8",
-                    b = bridge.display(),
-                    p = port(2)
-                ),
-            },
-            // The worker's good certificate, but asking run A's endpoint for a run that is not there.
-            HostProcess {
-                name: "wrong-run",
-                line: format!(
-                    "{b} away --connect tls/127.0.0.1:{p} --tls worker --actors 1 --host lost --run no-such-run --silence 8",
-                    b = bridge.display(),
-                    p = port(2)
-                ),
-            }]),
+            (
+                "learner-host",
+                vec![learner_host("run-a", &l, port(2), 1, 1, short), learner_host("run-b", &l, port(3), 1, 1, short)],
+            ),
+            (
+                "remote-host",
+                vec![
+                    remote_host("worker", &l, port(2), 1, "worker", ""),
+                    remote_host("worker2", &l, port(3), 1, "worker", ""),
+                ],
+            ),
+            (
+                "third-host",
+                vec![
+                    HostProcess {
+                        name: "intruder",
+                        line: format!(
+                            "{b} away --connect tls/127.0.0.1:{p} --tls intruder --actors 1 --host intruder --silence 8",
+                            b = bridge.display(),
+                            p = port(2)
+                        ),
+                    },
+                    // The worker's good certificate, but asking run A's endpoint for a run that is not there.
+                    HostProcess {
+                        name: "wrong-run",
+                        line: format!(
+                            "{b} away --connect tls/127.0.0.1:{p} --tls worker --actors 1 --host lost --run no-such-run --silence 8",
+                            b = bridge.display(),
+                            p = port(2)
+                        ),
+                    },
+                ],
+            ),
         ],
         Duration::from_secs(200),
     );
@@ -258,8 +279,10 @@ fn a_peer_without_the_runs_certificates_is_refused_and_a_second_run_does_not_cro
         assert_eq!(hosts.shm_left(host).trim(), "", "{host}'s /dev/shm is not empty");
     }
     assert_ne!(hosts.rc("intruder"), "0", "the intruder joined: {}", hosts.log("intruder"));
+    // Depending on which side gives up first, zenoh logs the handshake's failure or the peer's alert.
+    let refusal = ["Can not accept TLS connection", "fatal alert"];
     assert!(
-        hosts.log("run-a").contains("Can not accept TLS connection"),
+        refusal.iter().any(|r| hosts.log("run-a").contains(r)),
         "run A's bridge did not log the refusal: {}",
         hosts.log("run-a")
     );
