@@ -90,6 +90,7 @@ fn run(command: Command) -> Result<()> {
                 episodes = c.episodes.load(Relaxed),
                 weights = c.weights.load(Relaxed),
                 refused = c.refused.load(Relaxed),
+                cpu_s = cpu_seconds(),
                 "learner's bridge done"
             );
             Ok(())
@@ -104,9 +105,17 @@ fn run(command: Command) -> Result<()> {
             let session = bridge::away::connect(&opts)?;
             let joined = bridge::away::join(&session, &opts)?;
             bridge::away::run(&session, &joined, silence)?;
+            tracing::info!(cpu_s = cpu_seconds(), "remote host's bridge done");
             Ok(())
         }
     }
+}
+
+/// CPU seconds (user + system) this process has used, from /proc/self/stat.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat.rsplit_once(')').map_or("", |(_, r)| r).split_whitespace().collect();
+    fields.get(11..13).map_or(0.0, |f| f.iter().filter_map(|v| v.parse::<f64>().ok()).sum::<f64>() / 100.0)
 }
 
 /// Logs as every binary of the project writes them, plus zenoh's refusals of

@@ -44,7 +44,7 @@ fn launcher() -> PathBuf {
     let launcher = bin("launcher");
     BRIDGE.get_or_init(|| {
         let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-        cmd.args(["build", "--bins", "-p", "bridge"]);
+        cmd.args(["build", "--bins", "-p", "launcher", "-p", "learner", "-p", "actor", "-p", "bridge"]);
         if launcher.parent().and_then(Path::file_name).is_some_and(|p| p == "release") {
             cmd.arg("--release");
         }
