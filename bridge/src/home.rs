@@ -545,7 +545,7 @@ impl Refusals {
     pub(crate) fn note_only(&mut self, why: &str) {
         let n = self.seen.entry(why.to_string()).or_insert(0);
         *n += 1;
-        if *n == 1 || *n % 1000 == 0 {
+        if *n == 1 || n.is_multiple_of(1000) {
             tracing::warn!(times = *n, "refused a frame: {why}");
         }
     }

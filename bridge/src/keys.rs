@@ -87,6 +87,12 @@ pub fn valid_host(host: &str) -> bool {
         && host.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'.' || b == b'_' || b == b'-')
 }
 
+/// This machine's host name if it can name a host in keys, else `host`.
+pub fn hostname() -> String {
+    let name = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default().trim().to_string();
+    if valid_host(&name) { name } else { "host".to_string() }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -101,10 +107,4 @@ mod tests {
         assert!(valid_host("node-2.lan"));
         assert!(!valid_host("a/b") && !valid_host("") && !valid_host("*"));
     }
-}
-
-/// This machine's host name if it can name a host in keys, else `host`.
-pub fn hostname() -> String {
-    let name = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default().trim().to_string();
-    if valid_host(&name) { name } else { "host".to_string() }
 }

@@ -54,7 +54,7 @@ pub fn read<T: Plain>(bytes: &[u8]) -> Option<T> {
 /// How many `T` `bytes` holds; `None` if its length is not a whole number of them.
 pub fn count<T: Plain>(bytes: &[u8]) -> Option<usize> {
     let size = size_of::<T>();
-    (size > 0 && bytes.len() % size == 0).then_some(bytes.len() / size)
+    (size > 0 && bytes.len().is_multiple_of(size)).then_some(bytes.len() / size)
 }
 
 /// Fill `dst` with `src` (exactly `dst.len() * size_of::<T>()` bytes).
