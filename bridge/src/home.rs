@@ -146,7 +146,8 @@ pub fn run(opts: &HomeOptions) -> Result<Arc<HomeCounters>, BridgeError> {
 
     let up = {
         let (space, session, keys, counters) = (space.clone(), session.clone(), keys.clone(), counters.clone());
-        let (first, count, batch) = (opts.first, opts.count, valid.batch);
+        // A batch is `batch` transitions of `4 + obs_dim` words each.
+        let (first, count, batch) = (opts.first, opts.count, valid.batch * protocol::stride_words(valid.obs_dim));
         std::thread::Builder::new()
             .name("bridge-up".into())
             .spawn(move || link_to_learner(&space, &session, &keys, tag, (first, count, actors, batch), &counters))

@@ -17,7 +17,7 @@ pub unsafe trait Plain: Copy + 'static {}
 
 // SAFETY: every message of `protocol` is #[repr(C)] with explicit padding
 // fields and only integer, float and byte-array fields.
-unsafe impl Plain for protocol::Transition {}
+unsafe impl Plain for protocol::TransitionWord {}
 // SAFETY: as above.
 unsafe impl Plain for protocol::EpisodeResult {}
 // SAFETY: as above.
@@ -74,19 +74,27 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_transition_goes_through_bytes_unchanged() {
-        let t = protocol::Transition { reward: -1.0, action: 2, actor: 3, env: 1, obs_len: 6, ..Default::default() };
-        let batch = [t, protocol::Transition { action: 1, ..t }];
+    fn a_transition_batch_goes_through_bytes_unchanged() {
+        let h = protocol::TransitionHeader { reward: -1.0, action: 2, actor: 3, env: 1, ..Default::default() };
+        let stride = protocol::stride_words(6);
+        let mut batch = vec![protocol::TransitionWord::default(); 2 * stride];
+        protocol::write_transition(&mut batch[..stride], &h, &[0.5; 6], &[1.5; 6]);
+        protocol::write_transition(
+            &mut batch[stride..],
+            &protocol::TransitionHeader { action: 1, ..h },
+            &[2.5; 6],
+            &[3.5; 6],
+        );
         let bytes = bytes_of(&batch);
         assert_eq!(bytes.len(), 160);
-        assert_eq!(count::<protocol::Transition>(bytes), Some(2));
-        assert_eq!(count::<protocol::Transition>(&bytes[..159]), None);
-        let mut out = [MaybeUninit::<protocol::Transition>::uninit(); 2];
+        assert_eq!(count::<protocol::TransitionWord>(bytes), Some(20));
+        assert_eq!(count::<protocol::TransitionWord>(&bytes[..159]), None);
+        let mut out = vec![MaybeUninit::<protocol::TransitionWord>::uninit(); 2 * stride];
         fill(&mut out, bytes);
-        // SAFETY: fill wrote both.
-        let out = out.map(|t| unsafe { t.assume_init() });
+        // SAFETY: fill wrote every word.
+        let out: Vec<_> = out.into_iter().map(|t| unsafe { t.assume_init() }).collect();
         assert_eq!(out, batch);
-        assert_eq!(read::<protocol::Transition>(&bytes[80..]), Some(batch[1]));
-        assert_eq!(read::<protocol::Transition>(&bytes[1..]), None);
+        assert_eq!(read::<protocol::TransitionWord>(&bytes[80..]), Some(batch[stride]));
+        assert_eq!(read::<protocol::TransitionWord>(&bytes[1..]), None);
     }
 }
