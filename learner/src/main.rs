@@ -157,6 +157,24 @@ const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
         "only a learner of a run (--run ID) has actors to keep in step",
     ),
     (
+        "vtrace",
+        "--vtrace",
+        &[Mode::Offline, Mode::OneProcess],
+        "only steps played by actors (with older weights) have a policy lag to correct",
+    ),
+    (
+        "vtrace_rho_bar",
+        "--vtrace-rho-bar",
+        &[Mode::Offline, Mode::OneProcess],
+        "only steps played by actors (with older weights) have a policy lag to correct",
+    ),
+    (
+        "vtrace_c_bar",
+        "--vtrace-c-bar",
+        &[Mode::Offline, Mode::OneProcess],
+        "only steps played by actors (with older weights) have a policy lag to correct",
+    ),
+    (
         "idle_timeout",
         "--idle-timeout",
         &[Mode::Offline, Mode::OneProcess],

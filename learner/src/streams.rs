@@ -64,7 +64,16 @@ pub fn step<'a>(t: &TransitionRef<'a>, next_action: Option<usize>) -> Step<'a> {
         terminated: t.terminated(),
         truncated: t.truncated(),
         next_action,
+        behaviour_prob: behaviour_prob(t.behaviour_prob),
     }
+}
+
+/// The behaviour probability a step carries, if it is one: in (0, 1]. A
+/// step from a peer that sent anything else (0, NaN, negative, > 1) is
+/// learned from without correction (as in one process) rather than with an
+/// unbounded or negative importance weight.
+fn behaviour_prob(mu: f32) -> Option<f32> {
+    (mu > 0.0 && mu <= 1.0).then_some(mu)
 }
 
 impl EpisodeStreams {

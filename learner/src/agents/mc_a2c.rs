@@ -14,9 +14,17 @@
 //! box steps once per `t`, with a `γ^t` factor). `V(s_T)` is read without
 //! dropout, `V(s_t)` from the update's own training-mode forward pass. With
 //! `--shared-net` both losses step one network (see [`super::policy_gradient`]).
+//!
+//! # With actors: V-trace
+//! An episode an actor played is partly the work of older weights `μ`. With
+//! V-trace (Espeholt et al. 2018; [`super::vtrace`]) the targets `G_t` become
+//! V-trace's `v_t` and the advantages `ρ_t (r_t + γ v_{t+1} − V(s_t))`, with
+//! `ρ_t = min(ρ̄, π(a_t|s_t)/μ(a_t|s_t))` and `c_t = min(c̄, …)` in the
+//! traces. Where `ρ_t = c_t = 1` (one process: no `μ`; or `--vtrace false`)
+//! these are exactly the box's `G_t` and `G_t − V(s_t)`, bit for bit.
 
 use super::policy_gradient::{EpisodeBuffer, PolicyCore};
-use super::{Agent, Core, Feed, Step};
+use super::{Agent, Core, Feed, Step, vtrace};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
@@ -28,6 +36,9 @@ pub struct McA2c {
     returns: Vec<f32>,
     /// `A_t` of the episode being learnt from.
     advantages: Vec<f32>,
+    /// V-trace's `ρ_t` and `c_t` of the episode being learnt from.
+    rho: Vec<f32>,
+    c: Vec<f32>,
 }
 
 impl McA2c {
@@ -41,29 +52,33 @@ impl McA2c {
             episode: EpisodeBuffer::default(),
             returns: Vec::new(),
             advantages: Vec::new(),
+            rho: Vec::new(),
+            c: Vec::new(),
         })
     }
 
     /// The update at the end of an episode whose last step `last` led to
     /// `s_T` (the module doc's box).
+    /// `G_t` (V-trace's `v_t`) and `A_t` come from [`vtrace::targets`],
+    /// which with `ρ_t = c_t = 1` is the recursion `G_t = r_t + γ G_{t+1}`.
     fn learn_from_episode(&mut self, last: &Step<'_>) {
         let g_tail = if last.terminated { 0.0 } else { self.core.value(last.next_obs) };
-        discounted_returns(&self.episode.rewards, self.core.gamma, g_tail, &mut self.returns);
-        let pass = self.core.forward(&self.episode.obs, self.episode.len());
-        self.advantages.clear();
-        self.advantages.extend(self.returns.iter().zip(pass.values()).map(|(&g, &v)| g - v));
-        pass.step(&self.episode.actions, &self.advantages, &self.returns);
+        let ep = &self.episode;
+        let mut pass = self.core.forward(&ep.obs, ep.len());
+        pass.importance_weights(&ep.actions, &ep.behaviour, &mut self.rho, &mut self.c);
+        let gamma = pass.gamma();
+        vtrace::targets(
+            &ep.rewards,
+            pass.values(),
+            g_tail,
+            gamma,
+            &self.rho,
+            &self.c,
+            &mut self.returns,
+            &mut self.advantages,
+        );
+        pass.step(&ep.actions, &self.advantages, &self.returns);
         self.episode.clear();
-    }
-}
-
-/// `G_t = r_t + γ G_{t+1}` back from `G_T = g_tail`.
-fn discounted_returns(rewards: &[f32], gamma: f32, g_tail: f32, returns: &mut Vec<f32>) {
-    returns.resize(rewards.len(), 0.0);
-    let mut g = g_tail;
-    for (g_t, &r) in returns.iter_mut().zip(rewards).rev() {
-        g = r + gamma * g;
-        *g_t = g;
     }
 }
 
@@ -77,7 +92,7 @@ impl Agent for McA2c {
     }
 
     fn observe(&mut self, t: &Step<'_>) {
-        self.episode.push(t.obs, t.action, t.reward);
+        self.episode.push(t);
         if t.done() {
             self.learn_from_episode(t);
         }
@@ -100,10 +115,11 @@ mod tests {
 
     #[test]
     fn returns_discount_back_from_the_tail() {
-        let mut g = Vec::new();
-        discounted_returns(&[-1.0, -1.0, -1.0], 0.5, 0.0, &mut g);
+        let (mut g, mut a) = (Vec::new(), Vec::new());
+        let (values, ones) = ([0.0; 3], [1.0; 3]);
+        vtrace::targets(&[-1.0, -1.0, -1.0], &values, 0.0, 0.5, &ones, &ones, &mut g, &mut a);
         assert_eq!(g, vec![-1.75, -1.5, -1.0]);
-        discounted_returns(&[-1.0, -1.0, -1.0], 0.5, -8.0, &mut g);
+        vtrace::targets(&[-1.0, -1.0, -1.0], &values, -8.0, 0.5, &ones, &ones, &mut g, &mut a);
         assert_eq!(g, vec![-2.75, -3.5, -5.0]);
     }
 
@@ -128,6 +144,7 @@ mod tests {
                 terminated: !truncated,
                 truncated,
                 next_action: None,
+                behaviour_prob: None,
             });
             assert_eq!(agent.core.stats().updates, 1);
             assert!(agent.episode.is_empty());

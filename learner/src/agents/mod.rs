@@ -37,6 +37,7 @@ pub mod reinforce;
 pub mod sarsa;
 pub mod td_a2c;
 pub mod value;
+pub mod vtrace;
 
 use crate::config::Config;
 use protocol::AlgoId;
@@ -66,6 +67,11 @@ pub struct Step<'a> {
     /// agent itself will choose the next action (one process), or the
     /// episode ended.
     pub next_action: Option<usize>,
+    /// `μ(a|s)`, the probability the behaviour policy gave `a`, when the step
+    /// comes from an actor (whose weights may be older than the learner's):
+    /// what V-trace corrects with ([`vtrace`]). `None` when the agent itself
+    /// acted with its current policy (one process).
+    pub behaviour_prob: Option<f32>,
 }
 
 impl Step<'_> {
@@ -276,6 +282,7 @@ mod tests {
                     terminated: false,
                     truncated: i == 4,
                     next_action: None,
+                    behaviour_prob: None,
                 });
             }
             agent.end_episode(1);

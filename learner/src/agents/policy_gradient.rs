@@ -21,9 +21,16 @@
 //! dropout on: the critic's masks are drawn first, then the actor's), which
 //! gives the `V(s_t)` the agent forms its advantages with, then
 //! [`Pass::step`].
+//!
+//! With actors, a step may have been chosen by older weights: its
+//! behaviour probability `μ(a_t|s_t)` comes with it, and
+//! [`Pass::importance_weights`] gives V-trace's truncated `ρ_t` and `c_t`
+//! against the pass's own `π(a_t|s_t)` (see [`super::vtrace`]); 1 for a step
+//! without one (one process) or with `--vtrace false`.
 
 use super::model::Model;
-use super::{AgentStats, Core, Rngs};
+use super::vtrace::Truncation;
+use super::{AgentStats, Core, Rngs, Step};
 use crate::config::Config;
 use rlcore::nn::{Mlp, NnError, argmax, policy_gradient};
 use rlcore::policy::softmax_sample;
@@ -55,6 +62,8 @@ pub struct PolicyCore {
     pub gamma: f32,
     /// The agent's random number generators.
     pub(crate) rngs: Rngs,
+    /// V-trace's truncation (`None`: `--vtrace false`).
+    vtrace: Option<Truncation>,
     probs: Vec<f32>,
     /// The actor's outputs of the last [`PolicyCore::forward`].
     out: Vec<f32>,
@@ -101,6 +110,7 @@ impl PolicyCore {
             lr_decay: cfg.lr_decay,
             gamma: cfg.gamma,
             rngs,
+            vtrace: cfg.vtrace.then_some(Truncation { rho_bar: cfg.vtrace_rho_bar, c_bar: cfg.vtrace_c_bar }),
             probs: vec![0.0; n_actions],
             out: Vec::new(),
             values: Vec::new(),
@@ -154,6 +164,40 @@ impl Pass<'_> {
     /// critic.
     pub fn values(&self) -> &[f32] {
         &self.core.values[..self.batch]
+    }
+
+    /// Discount factor γ.
+    pub fn gamma(&self) -> f32 {
+        self.core.gamma
+    }
+
+    /// V-trace's truncated importance weights of the pass's steps into `rho`
+    /// and `c`: `min(ρ̄, π(a_t|s_t)/μ_t)` and `min(c̄, π(a_t|s_t)/μ_t)`, with
+    /// `π` from this pass's logits and `μ_t = behaviour[t]`; exactly 1 for a
+    /// step without a behaviour probability, and for every step with
+    /// `--vtrace false`.
+    pub fn importance_weights(
+        &mut self,
+        actions: &[u8],
+        behaviour: &[Option<f32>],
+        rho: &mut Vec<f32>,
+        c: &mut Vec<f32>,
+    ) {
+        let core = &mut *self.core;
+        let (n, width) = (core.n_actions, core.actor.net.output_dim());
+        rho.clear();
+        c.clear();
+        for (b, (&a, &mu)) in actions.iter().zip(behaviour).enumerate().take(self.batch) {
+            let (r, t) = match (core.vtrace, mu) {
+                (Some(truncation), Some(mu)) => {
+                    rlcore::nn::softmax(&core.out[b * width..b * width + n], core.tau, &mut core.probs);
+                    truncation.weights(core.probs[usize::from(a)], mu)
+                }
+                _ => (1.0, 1.0),
+            };
+            rho.push(r);
+            c.push(t);
+        }
     }
 
     /// One gradient step: the policy towards `advantages` `A_t` (held
@@ -259,14 +303,17 @@ pub struct EpisodeBuffer {
     pub actions: Vec<u8>,
     /// Rewards `r_0 … r_{T−1}` (`r_t` follows `a_t`).
     pub rewards: Vec<f32>,
+    /// Behaviour probabilities `μ(a_t|s_t)`, where the steps carry them.
+    pub behaviour: Vec<Option<f32>>,
 }
 
 impl EpisodeBuffer {
     /// Append one step.
-    pub fn push(&mut self, obs: &[f32], action: usize, reward: f32) {
-        self.obs.extend_from_slice(obs);
-        self.actions.push(action as u8);
-        self.rewards.push(reward);
+    pub fn push(&mut self, t: &Step<'_>) {
+        self.obs.extend_from_slice(t.obs);
+        self.actions.push(t.action as u8);
+        self.rewards.push(t.reward);
+        self.behaviour.push(t.behaviour_prob);
     }
 
     /// Steps `T` so far.
@@ -284,6 +331,7 @@ impl EpisodeBuffer {
         self.obs.clear();
         self.actions.clear();
         self.rewards.clear();
+        self.behaviour.clear();
     }
 }
 

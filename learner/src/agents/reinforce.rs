@@ -14,6 +14,12 @@
 //! for this agent, is a per-episode baseline and scale. A truncated episode
 //! (the time limit) is treated as ending there: REINFORCE has no value
 //! function to bootstrap its tail with (MC-A2C does).
+//!
+//! # With actors: a truncated importance weight
+//! A step an actor chose with older weights `μ` weighs its term with
+//! `ρ_t = min(ρ̄, π(a_t|s_t)/μ(a_t|s_t))` (V-trace's policy-gradient weight,
+//! Espeholt et al. 2018; [`super::vtrace`]): the advantage is `ρ_t G_t`. With
+//! `ρ_t = 1` (one process, or `--vtrace false`) it is `G_t`, bit for bit.
 
 use super::policy_gradient::{EpisodeBuffer, PolicyCore};
 use super::{Agent, Core, Feed, Step};
@@ -27,6 +33,11 @@ pub struct Reinforce {
     /// `G_t` of the episode being learnt from.
     returns: Vec<f32>,
     normalize_returns: bool,
+    /// `ρ_t G_t` of the episode being learnt from.
+    advantages: Vec<f32>,
+    /// V-trace's `ρ_t` and `c_t` (unused here) of that episode.
+    rho: Vec<f32>,
+    c: Vec<f32>,
 }
 
 impl Reinforce {
@@ -40,6 +51,9 @@ impl Reinforce {
             episode: EpisodeBuffer::default(),
             returns: Vec::new(),
             normalize_returns: cfg.normalize_returns,
+            advantages: Vec::new(),
+            rho: Vec::new(),
+            c: Vec::new(),
         })
     }
 
@@ -49,9 +63,13 @@ impl Reinforce {
         if self.normalize_returns {
             standardise(&mut self.returns);
         }
-        // The advantage is the return itself: A_t = G_t.
-        let pass = self.core.forward(&self.episode.obs, self.episode.len());
-        pass.step(&self.episode.actions, &self.returns, &[]);
+        // The advantage is the return itself, weighted: A_t = ρ_t G_t.
+        let ep = &self.episode;
+        let mut pass = self.core.forward(&ep.obs, ep.len());
+        pass.importance_weights(&ep.actions, &ep.behaviour, &mut self.rho, &mut self.c);
+        self.advantages.clear();
+        self.advantages.extend(self.rho.iter().zip(&self.returns).map(|(&rho, &g)| rho * g));
+        pass.step(&ep.actions, &self.advantages, &[]);
         self.episode.clear();
     }
 }
@@ -91,7 +109,7 @@ impl Agent for Reinforce {
     }
 
     fn observe(&mut self, t: &Step<'_>) {
-        self.episode.push(t.obs, t.action, t.reward);
+        self.episode.push(t);
         if t.done() {
             self.learn_from_episode();
         }

@@ -11,6 +11,19 @@
 //! Without the box's `I = γ^t` factor, as is usual. `V(s')` is read without
 //! dropout, `V(s)` from the update's own training-mode forward pass. With
 //! `--shared-net` both losses step one network (see [`super::policy_gradient`]).
+//!
+//! # With actors: V-trace
+//! A step an actor chose with older weights `μ` is corrected with V-trace
+//! (Espeholt et al. 2018; [`super::vtrace`]) over its one step: with
+//! `ρ = min(ρ̄, π(a|s)/μ(a|s))`
+//!
+//! ```text
+//! v = V(s) + ρ δ  (computed as y − (1 − ρ) δ)     the critic's target instead of y
+//! A = ρ δ                                          the policy gradient's advantage instead of δ
+//! ```
+//!
+//! (the traces `c` do not enter one step). With `ρ = 1` (one process, or
+//! `--vtrace false`) these are `y` and `δ`, bit for bit.
 
 use super::policy_gradient::PolicyCore;
 use super::{Agent, Core, Step, td_target};
@@ -20,6 +33,9 @@ use rlcore::nn::NnError;
 /// The TD(0)-A2C agent.
 pub struct TdA2c {
     core: PolicyCore,
+    /// V-trace's `ρ` and `c` of the step being learnt from.
+    rho: Vec<f32>,
+    c: Vec<f32>,
 }
 
 impl TdA2c {
@@ -28,7 +44,7 @@ impl TdA2c {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        Ok(TdA2c { core: PolicyCore::with_critic(cfg, obs_dim, n_actions)? })
+        Ok(TdA2c { core: PolicyCore::with_critic(cfg, obs_dim, n_actions)?, rho: Vec::new(), c: Vec::new() })
     }
 
     /// The TD target `y = r + γ(1 − terminated)V(s')` of a step.
@@ -49,9 +65,13 @@ impl Agent for TdA2c {
 
     fn observe(&mut self, t: &Step<'_>) {
         let y = self.td_target(t);
-        let pass = self.core.forward(t.obs, 1);
+        let action = [t.action as u8];
+        let mut pass = self.core.forward(t.obs, 1);
+        pass.importance_weights(&action, &[t.behaviour_prob], &mut self.rho, &mut self.c);
+        let rho = self.rho[0];
         let delta = y - pass.values()[0];
-        pass.step(&[t.action as u8], &[delta], &[y]);
+        let v = y - (1.0 - rho) * delta;
+        pass.step(&action, &[rho * delta], &[v]);
     }
 }
 
@@ -77,6 +97,7 @@ mod tests {
             terminated,
             truncated,
             next_action: None,
+            behaviour_prob: None,
         };
         let v_next = agent.core.value(&next);
         assert!(v_next.abs() > 1e-6, "the check needs V(s') ≠ 0");

@@ -154,6 +154,29 @@ pub struct Config {
     pub value_coef: f32,
     /// Standardise the returns of an episode before the REINFORCE update.
     pub normalize_returns: bool,
+
+    // --- Off-policy correction (policy agents with actors) ---
+    /// Correct for the policy lag of a run with actors with V-trace
+    /// (Espeholt et al. 2018): truncated importance weights from the
+    /// behaviour probability every transition carries. One process has no
+    /// lag and nothing to correct.
+    #[serde(default = "yes")]
+    pub vtrace: bool,
+    /// ρ̄: V-trace's truncation of the importance weight `ρ_t` of the value
+    /// targets' TD errors and of the policy gradient.
+    #[serde(default = "one")]
+    pub vtrace_rho_bar: f32,
+    /// c̄: V-trace's truncation of the trace coefficients `c_t` (MC-A2C).
+    #[serde(default = "one")]
+    pub vtrace_c_bar: f32,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn one() -> f32 {
+    1.0
 }
 impl Config {
     /// Defaults for the algorithm and preset the layers name (for each, the
@@ -213,7 +236,10 @@ impl Config {
             updates_per_step,
             shared_net,
             value_coef,
-            normalize_returns
+            normalize_returns,
+            vtrace,
+            vtrace_rho_bar,
+            vtrace_c_bar
         );
         set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions);
     }
@@ -275,6 +301,9 @@ impl Config {
             "1 for this algorithm (only dqn and dqn-sarsa replay transitions)",
         )?;
         check(self.value_coef >= 0.0 && self.value_coef.is_finite(), "value_coef", self.value_coef.to_string(), "≥ 0")?;
+        for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
+            check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
+        }
         Ok(())
     }
 

@@ -116,6 +116,15 @@ pub struct Overrides {
     /// Standardise each episode's returns for REINFORCE (true/false) [default: true for reinforce].
     #[arg(long)]
     pub normalize_returns: Option<bool>,
+    /// Correct the policy agents' updates for policy lag with V-trace (true/false); runs with actors only [default: true].
+    #[arg(long)]
+    pub vtrace: Option<bool>,
+    /// V-trace's ρ̄, the truncation of the importance weights π/μ [default: 1].
+    #[arg(long)]
+    pub vtrace_rho_bar: Option<f32>,
+    /// V-trace's c̄, the truncation of the trace coefficients (mc-a2c) [default: 1].
+    #[arg(long)]
+    pub vtrace_c_bar: Option<f32>,
 }
 
 impl Overrides {
@@ -132,7 +141,7 @@ impl Overrides {
         let pg = algo.is_policy_gradient();
         let critic = matches!(algo, AlgoId::McA2c | AlgoId::TdA2c);
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
-        let checks: [(bool, bool, &'static str, &'static str); 14] = [
+        let checks: [(bool, bool, &'static str, &'static str); 19] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -162,6 +171,26 @@ impl Overrides {
             ),
             (self.tau.is_some(), !epsilon_greedy, "tau", "the behaviour policy is ε-greedy, not softmax"),
             (self.loss.is_some(), algo != AlgoId::Reinforce, "loss", "REINFORCE fits no value"),
+            (
+                self.vtrace.is_some(),
+                pg,
+                "vtrace",
+                "only the policy agents correct for the behaviour policy (the value agents learn off-policy)",
+            ),
+            (
+                self.vtrace_rho_bar.is_some(),
+                pg,
+                "vtrace-rho-bar",
+                "only the policy agents correct for the behaviour policy",
+            ),
+            (
+                self.vtrace_c_bar.is_some(),
+                algo == AlgoId::McA2c,
+                "vtrace-c-bar",
+                "only mc-a2c's value targets have traces to cut (td-a2c looks one step ahead, REINFORCE has no critic)",
+            ),
+            (self.vtrace_rho_bar.is_some(), cfg.vtrace, "vtrace-rho-bar", "V-trace is off (--vtrace false)"),
+            (self.vtrace_c_bar.is_some(), cfg.vtrace, "vtrace-c-bar", "V-trace is off (--vtrace false)"),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),

@@ -78,6 +78,9 @@ impl Config {
             shared_net: false,
             value_coef: 1.0,
             normalize_returns: false,
+            vtrace: true,
+            vtrace_rho_bar: 1.0,
+            vtrace_c_bar: 1.0,
         };
         match algo {
             AlgoId::Q | AlgoId::Sarsa => Config { lr_decay: 0.999, ..base },
