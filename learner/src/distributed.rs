@@ -22,6 +22,13 @@
 //! In lockstep every actor plays each round with the same weights and the
 //! learner consumes the round in actor order, so a seed gives the same
 //! metrics file (wall times aside) on every run.
+//!
+//! Who waits for whom: the learner times what it spends in the agent
+//! (learning: each step it is fed, with the updates that step triggers)
+//! against its wall clock — its duty cycle; near 100 % the actors wait for
+//! the learner, far below it the learner waits for the actors — and keeps
+//! the policy lag of each actor's episodes apart ([`Load`]). Both go to the
+//! observer every [`LOAD_EVERY`] and at the end.
 
 use crate::agents::{self, Feed};
 use crate::broadcast::WeightsPublisher;
@@ -45,6 +52,44 @@ const DRAIN_BATCHES: usize = 8;
 
 /// How often the learner publishes its [`Status`].
 const STATUS_EVERY: Duration = Duration::from_millis(500);
+
+/// How often the learner reports its [`Load`] to the observer.
+pub const LOAD_EVERY: Duration = Duration::from_secs(5);
+
+/// The policy lag of one actor's episodes, in updates (weights versions
+/// behind the learner when the learner took the episode's last step).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ActorLag {
+    /// Episodes of this actor so far.
+    pub episodes: u64,
+    /// Sum of their lags.
+    pub sum: u64,
+    /// The largest.
+    pub max: u64,
+    /// The last episode's.
+    pub last: u64,
+}
+
+impl ActorLag {
+    /// Mean lag (0 before the first episode).
+    pub fn mean(&self) -> f64 {
+        if self.episodes == 0 { 0.0 } else { self.sum as f64 / self.episodes as f64 }
+    }
+}
+
+/// Who waits for whom in a run with actors.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Load {
+    /// Seconds of the run so far.
+    pub wall_s: f64,
+    /// Seconds of them spent in the agent (learning).
+    pub busy_s: f64,
+    /// `busy_s / wall_s` over the last report period ([`LOAD_EVERY`]; the
+    /// whole run in the last report).
+    pub duty_cycle: f64,
+    /// The lag of each actor's episodes, by actor index.
+    pub per_actor: Vec<ActorLag>,
+}
 
 /// How the learner takes part in a run.
 #[derive(Debug, Clone)]
@@ -122,6 +167,8 @@ struct FedLearner<'a> {
     /// since the epoch, so that a restarted learner's weights are newer than
     /// any its predecessor published (it published far fewer than one per µs).
     sequence_base: u64,
+    /// Time spent in the agent, and the lag of each actor's episodes.
+    load: Load,
 }
 
 /// A learner with actors keeps nothing of its own in a checkpoint.
@@ -157,7 +204,9 @@ impl FedLearner<'_> {
             Arrival::Accepted(t) => {
                 self.session.count_step();
                 let agent = &mut self.session.agent;
+                let learning = Instant::now();
                 let finished = self.streams.push(&t, |step| agent.observe(step));
+                self.load.busy_s += learning.elapsed().as_secs_f64();
                 if !self.lockstep
                     && self.session.agent.stats().updates >= self.version + self.broadcast_every
                     && let Err(e) = self.broadcast()
@@ -187,6 +236,10 @@ impl FedLearner<'_> {
     /// An episode ended: the session's bookkeeping, and fresh weights out at
     /// once if they were re-initialised.
     fn episode_ended(&mut self, f: Finished) -> Result<(), DistributedError> {
+        if let Some(a) = self.load.per_actor.get_mut(usize::from(f.actor)) {
+            let lag = self.session.agent.stats().updates.saturating_sub(f.weights_version);
+            *a = ActorLag { episodes: a.episodes + 1, sum: a.sum + lag, max: a.max.max(lag), last: lag };
+        }
         let end = EpisodeEnd { ret: f.ret, length: f.length, played_by: Some((f.actor, f.weights_version)) };
         if self.session.end_episode(end, &no_extra_state)? && !self.lockstep {
             self.broadcast()?;
@@ -206,6 +259,14 @@ impl FedLearner<'_> {
             rejected: inbox.rejections().total(),
             lag_avg: self.session.lag().1,
         }
+    }
+
+    /// The load now, with the duty cycle since `since` (wall and busy
+    /// seconds then).
+    fn load(&self, since: (f64, f64)) -> Load {
+        let wall_s = self.session.elapsed_s();
+        let (dt, busy) = (wall_s - since.0, self.load.busy_s - since.1);
+        Load { wall_s, duty_cycle: if dt > 0.0 { (busy / dt).min(1.0) } else { 0.0 }, ..self.load.clone() }
     }
 
     fn failed(&mut self) -> Result<(), DistributedError> {
@@ -280,6 +341,7 @@ pub fn run_with(
         version: 0,
         error: None,
         sequence_base: unix_ns() / 1_000,
+        load: Load { per_actor: vec![ActorLag::default(); opts.actors], ..Load::default() },
     };
     if let Some(c) = resumed {
         run.session.resume(c)?;
@@ -296,6 +358,7 @@ pub fn run_with(
     let mut last_arrival = Instant::now();
     let mut last_status = Instant::now();
     let mut last_connections = Instant::now();
+    let mut last_load = (Instant::now(), (0.0, 0.0));
     let mut idle = |inbox: &TransitionInbox, received: bool| -> Result<(), DistributedError> {
         if received {
             last_arrival = Instant::now();
@@ -308,11 +371,16 @@ pub fn run_with(
         }
     };
     let mut housekeeping =
-        |run: &mut FedLearner<'_>, inbox: &TransitionInbox, grants: &CreditGrants| -> Result<(), IpcError> {
+        |run: &mut FedLearner<'_>, inbox: &TransitionInbox, grants: &CreditGrants| -> Result<(), DistributedError> {
             run.session.check_clock_and_signals();
             if last_status.elapsed() >= STATUS_EVERY {
                 status.send_copy(run.status(inbox)).map_err(|e| IpcError::port("send status")(&e))?;
                 last_status = Instant::now();
+            }
+            if last_load.0.elapsed() >= LOAD_EVERY {
+                let load = run.load(last_load.1);
+                run.session.observer().load(&load, false).map_err(TrainError::from)?;
+                last_load = (Instant::now(), (load.wall_s, load.busy_s));
             }
             if last_connections.elapsed() >= Duration::from_millis(200) {
                 run.weights.update_connections()?;
@@ -382,6 +450,8 @@ pub fn run_with(
         max_ahead: if round.is_some() { 0 } else { opts.max_ahead },
         lockstep: opts.lockstep,
     };
+    let load = run.load((0.0, 0.0));
+    run.session.observer().load(&load, true).map_err(TrainError::from)?;
     let summary = run.session.finish(&no_extra_state, Some(stats))?;
     cleanup.ended();
     Ok(summary)

@@ -1,7 +1,10 @@
 //! Observers of a run: the metrics file and a compact progress line on
-//! stderr (at most one every two seconds, and one at the end).
+//! stderr (at most one every two seconds, and one at the end); with actors,
+//! the learner's load (duty cycle, lag per actor) every few seconds and at
+//! the end.
 
 use crate::agents::AgentStats;
+use crate::distributed::Load;
 use crate::metrics::{EpisodeRecord, EvalRecord, MetricsWriter, Summary};
 use crate::session::{Observer, Outputs, best_path};
 use std::path::Path;
@@ -78,6 +81,15 @@ impl Observer for Progress {
         Ok(())
     }
 
+    /// The periodic line only with progress lines; the last one unless quiet
+    /// (a learner under the launcher prints it beside its summary).
+    fn load(&mut self, load: &Load, last: bool) -> std::io::Result<()> {
+        if !self.quiet && (last || !self.summary_only) {
+            eprintln!("{}", load_line(load, last));
+        }
+        Ok(())
+    }
+
     fn summary(&mut self, s: &Summary) -> std::io::Result<()> {
         if let Some(m) = &mut self.metrics {
             m.summary(s)?;
@@ -109,6 +121,27 @@ impl Observer for Progress {
     }
 }
 
+/// The learner's load as one line: its duty cycle (over the last period, or
+/// the whole run when `last`) and each actor's lag.
+pub fn load_line(load: &Load, last: bool) -> String {
+    let over = if last {
+        format!("{:.1} of {:.1} s in the agent", load.busy_s, load.wall_s)
+    } else {
+        format!("over the last {} s", crate::distributed::LOAD_EVERY.as_secs())
+    };
+    let lags = load
+        .per_actor
+        .iter()
+        .enumerate()
+        .map(|(i, a)| format!("actor {i} {}/{:.1}/{}", a.last, a.mean(), a.max))
+        .collect::<Vec<_>>()
+        .join(", ");
+    format!(
+        "learner: duty cycle {:.0} % ({over}); lag in updates behind, last/mean/max: {lags}",
+        100.0 * load.duty_cycle
+    )
+}
+
 /// Say on stderr where the run's policy went (`--save`), and its best one
 /// (`--eval-every` with `--save`).
 pub fn saved(outputs: &Outputs) {
@@ -124,4 +157,26 @@ pub fn saved(outputs: &Outputs) {
         save.display(),
         save.display()
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::distributed::ActorLag;
+
+    #[test]
+    fn the_load_line_names_the_duty_cycle_and_each_actors_lag() {
+        let load = Load {
+            wall_s: 10.0,
+            busy_s: 9.0,
+            duty_cycle: 0.9,
+            per_actor: vec![ActorLag { episodes: 2, sum: 5, max: 4, last: 1 }, ActorLag::default()],
+        };
+        assert_eq!(
+            load_line(&load, true),
+            "learner: duty cycle 90 % (9.0 of 10.0 s in the agent); lag in updates behind, last/mean/max: \
+             actor 0 1/2.5/4, actor 1 0/0.0/0"
+        );
+        assert!(load_line(&load, false).contains("(over the last 5 s)"));
+    }
 }

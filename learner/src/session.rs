@@ -75,6 +75,14 @@ pub trait Observer {
     fn eval(&mut self, _record: &EvalRecord) -> std::io::Result<()> {
         Ok(())
     }
+    /// How busy the learner of a run with actors is and how far behind
+    /// each actor plays (every few seconds, and with `last` at the end).
+    ///
+    /// # Errors
+    /// Reporting failed.
+    fn load(&mut self, _load: &crate::distributed::Load, _last: bool) -> std::io::Result<()> {
+        Ok(())
+    }
     /// The run ended.
     ///
     /// # Errors
@@ -201,6 +209,11 @@ impl<'a> Session<'a> {
         self.start -= Duration::from_secs_f64(c.wall_s.max(0.0));
         self.saved_at = self.agent.stats().updates;
         Ok(c.state)
+    }
+
+    /// Where the run reports.
+    pub fn observer(&mut self) -> &mut dyn Observer {
+        self.observer
     }
 
     /// The run's configuration.
