@@ -89,6 +89,9 @@ pub struct Load {
     pub duty_cycle: f64,
     /// The lag of each actor's episodes, by actor index.
     pub per_actor: Vec<ActorLag>,
+    /// Steps that came without a valid behaviour probability (learned from
+    /// uncorrected).
+    pub without_behaviour: u64,
 }
 
 /// How the learner takes part in a run.
@@ -266,7 +269,12 @@ impl FedLearner<'_> {
     fn load(&self, since: (f64, f64)) -> Load {
         let wall_s = self.session.elapsed_s();
         let (dt, busy) = (wall_s - since.0, self.load.busy_s - since.1);
-        Load { wall_s, duty_cycle: if dt > 0.0 { (busy / dt).min(1.0) } else { 0.0 }, ..self.load.clone() }
+        Load {
+            wall_s,
+            duty_cycle: if dt > 0.0 { (busy / dt).min(1.0) } else { 0.0 },
+            without_behaviour: self.streams.without_behaviour(),
+            ..self.load.clone()
+        }
     }
 
     fn failed(&mut self) -> Result<(), DistributedError> {

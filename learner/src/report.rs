@@ -136,8 +136,12 @@ pub fn load_line(load: &Load, last: bool) -> String {
         .map(|(i, a)| format!("actor {i} {}/{:.1}/{}", a.last, a.mean(), a.max))
         .collect::<Vec<_>>()
         .join(", ");
+    let uncorrected = match load.without_behaviour {
+        0 => String::new(),
+        n => format!("; {n} steps without a valid behaviour probability (learned uncorrected)"),
+    };
     format!(
-        "learner: duty cycle {:.0} % ({over}); lag in updates behind, last/mean/max: {lags}",
+        "learner: duty cycle {:.0} % ({over}); lag in updates behind, last/mean/max: {lags}{uncorrected}",
         100.0 * load.duty_cycle
     )
 }
@@ -171,6 +175,7 @@ mod tests {
             busy_s: 9.0,
             duty_cycle: 0.9,
             per_actor: vec![ActorLag { episodes: 2, sum: 5, max: 4, last: 1 }, ActorLag::default()],
+            without_behaviour: 0,
         };
         assert_eq!(
             load_line(&load, true),
@@ -178,5 +183,9 @@ mod tests {
              actor 0 1/2.5/4, actor 1 0/0.0/0"
         );
         assert!(load_line(&load, false).contains("(over the last 5 s)"));
+        let odd = Load { without_behaviour: 3, ..load };
+        assert!(
+            load_line(&odd, true).ends_with("; 3 steps without a valid behaviour probability (learned uncorrected)")
+        );
     }
 }

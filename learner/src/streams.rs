@@ -52,6 +52,8 @@ pub struct EpisodeStreams {
     stride: usize,
     streams: Vec<Stream>,
     broken_episodes: u64,
+    /// Steps whose behaviour probability was not one (not in (0, 1]).
+    without_behaviour: u64,
 }
 
 /// The agent's view of a wire transition.
@@ -71,7 +73,8 @@ pub fn step<'a>(t: &TransitionRef<'a>, next_action: Option<usize>) -> Step<'a> {
 /// The behaviour probability a step carries, if it is one: in (0, 1]. A
 /// step from a peer that sent anything else (0, NaN, negative, > 1) is
 /// learned from without correction (as in one process) rather than with an
-/// unbounded or negative importance weight.
+/// unbounded or negative importance weight, and counted
+/// ([`EpisodeStreams::without_behaviour`], in the learner's load line).
 fn behaviour_prob(mu: f32) -> Option<f32> {
     (mu > 0.0 && mu <= 1.0).then_some(mu)
 }
@@ -81,7 +84,14 @@ impl EpisodeStreams {
     /// `obs_dim` observations, fed as `feed`.
     pub fn new(feed: Feed, actors: usize, envs: usize, obs_dim: usize) -> Self {
         let stride = stride_words(obs_dim);
-        EpisodeStreams { feed, envs, stride, streams: vec![Stream::default(); actors * envs], broken_episodes: 0 }
+        EpisodeStreams {
+            feed,
+            envs,
+            stride,
+            streams: vec![Stream::default(); actors * envs],
+            broken_episodes: 0,
+            without_behaviour: 0,
+        }
     }
 
     fn index(&self, t: &TransitionRef<'_>) -> usize {
@@ -93,6 +103,9 @@ impl EpisodeStreams {
     /// Returns the episode it ended, if it ended one that was received whole.
     pub fn push(&mut self, t: &TransitionRef<'_>, mut learn: impl FnMut(&Step<'_>)) -> Option<Finished> {
         let i = self.index(t);
+        if behaviour_prob(t.behaviour_prob).is_none() {
+            self.without_behaviour += 1;
+        }
         let (feed, stride) = (self.feed, self.stride);
         let s = &mut self.streams[i];
         s.ret += f64::from(t.reward);
@@ -161,6 +174,12 @@ impl EpisodeStreams {
     pub fn broken_episodes(&self) -> u64 {
         self.broken_episodes
     }
+
+    /// Steps that came without a valid behaviour probability, and so were
+    /// learned from uncorrected.
+    pub fn without_behaviour(&self) -> u64 {
+        self.without_behaviour
+    }
 }
 
 #[cfg(test)]
@@ -216,6 +235,19 @@ mod tests {
     fn monte_carlo_agents_get_whole_episodes_in_order() {
         let (learned, _) = run(Feed::Episodes);
         assert_eq!(learned, [(1, 1, None), (1, 0, None), (0, 0, None), (0, 2, None), (0, 1, None)]);
+    }
+
+    #[test]
+    fn a_behaviour_probability_that_is_not_one_is_dropped_and_counted() {
+        let mut streams = EpisodeStreams::new(Feed::Steps, 1, 1, 6);
+        for (mu, expected) in [(0.25, Some(0.25)), (1.0, Some(1.0)), (0.0, None), (f32::NAN, None), (1.5, None)] {
+            let mut seen = Vec::new();
+            let mut step = t(0, 0, 0, 0);
+            step.header.behaviour_prob = mu;
+            push(&mut streams, &step, |s| seen.push(s.behaviour_prob));
+            assert_eq!(seen, [expected], "μ = {mu}");
+        }
+        assert_eq!(streams.without_behaviour(), 3);
     }
 
     #[test]

@@ -59,6 +59,7 @@ impl McA2c {
 
     /// The update at the end of an episode whose last step `last` led to
     /// `s_T` (the module doc's box).
+    ///
     /// `G_t` (V-trace's `v_t`) and `A_t` come from [`vtrace::targets`],
     /// which with `ρ_t = c_t = 1` is the recursion `G_t = r_t + γ G_{t+1}`.
     fn learn_from_episode(&mut self, last: &Step<'_>) {
