@@ -168,6 +168,9 @@ const ACTOR_FLAGS: &[(&str, &str)] = &[
     ("python_actors", "--python-actors"),
     ("python", "--python"),
     ("gym_module", "--gym-module"),
+    ("vtrace", "--vtrace"),
+    ("vtrace_rho_bar", "--vtrace-rho-bar"),
+    ("vtrace_c_bar", "--vtrace-c-bar"),
 ];
 
 fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {

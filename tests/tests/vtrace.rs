@@ -79,6 +79,11 @@ fn vtrace_flags_are_refused_where_they_do_nothing() {
         ),
         ("launcher", &["--algo", "td-a2c", "--actors", "2", "--vtrace-c-bar", "0.5"], "--vtrace-c-bar does nothing"),
         ("learner", &["--algo", "mc-a2c", "--vtrace", "false"], "--vtrace does nothing in a single-process run"),
+        (
+            "launcher",
+            &["--algo", "mc-a2c", "--actors", "0", "--vtrace", "false"],
+            "--vtrace does nothing with --actors 0",
+        ),
         ("launcher", &["--algo", "mc-a2c", "--actors", "2", "--vtrace-rho-bar", "0"], "invalid vtrace_rho_bar = 0"),
     ];
     for (program, args, expected) in cases {
