@@ -30,7 +30,6 @@ about a minute per seed here; the rest take seconds.
 """
 
 import argparse
-import datetime
 import json
 import os
 import statistics
@@ -266,19 +265,7 @@ def main():
     print()
     print(table(rows))
     if a.json:
-        doc = {
-            "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-            "command": " ".join(["scripts/cartpole_vs_sb3.py", *sys.argv[1:]]),
-            "goal": GOAL,
-            "versions": info,
-            "cpus": os.cpu_count(),
-            "load_average_1min": {"start": load_start, "end": os.getloadavg()[0]},
-            "rows": rows,
-        }
-        with open(a.json, "w") as f:
-            json.dump(doc, f, indent=1)
-            f.write("\n")
-
+        sb3_peers.write_json(a.json, "scripts/cartpole_vs_sb3.py", GOAL, info, load_start, rows)
 
 if __name__ == "__main__":
     main()

@@ -312,18 +312,23 @@ def main():
             )
     print_table(rows)
     if a.json:
-        doc = {
-            "date": datetime.date.today().isoformat(),
-            "command": " ".join(["scripts/sb3_peers.py", *sys.argv[1:]]),
-            "goal": GOAL,
-            "versions": info,
-            "cpus": os.cpu_count(),
-            "load_average_1min": {"start": load_start, "end": os.getloadavg()[0]},
-            "rows": rows,
-        }
-        with open(a.json, "w") as f:
-            json.dump(doc, f, indent=1)
-            f.write("\n")
+        write_json(a.json, "scripts/sb3_peers.py", GOAL, info, load_start, rows)
+
+
+def write_json(path, script, goal, info, load_start, rows):
+    """The run's record: date, command, goal, versions, the machine's load, the rows."""
+    doc = {
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "command": " ".join([script, *sys.argv[1:]]),
+        "goal": goal,
+        "versions": info,
+        "cpus": os.cpu_count(),
+        "load_average_1min": {"start": load_start, "end": os.getloadavg()[0]},
+        "rows": rows,
+    }
+    with open(path, "w") as f:
+        json.dump(doc, f, indent=1)
+        f.write("\n")
 
 
 if __name__ == "__main__":
