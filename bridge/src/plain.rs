@@ -94,7 +94,7 @@ mod tests {
         // SAFETY: fill wrote every word.
         let out: Vec<_> = out.into_iter().map(|t| unsafe { t.assume_init() }).collect();
         assert_eq!(out, batch);
-        assert_eq!(read::<protocol::TransitionWord>(&bytes[80..]), Some(batch[stride]));
-        assert_eq!(read::<protocol::TransitionWord>(&bytes[1..]), None);
+        assert_eq!(read::<protocol::TransitionWord>(&bytes[80..88]), Some(batch[stride]));
+        assert_eq!(read::<protocol::TransitionWord>(&bytes[1..8]), None);
     }
 }
