@@ -436,7 +436,7 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     cfg.memory_size = cfg.memory_size.max(loaded.len());
     let mut dqn = Dqn::new(&cfg, obs_dim, n_actions)?;
     for t in loaded.transitions() {
-        dqn.remember(&step(&t, None));
+        dqn.remember(&step(&t, None, 0));
     }
     let asked = opts.updates.unwrap_or(loaded.len() as u64);
     let start = Instant::now();

@@ -55,7 +55,7 @@ pub struct EpisodeStreams {
 }
 
 /// The agent's view of a wire transition.
-pub fn step<'a>(t: &TransitionRef<'a>, next_action: Option<usize>) -> Step<'a> {
+pub fn step<'a>(t: &TransitionRef<'a>, next_action: Option<usize>, stream: usize) -> Step<'a> {
     Step {
         obs: t.obs,
         action: t.action as usize,
@@ -64,6 +64,8 @@ pub fn step<'a>(t: &TransitionRef<'a>, next_action: Option<usize>) -> Step<'a> {
         terminated: t.terminated(),
         truncated: t.truncated(),
         next_action,
+        stream,
+        behaviour_prob: Some(t.behaviour_prob),
     }
 }
 
@@ -89,14 +91,14 @@ impl EpisodeStreams {
         s.ret += f64::from(t.reward);
         s.length += 1;
         match feed {
-            Feed::Steps => learn(&step(t, None)),
+            Feed::Steps => learn(&step(t, None, i)),
             Feed::StepsWithNextAction => {
                 if !s.pending.is_empty() {
-                    learn(&step(&TransitionRef::new(&s.pending), Some(t.action as usize)));
+                    learn(&step(&TransitionRef::new(&s.pending), Some(t.action as usize), i));
                     s.pending.clear();
                 }
                 if t.done() {
-                    learn(&step(t, None));
+                    learn(&step(t, None, i));
                 } else {
                     s.pending.extend_from_slice(t.words());
                 }
@@ -106,7 +108,7 @@ impl EpisodeStreams {
                 if t.done() {
                     if !s.broken {
                         for prev in s.episode.chunks_exact(stride) {
-                            learn(&step(&TransitionRef::new(prev), None));
+                            learn(&step(&TransitionRef::new(prev), None, i));
                         }
                     }
                     s.episode.clear();

@@ -13,6 +13,23 @@
 //!
 //! The environment draws from `derive_seed(seed, "env", 0)`, the agent from
 //! its own streams, so a seed and a config fix every number of the run.
+//!
+//! The batched agents (`a2c`, `ppo`) learn from rollouts of many
+//! environments: for them the loop steps `n_envs` environments in turn
+//! (environment `i` drawing from `derive_seed(seed, "env", i)`), each step
+//! tagged with its environment ([`Step::stream`]):
+//!
+//! ```text
+//! every environment i: s_i ← env_i.reset()
+//! until the session stops:
+//!     for i = 0 … n_envs−1:  a_i ← agent.act(s_i)
+//!     for i = 0 … n_envs−1:  s'_i, r_i, … ← env_i.step(a_i);  agent.observe(s_i, a_i, r_i, s'_i, …, stream i)
+//!                            if the episode ended: session.end_episode(…);  s_i ← env_i.reset()  else s_i ← s'_i
+//! ```
+//!
+//! A checkpoint keeps each environment's stream; a resumed batched run
+//! starts a new episode in every environment from it (the agent's networks,
+//! optimisers and random streams continue exactly).
 
 use crate::agents::{self, Step};
 use crate::checkpoint::{Checkpoint, Checkpointing};
@@ -48,6 +65,9 @@ pub fn run_with(
     resumed: Option<Checkpoint>,
 ) -> Result<Summary, TrainError> {
     rlcore::nn::flush_denormals();
+    if cfg.algo.is_batched() {
+        return run_batched(cfg, observer, outputs, ckpt, resumed);
+    }
     let mut env = rlcore::env::make(cfg.builtin_env()?);
     let (obs_dim, n_actions) = (env.obs_dim(), env.n_actions());
     let agent = agents::make(cfg, obs_dim, n_actions)?;
@@ -75,6 +95,8 @@ pub fn run_with(
                 terminated: out.terminated,
                 truncated: out.truncated,
                 next_action: None,
+                stream: 0,
+                behaviour_prob: None,
             });
             if out.done() {
                 break;
@@ -84,4 +106,76 @@ pub fn run_with(
         session.end_episode(EpisodeEnd { ret, length, played_by: None }, &|s| put_rng(s, "env.rng", &env_rng))?;
     }
     session.finish(&|s| put_rng(s, "env.rng", &env_rng), None)
+}
+
+/// [`run_with`] for the batched agents: `cfg.n_envs` environments stepped in
+/// turn (the module doc's second box).
+fn run_batched(
+    cfg: &Config,
+    observer: &mut dyn Observer,
+    outputs: &Outputs,
+    ckpt: Option<&Checkpointing>,
+    resumed: Option<Checkpoint>,
+) -> Result<Summary, TrainError> {
+    let id = cfg.builtin_env()?;
+    let k = cfg.n_envs;
+    let mut envs: Vec<_> = (0..k).map(|_| rlcore::env::make(id)).collect();
+    let (obs_dim, n_actions) = (envs[0].obs_dim(), envs[0].n_actions());
+    let agent = agents::make(cfg, obs_dim, n_actions)?;
+    let mut session = Session::new(cfg, agent, n_actions, observer, outputs, ckpt);
+    let mut rngs: Vec<_> = (0..k).map(|i| seeded(derive_seed(cfg.seed, "env", i as u64))).collect();
+    if let Some(c) = resumed {
+        let state = session.resume(c)?;
+        for (i, rng) in rngs.iter_mut().enumerate() {
+            *rng = get_rng(&state, &format!("env.{i}.rng"))?;
+        }
+    }
+    let (mut obs, mut next_obs) = (vec![0.0f32; k * obs_dim], vec![0.0f32; obs_dim]);
+    let mut episodes = vec![(0.0f64, 0u32); k];
+    let mut actions = vec![0usize; k];
+    for (i, env) in envs.iter_mut().enumerate() {
+        env.reset(&mut rngs[i], &mut obs[i * obs_dim..(i + 1) * obs_dim]);
+    }
+    let save_rngs = |rngs: &[rlcore::rng::Rng], s: &mut rlcore::state::State| {
+        for (i, rng) in rngs.iter().enumerate() {
+            put_rng(s, &format!("env.{i}.rng"), rng);
+        }
+    };
+
+    'run: while session.stopped().is_none() && session.episodes() < cfg.episodes {
+        for (i, a) in actions.iter_mut().enumerate() {
+            *a = session.agent.act(&obs[i * obs_dim..(i + 1) * obs_dim]);
+        }
+        for (i, env) in envs.iter_mut().enumerate() {
+            let s = &mut obs[i * obs_dim..(i + 1) * obs_dim];
+            let out = env.step(actions[i], &mut next_obs)?;
+            let (ret, length) = &mut episodes[i];
+            *ret += out.reward;
+            *length += 1;
+            session.count_step();
+            session.agent.observe(&Step {
+                obs: s,
+                action: actions[i],
+                reward: out.reward as f32,
+                next_obs: &next_obs,
+                terminated: out.terminated,
+                truncated: out.truncated,
+                next_action: None,
+                stream: i,
+                behaviour_prob: None,
+            });
+            if out.done() {
+                let end = EpisodeEnd { ret: *ret, length: *length, played_by: None };
+                episodes[i] = (0.0, 0);
+                env.reset(&mut rngs[i], s);
+                session.end_episode(end, &|st| save_rngs(&rngs, st))?;
+                if session.stopped().is_some() || session.episodes() >= cfg.episodes {
+                    break 'run;
+                }
+            } else {
+                s.copy_from_slice(&next_obs);
+            }
+        }
+    }
+    session.finish(&|st| save_rngs(&rngs, st), None)
 }

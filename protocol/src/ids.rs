@@ -84,13 +84,25 @@ id_enum!(
         McA2c = 6 => "mc-a2c",
         /// One-step (TD(0)) advantage actor-critic.
         TdA2c = 7 => "td-a2c",
+        /// Batched advantage actor-critic over n-step rollouts of every
+        /// environment (Mnih et al., 2016; Stable-Baselines3's A2C).
+        A2c = 8 => "a2c",
+        /// Proximal policy optimisation: clipped surrogate, GAE, minibatch
+        /// epochs (Schulman et al., 2017).
+        Ppo = 9 => "ppo",
     }
 );
 
 impl AlgoId {
     /// True for the agents whose network is a policy (softmax over actions).
     pub fn is_policy_gradient(self) -> bool {
-        matches!(self, AlgoId::Reinforce | AlgoId::McA2c | AlgoId::TdA2c)
+        matches!(self, AlgoId::Reinforce | AlgoId::McA2c | AlgoId::TdA2c | AlgoId::A2c | AlgoId::Ppo)
+    }
+
+    /// True for the batched actor-critics, which learn from rollouts of
+    /// `n_steps` steps of every environment at once (A2C, PPO).
+    pub fn is_batched(self) -> bool {
+        matches!(self, AlgoId::A2c | AlgoId::Ppo)
     }
 }
 
@@ -108,8 +120,8 @@ mod tests {
 
     #[test]
     fn unknown_names_list_the_alternatives() {
-        let err = "ppo".parse::<AlgoId>().unwrap_err();
-        assert!(err.to_string().contains("unknown algorithm 'ppo'"));
+        let err = "trpo".parse::<AlgoId>().unwrap_err();
+        assert!(err.to_string().contains("unknown algorithm 'trpo'"));
         assert!(err.to_string().contains("td-a2c"));
         assert_eq!(AlgoId::from_code(0), None);
     }

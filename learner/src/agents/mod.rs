@@ -8,6 +8,8 @@
 //! | REINFORCE | [`reinforce`] | whole episodes | policy |
 //! | MC advantage actor-critic | [`mc_a2c`] | whole episodes | policy + value |
 //! | TD(0) advantage actor-critic | [`td_a2c`] | every step | policy + value |
+//! | A2C (batched, n-step) | [`a2c`] | rollouts of every environment | policy + value |
+//! | PPO (clipped surrogate, GAE) | [`ppo`] | rollouts of every environment, several epochs | policy + value |
 //!
 //! Each agent's file holds what it computes (its targets, returns,
 //! advantages) in the order of its algorithm box. The pieces below them are
@@ -27,13 +29,16 @@
 //! agent with a value function (all but REINFORCE, which has none and ends
 //! its returns there).
 
+pub mod a2c;
 pub mod dqn;
 pub mod exploration;
 pub mod mc_a2c;
 pub mod model;
 pub mod policy_gradient;
+pub mod ppo;
 pub mod q_learning;
 pub mod reinforce;
+pub mod rollout;
 pub mod sarsa;
 pub mod td_a2c;
 pub mod value;
@@ -66,6 +71,15 @@ pub struct Step<'a> {
     /// agent itself will choose the next action (one process), or the
     /// episode ended.
     pub next_action: Option<usize>,
+    /// Which environment of the run the step comes from: `actor × envs +
+    /// env` with actors, the environment's index in one process (0 with one
+    /// environment). The batched agents ([`a2c`], [`ppo`]) keep each
+    /// environment's rollout apart by it; the others do not read it.
+    pub stream: usize,
+    /// `μ(a|s)`, the probability the behaviour policy gave `a` when an actor
+    /// chose it (the wire's `behaviour_prob`); `None` in one process, where
+    /// the agent's own policy chose it.
+    pub behaviour_prob: Option<f32>,
 }
 
 impl Step<'_> {
@@ -243,6 +257,8 @@ pub fn make(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Box<dyn Ag
         AlgoId::Reinforce => Box::new(reinforce::Reinforce::new(cfg, obs_dim, n_actions)?),
         AlgoId::McA2c => Box::new(mc_a2c::McA2c::new(cfg, obs_dim, n_actions)?),
         AlgoId::TdA2c => Box::new(td_a2c::TdA2c::new(cfg, obs_dim, n_actions)?),
+        AlgoId::A2c => Box::new(a2c::A2c::new(cfg, obs_dim, n_actions)?),
+        AlgoId::Ppo => Box::new(ppo::Ppo::new(cfg, obs_dim, n_actions)?),
     })
 }
 
@@ -263,6 +279,7 @@ mod tests {
             cfg.hidden = vec![16, 16];
             cfg.learning_starts = 1;
             cfg.batch_size = 1;
+            (cfg.n_envs, cfg.n_steps, cfg.minibatch) = (1, 5, 2);
             let mut agent = make(&cfg, 6, 3).unwrap();
             let (obs, next) = ([0.1f32; 6], [0.2f32; 6]);
             for i in 0..5 {
@@ -276,6 +293,8 @@ mod tests {
                     terminated: false,
                     truncated: i == 4,
                     next_action: None,
+                    stream: 0,
+                    behaviour_prob: None,
                 });
             }
             agent.end_episode(1);

@@ -118,6 +118,45 @@ impl PolicyCore {
         }
     }
 
+    /// Number of actions.
+    pub fn n_actions(&self) -> usize {
+        self.n_actions
+    }
+
+    /// Softmax temperature τ.
+    pub fn tau(&self) -> f32 {
+        self.tau
+    }
+
+    /// `V(s_t)` of `batch` observations (`batch × obs_dim`) without dropout,
+    /// into `out`; zeros without a critic. (The batched agents' `V(s')`.)
+    pub fn values_into(&mut self, obs: &[f32], batch: usize, out: &mut Vec<f32>) {
+        out.resize(batch, 0.0);
+        match &mut self.critic {
+            Critic::Separate(c) => out.copy_from_slice(&c.eval(obs, batch)[..batch]),
+            Critic::SharedHead => {
+                let width = self.actor.net.output_dim();
+                for (v, row) in out.iter_mut().zip(self.actor.eval(obs, batch).chunks_exact(width)) {
+                    *v = row[self.n_actions];
+                }
+            }
+            Critic::None => out.fill(0.0),
+        }
+    }
+
+    /// `log π(a_t | s_t)` of `batch` observations and their `actions`
+    /// without dropout, into `out`. (PPO's `log π_old`.)
+    pub fn log_probs_into(&mut self, obs: &[f32], batch: usize, actions: &[u8], out: &mut Vec<f32>) {
+        let (n, tau) = (self.n_actions, self.tau);
+        let width = self.actor.net.output_dim();
+        out.resize(batch, 0.0);
+        let logits = self.actor.eval(obs, batch);
+        for ((lp, row), &a) in out.iter_mut().zip(logits.chunks_exact(width)).zip(actions) {
+            rlcore::nn::log_softmax(&row[..n], tau, &mut self.probs);
+            *lp = self.probs[usize::from(a)];
+        }
+    }
+
     /// The training-mode forward pass of an update over `batch` observations
     /// `s_t` (`batch × obs_dim`): the critic's `V(s_t)`, then the actor's
     /// logits. Read the values from the [`Pass`], then [`Pass::step`].
@@ -154,6 +193,37 @@ impl Pass<'_> {
     /// critic.
     pub fn values(&self) -> &[f32] {
         &self.core.values[..self.batch]
+    }
+
+    /// The actor's logits `z(s_t)` of step `b` of the pass.
+    pub fn logits(&self, b: usize) -> &[f32] {
+        let width = self.core.actor.net.output_dim();
+        &self.core.out[b * width..b * width + self.core.n_actions]
+    }
+
+    /// One gradient step from derivatives the agent computed itself, for a
+    /// loss other than [`Pass::step`]'s (PPO's clipped surrogate, an entropy
+    /// bonus): `d_logits = ∂L/∂z(s_t)` (`batch × n_actions`) and `d_values =
+    /// ∂L/∂V(s_t)` (`batch`; not read without a critic). With a separate
+    /// critic each network steps on its own part; with a shared head one
+    /// step takes both, through the trunk.
+    pub fn step_with(self, d_logits: &[f32], d_values: &[f32]) {
+        let core = self.core;
+        let batch = self.batch;
+        let (n, width) = (core.n_actions, core.actor.net.output_dim());
+        debug_assert_eq!(d_logits.len(), batch * n);
+        if let Critic::Separate(critic) = &mut core.critic {
+            critic.step(&d_values[..batch]);
+        }
+        core.d_actor.resize(batch * width, 0.0);
+        for b in 0..batch {
+            let d = &mut core.d_actor[b * width..(b + 1) * width];
+            d[..n].copy_from_slice(&d_logits[b * n..(b + 1) * n]);
+            if let Critic::SharedHead = core.critic {
+                d[n] = d_values[b];
+            }
+        }
+        core.actor.step(&core.d_actor);
     }
 
     /// One gradient step: the policy towards `advantages` `A_t` (held

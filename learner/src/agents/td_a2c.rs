@@ -77,6 +77,8 @@ mod tests {
             terminated,
             truncated,
             next_action: None,
+            stream: 0,
+            behaviour_prob: None,
         };
         let v_next = agent.core.value(&next);
         assert!(v_next.abs() > 1e-6, "the check needs V(s') ≠ 0");

@@ -154,6 +154,27 @@ pub struct Config {
     pub value_coef: f32,
     /// Standardise the returns of an episode before the REINFORCE update.
     pub normalize_returns: bool,
+
+    // --- Batched actor-critic (a2c, ppo; Stable-Baselines3's names) ---
+    /// Environments a batched agent steps together in one process (SB3's
+    /// `n_envs`). With actors the rollout's environments are the actors'
+    /// (`--actors × --envs`) and the learner sets this key to their number.
+    pub n_envs: usize,
+    /// Steps of each environment per rollout (SB3's `n_steps`).
+    pub n_steps: usize,
+    /// Weight of the entropy bonus (SB3's `ent_coef`).
+    pub ent_coef: f32,
+    /// λ of GAE(λ) (SB3's `gae_lambda`; PPO).
+    pub gae_lambda: f32,
+    /// ε of PPO's clipped surrogate (SB3's `clip_range`).
+    pub clip: f32,
+    /// Passes over each rollout (SB3's `n_epochs`; PPO).
+    pub epochs: usize,
+    /// Steps per PPO minibatch (SB3's PPO `batch_size`).
+    pub minibatch: usize,
+    /// Standardise the advantages of each (mini)batch (SB3's
+    /// `normalize_advantage`).
+    pub normalize_advantage: bool,
 }
 impl Config {
     /// Defaults for the algorithm and preset the layers name (for each, the
@@ -213,7 +234,15 @@ impl Config {
             updates_per_step,
             shared_net,
             value_coef,
-            normalize_returns
+            normalize_returns,
+            n_envs,
+            n_steps,
+            ent_coef,
+            gae_lambda,
+            clip,
+            epochs,
+            minibatch,
+            normalize_advantage
         );
         set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions);
     }
@@ -275,6 +304,13 @@ impl Config {
             "1 for this algorithm (only dqn and dqn-sarsa replay transitions)",
         )?;
         check(self.value_coef >= 0.0 && self.value_coef.is_finite(), "value_coef", self.value_coef.to_string(), "≥ 0")?;
+        check((1..=4096).contains(&self.n_envs), "n_envs", self.n_envs.to_string(), "from 1 to 4096")?;
+        check((1..=65_536).contains(&self.n_steps), "n_steps", self.n_steps.to_string(), "from 1 to 65536")?;
+        check(self.ent_coef >= 0.0 && self.ent_coef.is_finite(), "ent_coef", self.ent_coef.to_string(), "≥ 0")?;
+        check(unit(self.gae_lambda), "gae_lambda", self.gae_lambda.to_string(), "in [0, 1]")?;
+        check(self.clip > 0.0 && self.clip.is_finite(), "clip", self.clip.to_string(), "a positive number")?;
+        check((1..=1000).contains(&self.epochs), "epochs", self.epochs.to_string(), "from 1 to 1000")?;
+        check(self.minibatch > 0, "minibatch", self.minibatch.to_string(), "at least 1")?;
         Ok(())
     }
 
@@ -346,7 +382,7 @@ impl Config {
 pub enum ConfigError {
     /// Neither the file nor the flags name an algorithm.
     #[error(
-        "no algorithm given: pass --algo (q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c) or set algo in the config file"
+        "no algorithm given: pass --algo (q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c, a2c, ppo) or set algo in the config file"
     )]
     NoAlgorithm,
     /// A value is outside its range.
@@ -486,8 +522,8 @@ mod tests {
     fn a_bad_key_or_value_is_a_clear_error() {
         let err = toml::from_str::<Overrides>("algo = \"dqn\"\nlearning_rate = 0.1").unwrap_err().to_string();
         assert!(err.contains("unknown field `learning_rate`"), "{err}");
-        let err = toml::from_str::<Overrides>("algo = \"ppo\"").unwrap_err().to_string();
-        assert!(err.contains("unknown variant `ppo`"), "{err}");
+        let err = toml::from_str::<Overrides>("algo = \"trpo\"").unwrap_err().to_string();
+        assert!(err.contains("unknown variant `trpo`"), "{err}");
         let err = toml::from_str::<Overrides>("batch_size = -3").unwrap_err().to_string();
         assert!(err.contains("batch_size"), "{err}");
         let bad = Overrides { algo: Some(AlgoId::Dqn), gamma: Some(1.5), ..Overrides::default() };

@@ -14,7 +14,7 @@ use std::path::Path;
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(deny_unknown_fields)]
 pub struct Overrides {
-    /// Algorithm: q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c.
+    /// Algorithm: q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c, a2c, ppo.
     #[arg(long)]
     pub algo: Option<AlgoId>,
     /// Defaults to start from: table1 (the report's Table 1) or tuned (settings that reach a 100-episode mean of -100 in few env steps; for dqn on gym:CartPole-v1, a mean of 475; see docs/performance.md) [default: table1].
@@ -116,6 +116,30 @@ pub struct Overrides {
     /// Standardise each episode's returns for REINFORCE (true/false) [default: true for reinforce].
     #[arg(long)]
     pub normalize_returns: Option<bool>,
+    /// Environments a2c and ppo step together in this process (SB3's n_envs; with actors their --actors × --envs) [default: 4; tuned 16].
+    #[arg(long)]
+    pub n_envs: Option<usize>,
+    /// Steps of each environment per a2c/ppo rollout (SB3's n_steps) [default: 5 for a2c, 2048 for ppo; tuned ppo 256].
+    #[arg(long)]
+    pub n_steps: Option<usize>,
+    /// Weight of the entropy bonus of a2c/ppo (SB3's ent_coef) [default: 0].
+    #[arg(long)]
+    pub ent_coef: Option<f32>,
+    /// λ of PPO's GAE(λ) (SB3's gae_lambda) [default: 0.95; tuned 0.94].
+    #[arg(long)]
+    pub gae_lambda: Option<f32>,
+    /// ε of PPO's clipped surrogate (SB3's clip_range) [default: 0.2].
+    #[arg(long)]
+    pub clip: Option<f32>,
+    /// PPO's passes over each rollout (SB3's n_epochs) [default: 10; tuned 4].
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Steps per PPO minibatch (SB3's PPO batch_size) [default: 64].
+    #[arg(long)]
+    pub minibatch: Option<usize>,
+    /// Standardise the advantages of each a2c batch or ppo minibatch (true/false) [default: false for a2c, true for ppo].
+    #[arg(long)]
+    pub normalize_advantage: Option<bool>,
 }
 
 impl Overrides {
@@ -130,21 +154,31 @@ impl Overrides {
         let algo = cfg.algo;
         let dqn = matches!(algo, AlgoId::Dqn | AlgoId::DqnSarsa);
         let pg = algo.is_policy_gradient();
-        let critic = matches!(algo, AlgoId::McA2c | AlgoId::TdA2c);
+        let critic = matches!(algo, AlgoId::McA2c | AlgoId::TdA2c | AlgoId::A2c | AlgoId::Ppo);
+        let batched = algo.is_batched();
+        let ppo = algo == AlgoId::Ppo;
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
-        let checks: [(bool, bool, &'static str, &'static str); 14] = [
+        let checks: [(bool, bool, &'static str, &'static str); 22] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
             (self.learning_starts.is_some(), dqn, "learning-starts", "only the DQNs wait for a replay memory"),
             (self.updates_per_step.is_some(), dqn, "updates-per-step", "only the DQNs replay"),
-            (self.shared_net.is_some(), critic, "shared-net", "only mc-a2c and td-a2c have a critic to share"),
+            (self.shared_net.is_some(), critic, "shared-net", "only the actor-critics have a critic to share"),
             (
                 self.value_coef.is_some(),
-                critic && cfg.shared_net,
+                (critic && cfg.shared_net) || batched,
                 "value-coef",
                 "it weighs the value head of --shared-net",
             ),
+            (self.n_envs.is_some(), batched, "n-envs", "only a2c and ppo learn from rollouts of many environments"),
+            (self.n_steps.is_some(), batched, "n-steps", "only a2c and ppo learn from n-step rollouts"),
+            (self.ent_coef.is_some(), batched, "ent-coef", "only a2c and ppo have an entropy bonus"),
+            (self.normalize_advantage.is_some(), batched, "normalize-advantage", "only a2c and ppo batch advantages"),
+            (self.gae_lambda.is_some(), ppo, "gae-lambda", "only ppo estimates advantages with GAE(λ)"),
+            (self.clip.is_some(), ppo, "clip", "only ppo clips its surrogate objective"),
+            (self.epochs.is_some(), ppo, "epochs", "only ppo passes over a rollout more than once"),
+            (self.minibatch.is_some(), ppo, "minibatch", "only ppo splits a rollout into minibatches"),
             (
                 self.normalize_returns.is_some(),
                 algo == AlgoId::Reinforce,
@@ -161,7 +195,7 @@ impl Overrides {
                 "the behaviour policy is not ε-greedy",
             ),
             (self.tau.is_some(), !epsilon_greedy, "tau", "the behaviour policy is ε-greedy, not softmax"),
-            (self.loss.is_some(), algo != AlgoId::Reinforce, "loss", "REINFORCE fits no value"),
+            (self.loss.is_some(), algo != AlgoId::Reinforce && !batched, "loss", "REINFORCE fits no value, and a2c and ppo fit theirs by squared error"),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),

@@ -78,6 +78,27 @@ impl Config {
             shared_net: false,
             value_coef: 1.0,
             normalize_returns: false,
+            n_envs: 1,
+            n_steps: 5,
+            ent_coef: 0.0,
+            gae_lambda: 1.0,
+            clip: 0.2,
+            epochs: 10,
+            minibatch: 64,
+            normalize_advantage: false,
+        };
+        // Stable-Baselines3's defaults for A2C and PPO (its MlpPolicy: two
+        // networks of 64×64, one loss `L_π + vf_coef·L_V − ent_coef·H`,
+        // gradients clipped to a norm of 0.5), on 4 environments (the
+        // actors' `--envs` default). SB3's A2C steps RMSprop; Adam here.
+        let batched = Config {
+            hidden: vec![64, 64],
+            bias: true,
+            policy: PolicyKind::Softmax,
+            max_grad_norm: Some(0.5),
+            value_coef: 0.5,
+            n_envs: 4,
+            ..base.clone()
         };
         match algo {
             AlgoId::Q | AlgoId::Sarsa => Config { lr_decay: 0.999, ..base },
@@ -89,6 +110,17 @@ impl Config {
                 policy: PolicyKind::Softmax,
                 normalize_returns: algo == AlgoId::Reinforce,
                 ..base
+            },
+            AlgoId::A2c => Config { lr: 7e-4, n_steps: 5, gae_lambda: 1.0, ..batched },
+            AlgoId::Ppo => Config {
+                lr: 3e-4,
+                n_steps: 2048,
+                minibatch: 64,
+                epochs: 10,
+                gae_lambda: 0.95,
+                clip: 0.2,
+                normalize_advantage: true,
+                ..batched
             },
         }
     }
@@ -109,6 +141,10 @@ impl Config {
     ///   goal in 1000 episodes).
     /// - MC-A2C: one hidden layer of 128, α = 10⁻².
     /// - TD(0)-A2C: one hidden layer of 64 (Table 1's α = 10⁻³).
+    /// - A2C and PPO: rl-baselines3-zoo's Acrobot-v1 entries (hyperparams/
+    ///   a2c.yml, ppo.yml): 16 environments; PPO with rollouts of 256 steps,
+    ///   GAE λ = 0.94 and 4 epochs. (rl-zoo also normalises observations,
+    ///   which this project does not.)
     pub fn tuned(algo: AlgoId) -> Config {
         let base = Config::defaults(algo);
         let value_agent = Config {
@@ -136,6 +172,8 @@ impl Config {
             AlgoId::Reinforce => Config { hidden: vec![64], lr: 5e-3, ..base },
             AlgoId::McA2c => Config { hidden: vec![128], lr: 1e-2, ..base },
             AlgoId::TdA2c => Config { hidden: vec![64], ..base },
+            AlgoId::A2c => Config { n_envs: 16, ..base },
+            AlgoId::Ppo => Config { n_envs: 16, n_steps: 256, gae_lambda: 0.94, epochs: 4, ..base },
         }
     }
 
