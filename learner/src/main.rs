@@ -138,6 +138,12 @@ const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
     ("resume", "--resume", &[Mode::Offline], "learning from recordings does not checkpoint"),
     ("actors", "--actors", &[Mode::Offline, Mode::OneProcess], "only a learner of a run (--run ID) has actors"),
     (
+        "n_envs",
+        "--n-envs",
+        &[Mode::Offline, Mode::WithActors],
+        "with actors a2c and ppo learn from the actors' environments (--actors × --envs)",
+    ),
+    (
         "envs",
         "--envs",
         &[Mode::Offline, Mode::OneProcess],
@@ -246,7 +252,11 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         return Ok(());
     }
     let outputs = args.outputs().map_err(anyhow::Error::msg)?;
-    let cfg = args.resolve()?;
+    let mut cfg = args.resolve()?;
+    if cli.run.is_some() && cfg.algo.is_batched() {
+        // With actors a rollout holds every actor's environments.
+        cfg.n_envs = cli.actors.max(1) * cli.dist.envs.max(1);
+    }
     learner::cli::refuse_gym_in_process(&cfg, mode == Mode::OneProcess, &outputs).map_err(anyhow::Error::msg)?;
     let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
     let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;

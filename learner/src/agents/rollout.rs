@@ -124,13 +124,19 @@ impl Rollouts {
         self.ready()
     }
 
-    /// `n_envs` environments (or more) hold `n_steps` steps each.
+    /// `n_envs` segments of `n_steps` steps are held (one per environment
+    /// when they advance together; an environment that runs ahead holds
+    /// several).
     pub fn ready(&self) -> bool {
-        self.streams.iter().filter(|s| s.len() >= self.n_steps).count() >= self.n_envs
+        self.streams.iter().map(|s| s.len() / self.n_steps).sum::<usize>() >= self.n_envs
     }
 
-    /// The rollout: the first `n_steps` steps of every environment that has
-    /// them, in environment order; what they played beyond stays.
+    /// The rollout: `n_envs` segments, each the oldest `n_steps` steps of an
+    /// environment, taken in environment order, one per environment per
+    /// pass (so when the environments advance together, as in one process
+    /// or `--lockstep`, every environment gives one segment; an actor that
+    /// runs ahead gives more, and no environment's steps pile up); what is
+    /// not taken stays.
     pub fn take(&mut self) -> &Batch {
         let (n, d) = (self.n_steps, self.obs_dim);
         let b = &mut self.batch;
@@ -141,14 +147,25 @@ impl Rollouts {
         b.terminated.clear();
         b.ended.clear();
         b.behaviour_probs.clear();
-        for s in self.streams.iter_mut().filter(|s| s.len() >= n) {
-            b.obs.extend(s.obs.drain(..n * d));
-            b.next_obs.extend(s.next_obs.drain(..n * d));
-            b.actions.extend(s.actions.drain(..n));
-            b.rewards.extend(s.rewards.drain(..n));
-            b.terminated.extend(s.terminated.drain(..n));
-            b.ended.extend(s.ended.drain(..n));
-            b.behaviour_probs.extend(s.behaviour_probs.drain(..n));
+        let mut taken = 0;
+        while taken < self.n_envs {
+            let before = taken;
+            for s in self.streams.iter_mut().filter(|s| s.len() >= n) {
+                if taken == self.n_envs {
+                    break;
+                }
+                b.obs.extend(s.obs.drain(..n * d));
+                b.next_obs.extend(s.next_obs.drain(..n * d));
+                b.actions.extend(s.actions.drain(..n));
+                b.rewards.extend(s.rewards.drain(..n));
+                b.terminated.extend(s.terminated.drain(..n));
+                b.ended.extend(s.ended.drain(..n));
+                b.behaviour_probs.extend(s.behaviour_probs.drain(..n));
+                taken += 1;
+            }
+            if taken == before {
+                break; // not ready: fewer segments than n_envs (take is called when ready)
+            }
         }
         &self.batch
     }
@@ -280,6 +297,14 @@ mod tests {
         assert!(r.push(&step(&o(3.0), 0, 3.0, false)));
         let b = r.take();
         assert_eq!((b.rewards.clone(), b.ended.clone()), (vec![2.0, 3.0, 12.0, 13.0], vec![true, false, false, false]));
+        // An environment that runs ahead gives two segments, oldest first,
+        // and the slow one's step waits.
+        for x in [20.0, 21.0, 22.0, 23.0] {
+            assert_eq!(r.push(&step(&o(x), 1, x, false)), x == 23.0);
+        }
+        assert!(r.push(&step(&o(4.0), 0, 4.0, false)), "still the two segments of env 1");
+        assert_eq!(r.take().rewards, [20.0, 21.0, 22.0, 23.0]);
+        assert!(!r.ready());
     }
 
     /// A hand computation: one segment of three steps, the second ending its
