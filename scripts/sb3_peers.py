@@ -124,29 +124,32 @@ def positive_int(text):
     return n
 
 
-def run(algo, seed, budget, stop_at_goal, eval_episodes):
-    """Train one seed; return its row of figures."""
+def run(algo, seed, budget, stop_at_goal, eval_episodes, env_id=ENV_ID, goal_return=GOAL, zoo=None):
+    """Train one seed; return its row of figures. `env_id`, `goal_return` and
+    `zoo` (one entry of a table like ZOO) default to Acrobot-v1's;
+    scripts/cartpole_vs_sb3.py passes CartPole-v1's."""
     from stable_baselines3 import A2C, DQN, PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import VecNormalize
 
-    zoo = ZOO[algo]
+    zoo = zoo or ZOO[algo]
     kwargs = zoo["kwargs"]
     gamma = kwargs.get("gamma", 0.99)
 
-    env = make_vec_env(ENV_ID, n_envs=zoo["n_envs"], seed=seed)  # each env in a Monitor
+    env = make_vec_env(env_id, n_envs=zoo["n_envs"], seed=seed)  # each env in a Monitor
     if zoo["normalize"]:
         env = VecNormalize(env, gamma=gamma)
 
     class Goal(BaseCallback):
-        """Watches the Monitor's episode returns for the first 100-episode mean >= GOAL."""
+        """Watches the Monitor's episode returns for the first 100-episode mean >= goal_return."""
 
         def __init__(self):
             super().__init__()
             self.returns = collections.deque(maxlen=WINDOW)
             self.episodes = 0
+            self.best_mean = None
             self.start = (0.0, 0.0)
             self.steps = None
             self.wall_s = None
@@ -162,10 +165,13 @@ def run(algo, seed, budget, stop_at_goal, eval_episodes):
                     continue
                 self.episodes += 1
                 self.returns.append(float(ep["r"]))
+                if len(self.returns) == WINDOW:
+                    mean = sum(self.returns) / WINDOW
+                    self.best_mean = mean if self.best_mean is None else max(self.best_mean, mean)
                 if (
                     self.steps is None
                     and len(self.returns) == WINDOW
-                    and sum(self.returns) / WINDOW >= GOAL
+                    and sum(self.returns) / WINDOW >= goal_return
                 ):
                     self.steps = self.num_timesteps
                     self.wall_s = time.perf_counter() - self.start[0]
@@ -182,11 +188,15 @@ def run(algo, seed, budget, stop_at_goal, eval_episodes):
 
     # Greedy evaluation on a fresh env, with the training env's observation
     # statistics frozen and the raw rewards (as rl-zoo evaluates).
-    eval_env = make_vec_env(ENV_ID, n_envs=1, seed=seed + 10_000)
+    eval_env = make_vec_env(env_id, n_envs=1, seed=seed + 10_000)
     if zoo["normalize"]:
         eval_env = VecNormalize(eval_env, gamma=gamma, training=False, norm_reward=False)
         eval_env.obs_rms = env.obs_rms.copy()
-    mean, std = evaluate_policy(model, eval_env, n_eval_episodes=eval_episodes, deterministic=True)
+    mean, std = (
+        evaluate_policy(model, eval_env, n_eval_episodes=eval_episodes, deterministic=True)
+        if eval_episodes > 0
+        else (float("nan"), float("nan"))
+    )
     return {
         "algo": algo,
         "seed": seed,
@@ -196,6 +206,7 @@ def run(algo, seed, budget, stop_at_goal, eval_episodes):
         "goal_cpu_s": goal.cpu_s,
         "env_steps": steps,
         "episodes": goal.episodes,
+        "best_mean100": goal.best_mean,
         "train_wall_s": train_s,
         "train_cpu_s": train_cpu_s,
         "env_steps_per_s": steps / train_s,

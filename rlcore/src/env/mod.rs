@@ -17,12 +17,14 @@
 //! ```
 
 mod acrobot;
+mod cart_pole;
 mod id;
 mod mountain_car;
 pub mod probe;
 mod vec_env;
 
 pub use acrobot::Acrobot;
+pub use cart_pole::CartPole;
 pub use id::{EnvId, UnknownEnv};
 pub use mountain_car::MountainCar;
 pub use probe::Probe100;
@@ -91,6 +93,7 @@ impl EnvSpec {
         match id {
             EnvId::AcrobotV1 => Acrobot::SPEC,
             EnvId::MountainCarV0 => MountainCar::SPEC,
+            EnvId::CartPoleV1 => CartPole::SPEC,
             EnvId::Probe100 => Probe100::SPEC,
         }
     }
@@ -136,6 +139,7 @@ pub fn make(id: EnvId) -> Box<dyn Env> {
     match id {
         EnvId::AcrobotV1 => Box::new(Acrobot::new()),
         EnvId::MountainCarV0 => Box::new(MountainCar::new()),
+        EnvId::CartPoleV1 => Box::new(CartPole::new()),
         EnvId::Probe100 => Box::new(Probe100::new()),
     }
 }
