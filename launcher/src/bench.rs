@@ -21,7 +21,12 @@
 //! - End to end ([`crate::bench_end_to_end`]): wall seconds and env steps
 //!   until the 100-episode mean reaches −100, per agent and preset, in one
 //!   process and with two actors.
+//! - Batched actor-critics ([`batched`], `--only batched`): the learner's
+//!   consumed transitions per second with 0, 1, 2 and 4 actors, TD(0)-A2C
+//!   against A2C and PPO on one network; A2C and PPO end to end with 0, 1
+//!   and 2 actors.
 
+mod batched;
 mod python_actors;
 
 use crate::bench_transport::BenchPolicy;
@@ -198,6 +203,9 @@ pub enum Part {
     Stages,
     /// Wall time and env steps to the goal, per agent.
     EndToEnd,
+    /// The batched actor-critics: learner throughput with 0–4 actors, and
+    /// A2C and PPO end to end with 0–2 actors.
+    Batched,
 }
 
 /// Print the benchmark tables; `quick` shortens every measurement and runs
@@ -206,11 +214,14 @@ pub enum Part {
 /// # Errors
 /// A network could not be built, or a run failed.
 pub fn run(quick: bool, only: Option<Part>, python: Option<&std::path::Path>) -> Result<()> {
-    if only != Some(Part::EndToEnd) {
+    if only.is_none() || only == Some(Part::Stages) {
         stages(quick, python)?;
     }
-    if only != Some(Part::Stages) {
+    if only.is_none() || only == Some(Part::EndToEnd) {
         end_to_end(quick)?;
+    }
+    if only.is_none() || only == Some(Part::Batched) {
+        batched::run(quick)?;
     }
     Ok(())
 }
