@@ -228,6 +228,12 @@ impl Config {
     /// that no search used. In one process on the built-in `cartpole-v1` it
     /// is slow (about 1200 updates/s of a 256×256 network: 400 k env steps
     /// take 170 s) and seed 1 peaked at a mean of 456 in 3000 episodes.
+    ///
+    /// **A2C and PPO**: rl-baselines3-zoo's CartPole-v1 entries (hyperparams/
+    /// a2c.yml, ppo.yml): A2C on 8 environments; PPO on 8 with rollouts of
+    /// 32 steps, minibatches of 256, 20 epochs, GAE λ = 0.8, γ = 0.98 and
+    /// α = 10⁻³ (rl-zoo anneals α and ε linearly to 0 over its budget; they
+    /// stay constant here).
     pub fn tuned_for(algo: AlgoId, env: &EnvName) -> Option<Config> {
         if env.gym_id() != "CartPole-v1" {
             return None;
@@ -247,6 +253,17 @@ impl Config {
                 ..Config::tuned(algo)
             }),
             AlgoId::McA2c => Some(Config { hidden: vec![64], lr: 1.5e-2, ..Config::tuned(algo) }),
+            AlgoId::A2c => Some(Config { n_envs: 8, ..Config::tuned(algo) }),
+            AlgoId::Ppo => Some(Config {
+                n_envs: 8,
+                n_steps: 32,
+                minibatch: 256,
+                gae_lambda: 0.8,
+                gamma: 0.98,
+                epochs: 20,
+                lr: 1e-3,
+                ..Config::tuned(algo)
+            }),
             _ => None,
         }
     }
