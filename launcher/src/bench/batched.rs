@@ -106,10 +106,7 @@ pub fn run(quick: bool) -> Result<()> {
                 (a, Some(o)) if a > 1 => format!(" {:.1}×", t.transitions_per_s / o),
                 _ => String::new(),
             };
-            print!(
-                "  {:>22}",
-                format!("{:.0} k, {:.0}{growth}", t.transitions_per_s / 1e3, t.updates_per_s)
-            );
+            print!("  {:>22}", format!("{:.0} k, {:.0}{growth}", t.transitions_per_s / 1e3, t.updates_per_s));
             eprintln!("bench: throughput {} with {actors} actors done", algo.as_str());
         }
         println!();

@@ -82,7 +82,16 @@ impl A2c {
             for (r, &mu) in self.ratios.iter_mut().zip(&b.behaviour_probs) {
                 *r = r.exp() / mu;
             }
-            vtrace(b, &self.values, &self.next_values, &self.ratios, gamma, 1.0, &mut self.returns, &mut self.advantages);
+            vtrace(
+                b,
+                &self.values,
+                &self.next_values,
+                &self.ratios,
+                gamma,
+                1.0,
+                &mut self.returns,
+                &mut self.advantages,
+            );
         } else {
             n_step_returns(b, &self.next_values, gamma, &mut self.returns);
             self.advantages.clear();

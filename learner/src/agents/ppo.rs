@@ -100,7 +100,16 @@ impl Ppo {
         if b.off_policy() {
             self.ratios.clear();
             self.ratios.extend(self.log_probs_old.iter().zip(&b.behaviour_probs).map(|(&lp, &mu)| lp.exp() / mu));
-            vtrace(b, &self.values, &self.next_values, &self.ratios, gamma, lambda, &mut self.returns, &mut self.advantages);
+            vtrace(
+                b,
+                &self.values,
+                &self.next_values,
+                &self.ratios,
+                gamma,
+                lambda,
+                &mut self.returns,
+                &mut self.advantages,
+            );
         } else {
             gae(b, &self.values, &self.next_values, gamma, lambda, &mut self.advantages);
             self.returns.clear();

@@ -195,7 +195,12 @@ impl Overrides {
                 "the behaviour policy is not ε-greedy",
             ),
             (self.tau.is_some(), !epsilon_greedy, "tau", "the behaviour policy is ε-greedy, not softmax"),
-            (self.loss.is_some(), algo != AlgoId::Reinforce && !batched, "loss", "REINFORCE fits no value, and a2c and ppo fit theirs by squared error"),
+            (
+                self.loss.is_some(),
+                algo != AlgoId::Reinforce && !batched,
+                "loss",
+                "REINFORCE fits no value, and a2c and ppo fit theirs by squared error",
+            ),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),
