@@ -636,12 +636,12 @@ mod tests {
         let err = r.expect_shape((6, 2)).unwrap_err().to_string();
         assert!(err.contains("3 actions, but acrobot-v1 has 2"), "{err}");
         let mut h = r.header().clone();
-        h.algo = "ppo".into();
+        h.algo = "trpo".into();
         let other = std::env::temp_dir().join(format!("rec-algo-{}.tdat", std::process::id()));
         drop(RecordingWriter::create(&other, &h).unwrap());
         let err = RecordingReader::open(&other).unwrap().expect_shape((6, 3)).unwrap_err().to_string();
         std::fs::remove_file(&other).unwrap();
-        assert!(err.contains("unknown algorithm 'ppo'"), "{err}");
+        assert!(err.contains("unknown algorithm 'trpo'"), "{err}");
     }
 
     #[test]

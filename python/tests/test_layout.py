@@ -131,7 +131,7 @@ class SpecDecodeTest(unittest.TestCase):
     def test_faults_are_named(self):
         for over, words in [
             (dict(version=1), "version 1"),
-            (dict(algo=9), "algorithm code 9"),
+            (dict(algo=99), "algorithm code 99"),
             (dict(layout_hash=1), "layout_hash"),
             (dict(n_params=5), "n_params 5"),
             (dict(obs_dim=5), "obs_dim = 5"),

@@ -64,7 +64,7 @@ fn bad_configuration_is_a_clear_error() {
     let cases: Vec<(Vec<String>, &str)> = vec![
         (vec!["--config".into(), cfg.display().to_string()], "unknown field `learning_rate`"),
         (vec!["--algo".into(), "dqn".into(), "--gamma".into(), "1.5".into()], "invalid gamma = 1.5"),
-        (vec!["--algo".into(), "ppo".into()], "unknown algorithm 'ppo'"),
+        (vec!["--algo".into(), "trpo".into()], "unknown algorithm 'trpo'"),
         (vec!["--episodes".into(), "3".into()], "no algorithm given"),
         (vec!["--config".into(), "/nonexistent.toml".into()], "cannot read config file /nonexistent.toml"),
         (vec!["--algo".into(), "td-a2c".into(), "--updates-per-step".into(), "2".into()], "invalid updates_per_step"),
