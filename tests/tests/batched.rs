@@ -16,7 +16,8 @@ fn steps_to_goal(summary: &serde_json::Value) -> Option<u64> {
 /// rl-zoo's Acrobot settings (16 environments, 256-step rollouts, 4 epochs)
 /// reach the goal on seed 1 in one process. Measured: A2C 31.7 k env steps,
 /// PPO 127 k; the budgets are 60 k and 200 k (in wall time, well under a
-/// second and about 2 s on this machine kind).
+/// second and about 2 s on this machine kind); a second run of the seed
+/// writes the same metrics file.
 #[test]
 fn a2c_and_ppo_reach_acrobots_goal_in_one_process() {
     let dir = scratch("batched-one-process");
@@ -32,6 +33,18 @@ fn a2c_and_ppo_reach_acrobots_goal_in_one_process() {
         assert_eq!(summary["algo"], algo);
         assert!(summary["updates"].as_u64().unwrap() > 0);
         assert!(episodes.iter().all(|e| e["actor"].is_null()), "{algo}: one process has no actors");
+        // The same seed and config give the same metrics file, wall times aside.
+        let again = format!("{algo}-again.jsonl");
+        launch(
+            &dir,
+            &again,
+            &["--algo", algo, "--preset", preset, "--seed", "1", "--until-mean100", "-100", "--episodes", "3000"],
+        );
+        assert_eq!(
+            metrics_without_wall_time(&dir.join(format!("{algo}.jsonl"))),
+            metrics_without_wall_time(&dir.join(again)),
+            "{algo}: two runs of one seed differ"
+        );
     }
 }
 

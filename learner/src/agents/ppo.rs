@@ -332,6 +332,42 @@ mod tests {
         }
     }
 
+    /// What [`Ppo::save`] stores is what the agent continues from: a fresh
+    /// agent loaded from it has the same policy, critic and random streams
+    /// (it draws the same actions), and no steps of the old rollout.
+    #[test]
+    fn a_saved_agent_continues_where_it_was() {
+        let mut cfg = Config::defaults(AlgoId::Ppo);
+        (cfg.hidden, cfg.n_envs, cfg.n_steps, cfg.minibatch, cfg.epochs, cfg.seed) = (vec![16], 1, 4, 2, 2, 7);
+        let mut agent = Ppo::new(&cfg, 6, 3).unwrap();
+        let obs = [0.2f32, -0.1, 0.4, 0.3, 0.0, 0.5];
+        for i in 0..6 {
+            let action = agent.act(&obs);
+            let next = [0.1 * i as f32; 6];
+            agent.observe(&Step {
+                obs: &obs,
+                action,
+                reward: -1.0,
+                next_obs: &next,
+                terminated: false,
+                truncated: false,
+                next_action: None,
+                stream: 0,
+                behaviour_prob: None,
+            });
+        }
+        assert_eq!(agent.stats().updates, 2 * 2);
+        let mut state = State::default();
+        agent.save(&mut state, false);
+        let mut other = Ppo::new(&Config { seed: 99, ..cfg }, 6, 3).unwrap();
+        other.load(&state).unwrap();
+        assert!(!other.rollouts.ready());
+        assert_eq!(other.core.value(&obs), agent.core.value(&obs));
+        let acts = |a: &mut Ppo| (0..20).map(|_| a.act(&obs)).collect::<Vec<_>>();
+        assert_eq!(acts(&mut other), acts(&mut agent));
+        assert_eq!(other.stats(), agent.stats());
+    }
+
     /// A rollout of `n_steps × n_envs` steps gives `epochs × ⌈B / minibatch⌉`
     /// gradient steps, and raises the probability of a rewarded action.
     #[test]
