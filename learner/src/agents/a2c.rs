@@ -23,7 +23,7 @@
 //! `--shared-net` one network has both heads (see [`super::policy_gradient`]).
 
 use super::policy_gradient::PolicyCore;
-use super::rollout::{Batch, Rollouts, add_entropy_grad, standardise, vtrace};
+use super::rollout::{Batch, Rollouts, add_entropy_grad, importance_ratio, standardise, vtrace};
 use super::{Agent, Core, Step};
 use crate::config::Config;
 use rlcore::nn::NnError;
@@ -80,7 +80,7 @@ impl A2c {
         if b.off_policy() {
             self.core.log_probs_into(&b.obs, batch, &b.actions, &mut self.ratios);
             for (r, &mu) in self.ratios.iter_mut().zip(&b.behaviour_probs) {
-                *r = r.exp() / mu;
+                *r = importance_ratio(*r, mu);
             }
             vtrace(
                 b,

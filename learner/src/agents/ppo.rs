@@ -21,7 +21,7 @@
 //! ratio stays `π_θ/π_old`. With `μ = π_old` V-trace is GAE(λ).
 
 use super::policy_gradient::PolicyCore;
-use super::rollout::{Batch, Rollouts, add_entropy_grad, standardise, vtrace};
+use super::rollout::{Batch, Rollouts, add_entropy_grad, importance_ratio, standardise, vtrace};
 use super::{Agent, Core, Step};
 use crate::config::Config;
 use rand::seq::SliceRandom;
@@ -99,7 +99,8 @@ impl Ppo {
         self.core.log_probs_into(&b.obs, batch, &b.actions, &mut self.log_probs_old);
         if b.off_policy() {
             self.ratios.clear();
-            self.ratios.extend(self.log_probs_old.iter().zip(&b.behaviour_probs).map(|(&lp, &mu)| lp.exp() / mu));
+            self.ratios
+                .extend(self.log_probs_old.iter().zip(&b.behaviour_probs).map(|(&lp, &mu)| importance_ratio(lp, mu)));
             vtrace(
                 b,
                 &self.values,

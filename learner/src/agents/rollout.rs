@@ -179,6 +179,14 @@ impl Rollouts {
     }
 }
 
+/// The importance ratio `π(a|s)/μ(a|s)` of a step from `log π(a|s)` and
+/// the actor's `μ(a|s)`. A `μ` that is no probability (not in (0, 1], which
+/// the receiver's checks do not yet refuse) gives 1, the on-policy ratio,
+/// rather than a negative or infinite weight.
+pub fn importance_ratio(log_pi: f32, mu: f32) -> f32 {
+    if mu > 0.0 && mu <= 1.0 { log_pi.exp() / mu } else { 1.0 }
+}
+
 /// V-trace's targets `v_t` (into `targets`) and policy-gradient advantages
 /// `A_t` (into `advantages`) of a [`Batch`]'s segments (see the module doc),
 /// from `V(s_t)` (`values`), `V(s'_t)` (`next_values`) and the ratios
@@ -362,6 +370,14 @@ mod tests {
             down[j] -= 1e-3;
             let fd = -f64::from(coef) * (ent(&up) - ent(&down)) / 2e-3;
             assert!((fd - f64::from(d[j])).abs() < 1e-4, "j {j}: {fd} vs {}", d[j]);
+        }
+    }
+
+    #[test]
+    fn a_behaviour_probability_that_is_none_weighs_one() {
+        assert!((importance_ratio(0.5f32.ln(), 0.25) - 2.0).abs() < 1e-6);
+        for mu in [0.0, -0.5, 1.5, f32::NAN, f32::INFINITY] {
+            assert_eq!(importance_ratio(0.5f32.ln(), mu), 1.0, "μ = {mu}");
         }
     }
 

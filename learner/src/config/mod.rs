@@ -306,6 +306,12 @@ impl Config {
         check(self.value_coef >= 0.0 && self.value_coef.is_finite(), "value_coef", self.value_coef.to_string(), "≥ 0")?;
         check((1..=4096).contains(&self.n_envs), "n_envs", self.n_envs.to_string(), "from 1 to 4096")?;
         check((1..=65_536).contains(&self.n_steps), "n_steps", self.n_steps.to_string(), "from 1 to 65536")?;
+        check(
+            self.n_steps * self.n_envs <= 1 << 20,
+            "n_steps",
+            self.n_steps.to_string(),
+            "at most 1048576 / n_envs (a rollout of n_steps × n_envs steps is held in memory)",
+        )?;
         check(self.ent_coef >= 0.0 && self.ent_coef.is_finite(), "ent_coef", self.ent_coef.to_string(), "≥ 0")?;
         check(unit(self.gae_lambda), "gae_lambda", self.gae_lambda.to_string(), "in [0, 1]")?;
         check(self.clip > 0.0 && self.clip.is_finite(), "clip", self.clip.to_string(), "a positive number")?;
