@@ -117,6 +117,14 @@ fn the_batched_flags_are_refused_where_they_do_nothing() {
     refused(&["--algo", "dqn", "--ent-coef", "0.01"], "--ent-coef");
     refused(&["--algo", "ppo", "--loss", "huber"], "--loss");
     refused(&["--run", "x", "--algo", "ppo", "--n-envs", "8"], "--n-envs");
+    // The launcher refuses it too with actors: the learner sets n_envs = actors × envs.
+    let out = Command::new(bin("launcher")).args(["--actors", "2", "--algo", "a2c", "--n-envs", "8"]).output().unwrap();
+    assert!(!out.status.success(), "launcher --actors 2 --n-envs 8 was accepted");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--n-envs does nothing"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let out = Command::new(bin("learner"))
         .args(["--algo", "ppo", "--n-envs", "2", "--n-steps", "8", "--minibatch", "4", "--episodes", "2", "-q"])
         .output()

@@ -23,7 +23,8 @@
 //! `--shared-net` one network has both heads (see [`super::policy_gradient`]).
 
 use super::policy_gradient::PolicyCore;
-use super::rollout::{Batch, Rollouts, add_entropy_grad, importance_ratio, standardise, vtrace};
+use super::rollout::{Batch, Rollouts, Vtrace, add_entropy_grad, importance_ratio, standardise};
+use super::vtrace::Truncation;
 use super::{Agent, Core, Step};
 use crate::config::Config;
 use rlcore::nn::NnError;
@@ -43,6 +44,8 @@ pub struct A2c {
     advantages: Vec<f32>,
     /// `π(a_t|s_t)/μ(a_t|s_t)` (V-trace), as `log π` first.
     ratios: Vec<f32>,
+    /// V-trace for rollouts an actor played; `None` with `--vtrace false`.
+    vtrace: Option<Vtrace>,
     d_logits: Vec<f32>,
     d_values: Vec<f32>,
     probs: Vec<f32>,
@@ -65,6 +68,9 @@ impl A2c {
             returns: Vec::new(),
             advantages: Vec::new(),
             ratios: Vec::new(),
+            vtrace: cfg
+                .vtrace
+                .then(|| Vtrace::new(Truncation { rho_bar: cfg.vtrace_rho_bar, c_bar: cfg.vtrace_c_bar }, 1.0)),
             d_logits: Vec::new(),
             d_values: Vec::new(),
             probs: vec![0.0; n_actions],
@@ -77,18 +83,17 @@ impl A2c {
         let (batch, gamma) = (b.len(), self.core.gamma);
         self.core.values_into(&b.obs, batch, &mut self.values);
         self.core.values_into(&b.next_obs, batch, &mut self.next_values);
-        if b.off_policy() {
+        if let (Some(vtrace), true) = (self.vtrace.as_mut(), b.off_policy()) {
             self.core.log_probs_into(&b.obs, batch, &b.actions, &mut self.ratios);
             for (r, &mu) in self.ratios.iter_mut().zip(&b.behaviour_probs) {
                 *r = importance_ratio(*r, mu);
             }
-            vtrace(
+            vtrace.targets(
                 b,
                 &self.values,
                 &self.next_values,
                 &self.ratios,
                 gamma,
-                1.0,
                 &mut self.returns,
                 &mut self.advantages,
             );
@@ -181,6 +186,9 @@ impl Agent for A2c {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// ρ̄ = c̄ = 1.
+    const ONE: Truncation = Truncation { rho_bar: 1.0, c_bar: 1.0 };
     use protocol::AlgoId;
 
     /// Two environments' segments of three steps, γ = 0.5: the first ends an
@@ -216,7 +224,7 @@ mod tests {
         let next_values = [-0.25, 9.0, -4.0, -2.0, 0.75, -8.0];
         let (mut g, mut v, mut a) = (Vec::new(), Vec::new(), Vec::new());
         n_step_returns(&batch(), &next_values, 0.5, &mut g);
-        vtrace(&batch(), &values, &next_values, &[1.0; 6], 0.5, 1.0, &mut v, &mut a);
+        Vtrace::new(ONE, 1.0).targets(&batch(), &values, &next_values, &[1.0; 6], 0.5, &mut v, &mut a);
         for t in 0..6 {
             assert!((g[t] - v[t]).abs() < 1e-6, "t {t}: {} vs {}", g[t], v[t]);
             assert!((a[t] - (g[t] - values[t])).abs() < 1e-6);

@@ -42,6 +42,7 @@ pub mod rollout;
 pub mod sarsa;
 pub mod td_a2c;
 pub mod value;
+pub mod vtrace;
 
 use crate::config::Config;
 use protocol::AlgoId;

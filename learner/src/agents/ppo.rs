@@ -21,7 +21,8 @@
 //! ratio stays `π_θ/π_old`. With `μ = π_old` V-trace is GAE(λ).
 
 use super::policy_gradient::PolicyCore;
-use super::rollout::{Batch, Rollouts, add_entropy_grad, importance_ratio, standardise, vtrace};
+use super::rollout::{Batch, Rollouts, Vtrace, add_entropy_grad, importance_ratio, standardise};
+use super::vtrace::Truncation;
 use super::{Agent, Core, Step};
 use crate::config::Config;
 use rand::seq::SliceRandom;
@@ -47,6 +48,8 @@ pub struct Ppo {
     advantages: Vec<f32>,
     returns: Vec<f32>,
     ratios: Vec<f32>,
+    /// V-trace for rollouts an actor played; `None` with `--vtrace false`.
+    vtrace: Option<Vtrace>,
     order: Vec<usize>,
     /// Of a minibatch.
     mb_obs: Vec<f32>,
@@ -80,6 +83,9 @@ impl Ppo {
             advantages: Vec::new(),
             returns: Vec::new(),
             ratios: Vec::new(),
+            vtrace: cfg.vtrace.then(|| {
+                Vtrace::new(Truncation { rho_bar: cfg.vtrace_rho_bar, c_bar: cfg.vtrace_c_bar }, cfg.gae_lambda)
+            }),
             order: Vec::new(),
             mb_obs: Vec::new(),
             mb_actions: Vec::new(),
@@ -97,17 +103,16 @@ impl Ppo {
         self.core.values_into(&b.obs, batch, &mut self.values);
         self.core.values_into(&b.next_obs, batch, &mut self.next_values);
         self.core.log_probs_into(&b.obs, batch, &b.actions, &mut self.log_probs_old);
-        if b.off_policy() {
+        if let (Some(vtrace), true) = (self.vtrace.as_mut(), b.off_policy()) {
             self.ratios.clear();
             self.ratios
                 .extend(self.log_probs_old.iter().zip(&b.behaviour_probs).map(|(&lp, &mu)| importance_ratio(lp, mu)));
-            vtrace(
+            vtrace.targets(
                 b,
                 &self.values,
                 &self.next_values,
                 &self.ratios,
                 gamma,
-                lambda,
                 &mut self.returns,
                 &mut self.advantages,
             );
@@ -250,6 +255,9 @@ impl Agent for Ppo {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// ρ̄ = c̄ = 1.
+    const ONE: Truncation = Truncation { rho_bar: 1.0, c_bar: 1.0 };
     use protocol::AlgoId;
 
     /// One segment of four steps, γ = 0.5, λ = 0.5; the episode ends by
@@ -278,12 +286,12 @@ mod tests {
         // λ = 1, ratios 1: V-trace's targets are GAE's returns, bit for bit here.
         let (mut v, mut pg) = (Vec::new(), Vec::new());
         gae(&b, &values, &next_values, 0.5, 1.0, &mut a);
-        vtrace(&b, &values, &next_values, &[1.0; 4], 0.5, 1.0, &mut v, &mut pg);
+        Vtrace::new(ONE, 1.0).targets(&b, &values, &next_values, &[1.0; 4], 0.5, &mut v, &mut pg);
         let returns: Vec<f32> = a.iter().zip(&values).map(|(a, v)| a + v).collect();
         assert_eq!(v, returns);
         // V-trace with λ and ρ = 1 is GAE(λ).
         gae(&b, &values, &next_values, 0.5, 0.5, &mut a);
-        vtrace(&b, &values, &next_values, &[1.0; 4], 0.5, 0.5, &mut v, &mut pg);
+        Vtrace::new(ONE, 0.5).targets(&b, &values, &next_values, &[1.0; 4], 0.5, &mut v, &mut pg);
         let returns: Vec<f32> = a.iter().zip(&values).map(|(a, v)| a + v).collect();
         assert_eq!(v, returns);
     }

@@ -23,14 +23,14 @@
 //!
 //! `v_t` is the critic's target and `A_t` the policy gradient's advantage.
 //! With `π = μ` (ρ = c/λ = 1) `v_t − V(s_t)` is GAE(λ)'s advantage; with λ
-//! = 1 too, `v_t` is the n-step return.
+//! = 1 too, `v_t` is the n-step return. ρ̄ and c̄ are `--vtrace-rho-bar`
+//! and `--vtrace-c-bar`; V-trace is used only on steps that all carry a
+//! behaviour probability ([`Batch::off_policy`]) and not with `--vtrace
+//! false`. The recursion is [`super::vtrace::targets`]'s, run on each
+//! episode piece of a segment.
 
 use super::Step;
-
-/// ρ̄ and c̄ of V-trace: IMPALA's 1.
-pub const RHO_BAR: f32 = 1.0;
-/// See [`RHO_BAR`].
-pub const C_BAR: f32 = 1.0;
+use super::vtrace::{Truncation, targets};
 
 /// One environment's steps not yet learned from.
 #[derive(Debug, Default, Clone)]
@@ -187,52 +187,74 @@ pub fn importance_ratio(log_pi: f32, mu: f32) -> f32 {
     if mu > 0.0 && mu <= 1.0 { log_pi.exp() / mu } else { 1.0 }
 }
 
-/// V-trace's targets `v_t` (into `targets`) and policy-gradient advantages
-/// `A_t` (into `advantages`) of a [`Batch`]'s segments (see the module doc),
-/// from `V(s_t)` (`values`), `V(s'_t)` (`next_values`) and the ratios
-/// `π(a_t|s_t)/μ(a_t|s_t)`.
-#[allow(clippy::too_many_arguments)]
-pub fn vtrace(
-    b: &Batch,
-    values: &[f32],
-    next_values: &[f32],
-    ratios: &[f32],
-    gamma: f32,
+/// V-trace over a [`Batch`]'s segments (see the module doc), with the
+/// truncation levels of the run and the λ of the trace coefficients; its
+/// buffers are reused from rollout to rollout (no allocation once grown).
+#[derive(Debug, Clone)]
+pub struct Vtrace {
+    truncation: Truncation,
     lambda: f32,
-    targets: &mut Vec<f32>,
-    advantages: &mut Vec<f32>,
-) {
-    let n = b.n_steps;
-    targets.resize(b.len(), 0.0);
-    advantages.resize(b.len(), 0.0);
-    for start in (0..b.len()).step_by(n) {
-        let mut carry = 0.0f32; // v_{t+1} − V(s_{t+1})
-        for t in (start..start + n).rev() {
-            let last = t + 1 == start + n || b.ended[t];
-            if last {
-                carry = 0.0;
-            }
-            let rho = ratios[t].min(RHO_BAR);
-            let c = lambda * ratios[t].min(C_BAR);
-            let v_next = if b.terminated[t] { 0.0 } else { next_values[t] };
-            let delta = rho * (r_plus(b.rewards[t], gamma, v_next) - values[t]);
-            carry = delta + gamma * c * carry;
-            targets[t] = values[t] + carry;
-            let q_next = if b.terminated[t] {
-                0.0
-            } else if last {
-                next_values[t]
-            } else {
-                targets[t + 1]
-            };
-            advantages[t] = rho * (r_plus(b.rewards[t], gamma, q_next) - values[t]);
-        }
-    }
+    /// `ρ_t`, `c_t`, `v_t`, `A_t` of one episode piece.
+    rho: Vec<f32>,
+    c: Vec<f32>,
+    vs: Vec<f32>,
+    adv: Vec<f32>,
 }
 
-/// `r + γ v`.
-fn r_plus(r: f32, gamma: f32, v: f32) -> f32 {
-    r + gamma * v
+impl Vtrace {
+    /// V-trace with `truncation`'s ρ̄ and c̄ and `c_t = λ · min(c̄, π/μ)`.
+    pub fn new(truncation: Truncation, lambda: f32) -> Self {
+        Vtrace { truncation, lambda, rho: Vec::new(), c: Vec::new(), vs: Vec::new(), adv: Vec::new() }
+    }
+
+    /// The targets `v_t` (into `targets`) and policy-gradient advantages
+    /// `A_t` (into `advantages`) of `b`, from `V(s_t)` (`values`), `V(s'_t)`
+    /// (`next_values`) and the ratios `π(a_t|s_t)/μ(a_t|s_t)`: each piece of
+    /// a segment up to an episode's end or the segment's goes through
+    /// [`targets`], bootstrapping from `V(s'_t)` of its last step (0 if
+    /// terminal).
+    pub fn targets(
+        &mut self,
+        b: &Batch,
+        values: &[f32],
+        next_values: &[f32],
+        ratios: &[f32],
+        gamma: f32,
+        v_targets: &mut Vec<f32>,
+        advantages: &mut Vec<f32>,
+    ) {
+        let n = b.n_steps;
+        v_targets.resize(b.len(), 0.0);
+        advantages.resize(b.len(), 0.0);
+        let Truncation { rho_bar, c_bar } = self.truncation;
+        for start in (0..b.len()).step_by(n) {
+            let mut first = start;
+            for t in start..start + n {
+                if t + 1 != start + n && !b.ended[t] {
+                    continue;
+                }
+                let end = t + 1;
+                let v_last = if b.terminated[t] { 0.0 } else { next_values[t] };
+                self.rho.clear();
+                self.rho.extend(ratios[first..end].iter().map(|&r| rho_bar.min(r)));
+                self.c.clear();
+                self.c.extend(ratios[first..end].iter().map(|&r| self.lambda * c_bar.min(r)));
+                targets(
+                    &b.rewards[first..end],
+                    &values[first..end],
+                    v_last,
+                    gamma,
+                    &self.rho,
+                    &self.c,
+                    &mut self.vs,
+                    &mut self.adv,
+                );
+                v_targets[first..end].copy_from_slice(&self.vs);
+                advantages[first..end].copy_from_slice(&self.adv);
+                first = end;
+            }
+        }
+    }
 }
 
 /// Add the gradient of the entropy bonus `−coef · H(π(·|s))` (a loss term:
@@ -269,6 +291,9 @@ pub fn standardise(x: &mut [f32]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// ρ̄ = c̄ = 1.
+    const ONE: Truncation = Truncation { rho_bar: 1.0, c_bar: 1.0 };
 
     fn step<'a>(obs: &'a [f32], stream: usize, reward: f32, done: bool) -> Step<'a> {
         Step {
@@ -332,17 +357,17 @@ mod tests {
         let values = [1.0, 2.0, 4.0];
         let next_values = [2.0, 8.0, 6.0];
         let (mut v, mut a) = (Vec::new(), Vec::new());
-        vtrace(&b, &values, &next_values, &[1.0; 3], 0.5, 1.0, &mut v, &mut a);
+        Vtrace::new(ONE, 1.0).targets(&b, &values, &next_values, &[1.0; 3], 0.5, &mut v, &mut a);
         // t=2: δ = 3 + 3 − 4 = 2, v = 6; A = 2.
         // t=1 (end of episode): δ = 2 + 4 − 2 = 4, v = 6; A = 4.
         // t=0: δ = 1 + 1 − 1 = 1, v = 1 + 1 + 0.5·(6 − 2) = 4; A = 1 + 0.5·6 − 1 = 3.
         assert_eq!(v, [4.0, 6.0, 6.0]);
         assert_eq!(a, [3.0, 4.0, 2.0]);
         // ρ = c = 0.5 at t = 0 only: δ_0 = 0.5, v_0 = 1 + 0.5 + 0.5·0.5·4 = 2.5; A_0 = 0.5·(1 + 3 − 1) = 1.5.
-        vtrace(&b, &values, &next_values, &[0.5, 1.0, 1.0], 0.5, 1.0, &mut v, &mut a);
+        Vtrace::new(ONE, 1.0).targets(&b, &values, &next_values, &[0.5, 1.0, 1.0], 0.5, &mut v, &mut a);
         assert_eq!((v[0], a[0]), (2.5, 1.5));
         // Ratios above ρ̄ = c̄ = 1 are truncated to 1.
-        vtrace(&b, &values, &next_values, &[3.0, 3.0, 3.0], 0.5, 1.0, &mut v, &mut a);
+        Vtrace::new(ONE, 1.0).targets(&b, &values, &next_values, &[3.0, 3.0, 3.0], 0.5, &mut v, &mut a);
         assert_eq!(v, [4.0, 6.0, 6.0]);
     }
 

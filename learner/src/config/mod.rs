@@ -175,6 +175,29 @@ pub struct Config {
     /// Standardise the advantages of each (mini)batch (SB3's
     /// `normalize_advantage`).
     pub normalize_advantage: bool,
+    // --- Off-policy correction (policy agents with actors) ---
+    /// Correct for the policy lag of a run with actors with V-trace
+    /// (Espeholt et al. 2018): truncated importance weights from the
+    /// behaviour probability every transition carries. One process has no
+    /// lag and nothing to correct.
+    #[serde(default = "yes")]
+    pub vtrace: bool,
+    /// ρ̄: V-trace's truncation of the importance weight `ρ_t` of the value
+    /// targets' TD errors and of the policy gradient.
+    #[serde(default = "one")]
+    pub vtrace_rho_bar: f32,
+    /// c̄: V-trace's truncation of the trace coefficients `c_t` (MC-A2C, A2C,
+    /// PPO).
+    #[serde(default = "one")]
+    pub vtrace_c_bar: f32,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn one() -> f32 {
+    1.0
 }
 impl Config {
     /// Defaults for the algorithm and preset the layers name (for each, the
@@ -242,7 +265,10 @@ impl Config {
             clip,
             epochs,
             minibatch,
-            normalize_advantage
+            normalize_advantage,
+            vtrace,
+            vtrace_rho_bar,
+            vtrace_c_bar
         );
         set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions);
     }
@@ -317,6 +343,9 @@ impl Config {
         check(self.clip > 0.0 && self.clip.is_finite(), "clip", self.clip.to_string(), "a positive number")?;
         check((1..=1000).contains(&self.epochs), "epochs", self.epochs.to_string(), "from 1 to 1000")?;
         check(self.minibatch > 0, "minibatch", self.minibatch.to_string(), "at least 1")?;
+        for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
+            check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
+        }
         Ok(())
     }
 

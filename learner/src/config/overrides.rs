@@ -140,6 +140,15 @@ pub struct Overrides {
     /// Standardise the advantages of each a2c batch or ppo minibatch (true/false) [default: false for a2c, true for ppo].
     #[arg(long)]
     pub normalize_advantage: Option<bool>,
+    /// Correct the policy agents' updates for policy lag with V-trace (true/false); runs with actors only [default: true].
+    #[arg(long)]
+    pub vtrace: Option<bool>,
+    /// V-trace's ρ̄, the truncation of the importance weights π/μ [default: 1].
+    #[arg(long)]
+    pub vtrace_rho_bar: Option<f32>,
+    /// V-trace's c̄, the truncation of the trace coefficients (mc-a2c, a2c, ppo) [default: 1].
+    #[arg(long)]
+    pub vtrace_c_bar: Option<f32>,
 }
 
 impl Overrides {
@@ -158,7 +167,7 @@ impl Overrides {
         let batched = algo.is_batched();
         let ppo = algo == AlgoId::Ppo;
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
-        let checks: [(bool, bool, &'static str, &'static str); 22] = [
+        let checks: [(bool, bool, &'static str, &'static str); 27] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -201,6 +210,26 @@ impl Overrides {
                 "loss",
                 "REINFORCE fits no value, and a2c and ppo fit theirs by squared error",
             ),
+            (
+                self.vtrace.is_some(),
+                pg,
+                "vtrace",
+                "only the policy agents correct for the behaviour policy (the value agents learn off-policy)",
+            ),
+            (
+                self.vtrace_rho_bar.is_some(),
+                pg,
+                "vtrace-rho-bar",
+                "only the policy agents correct for the behaviour policy",
+            ),
+            (
+                self.vtrace_c_bar.is_some(),
+                matches!(algo, AlgoId::McA2c | AlgoId::A2c | AlgoId::Ppo),
+                "vtrace-c-bar",
+                "only mc-a2c's, a2c's and ppo's value targets have traces to cut (td-a2c looks one step ahead, REINFORCE has no critic)",
+            ),
+            (self.vtrace_rho_bar.is_some(), cfg.vtrace, "vtrace-rho-bar", "V-trace is off (--vtrace false)"),
+            (self.vtrace_c_bar.is_some(), cfg.vtrace, "vtrace-c-bar", "V-trace is off (--vtrace false)"),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),

@@ -86,6 +86,9 @@ impl Config {
             epochs: 10,
             minibatch: 64,
             normalize_advantage: false,
+            vtrace: true,
+            vtrace_rho_bar: 1.0,
+            vtrace_c_bar: 1.0,
         };
         // Stable-Baselines3's defaults for A2C and PPO (its MlpPolicy: two
         // networks of 64×64, one loss `L_π + vf_coef·L_V − ent_coef·H`,
