@@ -213,6 +213,7 @@ impl Vtrace {
     /// a segment up to an episode's end or the segment's goes through
     /// [`targets`], bootstrapping from `V(s'_t)` of its last step (0 if
     /// terminal).
+    #[allow(clippy::too_many_arguments, clippy::needless_range_loop)] // t indexes the batch's columns alike
     pub fn targets(
         &mut self,
         b: &Batch,

@@ -183,6 +183,7 @@ mod tests {
                             terminated: t + 1 == len && episode % 2 == 0,
                             truncated: t + 1 == len && episode % 2 == 1,
                             next_action: None,
+                            stream: 0,
                             behaviour_prob: None,
                         };
                         plain.observe(&step);
@@ -224,6 +225,7 @@ mod tests {
             terminated: false,
             truncated: false,
             next_action: None,
+            stream: 0,
             behaviour_prob: None,
         };
         plain.observe(&step);
