@@ -173,6 +173,15 @@ const ACTOR_FLAGS: &[(&str, &str)] = &[
     ("vtrace_c_bar", "--vtrace-c-bar"),
 ];
 
+/// Flags that a run with actors sets itself: given with `--actors` > 0 (or
+/// actors on other hosts) they are an error naming the flag, never
+/// overridden silently.
+const IN_PROCESS_FLAGS: &[(&str, &str, &str)] = &[(
+    "n_envs",
+    "--n-envs",
+    "with actors a2c and ppo learn from the actors' environments, and the learner sets n_envs = actors × --envs",
+)];
+
 fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     match cli.command {
         Some(Command::Env { env }) => {
@@ -209,6 +218,11 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         && let Some((_, flag)) = ACTOR_FLAGS.iter().find(|(id, _)| learner::cli::given(matches, id))
     {
         bail!("{flag} does nothing with --actors 0 (training in this process): only a run with actors uses it");
+    }
+    if (cli.actors > 0 || remote.is_some())
+        && let Some((_, flag, why)) = IN_PROCESS_FLAGS.iter().find(|(id, ..)| learner::cli::given(matches, id))
+    {
+        bail!("{flag} does nothing with --actors {}: {why}", cli.actors);
     }
     let outputs = args.outputs().map_err(anyhow::Error::msg)?;
     let mut cfg = args.resolve()?;

@@ -97,6 +97,7 @@ mod tests {
             terminated,
             truncated,
             next_action: None,
+            stream: 0,
             behaviour_prob: None,
         };
         let v_next = agent.core.value(&next);
