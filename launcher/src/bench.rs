@@ -172,6 +172,7 @@ fn network_rows(budget: Duration, peak: f64) -> Result<Vec<Row>> {
                     terminated: false,
                     truncated: false,
                     next_action: None,
+                    stream: 0,
                 });
             }
         };

@@ -1,9 +1,11 @@
 //! The replay memory of DQN (Lin, 1992; Mnih et al., 2015): a ring buffer of
-//! the last `capacity` transitions, sampled uniformly.
+//! the last `capacity` transitions, sampled uniformly, or in proportion to
+//! their priorities ([`crate::sum_tree::Priorities`], `--prioritized`).
 //!
 //! Storage is one array per field (structure of arrays), so a transition of
 //! `d` observations costs `2·d·4` bytes of observations, 4 of reward, 1 of
-//! action and 1 of flags (Acrobot-v1: 54 bytes), with no per-transition
+//! action, 1 of flags and 1 of `k`, the steps its return spans (`--n-step`;
+//! 1 otherwise) (Acrobot-v1: 55 bytes), with no per-transition
 //! padding or pointer, whatever `d` (see [`ReplayBuffer::memory_bytes`]).
 //! Actions are stored as bytes: a run has at most 256 (`protocol::ACTIONS_MAX`).
 //!
@@ -20,7 +22,8 @@
 use rand::Rng as _;
 use rlcore::rng::Rng;
 
-/// A fixed-capacity ring buffer of transitions `(s, a, r, s', terminated)`.
+/// A fixed-capacity ring buffer of transitions `(s, a, r, s', terminated, k)`
+/// (`r` the `k`-step return and `s'` the state `k` steps on).
 ///
 /// Truncation is not stored: a truncated transition bootstraps from `s'` like
 /// any non-terminal one.
@@ -35,6 +38,7 @@ pub struct ReplayBuffer {
     actions: Vec<u8>,
     rewards: Vec<f32>,
     terminated: Vec<u8>,
+    steps: Vec<u8>,
 }
 
 /// A sampled mini-batch, gathered into contiguous arrays (reused between
@@ -51,9 +55,27 @@ pub struct Minibatch {
     pub next_obs: Vec<f32>,
     /// `1.0` where `s'` is terminal, else `0.0`.
     pub terminated: Vec<f32>,
+    /// `k`: the target bootstraps from `s'` with `γ^k`.
+    pub steps: Vec<u8>,
+    /// The memory slot each transition came from (priority updates).
+    pub slots: Vec<usize>,
+    /// Importance-sampling weights (prioritized sampling only; 1 otherwise).
+    pub weights: Vec<f32>,
 }
 
 impl Minibatch {
+    /// Make room for `n` transitions (no allocation once it has had that many).
+    fn resize(&mut self, n: usize, d: usize) {
+        self.obs.resize(n * d, 0.0);
+        self.next_obs.resize(n * d, 0.0);
+        self.actions.resize(n, 0);
+        self.rewards.resize(n, 0.0);
+        self.terminated.resize(n, 0.0);
+        self.steps.resize(n, 1);
+        self.slots.resize(n, 0);
+        self.weights.resize(n, 1.0);
+    }
+
     /// Room for `batch` transitions of `obs_dim` observations.
     pub fn new(batch: usize, obs_dim: usize) -> Self {
         Minibatch {
@@ -62,6 +84,9 @@ impl Minibatch {
             rewards: vec![0.0; batch],
             next_obs: vec![0.0; batch * obs_dim],
             terminated: vec![0.0; batch],
+            steps: vec![1; batch],
+            slots: vec![0; batch],
+            weights: vec![1.0; batch],
         }
     }
 }
@@ -79,20 +104,29 @@ impl ReplayBuffer {
             actions: vec![0; capacity],
             rewards: vec![0.0; capacity],
             terminated: vec![0; capacity],
+            steps: vec![1; capacity],
         }
     }
 
-    /// Store a transition, overwriting the oldest when full.
+    /// Store a one-step transition, overwriting the oldest when full.
     pub fn push(&mut self, obs: &[f32], action: u8, reward: f32, next_obs: &[f32], terminated: bool) {
+        self.push_n(obs, action, reward, next_obs, terminated, 1);
+    }
+
+    /// Store a transition whose return `ret` spans `steps` steps (`s'` is
+    /// `steps` on from `s`); returns the slot it was written to.
+    pub fn push_n(&mut self, obs: &[f32], action: u8, ret: f32, next_obs: &[f32], terminated: bool, steps: u8) -> usize {
         let i = self.next;
         let d = self.obs_dim;
         self.obs[i * d..(i + 1) * d].copy_from_slice(&obs[..d]);
         self.next_obs[i * d..(i + 1) * d].copy_from_slice(&next_obs[..d]);
         self.actions[i] = action;
-        self.rewards[i] = reward;
+        self.rewards[i] = ret;
         self.terminated[i] = u8::from(terminated);
+        self.steps[i] = steps;
         self.next = (i + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
+        i
     }
 
     /// Transitions stored.
@@ -119,6 +153,7 @@ impl ReplayBuffer {
         s.put_bytes(&format!("{key}.actions"), &self.actions);
         s.put_f32s(&format!("{key}.rewards"), &self.rewards);
         s.put_bytes(&format!("{key}.terminated"), &self.terminated);
+        s.put_bytes(&format!("{key}.steps"), &self.steps);
     }
 
     /// Restore what [`ReplayBuffer::save`] stored (same capacity and
@@ -139,6 +174,12 @@ impl ReplayBuffer {
         };
         bytes("actions", &mut self.actions)?;
         bytes("terminated", &mut self.terminated)?;
+        // Saved before n-step returns existed: every transition is one step.
+        if s.has(&format!("{key}.steps")) {
+            bytes("steps", &mut self.steps)?;
+        } else {
+            self.steps.fill(1);
+        }
         s.get_f32s_into(&format!("{key}.obs"), &mut self.obs)?;
         s.get_f32s_into(&format!("{key}.next_obs"), &mut self.next_obs)?;
         s.get_f32s_into(&format!("{key}.rewards"), &mut self.rewards)?;
@@ -157,11 +198,12 @@ impl ReplayBuffer {
             + self.actions.capacity() * size_of::<u8>()
             + self.rewards.capacity() * size_of::<f32>()
             + self.terminated.capacity() * size_of::<u8>()
+            + self.steps.capacity() * size_of::<u8>()
     }
 
     /// Bytes of storage per transition.
     pub fn bytes_per_transition(&self) -> usize {
-        2 * self.obs_dim * size_of::<f32>() + size_of::<u8>() + size_of::<f32>() + size_of::<u8>()
+        2 * self.obs_dim * size_of::<f32>() + size_of::<u8>() + size_of::<f32>() + 2 * size_of::<u8>()
     }
 
     /// Fill `batch` with `n` transitions drawn uniformly with replacement.
@@ -170,20 +212,45 @@ impl ReplayBuffer {
     /// If the memory is empty.
     pub fn sample(&self, batch: &mut Minibatch, n: usize, rng: &mut Rng) {
         assert!(self.len > 0, "sampling an empty replay memory");
-        let d = self.obs_dim;
-        batch.obs.resize(n * d, 0.0);
-        batch.next_obs.resize(n * d, 0.0);
-        batch.actions.resize(n, 0);
-        batch.rewards.resize(n, 0.0);
-        batch.terminated.resize(n, 0.0);
+        batch.resize(n, self.obs_dim);
+        batch.weights.fill(1.0);
         for b in 0..n {
             let i = rng.random_range(0..self.len);
-            batch.obs[b * d..(b + 1) * d].copy_from_slice(&self.obs[i * d..(i + 1) * d]);
-            batch.next_obs[b * d..(b + 1) * d].copy_from_slice(&self.next_obs[i * d..(i + 1) * d]);
-            batch.actions[b] = self.actions[i];
-            batch.rewards[b] = self.rewards[i];
-            batch.terminated[b] = f32::from(self.terminated[i]);
+            self.gather(batch, b, i);
         }
+    }
+
+    /// Fill `batch` with `n` transitions drawn in proportion to their
+    /// priorities (stratified), with their importance-sampling weights at `beta`.
+    ///
+    /// # Panics
+    /// If the memory is empty.
+    pub fn sample_prioritized(
+        &self,
+        priorities: &crate::sum_tree::Priorities,
+        beta: f32,
+        batch: &mut Minibatch,
+        n: usize,
+        rng: &mut Rng,
+    ) {
+        assert!(self.len > 0, "sampling an empty replay memory");
+        batch.resize(n, self.obs_dim);
+        priorities.sample(self.len, beta, rng, &mut batch.slots, &mut batch.weights);
+        for b in 0..n {
+            self.gather(batch, b, batch.slots[b]);
+        }
+    }
+
+    /// Copy slot `i` into row `b` of the batch.
+    fn gather(&self, batch: &mut Minibatch, b: usize, i: usize) {
+        let d = self.obs_dim;
+        batch.obs[b * d..(b + 1) * d].copy_from_slice(&self.obs[i * d..(i + 1) * d]);
+        batch.next_obs[b * d..(b + 1) * d].copy_from_slice(&self.next_obs[i * d..(i + 1) * d]);
+        batch.actions[b] = self.actions[i];
+        batch.rewards[b] = self.rewards[i];
+        batch.terminated[b] = f32::from(self.terminated[i]);
+        batch.steps[b] = self.steps[i];
+        batch.slots[b] = i;
     }
 }
 
@@ -215,7 +282,7 @@ mod tests {
     #[test]
     fn an_acrobot_transition_fits_in_80_bytes_at_a_million() {
         let rb = ReplayBuffer::new(1_000_000, 6);
-        assert_eq!(rb.bytes_per_transition(), 54);
+        assert_eq!(rb.bytes_per_transition(), 55);
         assert!(rb.memory_bytes() <= 80 * 1_000_000, "{} bytes", rb.memory_bytes());
     }
 
@@ -229,7 +296,7 @@ mod tests {
                 let obs = vec![i as f32; d];
                 rb.push(&obs, (i % 256) as u8, -1.0, &obs, false);
             }
-            let raw = capacity * (2 * d * 4 + 4 + 1 + 1);
+            let raw = capacity * (2 * d * 4 + 4 + 1 + 1 + 1);
             let used = rb.memory_bytes();
             assert!(used * 10 <= raw * 11, "d = {d}: {used} bytes for {raw} raw");
             assert_eq!(rb.bytes_per_transition() * capacity, raw);

@@ -64,6 +64,7 @@ pub fn step<'a>(t: &TransitionRef<'a>, next_action: Option<usize>) -> Step<'a> {
         terminated: t.terminated(),
         truncated: t.truncated(),
         next_action,
+        stream: (u32::from(t.actor) << 16) | u32::from(t.env),
     }
 }
 

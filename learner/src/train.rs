@@ -75,6 +75,7 @@ pub fn run_with(
                 terminated: out.terminated,
                 truncated: out.truncated,
                 next_action: None,
+                stream: 0,
             });
             if out.done() {
                 break;

@@ -15,13 +15,27 @@
 //! `a'_j ~ π(· | s'_j)` from the current behaviour policy on the online
 //! network, valued by the target network, `y_j = r_j + γ Q̂(s'_j, a'_j)`.
 //! Transitions that were truncated bootstrap like any non-terminal one.
+//!
+//! # A stronger DQN (Hessel et al., 2018's parts; each a flag, off by default)
+//!
+//! ```text
+//! --double:      y_j = R_j + γ^k_j (1 − terminated_j) Q̂(s'_j, argmax_a' Q(s'_j, a'))
+//! --dueling:     Q(s, a) = V(s) + A(s, a) − mean_a' A(s, a')          (agents::value)
+//! --n-step N:    (R_j, s'_j, k_j) = Σ_{i<k} γ^i r_{t+i}, s_{t+k}, k ≤ N   (n_step; k = 1 otherwise)
+//! --prioritized: j ~ P(j) ∝ p_j, loss weighted by w_j, then p_j ← (|Q(s_j, a_j) − y_j| + ε)^α   (sum_tree)
+//! ```
+//!
+//! The target network, the SARSA target, `updates_per_step` and
+//! `learning_starts` are as above in every combination.
 
 use super::value::ValueCore;
-use super::{Agent, Core, Step, td_target};
+use super::{Agent, Core, Step};
 use crate::config::Config;
+use crate::n_step::NStepWindows;
 use crate::replay::{Minibatch, ReplayBuffer};
+use crate::sum_tree::Priorities;
 use protocol::AlgoId;
-use rlcore::nn::{Mode, NnError, Workspace};
+use rlcore::nn::{NnError, Workspace, argmax};
 use rlcore::state::{State, StateError};
 
 /// The DQN agent.
@@ -31,7 +45,17 @@ pub struct Dqn {
     target_params: Vec<f32>,
     target_ws: Workspace,
     online_next_ws: Workspace,
+    /// `Q̂(s'_j, ·)` and `Q(s'_j, ·)` of the mini-batch (scratch).
+    q_next: Vec<f32>,
+    q_online: Vec<f32>,
     replay: ReplayBuffer,
+    /// The n-step windows (pass-through when n = 1).
+    windows: NStepWindows,
+    /// Priorities of the replay memory's slots (`--prioritized`).
+    priorities: Option<Priorities>,
+    /// Transitions stored over the run (β's schedule).
+    stored: u64,
+    double: bool,
     batch: Minibatch,
     td_targets: Vec<f32>,
     n_actions: usize,
@@ -56,7 +80,15 @@ impl Dqn {
             core,
             target_ws: Workspace::default(),
             online_next_ws: Workspace::default(),
+            q_next: Vec::new(),
+            q_online: Vec::new(),
             replay: ReplayBuffer::new(cfg.memory_size, obs_dim),
+            windows: NStepWindows::new(cfg.n_step, cfg.gamma, obs_dim),
+            priorities: cfg.prioritized.then(|| {
+                Priorities::new(cfg.memory_size, cfg.per_alpha, cfg.per_beta, cfg.per_beta_steps as u64, cfg.per_eps)
+            }),
+            stored: 0,
+            double: cfg.double && cfg.algo == AlgoId::Dqn,
             batch: Minibatch::new(cfg.batch_size, obs_dim),
             td_targets: vec![0.0; cfg.batch_size],
             n_actions,
@@ -73,36 +105,65 @@ impl Dqn {
     fn learn(&mut self) {
         let (b, n) = (self.batch_size, self.n_actions);
         let core = &mut self.core;
-        self.replay.sample(&mut self.batch, b, &mut core.rngs.act);
-        let net = &core.q.model.net;
+        match &self.priorities {
+            Some(p) => {
+                let beta = p.beta(self.stored);
+                self.replay.sample_prioritized(p, beta, &mut self.batch, b, &mut core.rngs.act);
+            }
+            None => self.replay.sample(&mut self.batch, b, &mut core.rngs.act),
+        }
         let target_params = if self.target_period > 1 { &self.target_params } else { &core.q.model.params };
-        let q_next = net.forward(target_params, &self.batch.next_obs, b, &mut self.target_ws, Mode::Eval);
-        if self.sarsa_target {
-            let q_online =
-                net.forward(&core.q.model.params, &self.batch.next_obs, b, &mut self.online_next_ws, Mode::Eval);
-            for j in 0..b {
-                let a_next = core.explore.select(&q_online[j * n..(j + 1) * n], &mut core.rngs.act);
-                self.td_targets[j] = q_next[j * n + a_next];
-            }
-        } else {
-            for j in 0..b {
-                self.td_targets[j] = q_next[j * n..(j + 1) * n].iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
-            }
+        core.q.values_with(target_params, &self.batch.next_obs, b, &mut self.target_ws, &mut self.q_next);
+        let q_next = &self.q_next;
+        if self.sarsa_target || self.double {
+            let online = &core.q.model.params;
+            core.q.values_with(online, &self.batch.next_obs, b, &mut self.online_next_ws, &mut self.q_online);
+        }
+        for j in 0..b {
+            let q_next_j = &q_next[j * n..(j + 1) * n];
+            self.td_targets[j] = if self.sarsa_target {
+                q_next_j[core.explore.select(&self.q_online[j * n..(j + 1) * n], &mut core.rngs.act)]
+            } else if self.double {
+                q_next_j[argmax(&self.q_online[j * n..(j + 1) * n])]
+            } else {
+                q_next_j.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v))
+            };
         }
         for j in 0..b {
             let terminated = self.batch.terminated[j] != 0.0;
-            self.td_targets[j] = td_target(self.batch.rewards[j], core.gamma, terminated, self.td_targets[j]);
+            self.td_targets[j] = n_step_target(
+                self.batch.rewards[j],
+                core.gamma,
+                self.batch.steps[j],
+                terminated,
+                self.td_targets[j],
+            );
         }
-        core.q.fit(&self.batch.obs, &self.batch.actions, &self.td_targets, &mut core.rngs.act);
+        let weights = self.priorities.is_some().then_some(&self.batch.weights[..]);
+        core.q.fit_weighted(&self.batch.obs, &self.batch.actions, &self.td_targets, weights, &mut core.rngs.act);
+        if let Some(p) = &mut self.priorities {
+            for ((&slot, &q), &y) in self.batch.slots.iter().zip(core.q.fitted_q()).zip(&self.td_targets) {
+                p.update(slot, q - y);
+            }
+        }
         if self.target_period > 1 && core.q.model.updates().is_multiple_of(self.target_period) {
             self.target_params.copy_from_slice(&core.q.model.params);
         }
     }
 
     /// Store a step in the replay memory without learning from it (offline
-    /// learning fills the memory first, then only updates).
+    /// learning fills the memory first, then only updates). With n-step
+    /// returns the step waits in its stream's window until its return is
+    /// known.
     pub fn remember(&mut self, t: &Step<'_>) {
-        self.replay.push(t.obs, t.action as u8, t.reward, t.next_obs, t.terminated);
+        let (replay, priorities, stored) = (&mut self.replay, &mut self.priorities, &mut self.stored);
+        self.windows.push(t, |x| {
+            let slot = replay.push_n(x.obs, x.action, x.ret, x.next_obs, x.terminated, x.steps);
+            if let Some(p) = priorities {
+                p.insert(slot);
+            }
+            *stored += 1;
+        });
     }
 
     /// One update on a mini-batch from the replay memory, if it holds one;
@@ -142,14 +203,20 @@ impl Agent for Dqn {
         self.target_params.copy_from_slice(&self.core.q.model.params);
     }
 
-    /// The core's parts, `agent.target`, `agent.owed`, and with `replay` the
-    /// replay memory under `agent.replay`.
+    /// The core's parts, `agent.target`, `agent.owed`, `agent.stored`, the
+    /// n-step windows under `agent.nstep`, and with `replay` the replay
+    /// memory under `agent.replay` (and its priorities under `agent.per`).
     fn save(&self, s: &mut State, replay: bool) {
         self.core.save(s);
         s.put_f32s("agent.target", &self.target_params);
         s.put_f64("agent.owed", f64::from(self.owed));
+        s.put_u64("agent.stored", self.stored);
+        self.windows.save(s, "agent.nstep");
         if replay {
             self.replay.save(s, "agent.replay");
+            if let Some(p) = &self.priorities {
+                p.save(s, "agent.per");
+            }
         }
     }
 
@@ -159,9 +226,147 @@ impl Agent for Dqn {
         self.core.load(s)?;
         s.get_f32s_into("agent.target", &mut self.target_params)?;
         self.owed = s.get_f64("agent.owed")? as f32;
+        if s.has("agent.stored") {
+            self.stored = s.get_u64("agent.stored")?;
+        }
+        self.windows.load(s, "agent.nstep")?;
         if s.has("agent.replay.len") {
             self.replay.load(s, "agent.replay")?;
+            if let Some(p) = &mut self.priorities {
+                p.load(s, "agent.per")?;
+            }
         }
         Ok(())
+    }
+}
+
+/// The target `R + γ^k · v(s')`, with `v(s') = 0` when `s'` is terminal:
+/// [`super::td_target`] for a return spanning `k` steps (`k = 1` is exactly it).
+pub fn n_step_target(ret: f32, gamma: f32, k: u8, terminated: bool, next_value: f32) -> f32 {
+    super::td_target(ret, gamma.powi(i32::from(k)), terminated, next_value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A DQN whose network is `s ↦ W₂ · relu(w₁ s)` with one input and one
+    /// hidden unit and no biases: on `s' = [1]` with `w₁ = 1`, `Q(s', ·) = W₂`.
+    fn tiny(cfg_of: impl FnOnce(&mut Config)) -> Dqn {
+        let mut cfg = Config::tuned(AlgoId::Dqn);
+        (cfg.hidden, cfg.bias, cfg.batch_size, cfg.learning_starts, cfg.target_period) = (vec![1], false, 1, 1, 1000);
+        cfg.gamma = 0.9;
+        cfg_of(&mut cfg);
+        let mut d = Dqn::new(&cfg, 1, 3).unwrap();
+        d.core.q.model.params.copy_from_slice(&[1.0, 0.0, 5.0, 1.0]); // online Q(s', ·) = 0, 5, 1
+        d.core.q.refold();
+        d.target_params.copy_from_slice(&[1.0, 3.0, -2.0, 7.0]); // target Q̂(s', ·) = 3, −2, 7
+        d
+    }
+
+    fn target_of(d: &mut Dqn, ret: f32, terminated: bool, k: u8) -> f32 {
+        d.replay.push_n(&[1.0], 0, ret, &[1.0], terminated, k);
+        if let Some(p) = &mut d.priorities {
+            p.insert(0);
+        }
+        assert!(d.learn_step());
+        d.td_targets[0]
+    }
+
+    #[test]
+    fn dqn_takes_the_target_networks_max_and_double_dqn_the_online_argmax() {
+        // DQN: max_a Q̂(s', a) = 7. Double: argmax_a Q(s', a) = 1, Q̂(s', 1) = −2.
+        let y = target_of(&mut tiny(|_| {}), -1.0, false, 1);
+        assert!((y - (-1.0 + 0.9 * 7.0)).abs() < 1e-6, "{y}");
+        let y = target_of(&mut tiny(|c| c.double = true), -1.0, false, 1);
+        assert!((y - (-1.0 + 0.9 * -2.0)).abs() < 1e-6, "{y}");
+        let y = target_of(&mut tiny(|c| c.double = true), -1.0, true, 1);
+        assert_eq!(y, -1.0, "a terminal s' has no value");
+    }
+
+    #[test]
+    fn an_n_step_transition_bootstraps_with_gamma_to_the_k() {
+        // R = −2.71 over k = 3 steps: y = R + 0.9³ · 7; terminal: y = R.
+        let y = target_of(&mut tiny(|c| c.n_step = 3), -2.71, false, 3);
+        assert!((y - (-2.71 + 0.729 * 7.0)).abs() < 1e-5, "{y}");
+        let y = target_of(&mut tiny(|c| c.n_step = 3), -2.71, true, 3);
+        assert_eq!(y, -2.71);
+        // A window cut short by the episode's end (k = 2 < n) bootstraps with γ².
+        let y = target_of(&mut tiny(|c| c.n_step = 3), -1.9, false, 2);
+        assert!((y - (-1.9 + 0.81 * 7.0)).abs() < 1e-5, "{y}");
+    }
+
+    #[test]
+    fn n_step_steps_reach_the_replay_memory_with_their_returns() {
+        let mut d = tiny(|c| c.n_step = 2);
+        let obs: Vec<[f32; 1]> = (0..4).map(|i| [i as f32]).collect();
+        for i in 0..3 {
+            d.remember(&Step {
+                obs: &obs[i],
+                action: i,
+                reward: -(i as f32 + 1.0),
+                next_obs: &obs[i + 1],
+                terminated: i == 2,
+                truncated: false,
+                next_action: None,
+                stream: 0,
+            });
+        }
+        // (s0, −1 − 0.9·2, s2, k 2), (s1, −2 − 0.9·3, s3 terminal, k 2), (s2, −3, s3 terminal, k 1).
+        assert_eq!(d.replay.len(), 3);
+        let mut batch = Minibatch::new(64, 1);
+        d.replay.sample(&mut batch, 64, &mut rlcore::rng::seeded(4));
+        for b in 0..64 {
+            let (s, r, next, term, k) =
+                (batch.obs[b], batch.rewards[b], batch.next_obs[b], batch.terminated[b], batch.steps[b]);
+            let want = match s as usize {
+                0 => (-2.8, 2.0, 0.0, 2),
+                1 => (-4.7, 3.0, 1.0, 2),
+                _ => (-3.0, 3.0, 1.0, 1),
+            };
+            assert!((r - want.0).abs() < 1e-6 && (next, term, k) == (want.1, want.2, want.3), "s {s}: {r} {next} {term} {k}");
+        }
+    }
+
+    #[test]
+    fn prioritized_replay_sets_the_priority_to_the_td_error() {
+        // α = 1, ε = 0.5: after one update on (s' = [1], a = 0, R = −1), p = |Q(s, 0) − y| + 0.5.
+        let mut d = tiny(|c| (c.prioritized, c.per_alpha, c.per_eps) = (true, 1.0, 0.5));
+        let q_before = 0.0; // Q([1], 0) = W₂[0] = 0
+        let y = target_of(&mut d, -1.0, false, 1);
+        let p = d.priorities.as_ref().unwrap().tree().get(0);
+        assert!((p - f64::from((q_before - y).abs() + 0.5)).abs() < 1e-5, "{p} vs {}", (q_before - y).abs() + 0.5);
+        assert_eq!(d.batch.weights[0], 1.0, "one transition: its weight is the batch's largest");
+    }
+
+    #[test]
+    fn every_new_state_survives_a_checkpoint() {
+        let mut d = tiny(|c| (c.n_step, c.prioritized) = (3, true));
+        let obs: Vec<[f32; 1]> = (0..10).map(|i| [i as f32 * 0.1]).collect();
+        let step = |i: usize| Step {
+            obs: &obs[i],
+            action: i % 3,
+            reward: -1.0,
+            next_obs: &obs[i + 1],
+            terminated: false,
+            truncated: false,
+            next_action: None,
+            stream: 0,
+        };
+        for i in 0..6 {
+            d.observe(&step(i));
+        }
+        let mut s = State::default();
+        d.save(&mut s, true);
+        let mut back = tiny(|c| (c.n_step, c.prioritized) = (3, true));
+        back.load(&s).unwrap();
+        assert_eq!((back.windows.pending(), back.stored, back.replay.len()), (2, 4, 4));
+        for i in 6..9 {
+            d.observe(&step(i));
+            back.observe(&step(i));
+        }
+        assert_eq!(back.core.q.model.params, d.core.q.model.params, "the same updates after a resume");
+        let (p, q) = (d.priorities.as_ref().unwrap().tree(), back.priorities.as_ref().unwrap().tree());
+        assert_eq!((0..7).map(|i| p.get(i)).collect::<Vec<_>>(), (0..7).map(|i| q.get(i)).collect::<Vec<_>>());
     }
 }

@@ -128,6 +128,7 @@ mod tests {
                 terminated: !truncated,
                 truncated,
                 next_action: None,
+                stream: 0,
             });
             assert_eq!(agent.core.stats().updates, 1);
             assert!(agent.episode.is_empty());

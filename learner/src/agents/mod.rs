@@ -66,6 +66,9 @@ pub struct Step<'a> {
     /// agent itself will choose the next action (one process), or the
     /// episode ended.
     pub next_action: Option<usize>,
+    /// Which environment the step comes from (`actor << 16 | env` for an
+    /// actor's; 0 in one process): n-step DQN keeps one window per stream.
+    pub stream: u32,
 }
 
 impl Step<'_> {
@@ -276,6 +279,7 @@ mod tests {
                     terminated: false,
                     truncated: i == 4,
                     next_action: None,
+                    stream: 0,
                 });
             }
             agent.end_episode(1);

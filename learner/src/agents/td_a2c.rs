@@ -77,6 +77,7 @@ mod tests {
             terminated,
             truncated,
             next_action: None,
+            stream: 0,
         };
         let v_next = agent.core.value(&next);
         assert!(v_next.abs() > 1e-6, "the check needs V(s') ≠ 0");

@@ -147,6 +147,33 @@ pub struct Config {
     /// step (or episode) exactly once.
     pub updates_per_step: f32,
 
+    // --- A stronger DQN (each off by default) ---
+    /// Double DQN (van Hasselt et al., 2016): the target's action is the
+    /// online network's argmax, valued by the target network.
+    #[serde(default)]
+    pub double: bool,
+    /// Dueling heads (Wang et al., 2016): `Q = V + A − mean A`.
+    #[serde(default)]
+    pub dueling: bool,
+    /// n of n-step returns (1 = one-step targets), at most 255.
+    #[serde(default = "one")]
+    pub n_step: usize,
+    /// Proportional prioritized replay (Schaul et al., 2016).
+    #[serde(default)]
+    pub prioritized: bool,
+    /// Priority exponent α of prioritized replay.
+    #[serde(default = "per_alpha")]
+    pub per_alpha: f32,
+    /// Importance-sampling exponent β at the start, annealed linearly to 1.
+    #[serde(default = "per_beta")]
+    pub per_beta: f32,
+    /// Transitions stored over which β anneals to 1.
+    #[serde(default = "per_beta_steps")]
+    pub per_beta_steps: usize,
+    /// ε added to |δ| in a priority, so no transition's is 0.
+    #[serde(default = "per_eps")]
+    pub per_eps: f32,
+
     // --- Policy gradient ---
     /// One network with a policy head and a value head instead of two networks.
     pub shared_net: bool,
@@ -155,6 +182,22 @@ pub struct Config {
     /// Standardise the returns of an episode before the REINFORCE update.
     pub normalize_returns: bool,
 }
+fn one() -> usize {
+    1
+}
+fn per_alpha() -> f32 {
+    0.6
+}
+fn per_beta() -> f32 {
+    0.4
+}
+fn per_beta_steps() -> usize {
+    100_000
+}
+fn per_eps() -> f32 {
+    1e-6
+}
+
 impl Config {
     /// Defaults for the algorithm and preset the layers name (for each, the
     /// last one naming it wins), with every layer applied in order, then
@@ -211,6 +254,14 @@ impl Config {
             target_period,
             learning_starts,
             updates_per_step,
+            double,
+            dueling,
+            n_step,
+            prioritized,
+            per_alpha,
+            per_beta,
+            per_beta_steps,
+            per_eps,
             shared_net,
             value_coef,
             normalize_returns
@@ -274,6 +325,11 @@ impl Config {
             ups.to_string(),
             "1 for this algorithm (only dqn and dqn-sarsa replay transitions)",
         )?;
+        check((1..=255).contains(&self.n_step), "n_step", self.n_step.to_string(), "from 1 to 255")?;
+        check(unit(self.per_alpha), "per_alpha", self.per_alpha.to_string(), "in [0, 1]")?;
+        check(unit(self.per_beta), "per_beta", self.per_beta.to_string(), "in [0, 1]")?;
+        check(self.per_beta_steps > 0, "per_beta_steps", self.per_beta_steps.to_string(), "at least 1")?;
+        check(self.per_eps > 0.0 && self.per_eps.is_finite(), "per_eps", self.per_eps.to_string(), "a positive number")?;
         check(self.value_coef >= 0.0 && self.value_coef.is_finite(), "value_coef", self.value_coef.to_string(), "≥ 0")?;
         Ok(())
     }

@@ -107,6 +107,30 @@ pub struct Overrides {
     /// DQN mini-batch updates per transition stored; 0.25 = one every 4 [default: 1].
     #[arg(long)]
     pub updates_per_step: Option<f32>,
+    /// Double DQN: the target's action from the online network, its value from the target network [default: false].
+    #[arg(long, num_args = 0..=1, default_missing_value = "true")]
+    pub double: Option<bool>,
+    /// Dueling heads Q = V + A − mean A (actors get the folded plain Q layer) [default: false].
+    #[arg(long, num_args = 0..=1, default_missing_value = "true")]
+    pub dueling: Option<bool>,
+    /// DQN n-step returns, 1 to 255 (1 = one-step targets) [default: 1].
+    #[arg(long)]
+    pub n_step: Option<usize>,
+    /// Proportional prioritized replay over a sum tree [default: false].
+    #[arg(long, num_args = 0..=1, default_missing_value = "true")]
+    pub prioritized: Option<bool>,
+    /// Priority exponent α with --prioritized [default: 0.6].
+    #[arg(long)]
+    pub per_alpha: Option<f32>,
+    /// Importance-sampling exponent β at the start with --prioritized, annealed to 1 [default: 0.4].
+    #[arg(long)]
+    pub per_beta: Option<f32>,
+    /// Transitions stored over which β anneals to 1 with --prioritized [default: 100000].
+    #[arg(long)]
+    pub per_beta_steps: Option<usize>,
+    /// ε added to |δ| in each priority with --prioritized [default: 1e-6].
+    #[arg(long)]
+    pub per_eps: Option<f32>,
     /// One network with policy and value heads instead of two [default: two networks].
     #[arg(long, num_args = 0..=1, default_missing_value = "true")]
     pub shared_net: Option<bool>,
@@ -132,12 +156,27 @@ impl Overrides {
         let pg = algo.is_policy_gradient();
         let critic = matches!(algo, AlgoId::McA2c | AlgoId::TdA2c);
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
-        let checks: [(bool, bool, &'static str, &'static str); 14] = [
+        let per = cfg.prioritized;
+        let checks: [(bool, bool, &'static str, &'static str); 23] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
             (self.learning_starts.is_some(), dqn, "learning-starts", "only the DQNs wait for a replay memory"),
             (self.updates_per_step.is_some(), dqn, "updates-per-step", "only the DQNs replay"),
+            (self.double.is_some(), algo == AlgoId::Dqn, "double", "only dqn's target takes a max (dqn-sarsa samples a')"),
+            (
+                self.double == Some(true),
+                cfg.target_period > 1,
+                "double",
+                "with --target-period 1 the online network is the target network, so double DQN is DQN",
+            ),
+            (self.dueling.is_some(), dqn, "dueling", "only the DQNs have dueling heads"),
+            (self.n_step.is_some(), dqn, "n-step", "only the DQNs store n-step transitions"),
+            (self.prioritized.is_some(), dqn, "prioritized", "only the DQNs have a replay memory"),
+            (self.per_alpha.is_some(), dqn && per, "per-alpha", "replay is not --prioritized"),
+            (self.per_beta.is_some(), dqn && per, "per-beta", "replay is not --prioritized"),
+            (self.per_beta_steps.is_some(), dqn && per, "per-beta-steps", "replay is not --prioritized"),
+            (self.per_eps.is_some(), dqn && per, "per-eps", "replay is not --prioritized"),
             (self.shared_net.is_some(), critic, "shared-net", "only mc-a2c and td-a2c have a critic to share"),
             (
                 self.value_coef.is_some(),
