@@ -555,6 +555,48 @@ mod tests {
     }
 
     #[test]
+    fn the_stronger_dqn_flags_are_refused_where_they_do_nothing() {
+        let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));
+        let dqn = Overrides { algo: Some(AlgoId::Dqn), ..Overrides::default() };
+        let all = Overrides {
+            double: Some(true),
+            dueling: Some(true),
+            n_step: Some(3),
+            prioritized: Some(true),
+            per_alpha: Some(0.5),
+            per_beta: Some(0.6),
+            per_beta_steps: Some(5000),
+            per_eps: Some(1e-3),
+            ..dqn.clone()
+        };
+        let cfg = resolve(&all).unwrap();
+        assert!(cfg.double && cfg.dueling && cfg.prioritized);
+        assert_eq!((cfg.n_step, cfg.per_alpha, cfg.per_beta, cfg.per_beta_steps, cfg.per_eps), (3, 0.5, 0.6, 5000, 1e-3));
+        let err = |o: Overrides| resolve(&o).unwrap_err().to_string();
+        let e = err(Overrides { algo: Some(AlgoId::Q), n_step: Some(3), ..Overrides::default() });
+        assert!(e.starts_with("--n-step does nothing with --algo q"), "{e}");
+        let e = err(Overrides { algo: Some(AlgoId::DqnSarsa), double: Some(true), ..Overrides::default() });
+        assert!(e.starts_with("--double does nothing with --algo dqn-sarsa"), "{e}");
+        let e = err(Overrides { double: Some(true), target_period: Some(1), ..dqn.clone() });
+        assert!(e.contains("--double does nothing") && e.contains("--target-period 1"), "{e}");
+        let e = err(Overrides { per_beta: Some(0.5), ..dqn.clone() });
+        assert!(e.starts_with("--per-beta does nothing with --algo dqn: replay is not --prioritized"), "{e}");
+        let e = err(Overrides { n_step: Some(0), ..dqn.clone() });
+        assert_eq!(e, "invalid n_step = 0: expected from 1 to 255");
+        let e = err(Overrides { n_step: Some(256), ..dqn.clone() });
+        assert_eq!(e, "invalid n_step = 256: expected from 1 to 255");
+        let e = err(Overrides { prioritized: Some(true), per_alpha: Some(1.5), ..dqn.clone() });
+        assert_eq!(e, "invalid per_alpha = 1.5: expected in [0, 1]");
+        let e = err(Overrides { prioritized: Some(true), per_eps: Some(0.0), ..dqn.clone() });
+        assert_eq!(e, "invalid per_eps = 0: expected a positive number");
+        // A config written before these keys existed still reads, with each off.
+        let old = toml::to_string(&Config::defaults(AlgoId::Dqn)).unwrap();
+        let old: String = old.lines().filter(|l| !l.starts_with("double") && !l.starts_with("n_step")).collect::<Vec<_>>().join("\n");
+        let back: Config = toml::from_str(&old).unwrap();
+        assert_eq!((back.double, back.n_step), (false, 1));
+    }
+
+    #[test]
     fn a_missing_file_names_the_path() {
         let err = Overrides::from_toml_file(std::path::Path::new("/nonexistent/x.toml")).unwrap_err().to_string();
         assert!(err.starts_with("cannot read config file /nonexistent/x.toml"), "{err}");
