@@ -1,0 +1,77 @@
+"""The stronger DQN's goal on Acrobot-v1, per seed: the final greedy policy after at most a budget of env steps,
+and the env steps until the 100-episode training mean first reaches -100.
+
+For each seed: one run of `launcher --actors 0 FLAGS` long enough to pass the budget finds the last episode E
+whose cumulative env steps are within it (a run is deterministic, so its first E episodes are the same in any
+run of that seed); a second run of exactly E episodes saves its final policy (`--save`), which
+`launcher eval --weights F --json` plays for 100 greedy episodes from start states no training run used.
+
+Usage (from the repository root, after `cargo build --release`):
+    python3 scripts/dqn_goal.py [--seeds 41-50] [--budget 100000] -- --algo dqn --preset tuned-plus
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import tempfile
+
+LAUNCHER = os.path.join(os.path.dirname(__file__), "..", "target", "release", "launcher")
+
+
+def seeds_of(text):
+    out = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out.extend(range(int(lo), int(hi or lo) + 1))
+    return out
+
+
+def train(flags, seed, episodes, metrics, save=None):
+    cmd = [LAUNCHER, "--actors", "0", *flags, "--seed", str(seed), "--episodes", str(episodes),
+           "--metrics", metrics, "-q"]
+    if save:
+        cmd += ["--save", save]
+    subprocess.run(cmd, check=True)
+    with open(metrics) as f:
+        lines = [json.loads(line) for line in f]
+    return [x for x in lines if "episode" in x and "return" in x], lines[-1]["summary"]
+
+
+def one_seed(flags, seed, budget, d):
+    episodes, _ = train(flags, seed, budget // 50, os.path.join(d, f"probe{seed}.jsonl"))
+    within = [e for e in episodes if e["env_steps"] <= budget]
+    last = within[-1]["episode"]
+    reached = next((e["env_steps"] for e in episodes if e["mean100"] >= -100 and e["episode"] >= 100), None)
+    policy = os.path.join(d, f"seed{seed}.policy")
+    _, summary = train(flags, seed, last, os.path.join(d, f"run{seed}.jsonl"), save=policy)
+    out = subprocess.run([LAUNCHER, "eval", "--weights", policy, "--episodes", "100", "--seed", str(1000 + seed),
+                          "--json"], check=True, capture_output=True, text=True).stdout
+    ev = json.loads(out.strip().splitlines()[-1])
+    return {"seed": seed, "episodes": last, "env_steps": summary["env_steps"], "to_mean100_-100": reached,
+            "greedy_mean": ev["mean"], "greedy_std": ev["std"]}
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seeds", default="41-50")
+    p.add_argument("--budget", type=int, default=100_000)
+    p.add_argument("flags", nargs=argparse.REMAINDER)
+    a = p.parse_args()
+    flags = [f for f in a.flags if f != "--"]
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        for s in seeds_of(a.seeds):
+            rows.append(one_seed(flags, s, a.budget, d))
+            print(json.dumps(rows[-1]), flush=True)
+    reach = [r["to_mean100_-100"] for r in rows]
+    median = statistics.median(float("inf") if x is None else x for x in reach)
+    print(json.dumps({"flags": " ".join(flags), "seeds": a.seeds, "budget": a.budget,
+                      "greedy_mean_of_seeds": statistics.mean(r["greedy_mean"] for r in rows),
+                      "median_steps_to_mean100_-100": None if median == float("inf") else median,
+                      "reached": sum(x is not None for x in reach)}))
+
+
+if __name__ == "__main__":
+    main()
