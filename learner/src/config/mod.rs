@@ -209,6 +209,13 @@ impl Config {
         let algo = layers.iter().rev().find_map(|o| o.algo).ok_or(ConfigError::NoAlgorithm)?;
         let preset = layers.iter().rev().find_map(|o| o.preset).unwrap_or_default();
         let env = layers.iter().rev().find_map(|o| o.env.clone()).unwrap_or(EnvName::Builtin(EnvId::AcrobotV1));
+        if preset == Preset::TunedPlus && algo != AlgoId::Dqn {
+            return Err(ConfigError::Invalid {
+                key: "preset",
+                value: format!("tuned-plus with algo {algo}"),
+                expected: "table1 or tuned: tuned-plus is dqn's (double DQN, dueling heads, n-step returns)",
+            });
+        }
         let mut cfg = Config::preset_for(algo, preset, &env);
         for o in layers {
             cfg.apply(o);
@@ -594,6 +601,18 @@ mod tests {
         let old: String = old.lines().filter(|l| !l.starts_with("double") && !l.starts_with("n_step")).collect::<Vec<_>>().join("\n");
         let back: Config = toml::from_str(&old).unwrap();
         assert_eq!((back.double, back.n_step), (false, 1));
+    }
+
+    #[test]
+    fn tuned_plus_is_the_tuned_dqn_with_the_parts_that_helped_and_dqn_only() {
+        let o = Overrides { algo: Some(AlgoId::Dqn), preset: Some(Preset::TunedPlus), ..Overrides::default() };
+        let cfg = Config::resolve(&[&o]).unwrap();
+        let tuned = Config::tuned(AlgoId::Dqn);
+        assert_eq!((cfg.n_step, cfg.double, cfg.dueling, cfg.prioritized), (3, true, true, false));
+        assert_eq!(Config { n_step: 1, double: false, dueling: false, lr_decay: tuned.lr_decay, ..cfg.clone() }, tuned);
+        assert_eq!("tuned-plus".parse::<Preset>(), Ok(Preset::TunedPlus));
+        let e = Config::resolve(&[&Overrides { algo: Some(AlgoId::TdA2c), ..o }]).unwrap_err().to_string();
+        assert!(e.starts_with("invalid preset = tuned-plus with algo td-a2c"), "{e}");
     }
 
     #[test]

@@ -19,6 +19,9 @@ pub enum Preset {
     Table1,
     /// Settings tuned here for the benchmark's goal ([`Config::tuned`]).
     Tuned,
+    /// DQN only: the tuned preset plus the parts of a stronger DQN that
+    /// helped ([`Config::tuned_plus`]).
+    TunedPlus,
 }
 
 impl Preset {
@@ -27,6 +30,7 @@ impl Preset {
         match self {
             Preset::Table1 => "table1",
             Preset::Tuned => "tuned",
+            Preset::TunedPlus => "tuned-plus",
         }
     }
 }
@@ -37,7 +41,8 @@ impl std::str::FromStr for Preset {
         match s {
             "table1" | "table-1" => Ok(Preset::Table1),
             "tuned" => Ok(Preset::Tuned),
-            _ => Err(format!("unknown preset '{s}' (expected table1 or tuned)")),
+            "tuned-plus" => Ok(Preset::TunedPlus),
+            _ => Err(format!("unknown preset '{s}' (expected table1, tuned or tuned-plus)")),
         }
     }
 }
@@ -226,6 +231,7 @@ impl Config {
         match preset {
             Preset::Table1 => Config::defaults(algo),
             Preset::Tuned => Config::tuned(algo),
+            Preset::TunedPlus => Config::tuned_plus(algo),
         }
     }
 
@@ -235,7 +241,35 @@ impl Config {
         match preset {
             Preset::Tuned => Config::tuned_for(algo, env).unwrap_or_else(|| Config::tuned(algo)),
             Preset::Table1 => Config::defaults(algo),
+            Preset::TunedPlus => Config::tuned_plus(algo),
         }
+    }
+}
+
+/// The stronger DQN's preset, kept apart from the presets above.
+impl Config {
+    /// `--preset tuned-plus` (DQN only; the name says what it is: the tuned
+    /// preset plus the stronger DQN's parts that helped): [`Config::tuned`]'s
+    /// DQN with every change below, swept on seeds 1–6 only (the sweep and
+    /// the measurement on seeds 41–50 are in docs/performance.md):
+    ///
+    /// - 3-step returns: the largest gain, the median env steps to a
+    ///   100-episode mean of −100 on seeds 1–6 fall from 30.4 k to 18.6 k;
+    /// - dueling heads and double DQN: 16.1 k with both;
+    /// - α decayed by 0.998 per episode: the same steps to the goal, and a
+    ///   steadier final policy (greedy mean −80.0 on seeds 1–3 at 100 k env
+    ///   steps, against −85.4 without);
+    ///
+    /// Prioritized replay is not in it: with the others it gained no env
+    /// steps to the goal on seeds 1–6 (16.5 k) and costs a sum-tree
+    /// update per sampled transition. For another algorithm it is the
+    /// tuned preset, and [`Config::resolve`] refuses it.
+    pub fn tuned_plus(algo: AlgoId) -> Config {
+        let tuned = Config::tuned(algo);
+        if algo != AlgoId::Dqn {
+            return tuned;
+        }
+        Config { n_step: 3, dueling: true, double: true, lr_decay: 0.998, ..tuned }
     }
 }
 
