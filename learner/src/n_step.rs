@@ -166,8 +166,11 @@ impl NStepWindows {
         let (n, d) = (self.n, self.obs_dim);
         for j in 0..s.get_u64(&count_key)? as usize {
             let k = format!("{key}.{j}.stream");
-            let stream = u32::try_from(s.get_u64(&k)?)
-                .map_err(|_| StateError::Length { key: k.clone(), found: 0, expected: 0 })?;
+            let stream = u32::try_from(s.get_u64(&k)?).map_err(|_| StateError::Length {
+                key: k.clone(),
+                found: 0,
+                expected: 0,
+            })?;
             let actions = s.get_bytes(&format!("{key}.{j}.actions"))?;
             let rewards = s.get_f32s(&format!("{key}.{j}.rewards"))?;
             let obs = s.get_f32s(&format!("{key}.{j}.obs"))?;
@@ -201,11 +204,14 @@ mod tests {
         steps: u8,
     }
 
-    fn step(stream: u32, s: f32, r: f32, terminated: bool, truncated: bool) -> ([f32; 1], [f32; 1], u32, f32, bool, bool) {
+    /// `(s, s', stream, r, terminated, truncated)`.
+    type Raw = ([f32; 1], [f32; 1], u32, f32, bool, bool);
+
+    fn step(stream: u32, s: f32, r: f32, terminated: bool, truncated: bool) -> Raw {
         ([s], [s + 1.0], stream, r, terminated, truncated)
     }
 
-    fn feed(w: &mut NStepWindows, steps: &[([f32; 1], [f32; 1], u32, f32, bool, bool)]) -> Vec<Out> {
+    fn feed(w: &mut NStepWindows, steps: &[Raw]) -> Vec<Out> {
         let mut out = Vec::new();
         for (obs, next, stream, r, terminated, truncated) in steps {
             let t = Step {
@@ -293,7 +299,8 @@ mod tests {
             ],
         );
         let got: Vec<(f32, f32, f32)> = out.iter().map(|o| (o.obs, o.ret, o.next_obs)).collect();
-        let want = [(0.0, 1.0 + g * 2.0, 2.0), (100.0, 10.0 + g * 20.0, 102.0), (1.0, 2.0 + g * 3.0, 3.0), (2.0, 3.0, 3.0)];
+        let want =
+            [(0.0, 1.0 + g * 2.0, 2.0), (100.0, 10.0 + g * 20.0, 102.0), (1.0, 2.0 + g * 3.0, 3.0), (2.0, 3.0, 3.0)];
         assert_eq!(got.len(), want.len());
         for (a, b) in got.iter().zip(want) {
             assert!(a.0 == b.0 && close(a.1, b.1) && a.2 == b.2, "{a:?} vs {b:?}");

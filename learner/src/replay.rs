@@ -115,7 +115,15 @@ impl ReplayBuffer {
 
     /// Store a transition whose return `ret` spans `steps` steps (`s'` is
     /// `steps` on from `s`); returns the slot it was written to.
-    pub fn push_n(&mut self, obs: &[f32], action: u8, ret: f32, next_obs: &[f32], terminated: bool, steps: u8) -> usize {
+    pub fn push_n(
+        &mut self,
+        obs: &[f32],
+        action: u8,
+        ret: f32,
+        next_obs: &[f32],
+        terminated: bool,
+        steps: u8,
+    ) -> usize {
         let i = self.next;
         let d = self.obs_dim;
         self.obs[i * d..(i + 1) * d].copy_from_slice(&obs[..d]);

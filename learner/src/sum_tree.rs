@@ -276,7 +276,7 @@ mod tests {
             assert!((f64::from(weights[j]) - w(i) / max_w).abs() < 1e-6, "draw {j} slot {i}: {}", weights[j]);
         }
         // The least likely slot drawn has weight 1.
-        assert!(weights.iter().any(|&x| x == 1.0));
+        assert!(weights.contains(&1.0));
     }
 
     #[test]

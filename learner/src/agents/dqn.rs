@@ -131,13 +131,8 @@ impl Dqn {
         }
         for j in 0..b {
             let terminated = self.batch.terminated[j] != 0.0;
-            self.td_targets[j] = n_step_target(
-                self.batch.rewards[j],
-                core.gamma,
-                self.batch.steps[j],
-                terminated,
-                self.td_targets[j],
-            );
+            self.td_targets[j] =
+                n_step_target(self.batch.rewards[j], core.gamma, self.batch.steps[j], terminated, self.td_targets[j]);
         }
         let weights = self.priorities.is_some().then_some(&self.batch.weights[..]);
         core.q.fit_weighted(&self.batch.obs, &self.batch.actions, &self.td_targets, weights, &mut core.rngs.act);
@@ -324,7 +319,10 @@ mod tests {
                 1 => (-4.7, 3.0, 1.0, 2),
                 _ => (-3.0, 3.0, 1.0, 1),
             };
-            assert!((r - want.0).abs() < 1e-6 && (next, term, k) == (want.1, want.2, want.3), "s {s}: {r} {next} {term} {k}");
+            assert!(
+                (r - want.0).abs() < 1e-6 && (next, term, k) == (want.1, want.2, want.3),
+                "s {s}: {r} {next} {term} {k}"
+            );
         }
     }
 

@@ -336,7 +336,12 @@ impl Config {
         check(unit(self.per_alpha), "per_alpha", self.per_alpha.to_string(), "in [0, 1]")?;
         check(unit(self.per_beta), "per_beta", self.per_beta.to_string(), "in [0, 1]")?;
         check(self.per_beta_steps > 0, "per_beta_steps", self.per_beta_steps.to_string(), "at least 1")?;
-        check(self.per_eps > 0.0 && self.per_eps.is_finite(), "per_eps", self.per_eps.to_string(), "a positive number")?;
+        check(
+            self.per_eps > 0.0 && self.per_eps.is_finite(),
+            "per_eps",
+            self.per_eps.to_string(),
+            "a positive number",
+        )?;
         check(self.value_coef >= 0.0 && self.value_coef.is_finite(), "value_coef", self.value_coef.to_string(), "≥ 0")?;
         Ok(())
     }
@@ -578,7 +583,10 @@ mod tests {
         };
         let cfg = resolve(&all).unwrap();
         assert!(cfg.double && cfg.dueling && cfg.prioritized);
-        assert_eq!((cfg.n_step, cfg.per_alpha, cfg.per_beta, cfg.per_beta_steps, cfg.per_eps), (3, 0.5, 0.6, 5000, 1e-3));
+        assert_eq!(
+            (cfg.n_step, cfg.per_alpha, cfg.per_beta, cfg.per_beta_steps, cfg.per_eps),
+            (3, 0.5, 0.6, 5000, 1e-3)
+        );
         let err = |o: Overrides| resolve(&o).unwrap_err().to_string();
         let e = err(Overrides { algo: Some(AlgoId::Q), n_step: Some(3), ..Overrides::default() });
         assert!(e.starts_with("--n-step does nothing with --algo q"), "{e}");
@@ -598,7 +606,8 @@ mod tests {
         assert_eq!(e, "invalid per_eps = 0: expected a positive number");
         // A config written before these keys existed still reads, with each off.
         let old = toml::to_string(&Config::defaults(AlgoId::Dqn)).unwrap();
-        let old: String = old.lines().filter(|l| !l.starts_with("double") && !l.starts_with("n_step")).collect::<Vec<_>>().join("\n");
+        let old: String =
+            old.lines().filter(|l| !l.starts_with("double") && !l.starts_with("n_step")).collect::<Vec<_>>().join("\n");
         let back: Config = toml::from_str(&old).unwrap();
         assert_eq!((back.double, back.n_step), (false, 1));
     }

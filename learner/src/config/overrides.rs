@@ -163,7 +163,12 @@ impl Overrides {
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
             (self.learning_starts.is_some(), dqn, "learning-starts", "only the DQNs wait for a replay memory"),
             (self.updates_per_step.is_some(), dqn, "updates-per-step", "only the DQNs replay"),
-            (self.double.is_some(), algo == AlgoId::Dqn, "double", "only dqn's target takes a max (dqn-sarsa samples a')"),
+            (
+                self.double.is_some(),
+                algo == AlgoId::Dqn,
+                "double",
+                "only dqn's target takes a max (dqn-sarsa samples a')",
+            ),
             (
                 self.double == Some(true),
                 cfg.target_period > 1,
