@@ -40,7 +40,12 @@ def train(flags, seed, episodes, metrics, save=None):
 
 
 def one_seed(flags, seed, budget, d):
-    episodes, _ = train(flags, seed, budget // 50, os.path.join(d, f"probe{seed}.jsonl"))
+    probe = budget // 70
+    while True:
+        episodes, summary = train(flags, seed, probe, os.path.join(d, f"probe{seed}.jsonl"))
+        if summary["env_steps"] > budget:
+            break
+        probe *= 2
     within = [e for e in episodes if e["env_steps"] <= budget]
     last = within[-1]["episode"]
     reached = next((e["env_steps"] for e in episodes if e["mean100"] >= -100 and e["episode"] >= 100), None)

@@ -618,7 +618,9 @@ mod tests {
         let cfg = Config::resolve(&[&o]).unwrap();
         let tuned = Config::tuned(AlgoId::Dqn);
         assert_eq!((cfg.n_step, cfg.double, cfg.dueling, cfg.prioritized), (3, true, true, false));
-        assert_eq!(Config { n_step: 1, double: false, dueling: false, lr_decay: tuned.lr_decay, ..cfg.clone() }, tuned);
+        assert_eq!((cfg.lr_decay, cfg.batch_size), (0.998, 128));
+        let undone = Config { n_step: 1, double: false, dueling: false, lr_decay: 1.0, batch_size: 64, ..cfg.clone() };
+        assert_eq!(undone, tuned);
         assert_eq!("tuned-plus".parse::<Preset>(), Ok(Preset::TunedPlus));
         let e = Config::resolve(&[&Overrides { algo: Some(AlgoId::TdA2c), ..o }]).unwrap_err().to_string();
         assert!(e.starts_with("invalid preset = tuned-plus with algo td-a2c"), "{e}");

@@ -258,7 +258,8 @@ impl Config {
     /// - dueling heads and double DQN: 16.1 k with both;
     /// - α decayed by 0.998 per episode: the same steps to the goal, and a
     ///   steadier final policy (greedy mean −80.0 on seeds 1–3 at 100 k env
-    ///   steps, against −85.4 without);
+    ///   steps, against −85.4 without; 0.995 gave −85.6);
+    /// - mini-batches of 128 instead of 64: greedy mean −76.9 on seeds 1–3.
     ///
     /// Prioritized replay is not in it: with the others it gained no env
     /// steps to the goal on seeds 1–6 (16.5 k) and costs a sum-tree
@@ -269,7 +270,7 @@ impl Config {
         if algo != AlgoId::Dqn {
             return tuned;
         }
-        Config { n_step: 3, dueling: true, double: true, lr_decay: 0.998, ..tuned }
+        Config { n_step: 3, dueling: true, double: true, lr_decay: 0.998, batch_size: 128, ..tuned }
     }
 }
 
