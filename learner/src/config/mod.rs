@@ -147,6 +147,33 @@ pub struct Config {
     /// step (or episode) exactly once.
     pub updates_per_step: f32,
 
+    // --- A stronger DQN (each off by default) ---
+    /// Double DQN (van Hasselt et al., 2016): the target's action is the
+    /// online network's argmax, valued by the target network.
+    #[serde(default)]
+    pub double: bool,
+    /// Dueling heads (Wang et al., 2016): `Q = V + A − mean A`.
+    #[serde(default)]
+    pub dueling: bool,
+    /// n of n-step returns (1 = one-step targets), at most 255.
+    #[serde(default = "one_step")]
+    pub n_step: usize,
+    /// Proportional prioritized replay (Schaul et al., 2016).
+    #[serde(default)]
+    pub prioritized: bool,
+    /// Priority exponent α of prioritized replay.
+    #[serde(default = "per_alpha")]
+    pub per_alpha: f32,
+    /// Importance-sampling exponent β at the start, annealed linearly to 1.
+    #[serde(default = "per_beta")]
+    pub per_beta: f32,
+    /// Transitions stored over which β anneals to 1.
+    #[serde(default = "per_beta_steps")]
+    pub per_beta_steps: usize,
+    /// ε added to |δ| in a priority, so no transition's is 0.
+    #[serde(default = "per_eps")]
+    pub per_eps: f32,
+
     // --- Policy gradient ---
     /// One network with a policy head and a value head instead of two networks.
     pub shared_net: bool,
@@ -199,6 +226,22 @@ fn yes() -> bool {
 fn one() -> f32 {
     1.0
 }
+fn one_step() -> usize {
+    1
+}
+fn per_alpha() -> f32 {
+    0.6
+}
+fn per_beta() -> f32 {
+    0.4
+}
+fn per_beta_steps() -> usize {
+    100_000
+}
+fn per_eps() -> f32 {
+    1e-6
+}
+
 impl Config {
     /// Defaults for the algorithm and preset the layers name (for each, the
     /// last one naming it wins), with every layer applied in order, then
@@ -210,6 +253,13 @@ impl Config {
         let algo = layers.iter().rev().find_map(|o| o.algo).ok_or(ConfigError::NoAlgorithm)?;
         let preset = layers.iter().rev().find_map(|o| o.preset).unwrap_or_default();
         let env = layers.iter().rev().find_map(|o| o.env.clone()).unwrap_or(EnvName::Builtin(EnvId::AcrobotV1));
+        if preset == Preset::TunedPlus && algo != AlgoId::Dqn {
+            return Err(ConfigError::Invalid {
+                key: "preset",
+                value: format!("tuned-plus with algo {algo}"),
+                expected: "table1 or tuned: tuned-plus is dqn's (double DQN, dueling heads, n-step returns)",
+            });
+        }
         let mut cfg = Config::preset_for(algo, preset, &env);
         for o in layers {
             cfg.apply(o);
@@ -255,6 +305,14 @@ impl Config {
             target_period,
             learning_starts,
             updates_per_step,
+            double,
+            dueling,
+            n_step,
+            prioritized,
+            per_alpha,
+            per_beta,
+            per_beta_steps,
+            per_eps,
             shared_net,
             value_coef,
             normalize_returns,
@@ -328,6 +386,16 @@ impl Config {
             "updates_per_step",
             ups.to_string(),
             "1 for this algorithm (only dqn and dqn-sarsa replay transitions)",
+        )?;
+        check((1..=255).contains(&self.n_step), "n_step", self.n_step.to_string(), "from 1 to 255")?;
+        check(unit(self.per_alpha), "per_alpha", self.per_alpha.to_string(), "in [0, 1]")?;
+        check(unit(self.per_beta), "per_beta", self.per_beta.to_string(), "in [0, 1]")?;
+        check(self.per_beta_steps > 0, "per_beta_steps", self.per_beta_steps.to_string(), "at least 1")?;
+        check(
+            self.per_eps > 0.0 && self.per_eps.is_finite(),
+            "per_eps",
+            self.per_eps.to_string(),
+            "a positive number",
         )?;
         check(self.value_coef >= 0.0 && self.value_coef.is_finite(), "value_coef", self.value_coef.to_string(), "≥ 0")?;
         check((1..=4096).contains(&self.n_envs), "n_envs", self.n_envs.to_string(), "from 1 to 4096")?;
@@ -567,6 +635,69 @@ mod tests {
         assert_eq!(Config::resolve(&[&Overrides::default()]).unwrap_err(), ConfigError::NoAlgorithm);
         let bad = Overrides { algo: Some(AlgoId::Dqn), learning_starts: Some(20_000), ..Overrides::default() };
         assert!(matches!(Config::resolve(&[&bad]), Err(ConfigError::Invalid { key: "learning_starts", .. })));
+    }
+
+    #[test]
+    fn the_stronger_dqn_flags_are_refused_where_they_do_nothing() {
+        let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));
+        let dqn = Overrides { algo: Some(AlgoId::Dqn), ..Overrides::default() };
+        let all = Overrides {
+            double: Some(true),
+            dueling: Some(true),
+            n_step: Some(3),
+            prioritized: Some(true),
+            per_alpha: Some(0.5),
+            per_beta: Some(0.6),
+            per_beta_steps: Some(5000),
+            per_eps: Some(1e-3),
+            ..dqn.clone()
+        };
+        let cfg = resolve(&all).unwrap();
+        assert!(cfg.double && cfg.dueling && cfg.prioritized);
+        assert_eq!(
+            (cfg.n_step, cfg.per_alpha, cfg.per_beta, cfg.per_beta_steps, cfg.per_eps),
+            (3, 0.5, 0.6, 5000, 1e-3)
+        );
+        let err = |o: Overrides| resolve(&o).unwrap_err().to_string();
+        let e = err(Overrides { algo: Some(AlgoId::Q), n_step: Some(3), ..Overrides::default() });
+        assert!(e.starts_with("--n-step does nothing with --algo q"), "{e}");
+        let e = err(Overrides { algo: Some(AlgoId::DqnSarsa), double: Some(true), ..Overrides::default() });
+        assert!(e.starts_with("--double does nothing with --algo dqn-sarsa"), "{e}");
+        let e = err(Overrides { double: Some(true), target_period: Some(1), ..dqn.clone() });
+        assert!(e.contains("--double does nothing") && e.contains("--target-period 1"), "{e}");
+        let e = err(Overrides { per_beta: Some(0.5), ..dqn.clone() });
+        assert!(e.starts_with("--per-beta does nothing with --algo dqn: replay is not --prioritized"), "{e}");
+        let e = err(Overrides { n_step: Some(0), ..dqn.clone() });
+        assert_eq!(e, "invalid n_step = 0: expected from 1 to 255");
+        let e = err(Overrides { n_step: Some(256), ..dqn.clone() });
+        assert_eq!(e, "invalid n_step = 256: expected from 1 to 255");
+        let e = err(Overrides { prioritized: Some(true), per_alpha: Some(1.5), ..dqn.clone() });
+        assert_eq!(e, "invalid per_alpha = 1.5: expected in [0, 1]");
+        let e = err(Overrides { prioritized: Some(true), per_eps: Some(0.0), ..dqn.clone() });
+        assert_eq!(e, "invalid per_eps = 0: expected a positive number");
+        // A config written before these keys existed still reads, with each off.
+        let old = toml::to_string(&Config::defaults(AlgoId::Dqn)).unwrap();
+        let old: String = old
+            .lines()
+            .filter(|l| !l.starts_with("double ") && !l.starts_with("n_step "))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let back: Config = toml::from_str(&old).unwrap();
+        assert_eq!((back.double, back.n_step), (false, 1));
+    }
+
+    #[test]
+    fn tuned_plus_is_the_tuned_dqn_with_the_parts_that_helped_and_dqn_only() {
+        let o = Overrides { algo: Some(AlgoId::Dqn), preset: Some(Preset::TunedPlus), ..Overrides::default() };
+        let cfg = Config::resolve(&[&o]).unwrap();
+        let tuned = Config::tuned(AlgoId::Dqn);
+        assert_eq!((cfg.n_step, cfg.double, cfg.dueling, cfg.prioritized), (3, true, true, false));
+        assert_eq!((cfg.lr_decay, cfg.batch_size), (0.998, 128));
+        let undone = Config { n_step: 1, double: false, dueling: false, lr_decay: 1.0, batch_size: 64, ..cfg.clone() };
+        assert_eq!(undone, tuned);
+        assert_eq!("tuned-plus".parse::<Preset>(), Ok(Preset::TunedPlus));
+        let e = Config::resolve(&[&Overrides { algo: Some(AlgoId::TdA2c), ..o }]).unwrap_err().to_string();
+        assert!(e.starts_with("invalid preset = tuned-plus with algo td-a2c"), "{e}");
     }
 
     #[test]
