@@ -13,6 +13,8 @@ pub struct Exploration {
     epsilon: f32,
     decay: f32,
     decay_start: usize,
+    /// The floor ε decays to (`epsilon_min`; 0 by default).
+    min: f32,
     tau: f32,
     probs: Vec<f32>,
 }
@@ -25,6 +27,7 @@ impl Exploration {
             epsilon: cfg.epsilon,
             decay: cfg.epsilon_decay,
             decay_start: cfg.epsilon_decay_start,
+            min: cfg.epsilon_min,
             tau: cfg.tau,
             probs: vec![0.0; n_actions],
         }
@@ -38,10 +41,11 @@ impl Exploration {
         }
     }
 
-    /// Episode `episode` (1-based) ended: ε ← γ_ε·ε past the start episode.
+    /// Episode `episode` (1-based) ended: ε ← max(γ_ε·ε, ε_min) past the
+    /// start episode.
     pub fn end_episode(&mut self, episode: usize) {
         if episode > self.decay_start {
-            self.epsilon *= self.decay;
+            self.epsilon = (self.epsilon * self.decay).max(self.min);
         }
     }
 
@@ -81,5 +85,23 @@ mod tests {
         assert!((e.epsilon().unwrap() - 0.3 * 0.995).abs() < 1e-7);
         let soft = Exploration::new(&Config::defaults(AlgoId::TdA2c), 3);
         assert_eq!(soft.epsilon(), None);
+    }
+
+    #[test]
+    fn epsilon_decays_to_its_floor_and_no_lower() {
+        let cfg = Config {
+            epsilon: 1.0,
+            epsilon_decay: 0.5,
+            epsilon_decay_start: 0,
+            epsilon_min: 0.07,
+            ..Config::defaults(AlgoId::Dqn)
+        };
+        let mut e = Exploration::new(&cfg, 3);
+        e.end_episode(1);
+        assert_eq!(e.epsilon(), Some(0.5));
+        for ep in 2..10 {
+            e.end_episode(ep);
+        }
+        assert_eq!(e.epsilon(), Some(0.07));
     }
 }

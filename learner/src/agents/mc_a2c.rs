@@ -14,6 +14,10 @@
 //! box steps once per `t`, with a `γ^t` factor). `V(s_T)` is read without
 //! dropout, `V(s_t)` from the update's own training-mode forward pass. With
 //! `--shared-net` both losses step one network (see [`super::policy_gradient`]).
+//!
+//! With `normalize_returns` (off by default; the report's code has it) the
+//! returns are standardised over the episode, as REINFORCE's are, before the
+//! advantages are formed, and the critic fits the standardised returns.
 
 use super::policy_gradient::{EpisodeBuffer, PolicyCore};
 use super::{Agent, Core, Feed, Step};
@@ -28,6 +32,7 @@ pub struct McA2c {
     returns: Vec<f32>,
     /// `A_t` of the episode being learnt from.
     advantages: Vec<f32>,
+    normalize_returns: bool,
 }
 
 impl McA2c {
@@ -41,6 +46,7 @@ impl McA2c {
             episode: EpisodeBuffer::default(),
             returns: Vec::new(),
             advantages: Vec::new(),
+            normalize_returns: cfg.normalize_returns,
         })
     }
 
@@ -49,6 +55,9 @@ impl McA2c {
     fn learn_from_episode(&mut self, last: &Step<'_>) {
         let g_tail = if last.terminated { 0.0 } else { self.core.value(last.next_obs) };
         discounted_returns(&self.episode.rewards, self.core.gamma, g_tail, &mut self.returns);
+        if self.normalize_returns {
+            super::reinforce::standardise(&mut self.returns);
+        }
         let pass = self.core.forward(&self.episode.obs, self.episode.len());
         self.advantages.clear();
         self.advantages.extend(self.returns.iter().zip(pass.values()).map(|(&g, &v)| g - v));
@@ -135,5 +144,35 @@ mod tests {
         }
         assert_eq!(returns[0].0, -1.0);
         assert_eq!(returns[1].0, -1.0 + cfg.gamma * returns[1].1);
+    }
+
+    /// `normalize_returns` (the report's code): the critic's targets are the
+    /// episode's standardised returns; without it, the returns themselves.
+    #[test]
+    fn returns_are_standardised_only_when_asked() {
+        for normalize in [false, true] {
+            let mut cfg = Config::defaults(AlgoId::McA2c);
+            cfg.hidden = vec![8];
+            cfg.normalize_returns = normalize;
+            let mut agent = McA2c::new(&cfg, 6, 3).unwrap();
+            let obs = [0.1f32; 6];
+            for t in 0..3 {
+                agent.observe(&Step {
+                    obs: &obs,
+                    action: 0,
+                    reward: -1.0,
+                    next_obs: &obs,
+                    terminated: t == 2,
+                    truncated: false,
+                    next_action: None,
+                });
+            }
+            let mean = agent.returns.iter().sum::<f32>() / 3.0;
+            if normalize {
+                assert!(mean.abs() < 1e-6, "mean {mean}");
+            } else {
+                assert_eq!(agent.returns[2], -1.0);
+            }
+        }
     }
 }

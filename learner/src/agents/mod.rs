@@ -25,7 +25,9 @@
 //! `terminated`. A truncated episode (the 500-step limit) did not end in a
 //! terminal state: its last transition still bootstraps from `s'` in every
 //! agent with a value function (all but REINFORCE, which has none and ends
-//! its returns there).
+//! its returns there). With `time_limit_terminal` (the report's code, old
+//! Gym's `done`) [`make`] wraps the agent in [`time_limit::TimeLimitTerminal`],
+//! which hands it every truncated step as terminal.
 
 pub mod dqn;
 pub mod exploration;
@@ -36,6 +38,7 @@ pub mod q_learning;
 pub mod reinforce;
 pub mod sarsa;
 pub mod td_a2c;
+pub mod time_limit;
 pub mod value;
 
 use crate::config::Config;
@@ -236,14 +239,15 @@ impl Rngs {
 /// # Errors
 /// A network of the configured shape cannot be built.
 pub fn make(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Box<dyn Agent>, NnError> {
-    Ok(match cfg.algo {
+    let agent: Box<dyn Agent> = match cfg.algo {
         AlgoId::Q => Box::new(q_learning::QLearning::new(cfg, obs_dim, n_actions)?),
         AlgoId::Sarsa => Box::new(sarsa::Sarsa::new(cfg, obs_dim, n_actions)?),
         AlgoId::Dqn | AlgoId::DqnSarsa => Box::new(dqn::Dqn::new(cfg, obs_dim, n_actions)?),
         AlgoId::Reinforce => Box::new(reinforce::Reinforce::new(cfg, obs_dim, n_actions)?),
         AlgoId::McA2c => Box::new(mc_a2c::McA2c::new(cfg, obs_dim, n_actions)?),
         AlgoId::TdA2c => Box::new(td_a2c::TdA2c::new(cfg, obs_dim, n_actions)?),
-    })
+    };
+    Ok(if cfg.time_limit_terminal { Box::new(time_limit::TimeLimitTerminal::new(agent)) } else { agent })
 }
 
 #[cfg(test)]

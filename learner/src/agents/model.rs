@@ -16,6 +16,8 @@ pub struct Model {
     opt: Adam,
     ws: Workspace,
     init: Init,
+    /// `cfg.reinit_keeps_adam`: [`Model::reinitialise`] leaves the optimiser be.
+    reinit_keeps_adam: bool,
     updates: u64,
 }
 
@@ -31,7 +33,16 @@ impl Model {
         let mut params = vec![0.0; n];
         net.init_params(&mut params, cfg.init, init_rng);
         let opt = Adam::new(n, AdamConfig { lr: cfg.lr, max_grad_norm: cfg.max_grad_norm, ..AdamConfig::default() });
-        Ok(Model { net, params, grads: vec![0.0; n], opt, ws: Workspace::default(), init: cfg.init, updates: 0 })
+        Ok(Model {
+            net,
+            params,
+            grads: vec![0.0; n],
+            opt,
+            ws: Workspace::default(),
+            init: cfg.init,
+            reinit_keeps_adam: cfg.reinit_keeps_adam,
+            updates: 0,
+        })
     }
 
     /// Outputs for a batch, without dropout.
@@ -52,10 +63,19 @@ impl Model {
         self.updates += 1;
     }
 
-    /// Fresh weights and a fresh optimiser.
+    /// Fresh weights and a fresh optimiser; with `reinit_keeps_adam` (the
+    /// report's code) fresh weights only, Adam's moments, step count and
+    /// learning rate kept.
     pub fn reinitialise(&mut self, init_rng: &mut Rng) {
         self.net.init_params(&mut self.params, self.init, init_rng);
-        self.opt.reset();
+        if !self.reinit_keeps_adam {
+            self.opt.reset();
+        }
+    }
+
+    /// Adam's step count (steps since the optimiser was created or reset).
+    pub fn adam_steps(&self) -> u64 {
+        self.opt.steps()
     }
 
     /// Multiply the learning rate by `factor`.
@@ -88,5 +108,66 @@ impl Model {
         s.get_f32s_into(&format!("{key}.params"), &mut self.params)?;
         self.updates = s.get_u64(&format!("{key}.updates"))?;
         self.opt.load(s, &format!("{key}.adam"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::AlgoId;
+    use rlcore::rng::seeded;
+
+    fn trained(keep: bool) -> (Model, Rng) {
+        let cfg = Config { bias: true, reinit_keeps_adam: keep, ..Config::defaults(AlgoId::McA2c) };
+        let mut rng = seeded(7);
+        let mut m = Model::new(&[3, 4, 2], &cfg, &mut rng).unwrap();
+        for _ in 0..3 {
+            m.train(&[0.5, -1.0, 2.0], 1, &mut rng);
+            m.step(&[1.0, -1.0]);
+        }
+        m.decay_lr(0.5);
+        (m, rng)
+    }
+
+    /// `reinit_keeps_adam` (the report's code) keeps Adam's steps and α
+    /// through a re-initialisation; without it the optimiser starts afresh.
+    /// Either way the weights are redrawn and the biases are zero, as the
+    /// report's code's `init_weights` leaves them.
+    #[test]
+    fn a_reinitialisation_keeps_adam_only_when_asked_and_always_zeroes_the_biases() {
+        for keep in [false, true] {
+            let (mut m, mut rng) = trained(keep);
+            let before = m.params.clone();
+            assert_eq!((m.adam_steps(), m.lr()), (3, 0.5 * 1e-3));
+            m.reinitialise(&mut rng);
+            assert_ne!(m.params, before, "keep {keep}: weights not redrawn");
+            let expect = if keep { (3, 0.5 * 1e-3) } else { (0, 1e-3) };
+            assert_eq!((m.adam_steps(), m.lr()), expect, "keep {keep}");
+            for l in m.net.layers() {
+                let b = l.bias.expect("the network has biases");
+                assert!(m.params[b..b + l.fan_out].iter().all(|&x| x == 0.0), "keep {keep}: a bias is not 0");
+            }
+        }
+    }
+
+    /// The report's code steps actor and critic with one Adam over both
+    /// networks; Adam's moments and step count are per parameter, so that is
+    /// the same as one Adam for each (what the agents here do), step for step.
+    #[test]
+    fn one_adam_over_two_networks_is_one_adam_each() {
+        let cfg = AdamConfig::default();
+        let (a0, b0) = (vec![0.3f32, -0.2, 0.9], vec![1.5f32, -0.7]);
+        let mut joint: Vec<f32> = a0.iter().chain(&b0).copied().collect();
+        let (mut a, mut b) = (a0.clone(), b0.clone());
+        let (mut opt_joint, mut opt_a, mut opt_b) = (Adam::new(5, cfg), Adam::new(3, cfg), Adam::new(2, cfg));
+        for k in 0..20 {
+            let g: Vec<f32> = (0..5).map(|i| ((k * 5 + i) as f32 * 0.37).sin() * (1.0 + i as f32)).collect();
+            opt_joint.step(&mut joint, &mut g.clone());
+            opt_a.step(&mut a, &mut g[..3].to_vec());
+            opt_b.step(&mut b, &mut g[3..].to_vec());
+        }
+        assert_eq!(&joint[..3], &a[..]);
+        assert_eq!(&joint[3..], &b[..]);
+        assert_ne!(a, a0);
     }
 }

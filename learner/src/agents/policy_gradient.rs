@@ -10,8 +10,16 @@
 //!
 //! ```text
 //! L_π = −(1/B) Σ_t A_t · log π(a_t | s_t; θ)        (A_t held constant)
-//! L_V =  (1/B) Σ_t (V(s_t; φ) − y_t)²                (with a critic)
+//! L_V =  (1/B) Σ_t ℓ(V(s_t; φ) − y_t)               (with a critic)
 //! ```
+//!
+//! with `ℓ(e) = e²` (`loss = "mse"`, the default) or Huber's (`loss =
+//! "huber"`, δ = 1). The critic's targets `y_t` are constants (the
+//! semi-gradient), except in [`PolicyCore::forward_with_next`]'s pass, where
+//! `y = r + c·V(s')` is differentiated through `V(s')` too
+//! (`critic_full_gradient`, the report's code). A critic network may use
+//! only the first `critic_layers` hidden layers of `hidden` (the report's
+//! code uses one of two).
 //!
 //! With a separate value network each loss steps its own network; with a
 //! shared head one trunk ends in `n_actions` logits plus one value, and one
@@ -24,7 +32,7 @@
 
 use super::model::Model;
 use super::{AgentStats, Core, Rngs};
-use crate::config::Config;
+use crate::config::{Config, Loss};
 use rlcore::nn::{Mlp, NnError, argmax, policy_gradient};
 use rlcore::policy::softmax_sample;
 use rlcore::state::{State, StateError};
@@ -50,6 +58,7 @@ pub struct PolicyCore {
     n_actions: usize,
     tau: f32,
     value_coef: f32,
+    loss: Loss,
     lr_decay: f32,
     /// Discount factor γ.
     pub gamma: f32,
@@ -62,6 +71,10 @@ pub struct PolicyCore {
     values: Vec<f32>,
     d_actor: Vec<f32>,
     d_critic: Vec<f32>,
+    /// `[s; s']` of a [`PolicyCore::forward_with_next`] pass.
+    pair: Vec<f32>,
+    /// `V(s')` of the last [`PolicyCore::forward_with_next`] (training mode).
+    next_value: f32,
 }
 
 impl PolicyCore {
@@ -90,7 +103,7 @@ impl PolicyCore {
         let critic = match (with_critic, shared) {
             (false, _) => Critic::None,
             (true, true) => Critic::SharedHead,
-            (true, false) => Critic::Separate(Box::new(Model::new(&cfg.layer_sizes(obs_dim, 1), cfg, &mut rngs.init)?)),
+            (true, false) => Critic::Separate(Box::new(Model::new(&critic_sizes(cfg, obs_dim), cfg, &mut rngs.init)?)),
         };
         Ok(PolicyCore {
             actor,
@@ -98,6 +111,7 @@ impl PolicyCore {
             n_actions,
             tau: cfg.tau,
             value_coef: cfg.value_coef,
+            loss: cfg.loss,
             lr_decay: cfg.lr_decay,
             gamma: cfg.gamma,
             rngs,
@@ -106,6 +120,8 @@ impl PolicyCore {
             values: Vec::new(),
             d_actor: Vec::new(),
             d_critic: Vec::new(),
+            pair: Vec::new(),
+            next_value: 0.0,
         })
     }
 
@@ -139,7 +155,52 @@ impl PolicyCore {
             Critic::None => self.values.fill(0.0),
             Critic::Separate(_) => {}
         }
-        Pass { core: self, batch }
+        Pass { core: self, batch, next_coef: None }
+    }
+
+    /// The training-mode forward pass of one step's update whose critic
+    /// target will be differentiated through `V(s')` too: the critic on
+    /// `[s; s']` (one batch of two: `V(s)` in [`Pass::values`], `V(s')` in
+    /// [`Pass::next_value`]), then the actor on `s`. Finish with
+    /// [`Pass::through_next`] and [`Pass::step`].
+    ///
+    /// # Panics
+    /// Without a separate critic network (`Config::validate` refuses
+    /// `critic_full_gradient` there).
+    pub fn forward_with_next(&mut self, obs: &[f32], next_obs: &[f32]) -> Pass<'_> {
+        let Critic::Separate(critic) = &mut self.critic else {
+            panic!("forward_with_next needs a critic network of its own");
+        };
+        self.pair.clear();
+        self.pair.extend_from_slice(obs);
+        self.pair.extend_from_slice(next_obs);
+        let v = critic.train(&self.pair, 2, &mut self.rngs.act);
+        self.values.resize(1, 0.0);
+        self.values[0] = v[0];
+        self.next_value = v[1];
+        let width = self.actor.net.output_dim();
+        self.out.resize(width, 0.0);
+        self.out.copy_from_slice(&self.actor.train(obs, 1, &mut self.rngs.act)[..width]);
+        Pass { core: self, batch: 1, next_coef: None }
+    }
+}
+
+/// `C(critic_layers)`: the critic network's layer sizes, from `obs_dim` to
+/// one value through the first `critic_layers` hidden layers (all without).
+fn critic_sizes(cfg: &Config, obs_dim: usize) -> Vec<usize> {
+    let n = cfg.critic_layers.unwrap_or(cfg.hidden.len()).min(cfg.hidden.len());
+    let mut sizes = Vec::with_capacity(n + 2);
+    sizes.push(obs_dim);
+    sizes.extend_from_slice(&cfg.hidden[..n]);
+    sizes.push(1);
+    sizes
+}
+
+/// `ℓ'(e)`, the derivative of the critic's loss at the error `e = V − y`.
+fn loss_derivative(loss: Loss, e: f32) -> f32 {
+    match loss {
+        Loss::Mse => 2.0 * e,
+        Loss::Huber => e.clamp(-1.0, 1.0),
     }
 }
 
@@ -147,6 +208,8 @@ impl PolicyCore {
 pub struct Pass<'a> {
     core: &'a mut PolicyCore,
     batch: usize,
+    /// `c` of a target `y = r + c·V(s')` differentiated through `V(s')`.
+    next_coef: Option<f32>,
 }
 
 impl Pass<'_> {
@@ -154,6 +217,19 @@ impl Pass<'_> {
     /// critic.
     pub fn values(&self) -> &[f32] {
         &self.core.values[..self.batch]
+    }
+
+    /// `V(s')` of a [`PolicyCore::forward_with_next`] pass (training mode).
+    pub fn next_value(&self) -> f32 {
+        self.core.next_value
+    }
+
+    /// The value target is `y = r + coef·V(s')` and its gradient flows
+    /// through `V(s')` (the full gradient; `coef = 0` on a terminal step).
+    /// Only after [`PolicyCore::forward_with_next`].
+    pub fn through_next(mut self, coef: f32) -> Self {
+        self.next_coef = Some(coef);
+        self
     }
 
     /// One gradient step: the policy towards `advantages` `A_t` (held
@@ -168,11 +244,17 @@ impl Pass<'_> {
         let (n, width) = (core.n_actions, core.actor.net.output_dim());
         let inv_b = 1.0 / batch as f32;
 
+        let loss = core.loss;
         if let Critic::Separate(critic) = &mut core.critic {
             // ∂L_V/∂V(s_t)
             core.d_critic.resize(batch, 0.0);
             for ((d, &v), &y) in core.d_critic.iter_mut().zip(&core.values).zip(value_targets) {
-                *d = 2.0 * (v - y) * inv_b;
+                *d = loss_derivative(loss, v - y) * inv_b;
+            }
+            if let Some(c) = self.next_coef {
+                // ∂L_V/∂V(s') = −c · ℓ'(V(s) − y), the second row of the pair
+                let d_next = -c * core.d_critic[0];
+                core.d_critic.push(d_next);
             }
             critic.step(&core.d_critic);
         }
@@ -186,7 +268,7 @@ impl Pass<'_> {
             policy_gradient(&row[..n], a, advantages[b], core.tau, inv_b, &mut core.probs, &mut d[..n]);
             if let Critic::SharedHead = core.critic {
                 // value_coef · ∂L_V/∂V(s_t), through the shared trunk
-                d[n] = core.value_coef * 2.0 * (core.values[b] - value_targets[b]) * inv_b;
+                d[n] = core.value_coef * loss_derivative(loss, core.values[b] - value_targets[b]) * inv_b;
             }
         }
         core.actor.step(&core.d_actor);
@@ -342,5 +424,66 @@ mod tests {
             assert!((core.value(&obs) - y).abs() < (v0 - y).abs(), "shared {shared}: V(s) did not move to y");
             assert_eq!(core.stats().updates, 1);
         }
+    }
+
+    /// `critic_layers = 1` (the report's code): the critic goes through the
+    /// first hidden layer only; the actor keeps both.
+    #[test]
+    fn the_critic_can_use_the_first_hidden_layers_only() {
+        let mut c = cfg(AlgoId::McA2c, false);
+        c.hidden = vec![8, 5];
+        c.critic_layers = Some(1);
+        let core = PolicyCore::with_critic(&c, 6, 3).unwrap();
+        let Critic::Separate(critic) = &core.critic else { panic!("no critic network") };
+        assert_eq!(critic.net.sizes(), &[6, 8, 1]);
+        assert_eq!(core.actor.net.sizes(), &[6, 8, 5, 3]);
+        c.critic_layers = None;
+        let core = PolicyCore::with_critic(&c, 6, 3).unwrap();
+        let Critic::Separate(critic) = &core.critic else { panic!("no critic network") };
+        assert_eq!(critic.net.sizes(), &[6, 8, 5, 1]);
+    }
+
+    /// The critic's gradient at `V(s)` is `ℓ'(V − y)`: `2e` for MSE, Huber's
+    /// clipped `e` (the report's `smooth_l1_loss`), whatever the loss key says.
+    #[test]
+    fn the_critic_descends_the_configured_loss() {
+        for loss in [Loss::Mse, Loss::Huber] {
+            let expect = |e: f32| if loss == Loss::Mse { 2.0 * e } else { e.clamp(-1.0, 1.0) };
+            let mut c = cfg(AlgoId::TdA2c, false);
+            c.loss = loss;
+            let mut core = PolicyCore::with_critic(&c, 6, 3).unwrap();
+            let obs = [0.2f32; 6];
+            for dy in [0.25f32, 30.0] {
+                let pass = core.forward(&obs, 1);
+                let y = pass.values()[0] + dy;
+                pass.step(&[0], &[0.0], &[y]);
+                assert!(
+                    (core.d_critic[0] - expect(-dy)).abs() < 1e-5,
+                    "{loss:?}: {} for e = {}",
+                    core.d_critic[0],
+                    -dy
+                );
+            }
+        }
+    }
+
+    /// With the full gradient the critic's pass is `[s; s']` and the gradient
+    /// at `V(s')` is `−c · ℓ'(V(s) − y)`; the semi-gradient has none there.
+    #[test]
+    fn the_full_gradient_flows_through_the_next_value() {
+        let mut core = PolicyCore::with_critic(&cfg(AlgoId::TdA2c, false), 6, 3).unwrap();
+        let (obs, next) = ([0.1f32; 6], [0.7f32, -0.2, 0.4, 0.9, 1.5, -2.0]);
+        let v_next = core.value(&next);
+        let pass = core.forward_with_next(&obs, &next);
+        assert_eq!(pass.next_value(), v_next, "no dropout: the pass's V(s') is V(s')");
+        let y = -1.0 + 0.99 * pass.next_value();
+        let v = pass.values()[0];
+        pass.through_next(0.99).step(&[1], &[y - v], &[y]);
+        assert_eq!(core.d_critic.len(), 2);
+        assert_eq!(core.d_critic[0], 2.0 * (v - y));
+        assert_eq!(core.d_critic[1], -0.99 * core.d_critic[0]);
+        let pass = core.forward(&obs, 1);
+        pass.step(&[1], &[0.0], &[0.0]);
+        assert_eq!(core.d_critic.len(), 1, "the semi-gradient steps V(s) only");
     }
 }

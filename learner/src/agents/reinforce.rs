@@ -68,7 +68,7 @@ fn discounted_returns(rewards: &[f32], gamma: f32, returns: &mut Vec<f32>) {
 
 /// `G_t ← (G_t − mean) / (std + ε)`, with the unbiased standard deviation and
 /// `ε = f32::EPSILON`; an episode of one step is left as it is.
-fn standardise(returns: &mut [f32]) {
+pub(crate) fn standardise(returns: &mut [f32]) {
     let n = returns.len();
     if n < 2 {
         return;

@@ -11,6 +11,14 @@
 //! Without the box's `I = γ^t` factor, as is usual. `V(s')` is read without
 //! dropout, `V(s)` from the update's own training-mode forward pass. With
 //! `--shared-net` both losses step one network (see [`super::policy_gradient`]).
+//!
+//! Two keys run it as the report's code did (`--preset report-code`):
+//! `discount_actor_loss` multiplies the actor's loss by `I = γ^t` (`t` the
+//! step of the episode, from 0), as the box does; `critic_full_gradient`
+//! reads `V(s')` from the update's training-mode pass and differentiates the
+//! critic's loss through it too, `∇φ ℓ(V(s) − r − γV(s'))`, where the box
+//! holds the target constant (the semi-gradient). On a terminal step the
+//! code's target `r + γV(s') − γV(s')` has no gradient through `V(s')`.
 
 use super::policy_gradient::PolicyCore;
 use super::{Agent, Core, Step, td_target};
@@ -20,6 +28,12 @@ use rlcore::nn::NnError;
 /// The TD(0)-A2C agent.
 pub struct TdA2c {
     core: PolicyCore,
+    /// `cfg.discount_actor_loss`.
+    discount_actor_loss: bool,
+    /// `cfg.critic_full_gradient`.
+    full_gradient: bool,
+    /// `I = γ^t` of the episode's current step.
+    i: f32,
 }
 
 impl TdA2c {
@@ -28,7 +42,12 @@ impl TdA2c {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        Ok(TdA2c { core: PolicyCore::with_critic(cfg, obs_dim, n_actions)? })
+        Ok(TdA2c {
+            core: PolicyCore::with_critic(cfg, obs_dim, n_actions)?,
+            discount_actor_loss: cfg.discount_actor_loss,
+            full_gradient: cfg.critic_full_gradient,
+            i: 1.0,
+        })
     }
 
     /// The TD target `y = r + γ(1 − terminated)V(s')` of a step.
@@ -48,10 +67,26 @@ impl Agent for TdA2c {
     }
 
     fn observe(&mut self, t: &Step<'_>) {
-        let y = self.td_target(t);
-        let pass = self.core.forward(t.obs, 1);
-        let delta = y - pass.values()[0];
-        pass.step(&[t.action as u8], &[delta], &[y]);
+        let i = if self.discount_actor_loss { self.i } else { 1.0 };
+        if self.full_gradient {
+            let gamma = self.core.gamma;
+            let pass = self.core.forward_with_next(t.obs, t.next_obs);
+            let c = if t.terminated { 0.0 } else { gamma };
+            let y = t.reward + c * pass.next_value();
+            let delta = y - pass.values()[0];
+            pass.through_next(c).step(&[t.action as u8], &[i * delta], &[y]);
+        } else {
+            let y = self.td_target(t);
+            let pass = self.core.forward(t.obs, 1);
+            let delta = y - pass.values()[0];
+            pass.step(&[t.action as u8], &[i * delta], &[y]);
+        }
+        self.i = if t.done() { 1.0 } else { self.i * self.core.gamma };
+    }
+
+    fn end_episode(&mut self, episode: usize) {
+        self.i = 1.0;
+        self.core.end_episode(episode);
     }
 }
 
@@ -85,5 +120,38 @@ mod tests {
         assert_eq!(plain, -1.0 + cfg.gamma * v_next);
         assert_eq!(agent.td_target(&step(true, false)), -1.0);
         assert_eq!(agent.td_target(&step(true, true)), -1.0);
+    }
+
+    /// `discount_actor_loss`: `I` is `γ^t` of the step being learnt from,
+    /// and 1 again at the next episode; without the key the actor's loss is
+    /// never discounted.
+    #[test]
+    fn the_actor_loss_is_discounted_by_gamma_to_the_t_only_when_asked() {
+        for discount in [false, true] {
+            let mut cfg = Config::defaults(AlgoId::TdA2c);
+            cfg.hidden = vec![8];
+            cfg.gamma = 0.5;
+            cfg.discount_actor_loss = discount;
+            cfg.critic_full_gradient = discount;
+            let mut agent = TdA2c::new(&cfg, 6, 3).unwrap();
+            let obs = [0.1f32; 6];
+            let step = |truncated| Step {
+                obs: &obs,
+                action: 1,
+                reward: -1.0,
+                next_obs: &obs,
+                terminated: false,
+                truncated,
+                next_action: None,
+            };
+            for _ in 0..3 {
+                agent.observe(&step(false));
+            }
+            assert_eq!(agent.i, 0.125, "γ^3 after three steps");
+            agent.observe(&step(true));
+            assert_eq!(agent.i, 1.0, "a new episode starts at t = 0");
+            assert_eq!(agent.discount_actor_loss, discount);
+            assert_eq!(agent.core.stats().updates, 4);
+        }
     }
 }

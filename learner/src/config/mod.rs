@@ -128,6 +128,9 @@ pub struct Config {
     pub epsilon_decay: f32,
     /// The episode after which ε starts to decay.
     pub epsilon_decay_start: usize,
+    /// The floor ε decays to (0: none, Table 1).
+    #[serde(default)]
+    pub epsilon_min: f32,
     /// Softmax temperature τ.
     pub tau: f32,
 
@@ -152,8 +155,33 @@ pub struct Config {
     pub shared_net: bool,
     /// Weight of the value loss in the shared network's total loss.
     pub value_coef: f32,
-    /// Standardise the returns of an episode before the REINFORCE update.
+    /// Standardise the returns of an episode before the update (REINFORCE,
+    /// and MC-A2C, whose critic then fits the standardised returns).
     pub normalize_returns: bool,
+
+    // --- The report's code (`--preset report-code`); each off by default ---
+    /// Hidden layers of `hidden` the separate critic uses, from the first
+    /// (`None`: all). The report's code builds two and uses one.
+    #[serde(default)]
+    pub critic_layers: Option<usize>,
+    /// TD(0)-A2C: multiply the actor's loss by `I = γ^t`, `t` the step of the
+    /// episode (Sutton & Barto's box; the report's code).
+    #[serde(default)]
+    pub discount_actor_loss: bool,
+    /// TD(0)-A2C: the critic's loss is differentiated through `V(s')` of
+    /// its target too (the full gradient, not the semi-gradient), as the
+    /// report's code does.
+    #[serde(default)]
+    pub critic_full_gradient: bool,
+    /// A re-initialisation draws fresh weights but keeps Adam's moments,
+    /// step count and learning rate (the report's code), instead of a fresh
+    /// optimiser.
+    #[serde(default)]
+    pub reinit_keeps_adam: bool,
+    /// Treat the time limit as terminal: a truncated step's target does not
+    /// bootstrap (old Gym's `done`, which the report's code learned from).
+    #[serde(default)]
+    pub time_limit_terminal: bool,
 }
 impl Config {
     /// Defaults for the algorithm and preset the layers name (for each, the
@@ -205,6 +233,7 @@ impl Config {
             epsilon,
             epsilon_decay,
             epsilon_decay_start,
+            epsilon_min,
             tau,
             memory_size,
             batch_size,
@@ -213,9 +242,13 @@ impl Config {
             updates_per_step,
             shared_net,
             value_coef,
-            normalize_returns
+            normalize_returns,
+            discount_actor_loss,
+            critic_full_gradient,
+            reinit_keeps_adam,
+            time_limit_terminal
         );
-        set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions);
+        set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions, critic_layers);
     }
 
     /// Check every value's range.
@@ -251,6 +284,12 @@ impl Config {
         }
         check(unit(self.epsilon), "epsilon", self.epsilon.to_string(), "in [0, 1]")?;
         check(unit(self.epsilon_decay), "epsilon_decay", self.epsilon_decay.to_string(), "in [0, 1]")?;
+        check(
+            (0.0..=self.epsilon).contains(&self.epsilon_min),
+            "epsilon_min",
+            self.epsilon_min.to_string(),
+            "from 0 to epsilon",
+        )?;
         check(self.tau > 0.0 && self.tau.is_finite(), "tau", self.tau.to_string(), "a positive number")?;
         check(self.memory_size > 0, "memory_size", self.memory_size.to_string(), "at least 1")?;
         check(
@@ -275,6 +314,51 @@ impl Config {
             "1 for this algorithm (only dqn and dqn-sarsa replay transitions)",
         )?;
         check(self.value_coef >= 0.0 && self.value_coef.is_finite(), "value_coef", self.value_coef.to_string(), "≥ 0")?;
+        self.validate_report_code_keys()
+    }
+
+    /// The keys of the report's code against the agent they change: each
+    /// does something only where its doc says.
+    fn validate_report_code_keys(&self) -> Result<(), ConfigError> {
+        let separate_critic = matches!(self.algo, AlgoId::McA2c | AlgoId::TdA2c) && !self.shared_net;
+        if let Some(n) = self.critic_layers {
+            if !separate_critic {
+                return Err(ConfigError::Invalid {
+                    key: "critic_layers",
+                    value: n.to_string(),
+                    expected: "unset: only mc-a2c and td-a2c without shared_net have a critic network of their own",
+                });
+            }
+            if !(1..=self.hidden.len()).contains(&n) {
+                return Err(ConfigError::Invalid {
+                    key: "critic_layers",
+                    value: n.to_string(),
+                    expected: "from 1 to the number of hidden layers",
+                });
+            }
+        }
+        let td = self.algo == AlgoId::TdA2c;
+        if self.discount_actor_loss && !td {
+            return Err(ConfigError::Invalid {
+                key: "discount_actor_loss",
+                value: "true".into(),
+                expected: "false: only td-a2c steps its actor once per step t",
+            });
+        }
+        if self.critic_full_gradient && !(td && separate_critic) {
+            return Err(ConfigError::Invalid {
+                key: "critic_full_gradient",
+                value: "true".into(),
+                expected: "false: only td-a2c with a critic network of its own (no shared_net) bootstraps its critic",
+            });
+        }
+        if self.normalize_returns && !matches!(self.algo, AlgoId::Reinforce | AlgoId::McA2c) {
+            return Err(ConfigError::Invalid {
+                key: "normalize_returns",
+                value: "true".into(),
+                expected: "false: only reinforce and mc-a2c learn from episode returns",
+            });
+        }
         Ok(())
     }
 

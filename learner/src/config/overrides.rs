@@ -89,6 +89,9 @@ pub struct Overrides {
     /// Episode after which ε decays [default: 400].
     #[arg(long)]
     pub epsilon_decay_start: Option<usize>,
+    /// The floor ε decays to [default: 0].
+    #[arg(long)]
+    pub epsilon_min: Option<f32>,
     /// Softmax temperature τ [default: 1].
     #[arg(long)]
     pub tau: Option<f32>,
@@ -113,9 +116,24 @@ pub struct Overrides {
     /// Weight of the value loss with --shared-net [default: 1].
     #[arg(long)]
     pub value_coef: Option<f32>,
-    /// Standardise each episode's returns for REINFORCE (true/false) [default: true for reinforce].
+    /// Standardise each episode's returns, for reinforce and mc-a2c (true/false) [default: true for reinforce].
     #[arg(long)]
     pub normalize_returns: Option<bool>,
+    /// Hidden layers of --hidden the critic uses, from the first (mc-a2c, td-a2c) [default: all; report-code: 1].
+    #[arg(long)]
+    pub critic_layers: Option<usize>,
+    /// td-a2c: multiply the actor's loss by I = γ^t (true/false) [default: false; report-code: true].
+    #[arg(long)]
+    pub discount_actor_loss: Option<bool>,
+    /// td-a2c: the critic's gradient flows through V(s') of its target too, not semi-gradient (true/false) [default: false; report-code: true].
+    #[arg(long)]
+    pub critic_full_gradient: Option<bool>,
+    /// A re-initialisation keeps Adam's moments and learning rate (true/false) [default: false; report-code: true].
+    #[arg(long)]
+    pub reinit_keeps_adam: Option<bool>,
+    /// Treat the time limit as terminal: no bootstrap on truncation, as old Gym's done (true/false) [default: false; report-code: true].
+    #[arg(long)]
+    pub time_limit_terminal: Option<bool>,
 }
 
 impl Overrides {
@@ -132,7 +150,8 @@ impl Overrides {
         let pg = algo.is_policy_gradient();
         let critic = matches!(algo, AlgoId::McA2c | AlgoId::TdA2c);
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
-        let checks: [(bool, bool, &'static str, &'static str); 14] = [
+        let separate_critic = critic && !cfg.shared_net;
+        let checks: [(bool, bool, &'static str, &'static str); 19] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -147,9 +166,27 @@ impl Overrides {
             ),
             (
                 self.normalize_returns.is_some(),
-                algo == AlgoId::Reinforce,
+                matches!(algo, AlgoId::Reinforce | AlgoId::McA2c),
                 "normalize-returns",
-                "only REINFORCE standardises returns",
+                "only REINFORCE and MC-A2C learn from episode returns",
+            ),
+            (
+                self.critic_layers.is_some(),
+                separate_critic,
+                "critic-layers",
+                "only mc-a2c and td-a2c without --shared-net have a critic network",
+            ),
+            (
+                self.discount_actor_loss.is_some(),
+                algo == AlgoId::TdA2c,
+                "discount-actor-loss",
+                "only td-a2c steps its actor once per step t",
+            ),
+            (
+                self.critic_full_gradient.is_some(),
+                algo == AlgoId::TdA2c && separate_critic,
+                "critic-full-gradient",
+                "only td-a2c with a critic network bootstraps its critic",
             ),
             (self.policy.is_some(), !pg, "policy", "the policy agents always sample their softmax policy"),
             (self.epsilon.is_some(), epsilon_greedy, "epsilon", "the behaviour policy is not ε-greedy"),
@@ -160,8 +197,15 @@ impl Overrides {
                 "epsilon-decay-start",
                 "the behaviour policy is not ε-greedy",
             ),
+            (self.epsilon_min.is_some(), epsilon_greedy, "epsilon-min", "the behaviour policy is not ε-greedy"),
             (self.tau.is_some(), !epsilon_greedy, "tau", "the behaviour policy is ε-greedy, not softmax"),
             (self.loss.is_some(), algo != AlgoId::Reinforce, "loss", "REINFORCE fits no value"),
+            (
+                self.time_limit_terminal.is_some(),
+                algo != AlgoId::Reinforce,
+                "time-limit-terminal",
+                "REINFORCE never bootstraps, so a time limit always ends its returns",
+            ),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),

@@ -19,6 +19,8 @@ pub enum Preset {
     Table1,
     /// Settings tuned here for the benchmark's goal ([`Config::tuned`]).
     Tuned,
+    /// Each agent as the report's own code ran it ([`Config::report_code`]).
+    ReportCode,
 }
 
 impl Preset {
@@ -27,6 +29,7 @@ impl Preset {
         match self {
             Preset::Table1 => "table1",
             Preset::Tuned => "tuned",
+            Preset::ReportCode => "report-code",
         }
     }
 }
@@ -37,7 +40,8 @@ impl std::str::FromStr for Preset {
         match s {
             "table1" | "table-1" => Ok(Preset::Table1),
             "tuned" => Ok(Preset::Tuned),
-            _ => Err(format!("unknown preset '{s}' (expected table1 or tuned)")),
+            "report-code" => Ok(Preset::ReportCode),
+            _ => Err(format!("unknown preset '{s}' (expected table1, tuned or report-code)")),
         }
     }
 }
@@ -69,6 +73,7 @@ impl Config {
             epsilon: 0.3,
             epsilon_decay: 0.995,
             epsilon_decay_start: 400,
+            epsilon_min: 0.0,
             tau: 1.0,
             memory_size: 10_000,
             batch_size: 32,
@@ -78,6 +83,11 @@ impl Config {
             shared_net: false,
             value_coef: 1.0,
             normalize_returns: false,
+            critic_layers: None,
+            discount_actor_loss: false,
+            critic_full_gradient: false,
+            reinit_keeps_adam: false,
+            time_limit_terminal: false,
         };
         match algo {
             AlgoId::Q | AlgoId::Sarsa => Config { lr_decay: 0.999, ..base },
@@ -218,6 +228,7 @@ impl Config {
         match preset {
             Preset::Table1 => Config::defaults(algo),
             Preset::Tuned => Config::tuned(algo),
+            Preset::ReportCode => Config::report_code(algo),
         }
     }
 
@@ -227,13 +238,90 @@ impl Config {
         match preset {
             Preset::Tuned => Config::tuned_for(algo, env).unwrap_or_else(|| Config::tuned(algo)),
             Preset::Table1 => Config::defaults(algo),
+            Preset::ReportCode => Config::report_code_for(algo, env),
         }
+    }
+}
+
+impl Config {
+    /// `--preset report-code`: each agent as the report's own code ran it
+    /// (the public repository `michibinder/Acrobot-agents`), where that code
+    /// differs from Table 1. Every difference is a key of its own, off in the
+    /// other presets:
+    ///
+    /// - the policy agents' networks have two hidden layers of 128
+    ///   (`train_agents_nnp.py`, which trains Figure 2's agents, sets
+    ///   `HIDDEN_DIM = 128`), and Figure 2's DQN two of 128 too
+    ///   (`HIDDEN_DIM_QNET = 128`), with biases (its `DQN_Network`);
+    /// - the critic's forward pass uses the first hidden layer only
+    ///   (`networks.py` builds a second and skips it): `critic_layers = 1`;
+    /// - the critics' loss is Huber (`smooth_l1_loss`);
+    /// - TD(0)-A2C multiplies its actor loss by `I = γ^t`
+    ///   (`discount_actor_loss`) and differentiates its critic's loss through
+    ///   `V(s')` of the target too (`critic_full_gradient`);
+    /// - MC-A2C standardises each episode's returns, as REINFORCE does, and
+    ///   its critic fits the standardised returns (`normalize_returns`);
+    /// - a re-initialisation redraws the weights but keeps Adam's moments
+    ///   (`reinit_keeps_adam`: the code re-applies its init to the networks,
+    ///   not to the optimiser);
+    /// - old Gym's `done` is true at the 500-step limit, which the code
+    ///   learned from as terminal (`time_limit_terminal`).
+    ///
+    /// Two differences need no key: the code zeroes the biases at every
+    /// initialisation, as every network here does, and it steps actor and
+    /// critic with one Adam over both networks, which is per parameter the
+    /// same as one Adam each at the same α (Adam's moments and step count
+    /// are per parameter; a test in `agents::policy_gradient` pins it).
+    pub fn report_code(algo: AlgoId) -> Config {
+        let base = Config {
+            reinit_keeps_adam: true,
+            time_limit_terminal: algo != AlgoId::Reinforce,
+            ..Config::defaults(algo)
+        };
+        let two_128 = vec![128, 128];
+        match algo {
+            AlgoId::Q | AlgoId::Sarsa => base,
+            AlgoId::Dqn | AlgoId::DqnSarsa => Config { hidden: two_128, bias: true, ..base },
+            AlgoId::Reinforce => Config { hidden: two_128, ..base },
+            AlgoId::McA2c => {
+                Config { hidden: two_128, critic_layers: Some(1), loss: Loss::Huber, normalize_returns: true, ..base }
+            }
+            AlgoId::TdA2c => Config {
+                hidden: two_128,
+                critic_layers: Some(1),
+                loss: Loss::Huber,
+                discount_actor_loss: true,
+                critic_full_gradient: true,
+                ..base
+            },
+        }
+    }
+
+    /// `--preset report-code` on `env`: [`Config::report_code`], except the
+    /// DQN on MountainCar-v0 (built in or `gym:`), which
+    /// `train_MountainCar_DQN.py` ran with two hidden layers of 512, biases,
+    /// up to 10 000 episodes, and ε = 0.3 decayed by 0.9995 per episode after
+    /// episode 700 (its `agents.py` at the commit "MountainCar solved");
+    /// Gym's 200-step limit of MountainCar-v0 counted as terminal.
+    pub fn report_code_for(algo: AlgoId, env: &EnvName) -> Config {
+        let cfg = Config::report_code(algo);
+        if env.gym_id() == "MountainCar-v0" && matches!(algo, AlgoId::Dqn | AlgoId::DqnSarsa) {
+            return Config {
+                hidden: vec![512, 512],
+                episodes: 10_000,
+                epsilon_decay: 0.9995,
+                epsilon_decay_start: 700,
+                ..cfg
+            };
+        }
+        cfg
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::{ConfigError, Overrides};
 
     #[test]
     fn cartpole_has_its_own_tuned_dqn_and_mc_a2c_built_in_or_through_gymnasium() {
@@ -256,5 +344,60 @@ mod tests {
             assert_eq!(Config::tuned_for(AlgoId::McA2c, &env), None, "{env}");
             assert_eq!(Config::tuned_for(AlgoId::Dqn, &env), None, "{env}");
         }
+    }
+
+    #[test]
+    fn report_code_runs_each_agent_as_the_reports_code_did() {
+        let td = Config::preset(AlgoId::TdA2c, Preset::ReportCode);
+        assert_eq!((td.hidden.clone(), td.critic_layers, td.loss), (vec![128, 128], Some(1), Loss::Huber));
+        assert!(td.discount_actor_loss && td.critic_full_gradient && td.reinit_keeps_adam && td.time_limit_terminal);
+        let mc = Config::report_code(AlgoId::McA2c);
+        assert_eq!((mc.hidden.clone(), mc.critic_layers, mc.normalize_returns), (vec![128, 128], Some(1), true));
+        assert!(!mc.discount_actor_loss && !mc.critic_full_gradient && mc.time_limit_terminal);
+        let re = Config::report_code(AlgoId::Reinforce);
+        assert_eq!((re.hidden.clone(), re.normalize_returns, re.time_limit_terminal), (vec![128, 128], true, false));
+        let dqn = Config::report_code(AlgoId::Dqn);
+        assert_eq!((dqn.hidden.clone(), dqn.bias, dqn.lr, dqn.target_period), (vec![128, 128], true, 1e-4, 200));
+        for &algo in AlgoId::ALL {
+            Config::report_code(algo).validate().unwrap();
+            let t1 = Config::defaults(algo);
+            assert!(t1.critic_layers.is_none() && !t1.discount_actor_loss && !t1.critic_full_gradient, "{algo:?}");
+            assert!(!t1.reinit_keeps_adam && !t1.time_limit_terminal && t1.epsilon_min == 0.0, "{algo:?}");
+        }
+        for env in ["mountaincar-v0", "gym:MountainCar-v0"] {
+            let env: EnvName = env.parse().unwrap();
+            let mc = Config::preset_for(AlgoId::Dqn, Preset::ReportCode, &env);
+            assert_eq!(
+                (mc.hidden.clone(), mc.episodes, mc.epsilon_decay, mc.epsilon_decay_start),
+                (vec![512, 512], 10_000, 0.9995, 700)
+            );
+            assert_eq!(Config::preset_for(AlgoId::TdA2c, Preset::ReportCode, &env), Config::report_code(AlgoId::TdA2c));
+        }
+        assert_eq!("report-code".parse::<Preset>(), Ok(Preset::ReportCode));
+    }
+
+    #[test]
+    fn the_report_code_keys_are_refused_where_they_do_nothing() {
+        let bad = [
+            (AlgoId::Dqn, "critic_layers = 1"),
+            (AlgoId::McA2c, "critic_layers = 3"),
+            (AlgoId::McA2c, "shared_net = true\ncritic_layers = 1"),
+            (AlgoId::McA2c, "discount_actor_loss = true"),
+            (AlgoId::McA2c, "critic_full_gradient = true"),
+            (AlgoId::TdA2c, "shared_net = true\ncritic_full_gradient = true"),
+            (AlgoId::TdA2c, "normalize_returns = true"),
+            (AlgoId::Dqn, "epsilon_min = 0.5"),
+        ];
+        for (algo, keys) in bad {
+            let file: Overrides = toml::from_str(keys).unwrap();
+            let algo = Overrides { algo: Some(algo), ..Overrides::default() };
+            assert!(Config::resolve(&[&algo, &file]).is_err(), "{keys} accepted");
+        }
+        let cfg = Config::report_code(AlgoId::McA2c);
+        let flag = Overrides { discount_actor_loss: Some(true), ..Overrides::default() };
+        assert!(matches!(flag.refuse_unused(&cfg), Err(ConfigError::Unused { flag: "discount-actor-loss", .. })));
+        let flag = Overrides { time_limit_terminal: Some(true), ..Overrides::default() };
+        assert!(flag.refuse_unused(&Config::defaults(AlgoId::Reinforce)).is_err());
+        assert!(flag.refuse_unused(&cfg).is_ok());
     }
 }
