@@ -19,9 +19,12 @@
 //! critic's loss through it too, `∇φ ℓ(V(s) − r − γV(s'))`, where the box
 //! holds the target constant (the semi-gradient). On a terminal step the
 //! code's target `r + γV(s') − γV(s')` has no gradient through `V(s')`.
+//! `I` needs each environment's steps in order, so with `discount_actor_loss`
+//! a run with actors feeds this agent whole episodes ([`Feed::Episodes`]: it
+//! still takes one step per transition, each environment's in order).
 
 use super::policy_gradient::PolicyCore;
-use super::{Agent, Core, Step, td_target};
+use super::{Agent, Core, Feed, Step, td_target};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
@@ -88,6 +91,12 @@ impl Agent for TdA2c {
         self.i = 1.0;
         self.core.end_episode(episode);
     }
+
+    /// Steps in arrival order; whole episodes with `discount_actor_loss`,
+    /// whose `I = γ^t` counts one environment's steps.
+    fn feed(&self) -> Feed {
+        if self.discount_actor_loss { Feed::Episodes } else { Feed::Steps }
+    }
 }
 
 #[cfg(test)]
@@ -150,7 +159,7 @@ mod tests {
             assert_eq!(agent.i, 0.125, "γ^3 after three steps");
             agent.observe(&step(true));
             assert_eq!(agent.i, 1.0, "a new episode starts at t = 0");
-            assert_eq!(agent.discount_actor_loss, discount);
+            assert_eq!(agent.feed(), if discount { Feed::Episodes } else { Feed::Steps });
             assert_eq!(agent.core.stats().updates, 4);
         }
     }
