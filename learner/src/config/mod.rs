@@ -7,7 +7,9 @@
 //!    of the report, `--preset table1`, the default) or [`Config::tuned`]
 //!    (`--preset tuned`, settings found here to reach a 100-episode mean of
 //!    −100 in few env steps; for DQN on `gym:CartPole-v1`,
-//!    [`Config::tuned_for`]'s, which reach 475);
+//!    [`Config::tuned_for`]'s, which reach 475, and on MountainCar-v0 −110),
+//!    or [`Config::report_code`] (`--preset report-code`, each agent as the
+//!    report's own code ran it, which differs from Table 1);
 //! 2. a TOML file (`--config FILE`) holding any subset of the keys of
 //!    [`Overrides`] (snake_case, e.g. `target_period = 200`);
 //! 3. command-line flags (the same names, kebab-case: `--target-period 200`).

@@ -17,7 +17,7 @@ pub struct Overrides {
     /// Algorithm: q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c.
     #[arg(long)]
     pub algo: Option<AlgoId>,
-    /// Defaults to start from: table1 (the report's Table 1) or tuned (settings that reach a 100-episode mean of -100 in few env steps; for dqn on gym:CartPole-v1, a mean of 475; see docs/performance.md) [default: table1].
+    /// Defaults to start from: table1 (the report's Table 1), tuned (settings that reach a 100-episode mean of -100 in few env steps; for dqn on CartPole-v1 a mean of 475, on MountainCar-v0 -110; see docs/performance.md and docs/results.md) or report-code (each agent as the report's own code ran it; docs/results.md) [default: table1].
     #[arg(long)]
     pub preset: Option<Preset>,
     /// Environment: acrobot-v1, mountaincar-v0, cartpole-v1, or gym:ID (any Gymnasium id, stepped by Python actors; see the README) [default: acrobot-v1].

@@ -201,6 +201,9 @@ impl Config {
     /// is slow (about 1200 updates/s of a 256×256 network: 400 k env steps
     /// take 170 s) and seed 1 peaked at a mean of 456 in 3000 episodes.
     pub fn tuned_for(algo: AlgoId, env: &EnvName) -> Option<Config> {
+        if env.gym_id() == "MountainCar-v0" {
+            return (algo == AlgoId::Dqn).then(Config::tuned_mountain_car_dqn);
+        }
         if env.gym_id() != "CartPole-v1" {
             return None;
         }
@@ -239,6 +242,42 @@ impl Config {
             Preset::Tuned => Config::tuned_for(algo, env).unwrap_or_else(|| Config::tuned(algo)),
             Preset::Table1 => Config::defaults(algo),
             Preset::ReportCode => Config::report_code_for(algo, env),
+        }
+    }
+}
+
+impl Config {
+    /// `--preset tuned` for DQN on MountainCar-v0 (built in or `gym:`):
+    /// settings that reach a 100-episode mean of −110 (Gymnasium's
+    /// threshold), found on seeds 1–3 (docs/results.md, "MountainCar-v0").
+    /// Changed from the Acrobot preset ([`Config::tuned`]), and why:
+    ///
+    /// - biases: MountainCar's observations (position about −0.5, velocity
+    ///   within ±0.07) do not centre on 0;
+    /// - ε = 1 decayed by 0.98 per episode from the first, to a floor of
+    ///   0.02 (`epsilon_min`): the reward says nothing until the car first
+    ///   reaches the flag, so the early episodes must explore; without a
+    ///   floor ε reaches 0 and the policy stops finding the flag;
+    /// - α = 10⁻³ decayed by 0.998 per episode: without the decay the
+    ///   100-episode mean swings between −115 and −140 (seed 1, 1174
+    ///   episodes) instead of settling below −110.
+    ///
+    /// Kept from the Acrobot preset: 64×64, Huber loss, mini-batches of 64,
+    /// a memory of 50 000 with 1000 transitions before the first update,
+    /// one update per env step, γ = 0.99. rl-zoo's DQN hyperparameters for
+    /// MountainCar-v0 (256×256, α = 4·10⁻³, γ = 0.98, ...) did not find the
+    /// flag here in time (docs/results.md).
+    pub fn tuned_mountain_car_dqn() -> Config {
+        Config {
+            bias: true,
+            epsilon: 1.0,
+            epsilon_decay: 0.98,
+            epsilon_decay_start: 0,
+            epsilon_min: 0.02,
+            lr: 1e-3,
+            lr_decay: 0.998,
+            target_period: 500,
+            ..Config::tuned(AlgoId::Dqn)
         }
     }
 }
@@ -339,10 +378,17 @@ mod tests {
             }
             assert_eq!(Config::preset_for(AlgoId::McA2c, Preset::Table1, &env), Config::defaults(AlgoId::McA2c));
         }
-        for env in ["acrobot-v1", "mountaincar-v0", "gym:Acrobot-v1", "gym:CartPole-v0"] {
+        for env in ["acrobot-v1", "gym:Acrobot-v1", "gym:CartPole-v0"] {
             let env: EnvName = env.parse().unwrap();
             assert_eq!(Config::tuned_for(AlgoId::McA2c, &env), None, "{env}");
             assert_eq!(Config::tuned_for(AlgoId::Dqn, &env), None, "{env}");
+        }
+        for env in ["mountaincar-v0", "gym:MountainCar-v0"] {
+            let env: EnvName = env.parse().unwrap();
+            let dqn = Config::preset_for(AlgoId::Dqn, Preset::Tuned, &env);
+            assert_eq!((dqn.bias, dqn.epsilon, dqn.epsilon_min, dqn.lr_decay), (true, 1.0, 0.02, 0.998), "{env}");
+            dqn.validate().unwrap();
+            assert_eq!(Config::tuned_for(AlgoId::McA2c, &env), None, "{env}");
         }
     }
 
