@@ -249,33 +249,38 @@ impl Config {
 impl Config {
     /// `--preset tuned` for DQN on MountainCar-v0 (built in or `gym:`):
     /// settings that reach a 100-episode mean of −110 (Gymnasium's
-    /// threshold), found on seeds 1–3 (docs/results.md, "MountainCar-v0").
-    /// Changed from the Acrobot preset ([`Config::tuned`]), and why:
+    /// threshold), searched on seeds 1–3 (docs/results.md, "MountainCar-v0",
+    /// has the sweep and the env steps). Changed from the Acrobot preset
+    /// ([`Config::tuned`]), and why:
     ///
     /// - biases: MountainCar's observations (position about −0.5, velocity
     ///   within ±0.07) do not centre on 0;
-    /// - ε = 1 decayed by 0.98 per episode from the first, to a floor of
-    ///   0.02 (`epsilon_min`): the reward says nothing until the car first
-    ///   reaches the flag, so the early episodes must explore; without a
-    ///   floor ε reaches 0 and the policy stops finding the flag;
-    /// - α = 10⁻³ decayed by 0.998 per episode: without the decay the
-    ///   100-episode mean swings between −115 and −140 (seed 1, 1174
-    ///   episodes) instead of settling below −110.
+    /// - ε = 1 decayed by 0.99 per episode from the first, to a floor of
+    ///   0.05 (`epsilon_min`): the reward says nothing until the car first
+    ///   reaches the flag, which took 300 to 1100 episodes on seeds 1–3;
+    ///   without a floor ε reaches 0 and the policy stops finding the flag;
+    /// - α = 2·10⁻³ decayed by 0.999 per episode and γ = 0.98 (rl-zoo's γ):
+    ///   with α = 10⁻³, γ = 0.99 seeds 2 and 3 had not found the flag after
+    ///   650 episodes; without the decay the 100-episode mean swung between
+    ///   −115 and −140 for 500 episodes (seed 1) before it settled at −110.
+    /// - C = 500.
     ///
     /// Kept from the Acrobot preset: 64×64, Huber loss, mini-batches of 64,
     /// a memory of 50 000 with 1000 transitions before the first update,
-    /// one update per env step, γ = 0.99. rl-zoo's DQN hyperparameters for
-    /// MountainCar-v0 (256×256, α = 4·10⁻³, γ = 0.98, ...) did not find the
-    /// flag here in time (docs/results.md).
+    /// one update per env step. rl-zoo's DQN hyperparameters for
+    /// MountainCar-v0 (256×256, α = 4·10⁻³, 8 updates per 16 env steps, ...)
+    /// did not find the flag here (docs/results.md). Give it
+    /// `--episodes 2500`: the first 1000 episodes may be spent exploring.
     pub fn tuned_mountain_car_dqn() -> Config {
         Config {
             bias: true,
             epsilon: 1.0,
-            epsilon_decay: 0.98,
+            epsilon_decay: 0.99,
             epsilon_decay_start: 0,
-            epsilon_min: 0.02,
-            lr: 1e-3,
-            lr_decay: 0.998,
+            epsilon_min: 0.05,
+            lr: 2e-3,
+            lr_decay: 0.999,
+            gamma: 0.98,
             target_period: 500,
             ..Config::tuned(AlgoId::Dqn)
         }
@@ -386,7 +391,7 @@ mod tests {
         for env in ["mountaincar-v0", "gym:MountainCar-v0"] {
             let env: EnvName = env.parse().unwrap();
             let dqn = Config::preset_for(AlgoId::Dqn, Preset::Tuned, &env);
-            assert_eq!((dqn.bias, dqn.epsilon, dqn.epsilon_min, dqn.lr_decay), (true, 1.0, 0.02, 0.998), "{env}");
+            assert_eq!((dqn.bias, dqn.epsilon, dqn.epsilon_min, dqn.lr_decay), (true, 1.0, 0.05, 0.999), "{env}");
             dqn.validate().unwrap();
             assert_eq!(Config::tuned_for(AlgoId::McA2c, &env), None, "{env}");
         }
