@@ -55,6 +55,28 @@ fn every_algorithm_runs_from_the_command_line() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("200 env steps"));
 }
 
+/// `--preset report-code` runs each agent as the report's code did, from the
+/// command line; its keys are flags, and one that does nothing for the
+/// algorithm is an error naming its key.
+#[test]
+fn the_report_code_preset_runs_and_its_flags_are_refused_where_unused() {
+    for algo in ["td-a2c", "mc-a2c", "dqn"] {
+        let out = launcher()
+            .args(["--algo", algo, "--preset", "report-code", "--episodes", "2", "--seed", "3"])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{algo}: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    for (algo, flag) in [("mc-a2c", "--discount-actor-loss"), ("dqn", "--critic-full-gradient")] {
+        let out = launcher().args(["--algo", algo, flag, "true", "--episodes", "1"]).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{algo} {flag} succeeded");
+        let key = flag.trim_start_matches("--").replace('-', "_");
+        assert!(stderr.contains(&format!("invalid {key} = true")), "{stderr}");
+        assert_ne!(out.status.code(), Some(101), "{algo} {flag} panicked: {stderr}");
+    }
+}
+
 /// A clear message and exit code 2, never a panic.
 #[test]
 fn bad_configuration_is_a_clear_error() {
