@@ -248,17 +248,19 @@ impl Config {
 
 impl Config {
     /// `--preset tuned` for DQN on MountainCar-v0 (built in or `gym:`):
-    /// settings that reach a 100-episode mean of −110 (Gymnasium's
-    /// threshold), searched on seeds 1–3 (docs/results.md, "MountainCar-v0",
-    /// has the sweep and the env steps). Changed from the Acrobot preset
-    /// ([`Config::tuned`]), and why:
+    /// settings searched on seeds 1–3 to reach a 100-episode mean of −110
+    /// (Gymnasium's threshold). Not reliable: it reached −110 on seeds 2, 3
+    /// and 12 (386.5 k, 272.0 k, 201.9 k env steps) and not on 1, 11, 13
+    /// within 2500 episodes, where ε-greedy never or too late found the flag
+    /// (docs/results.md, "MountainCar-v0", has the sweep). Changed from the
+    /// Acrobot preset ([`Config::tuned`]), and why:
     ///
     /// - biases: MountainCar's observations (position about −0.5, velocity
     ///   within ±0.07) do not centre on 0;
     /// - ε = 1 decayed by 0.99 per episode from the first, to a floor of
     ///   0.05 (`epsilon_min`): the reward says nothing until the car first
-    ///   reaches the flag, which took 300 to 1100 episodes on seeds 1–3;
-    ///   without a floor ε reaches 0 and the policy stops finding the flag;
+    ///   reaches the flag, which took 300 to 1100 episodes where it came at
+    ///   all; without a floor ε reaches 0 and the policy stops finding it;
     /// - α = 2·10⁻³ decayed by 0.999 per episode and γ = 0.98 (rl-zoo's γ):
     ///   with α = 10⁻³, γ = 0.99 seeds 2 and 3 had not found the flag after
     ///   650 episodes; without the decay the 100-episode mean swung between
