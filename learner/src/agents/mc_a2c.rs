@@ -22,6 +22,10 @@
 //! `ρ_t = min(ρ̄, π(a_t|s_t)/μ(a_t|s_t))` and `c_t = min(c̄, …)` in the
 //! traces. Where `ρ_t = c_t = 1` (one process: no `μ`; or `--vtrace false`)
 //! these are exactly the box's `G_t` and `G_t − V(s_t)`, bit for bit.
+//!
+//! With `normalize_returns` (off by default; the report's code has it) the
+//! returns are standardised over the episode, as REINFORCE's are, before the
+//! advantages are formed, and the critic fits the standardised returns.
 
 use super::policy_gradient::{EpisodeBuffer, PolicyCore};
 use super::{Agent, Core, Feed, Step, vtrace};
@@ -39,6 +43,7 @@ pub struct McA2c {
     /// V-trace's `ρ_t` and `c_t` of the episode being learnt from.
     rho: Vec<f32>,
     c: Vec<f32>,
+    normalize_returns: bool,
 }
 
 impl McA2c {
@@ -54,6 +59,7 @@ impl McA2c {
             advantages: Vec::new(),
             rho: Vec::new(),
             c: Vec::new(),
+            normalize_returns: cfg.normalize_returns,
         })
     }
 
@@ -78,6 +84,15 @@ impl McA2c {
             &mut self.returns,
             &mut self.advantages,
         );
+        if self.normalize_returns {
+            // The report's code: standardised returns, `A_t = G_t − V(s_t)`
+            // (times `ρ_t`, 1 on-policy).
+            super::reinforce::standardise(&mut self.returns);
+            for (((a, &g), &v), &rho) in self.advantages.iter_mut().zip(&self.returns).zip(pass.values()).zip(&self.rho)
+            {
+                *a = rho * (g - v);
+            }
+        }
         pass.step(&ep.actions, &self.advantages, &self.returns);
         self.episode.clear();
     }
@@ -154,5 +169,37 @@ mod tests {
         }
         assert_eq!(returns[0].0, -1.0);
         assert_eq!(returns[1].0, -1.0 + cfg.gamma * returns[1].1);
+    }
+
+    /// `normalize_returns` (the report's code): the critic's targets are the
+    /// episode's standardised returns; without it, the returns themselves.
+    #[test]
+    fn returns_are_standardised_only_when_asked() {
+        for normalize in [false, true] {
+            let mut cfg = Config::defaults(AlgoId::McA2c);
+            cfg.hidden = vec![8];
+            cfg.normalize_returns = normalize;
+            let mut agent = McA2c::new(&cfg, 6, 3).unwrap();
+            let obs = [0.1f32; 6];
+            for t in 0..3 {
+                agent.observe(&Step {
+                    obs: &obs,
+                    action: 0,
+                    reward: -1.0,
+                    next_obs: &obs,
+                    terminated: t == 2,
+                    truncated: false,
+                    next_action: None,
+                    stream: 0,
+                    behaviour_prob: None,
+                });
+            }
+            let mean = agent.returns.iter().sum::<f32>() / 3.0;
+            if normalize {
+                assert!(mean.abs() < 1e-6, "mean {mean}");
+            } else {
+                assert_eq!(agent.returns[2], -1.0);
+            }
+        }
     }
 }

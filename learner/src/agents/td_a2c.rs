@@ -24,9 +24,20 @@
 //!
 //! (the traces `c` do not enter one step). With `ρ = 1` (one process, or
 //! `--vtrace false`) these are `y` and `δ`, bit for bit.
+//!
+//! Two keys run it as the report's code did (`--preset report-code`):
+//! `discount_actor_loss` multiplies the actor's loss by `I = γ^t` (`t` the
+//! step of the episode, from 0), as the box does; `critic_full_gradient`
+//! reads `V(s')` from the update's training-mode pass and differentiates the
+//! critic's loss through it too, `∇φ ℓ(V(s) − r − γV(s'))`, where the box
+//! holds the target constant (the semi-gradient). On a terminal step the
+//! code's target `r + γV(s') − γV(s')` has no gradient through `V(s')`.
+//! `I` needs each environment's steps in order, so with `discount_actor_loss`
+//! a run with actors feeds this agent whole episodes ([`Feed::Episodes`]: it
+//! still takes one step per transition, each environment's in order).
 
 use super::policy_gradient::PolicyCore;
-use super::{Agent, Core, Step, td_target};
+use super::{Agent, Core, Feed, Step, td_target};
 use crate::config::Config;
 use rlcore::nn::NnError;
 
@@ -36,6 +47,12 @@ pub struct TdA2c {
     /// V-trace's `ρ` and `c` of the step being learnt from.
     rho: Vec<f32>,
     c: Vec<f32>,
+    /// `cfg.discount_actor_loss`.
+    discount_actor_loss: bool,
+    /// `cfg.critic_full_gradient`.
+    full_gradient: bool,
+    /// `I = γ^t` of the episode's current step.
+    i: f32,
 }
 
 impl TdA2c {
@@ -44,7 +61,14 @@ impl TdA2c {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
-        Ok(TdA2c { core: PolicyCore::with_critic(cfg, obs_dim, n_actions)?, rho: Vec::new(), c: Vec::new() })
+        Ok(TdA2c {
+            core: PolicyCore::with_critic(cfg, obs_dim, n_actions)?,
+            rho: Vec::new(),
+            c: Vec::new(),
+            discount_actor_loss: cfg.discount_actor_loss,
+            full_gradient: cfg.critic_full_gradient,
+            i: 1.0,
+        })
     }
 
     /// The TD target `y = r + γ(1 − terminated)V(s')` of a step.
@@ -64,14 +88,38 @@ impl Agent for TdA2c {
     }
 
     fn observe(&mut self, t: &Step<'_>) {
-        let y = self.td_target(t);
+        let i = if self.discount_actor_loss { self.i } else { 1.0 };
         let action = [t.action as u8];
-        let mut pass = self.core.forward(t.obs, 1);
-        pass.importance_weights(&action, &[t.behaviour_prob], &mut self.rho, &mut self.c);
-        let rho = self.rho[0];
-        let delta = y - pass.values()[0];
-        let v = y - (1.0 - rho) * delta;
-        pass.step(&action, &[rho * delta], &[v]);
+        if self.full_gradient {
+            // The report's code, which has no actors: the configuration
+            // refuses V-trace with it, so `ρ = 1` here.
+            let gamma = self.core.gamma;
+            let pass = self.core.forward_with_next(t.obs, t.next_obs);
+            let c = if t.terminated { 0.0 } else { gamma };
+            let y = t.reward + c * pass.next_value();
+            let delta = y - pass.values()[0];
+            pass.through_next(c).step(&action, &[i * delta], &[y]);
+        } else {
+            let y = self.td_target(t);
+            let mut pass = self.core.forward(t.obs, 1);
+            pass.importance_weights(&action, &[t.behaviour_prob], &mut self.rho, &mut self.c);
+            let rho = self.rho[0];
+            let delta = y - pass.values()[0];
+            let v = y - (1.0 - rho) * delta;
+            pass.step(&action, &[i * rho * delta], &[v]);
+        }
+        self.i = if t.done() { 1.0 } else { self.i * self.core.gamma };
+    }
+
+    fn end_episode(&mut self, episode: usize) {
+        self.i = 1.0;
+        self.core.end_episode(episode);
+    }
+
+    /// Steps in arrival order; whole episodes with `discount_actor_loss`,
+    /// whose `I = γ^t` counts one environment's steps.
+    fn feed(&self) -> Feed {
+        if self.discount_actor_loss { Feed::Episodes } else { Feed::Steps }
     }
 }
 
@@ -107,5 +155,40 @@ mod tests {
         assert_eq!(plain, -1.0 + cfg.gamma * v_next);
         assert_eq!(agent.td_target(&step(true, false)), -1.0);
         assert_eq!(agent.td_target(&step(true, true)), -1.0);
+    }
+
+    /// `discount_actor_loss`: `I` is `γ^t` of the step being learnt from,
+    /// and 1 again at the next episode; without the key the actor's loss is
+    /// never discounted.
+    #[test]
+    fn the_actor_loss_is_discounted_by_gamma_to_the_t_only_when_asked() {
+        for discount in [false, true] {
+            let mut cfg = Config::defaults(AlgoId::TdA2c);
+            cfg.hidden = vec![8];
+            cfg.gamma = 0.5;
+            cfg.discount_actor_loss = discount;
+            cfg.critic_full_gradient = discount;
+            let mut agent = TdA2c::new(&cfg, 6, 3).unwrap();
+            let obs = [0.1f32; 6];
+            let step = |truncated| Step {
+                obs: &obs,
+                action: 1,
+                reward: -1.0,
+                next_obs: &obs,
+                terminated: false,
+                truncated,
+                next_action: None,
+                stream: 0,
+                behaviour_prob: None,
+            };
+            for _ in 0..3 {
+                agent.observe(&step(false));
+            }
+            assert_eq!(agent.i, 0.125, "γ^3 after three steps");
+            agent.observe(&step(true));
+            assert_eq!(agent.i, 1.0, "a new episode starts at t = 0");
+            assert_eq!(agent.feed(), if discount { Feed::Episodes } else { Feed::Steps });
+            assert_eq!(agent.core.stats().updates, 4);
+        }
     }
 }

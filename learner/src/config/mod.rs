@@ -7,7 +7,9 @@
 //!    of the report, `--preset table1`, the default) or [`Config::tuned`]
 //!    (`--preset tuned`, settings found here to reach a 100-episode mean of
 //!    −100 in few env steps; for DQN on `gym:CartPole-v1`,
-//!    [`Config::tuned_for`]'s, which reach 475);
+//!    [`Config::tuned_for`]'s, which reach 475, and on MountainCar-v0 −110),
+//!    or [`Config::report_code`] (`--preset report-code`, each agent as the
+//!    report's own code ran it, which differs from Table 1);
 //! 2. a TOML file (`--config FILE`) holding any subset of the keys of
 //!    [`Overrides`] (snake_case, e.g. `target_period = 200`);
 //! 3. command-line flags (the same names, kebab-case: `--target-period 200`).
@@ -128,6 +130,9 @@ pub struct Config {
     pub epsilon_decay: f32,
     /// The episode after which ε starts to decay.
     pub epsilon_decay_start: usize,
+    /// The floor ε decays to (0: none, Table 1).
+    #[serde(default)]
+    pub epsilon_min: f32,
     /// Softmax temperature τ.
     pub tau: f32,
 
@@ -179,7 +184,8 @@ pub struct Config {
     pub shared_net: bool,
     /// Weight of the value loss in the shared network's total loss.
     pub value_coef: f32,
-    /// Standardise the returns of an episode before the REINFORCE update.
+    /// Standardise the returns of an episode before the update (REINFORCE,
+    /// and MC-A2C, whose critic then fits the standardised returns).
     pub normalize_returns: bool,
 
     // --- Batched actor-critic (a2c, ppo; Stable-Baselines3's names) ---
@@ -217,6 +223,29 @@ pub struct Config {
     /// PPO).
     #[serde(default = "one")]
     pub vtrace_c_bar: f32,
+    // --- The report's code (`--preset report-code`); each off by default ---
+    /// Hidden layers of `hidden` the separate critic uses, from the first
+    /// (`None`: all). The report's code builds two and uses one.
+    #[serde(default)]
+    pub critic_layers: Option<usize>,
+    /// TD(0)-A2C: multiply the actor's loss by `I = γ^t`, `t` the step of the
+    /// episode (Sutton & Barto's box; the report's code).
+    #[serde(default)]
+    pub discount_actor_loss: bool,
+    /// TD(0)-A2C: the critic's loss is differentiated through `V(s')` of
+    /// its target too (the full gradient, not the semi-gradient), as the
+    /// report's code does.
+    #[serde(default)]
+    pub critic_full_gradient: bool,
+    /// A re-initialisation draws fresh weights but keeps Adam's moments,
+    /// step count and learning rate (the report's code), instead of a fresh
+    /// optimiser.
+    #[serde(default)]
+    pub reinit_keeps_adam: bool,
+    /// Treat the time limit as terminal: a truncated step's target does not
+    /// bootstrap (old Gym's `done`, which the report's code learned from).
+    #[serde(default)]
+    pub time_limit_terminal: bool,
 }
 
 fn yes() -> bool {
@@ -260,6 +289,13 @@ impl Config {
                 expected: "table1 or tuned: tuned-plus is dqn's (double DQN, dueling heads, n-step returns)",
             });
         }
+        if preset == Preset::ReportCode && algo.is_batched() {
+            return Err(ConfigError::Invalid {
+                key: "preset",
+                value: format!("report-code with algo {algo}"),
+                expected: "table1 or tuned: the report's code has no batched actor-critic",
+            });
+        }
         let mut cfg = Config::preset_for(algo, preset, &env);
         for o in layers {
             cfg.apply(o);
@@ -299,6 +335,7 @@ impl Config {
             epsilon,
             epsilon_decay,
             epsilon_decay_start,
+            epsilon_min,
             tau,
             memory_size,
             batch_size,
@@ -326,9 +363,13 @@ impl Config {
             normalize_advantage,
             vtrace,
             vtrace_rho_bar,
-            vtrace_c_bar
+            vtrace_c_bar,
+            discount_actor_loss,
+            critic_full_gradient,
+            reinit_keeps_adam,
+            time_limit_terminal
         );
-        set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions);
+        set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions, critic_layers);
     }
 
     /// Check every value's range.
@@ -364,6 +405,12 @@ impl Config {
         }
         check(unit(self.epsilon), "epsilon", self.epsilon.to_string(), "in [0, 1]")?;
         check(unit(self.epsilon_decay), "epsilon_decay", self.epsilon_decay.to_string(), "in [0, 1]")?;
+        check(
+            (0.0..=self.epsilon).contains(&self.epsilon_min),
+            "epsilon_min",
+            self.epsilon_min.to_string(),
+            "from 0 to epsilon",
+        )?;
         check(self.tau > 0.0 && self.tau.is_finite(), "tau", self.tau.to_string(), "a positive number")?;
         check(self.memory_size > 0, "memory_size", self.memory_size.to_string(), "at least 1")?;
         check(
@@ -413,6 +460,58 @@ impl Config {
         check(self.minibatch > 0, "minibatch", self.minibatch.to_string(), "at least 1")?;
         for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
             check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
+        }
+        self.validate_report_code_keys()
+    }
+
+    /// The keys of the report's code against the agent they change: each
+    /// does something only where its doc says.
+    fn validate_report_code_keys(&self) -> Result<(), ConfigError> {
+        let separate_critic = matches!(self.algo, AlgoId::McA2c | AlgoId::TdA2c) && !self.shared_net;
+        if let Some(n) = self.critic_layers {
+            if !separate_critic {
+                return Err(ConfigError::Invalid {
+                    key: "critic_layers",
+                    value: n.to_string(),
+                    expected: "unset: only mc-a2c and td-a2c without shared_net have a critic network of their own",
+                });
+            }
+            if !(1..=self.hidden.len()).contains(&n) {
+                return Err(ConfigError::Invalid {
+                    key: "critic_layers",
+                    value: n.to_string(),
+                    expected: "from 1 to the number of hidden layers",
+                });
+            }
+        }
+        let td = self.algo == AlgoId::TdA2c;
+        if self.discount_actor_loss && !td {
+            return Err(ConfigError::Invalid {
+                key: "discount_actor_loss",
+                value: "true".into(),
+                expected: "false: only td-a2c steps its actor once per step t",
+            });
+        }
+        if self.critic_full_gradient && !(td && separate_critic) {
+            return Err(ConfigError::Invalid {
+                key: "critic_full_gradient",
+                value: "true".into(),
+                expected: "false: only td-a2c with a critic network of its own (no shared_net) bootstraps its critic",
+            });
+        }
+        if self.critic_full_gradient && self.vtrace {
+            return Err(ConfigError::Invalid {
+                key: "critic_full_gradient",
+                value: "true".into(),
+                expected: "false with vtrace: V-trace's target is not differentiated through V(s') (report-code sets vtrace = false)",
+            });
+        }
+        if self.normalize_returns && !matches!(self.algo, AlgoId::Reinforce | AlgoId::McA2c) {
+            return Err(ConfigError::Invalid {
+                key: "normalize_returns",
+                value: "true".into(),
+                expected: "false: only reinforce and mc-a2c learn from episode returns",
+            });
         }
         Ok(())
     }

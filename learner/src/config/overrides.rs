@@ -17,7 +17,7 @@ pub struct Overrides {
     /// Algorithm: q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c, a2c, ppo.
     #[arg(long)]
     pub algo: Option<AlgoId>,
-    /// Defaults to start from: table1 (the report's Table 1), tuned (settings that reach a 100-episode mean of -100 in few env steps; for dqn on gym:CartPole-v1, a mean of 475; see docs/performance.md) or, for dqn, tuned-plus (tuned with 3-step returns, double DQN and dueling heads) [default: table1].
+    /// Defaults to start from: table1 (the report's Table 1), tuned (settings that reach a 100-episode mean of -100 in few env steps; for dqn on CartPole-v1 a mean of 475, on MountainCar-v0 -110; see docs/performance.md and docs/results.md), for dqn tuned-plus (tuned with 3-step returns, double DQN and dueling heads), or report-code (each of the report's agents as its own code ran it; docs/results.md) [default: table1].
     #[arg(long)]
     pub preset: Option<Preset>,
     /// Environment: acrobot-v1, mountaincar-v0, cartpole-v1, or gym:ID (any Gymnasium id, stepped by Python actors; see the README) [default: acrobot-v1].
@@ -89,6 +89,9 @@ pub struct Overrides {
     /// Episode after which ε decays [default: 400].
     #[arg(long)]
     pub epsilon_decay_start: Option<usize>,
+    /// The floor ε decays to [default: 0].
+    #[arg(long)]
+    pub epsilon_min: Option<f32>,
     /// Softmax temperature τ [default: 1].
     #[arg(long)]
     pub tau: Option<f32>,
@@ -137,7 +140,7 @@ pub struct Overrides {
     /// Weight of the value loss with --shared-net [default: 1].
     #[arg(long)]
     pub value_coef: Option<f32>,
-    /// Standardise each episode's returns for REINFORCE (true/false) [default: true for reinforce].
+    /// Standardise each episode's returns, for reinforce and mc-a2c (true/false) [default: true for reinforce].
     #[arg(long)]
     pub normalize_returns: Option<bool>,
     /// Environments a2c and ppo step together in this process (SB3's n_envs; with actors their --actors × --envs) [default: 4; tuned 16].
@@ -173,6 +176,21 @@ pub struct Overrides {
     /// V-trace's c̄, the truncation of the trace coefficients (mc-a2c, a2c, ppo) [default: 1].
     #[arg(long)]
     pub vtrace_c_bar: Option<f32>,
+    /// Hidden layers of --hidden the critic uses, from the first (mc-a2c, td-a2c) [default: all; report-code: 1].
+    #[arg(long)]
+    pub critic_layers: Option<usize>,
+    /// td-a2c: multiply the actor's loss by I = γ^t (true/false) [default: false; report-code: true].
+    #[arg(long)]
+    pub discount_actor_loss: Option<bool>,
+    /// td-a2c: the critic's gradient flows through V(s') of its target too, not semi-gradient (true/false) [default: false; report-code: true].
+    #[arg(long)]
+    pub critic_full_gradient: Option<bool>,
+    /// A re-initialisation keeps Adam's moments and learning rate (true/false) [default: false; report-code: true].
+    #[arg(long)]
+    pub reinit_keeps_adam: Option<bool>,
+    /// Treat the time limit as terminal: no bootstrap on truncation, as old Gym's done (true/false) [default: false; report-code: true].
+    #[arg(long)]
+    pub time_limit_terminal: Option<bool>,
 }
 
 impl Overrides {
@@ -192,7 +210,8 @@ impl Overrides {
         let ppo = algo == AlgoId::Ppo;
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
         let per = cfg.prioritized;
-        let checks: [(bool, bool, &'static str, &'static str); 36] = [
+        let separate_critic = critic && !cfg.shared_net;
+        let checks: [(bool, bool, &'static str, &'static str); 41] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -234,9 +253,27 @@ impl Overrides {
             (self.minibatch.is_some(), ppo, "minibatch", "only ppo splits a rollout into minibatches"),
             (
                 self.normalize_returns.is_some(),
-                algo == AlgoId::Reinforce,
+                matches!(algo, AlgoId::Reinforce | AlgoId::McA2c),
                 "normalize-returns",
-                "only REINFORCE standardises returns",
+                "only REINFORCE and MC-A2C learn from episode returns",
+            ),
+            (
+                self.critic_layers.is_some(),
+                separate_critic,
+                "critic-layers",
+                "only mc-a2c and td-a2c without --shared-net have a critic network",
+            ),
+            (
+                self.discount_actor_loss.is_some(),
+                algo == AlgoId::TdA2c,
+                "discount-actor-loss",
+                "only td-a2c steps its actor once per step t",
+            ),
+            (
+                self.critic_full_gradient.is_some(),
+                algo == AlgoId::TdA2c && separate_critic,
+                "critic-full-gradient",
+                "only td-a2c with a critic network bootstraps its critic",
             ),
             (self.policy.is_some(), !pg, "policy", "the policy agents always sample their softmax policy"),
             (self.epsilon.is_some(), epsilon_greedy, "epsilon", "the behaviour policy is not ε-greedy"),
@@ -247,6 +284,7 @@ impl Overrides {
                 "epsilon-decay-start",
                 "the behaviour policy is not ε-greedy",
             ),
+            (self.epsilon_min.is_some(), epsilon_greedy, "epsilon-min", "the behaviour policy is not ε-greedy"),
             (self.tau.is_some(), !epsilon_greedy, "tau", "the behaviour policy is ε-greedy, not softmax"),
             (
                 self.loss.is_some(),
@@ -274,6 +312,12 @@ impl Overrides {
             ),
             (self.vtrace_rho_bar.is_some(), cfg.vtrace, "vtrace-rho-bar", "V-trace is off (--vtrace false)"),
             (self.vtrace_c_bar.is_some(), cfg.vtrace, "vtrace-c-bar", "V-trace is off (--vtrace false)"),
+            (
+                self.time_limit_terminal.is_some(),
+                algo != AlgoId::Reinforce,
+                "time-limit-terminal",
+                "REINFORCE never bootstraps, so a time limit always ends its returns",
+            ),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),
