@@ -44,6 +44,7 @@ pub mod metrics;
 pub mod n_step;
 pub mod offline;
 pub mod policy_file;
+mod progress;
 pub mod replay;
 pub mod report;
 pub mod run_spec;

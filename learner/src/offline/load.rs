@@ -1,0 +1,263 @@
+//! Reading recordings: each file's header and chunks checked, each record
+//! checked as the live inbox checks it, and each (actor, env)'s episodes
+//! followed (the module doc of [`crate::offline`] says what counts as whole).
+
+use super::OfflineError;
+use protocol::check::{EnvCount, Rejection, Rejections, check_transition};
+use protocol::recording::{Damage, RecordingHeader, RecordingReader};
+use protocol::{Batch, TransitionRef, TransitionWord};
+use rlcore::env::EnvId;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// What one recording held.
+#[derive(Debug, Clone)]
+pub struct FileReport {
+    /// The file.
+    pub path: PathBuf,
+    /// Its header.
+    pub header: RecordingHeader,
+    /// Whole chunks read.
+    pub chunks: u64,
+    /// Transitions read (valid or not).
+    pub transitions: u64,
+    /// Transitions rejected by the checks, by reason.
+    pub rejected: Rejections,
+    /// Whole episodes that ended in the file (see the module docs).
+    pub episodes: u64,
+    /// Sum of their returns.
+    pub return_sum: f64,
+    /// Episodes that ended in the file but not whole: a step of them was in a
+    /// skipped chunk, rejected, or out of order.
+    pub episodes_broken: u64,
+    /// Episodes in progress when the file ends.
+    pub unfinished: u64,
+    /// Steps whose `s` is not their environment's previous `s'`.
+    pub discontinuities: u64,
+    /// The actor's environments, from the file's first round (`None` if it
+    /// was lost to damage; then only the records' actor was checked).
+    pub envs: Option<usize>,
+    /// Damage found and stepped over.
+    pub damage: Vec<Damage>,
+}
+
+impl FileReport {
+    /// Mean return of the whole episodes that ended in the file (NaN if none).
+    pub fn mean_return(&self) -> f64 {
+        if self.episodes == 0 { f64::NAN } else { self.return_sum / self.episodes as f64 }
+    }
+}
+
+/// Recordings read and checked.
+pub struct Loaded {
+    /// Their environment.
+    pub env: EnvId,
+    /// Observations per transition (the environment's).
+    pub obs_dim: usize,
+    /// Every accepted transition, file after file, in recorded order, as
+    /// recorded (see [`Loaded::transitions`]).
+    pub words: Vec<TransitionWord>,
+    /// One report per file.
+    pub files: Vec<FileReport>,
+}
+
+impl Loaded {
+    /// The accepted transitions.
+    pub fn transitions(&self) -> impl Iterator<Item = TransitionRef<'_>> {
+        self.words.chunks_exact(protocol::stride_words(self.obs_dim)).map(TransitionRef::new)
+    }
+
+    /// How many were accepted.
+    pub fn len(&self) -> usize {
+        self.words.len() / protocol::stride_words(self.obs_dim)
+    }
+
+    /// None was accepted.
+    pub fn is_empty(&self) -> bool {
+        self.words.is_empty()
+    }
+}
+
+/// One (actor, env) of a file, followed from episode end to episode end.
+#[derive(Debug, Clone)]
+struct Stream {
+    /// Return of the episode so far.
+    ret: f64,
+    /// Steps of the episode so far.
+    steps: u32,
+    /// A step of this episode was lost, rejected or out of order.
+    broken: bool,
+    /// `s'` of the previous step, if it did not end an episode (and was accepted).
+    next_obs: Option<Vec<f32>>,
+}
+
+impl Stream {
+    fn new(broken: bool) -> Self {
+        Stream { ret: 0.0, steps: 0, broken, next_obs: None }
+    }
+}
+
+/// Follows every (actor, env) of one file and counts its episodes.
+struct Episodes<'a> {
+    report: &'a mut FileReport,
+    streams: BTreeMap<u16, Stream>,
+    /// Records were lost (a skipped chunk): an environment first seen from
+    /// now on may have started its episode in them.
+    lost: bool,
+}
+
+impl Episodes<'_> {
+    /// A chunk was skipped: every episode in progress is cut.
+    fn lose(&mut self) {
+        self.lost = true;
+        for s in self.streams.values_mut() {
+            s.broken = true;
+            s.next_obs = None;
+        }
+    }
+
+    fn stream(&mut self, env: u16) -> &mut Stream {
+        let lost = self.lost;
+        self.streams.entry(env).or_insert_with(|| Stream::new(lost))
+    }
+
+    /// An accepted step.
+    fn accept(&mut self, t: &TransitionRef<'_>) {
+        let s = self.stream(t.env);
+        let continuous = s.next_obs.as_ref().is_none_or(|prev| {
+            prev.len() == t.obs.len() && prev.iter().zip(t.obs).all(|(a, b)| a.to_bits() == b.to_bits())
+        });
+        s.broken |= !continuous;
+        s.ret += f64::from(t.reward);
+        s.steps += 1;
+        match (&mut s.next_obs, t.done()) {
+            (_, true) => s.next_obs = None,
+            (Some(prev), false) => prev.copy_from_slice(t.next_obs),
+            (None, false) => s.next_obs = Some(t.next_obs.to_vec()),
+        }
+        let s = s.clone();
+        if !continuous {
+            self.report.discontinuities += 1;
+        }
+        if t.done() {
+            self.end(t.env, s);
+        }
+    }
+
+    /// A rejected step of environment `t.env` (its origin was checked).
+    fn reject(&mut self, t: &TransitionRef<'_>) {
+        let s = self.stream(t.env);
+        s.broken = true;
+        s.steps += 1;
+        s.next_obs = None;
+        let s = s.clone();
+        if t.done() {
+            self.end(t.env, s);
+        }
+    }
+
+    fn end(&mut self, env: u16, s: Stream) {
+        if s.broken {
+            self.report.episodes_broken += 1;
+        } else {
+            self.report.episodes += 1;
+            self.report.return_sum += s.ret;
+        }
+        self.streams.insert(env, Stream::new(false));
+    }
+
+    fn finish(self) {
+        self.report.unfinished = self.streams.values().filter(|s| s.steps > 0).count() as u64;
+    }
+}
+
+/// Read `files` (all of one environment, `env` if given), checking every
+/// header and transition; corrupt chunks are skipped only with
+/// `skip_corrupt`. See the module docs for what counts as an episode.
+///
+/// # Errors
+/// See [`OfflineError`].
+pub fn load(files: &[PathBuf], env: Option<EnvId>, skip_corrupt: bool) -> Result<Loaded, OfflineError> {
+    let first = env.unwrap_or(EnvId::AcrobotV1);
+    let mut loaded = Loaded { env: first, obs_dim: rlcore::env::spec(first).0, words: Vec::new(), files: Vec::new() };
+    for (i, path) in files.iter().enumerate() {
+        let mut reader = RecordingReader::open(path)?;
+        let found: EnvId = reader
+            .header()
+            .env
+            .parse()
+            .map_err(|_| OfflineError::UnknownEnv { path: path.clone(), env: reader.header().env.clone() })?;
+        match (env, i) {
+            (Some(e), _) => reader.expect_env(e.as_str())?,
+            (None, 0) => (loaded.env, loaded.obs_dim) = (found, rlcore::env::spec(found).0),
+            (None, _) if found != loaded.env => {
+                return Err(OfflineError::MixedEnvs {
+                    path: path.clone(),
+                    found: found.to_string(),
+                    first: loaded.env.to_string(),
+                });
+            }
+            _ => {}
+        }
+        let (obs_dim, n_actions) = rlcore::env::spec(found);
+        reader.expect_shape((obs_dim, n_actions))?;
+        let mut report = FileReport {
+            path: path.clone(),
+            header: reader.header().clone(),
+            chunks: 0,
+            transitions: 0,
+            rejected: Rejections::default(),
+            episodes: 0,
+            return_sum: 0.0,
+            episodes_broken: 0,
+            unfinished: 0,
+            discontinuities: 0,
+            envs: None,
+            damage: Vec::new(),
+        };
+        let mut origin = EnvCount::new(reader.header().actor);
+        let mut rejected = Rejections::default();
+        let mut episodes = Episodes { report: &mut report, streams: BTreeMap::new(), lost: false };
+        loop {
+            let damaged = reader.damage().len();
+            let chunk = reader.next_chunk(skip_corrupt)?;
+            if reader.damage()[damaged..].iter().any(|d| matches!(d, Damage::Corrupt { .. })) {
+                origin.lost();
+                episodes.lose();
+            }
+            let Some(chunk) = chunk else { break };
+            episodes.report.chunks += 1;
+            // The reader gives whole transitions of the header's obs_dim,
+            // which expect_shape made the environment's.
+            let Ok(batch) = Batch::new(&chunk, reader.obs_dim()) else {
+                // Not possible from a sound reader; counted, never silent.
+                rejected.record(Rejection::BatchLength);
+                origin.lost();
+                episodes.lose();
+                continue;
+            };
+            for t in batch.iter() {
+                episodes.report.transitions += 1;
+                match origin.check(&t).and_then(|()| check_transition(&t, obs_dim, n_actions)) {
+                    Ok(()) => {
+                        episodes.accept(&t);
+                        loaded.words.extend_from_slice(t.words());
+                    }
+                    Err(Rejection::Origin) => {
+                        rejected.record(Rejection::Origin);
+                    }
+                    Err(why) => {
+                        rejected.record(why);
+                        episodes.reject(&t);
+                    }
+                }
+            }
+        }
+        episodes.finish();
+        report.rejected = rejected;
+        report.envs = origin.envs().or(origin.seen());
+        report.damage = reader.damage().to_vec();
+        loaded.files.push(report);
+    }
+    Ok(loaded)
+}

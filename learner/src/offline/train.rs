@@ -1,0 +1,97 @@
+//! Offline DQN: the replay memory filled with every accepted transition of
+//! the recordings, then a fixed number of mini-batch updates, a greedy
+//! evaluation and the saved policy.
+
+use super::{FileReport, OfflineError, load};
+use crate::agents::Agent;
+use crate::agents::dqn::Dqn;
+use crate::config::Config;
+use crate::policy_file::SavedPolicy;
+use crate::progress::ProgressBar;
+use crate::streams::step;
+use protocol::AlgoId;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// How to learn offline.
+#[derive(Debug, Clone)]
+pub struct OfflineOptions {
+    /// The recordings.
+    pub files: Vec<PathBuf>,
+    /// Mini-batch updates (default: one per transition).
+    pub updates: Option<u64>,
+    /// Skip corrupt chunks instead of failing.
+    pub skip_corrupt: bool,
+    /// Where to save the trained policy.
+    pub save: Option<PathBuf>,
+    /// Greedy evaluation episodes at the end (0: none).
+    pub eval_episodes: usize,
+    /// Print progress on stderr.
+    pub progress: bool,
+}
+
+/// What offline learning did.
+#[derive(Debug, Clone)]
+pub struct OfflineReport {
+    /// The files read.
+    pub files: Vec<FileReport>,
+    /// Transitions learned from.
+    pub transitions: usize,
+    /// Updates made.
+    pub updates: u64,
+    /// Greedy returns of the evaluation episodes.
+    pub eval_returns: Vec<f64>,
+    /// Seconds spent updating.
+    pub train_s: f64,
+}
+
+/// Train `cfg.algo` (DQN) on the recordings of `opts`.
+///
+/// # Errors
+/// See [`OfflineError`].
+pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, OfflineError> {
+    if !matches!(cfg.algo, AlgoId::Dqn | AlgoId::DqnSarsa) {
+        return Err(OfflineError::NotOffPolicy(cfg.algo));
+    }
+    rlcore::nn::flush_denormals();
+    if opts.updates == Some(0) {
+        return Err(OfflineError::NoUpdates);
+    }
+    let env = cfg.builtin_env()?;
+    let loaded = load(&opts.files, Some(env), opts.skip_corrupt)?;
+    // What gates an update is Dqn::learn_step's: a mini-batch of distinct
+    // stored transitions (the memory is grown below to hold them all).
+    if loaded.len() < cfg.batch_size {
+        return Err(OfflineError::TooFew { have: loaded.len(), need: cfg.batch_size });
+    }
+    let (obs_dim, n_actions) = rlcore::env::spec(env);
+    let mut cfg = cfg.clone();
+    cfg.memory_size = cfg.memory_size.max(loaded.len());
+    let mut dqn = Dqn::new(&cfg, obs_dim, n_actions)?;
+    for t in loaded.transitions() {
+        dqn.remember(&step(&t, None, 0));
+    }
+    let asked = opts.updates.unwrap_or(loaded.len() as u64);
+    let start = Instant::now();
+    let before = dqn.stats().updates;
+    let mut bar = ProgressBar::new(asked, opts.progress);
+    for u in 1..=asked {
+        if !dqn.learn_step() {
+            break;
+        }
+        bar.tick(u);
+    }
+    bar.finish();
+    let updates = dqn.stats().updates - before;
+    if updates != asked {
+        return Err(OfflineError::UpdatesMissing { made: updates, asked });
+    }
+    let train_s = start.elapsed().as_secs_f64();
+    let saved = SavedPolicy::of(&dqn, cfg.algo, env.as_str(), n_actions);
+    let eval_returns = saved.evaluate(&saved.network()?, env, opts.eval_episodes, cfg.seed)?;
+    if let Some(path) = &opts.save {
+        saved.save(path)?;
+    }
+    let transitions = loaded.len();
+    Ok(OfflineReport { files: loaded.files, transitions, updates, eval_returns, train_s })
+}
