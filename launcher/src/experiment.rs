@@ -265,13 +265,15 @@ mod tests {
     #[test]
     fn every_shipped_experiment_file_resolves() {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../experiments");
-        let mut n = 0;
+        let mut names = Vec::new();
         for entry in std::fs::read_dir(dir).unwrap().flatten() {
             let exp = Experiment::load(&entry.path()).unwrap_or_else(|e| panic!("{}: {e:#}", entry.path().display()));
             assert!(!exp.arms.is_empty() && !exp.title.is_empty());
-            n += 1;
+            names.push(entry.file_name().to_string_lossy().into_owned());
         }
-        assert_eq!(n, 6, "one file per figure: 1, 2a, 2b, 3, 4, 5");
+        for figure in ["fig1", "fig2a", "fig2b", "fig3", "fig4", "fig5"] {
+            assert!(names.contains(&format!("{figure}.toml")), "one file per figure of the report: {figure}.toml");
+        }
     }
 
     #[test]
