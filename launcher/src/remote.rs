@@ -13,6 +13,12 @@
 //!   this host is started again: restarted actors count credit afresh from the
 //!   learner's grants, so what was in flight when the bridge died cannot hold
 //!   them back. When the run ends, this host's shared memory is removed.
+//!
+//! `--remote-actors` with `--lockstep` is refused (by the argument parser,
+//! naming both flags): the link carries weights as latest values (zenoh's
+//! `CongestionControl::Drop`, sent again only when a host joins), so a
+//! remote actor could miss a round's weights and a lockstep run could not
+//! be the same as a local one.
 
 use crate::run::sibling;
 use crate::supervise::{self, Child, Plan};
@@ -24,8 +30,8 @@ use std::time::Duration;
 /// The flags of a run that takes remote actors.
 #[derive(clap::Args, Debug, Clone)]
 pub struct RemoteArgs {
-    /// Actors on other hosts this run waits for (they join with `launcher join`); the learner's run has --actors + K indices.
-    #[arg(long, value_name = "K")]
+    /// Actors on other hosts this run waits for (they join with `launcher join`); the learner's run has --actors + K indices. Not with --lockstep: the link carries only the newest weights, so a round's weights cannot be guaranteed to every remote actor.
+    #[arg(long, value_name = "K", conflicts_with = "lockstep")]
     pub remote_actors: Option<usize>,
     /// Where the bridge listens for remote hosts: tls/ADDR:PORT (e.g. tls/0.0.0.0:7447) [needs --remote-actors].
     #[arg(long, value_name = "ENDPOINT")]
@@ -201,5 +207,33 @@ fn plan(
         grace: Duration::from_secs(3),
         max_restarts: args.max_restarts,
         backoff,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    /// The two groups of flags as the launcher's command line flattens them.
+    #[derive(Parser, Debug)]
+    struct Flags {
+        #[command(flatten)]
+        remote: RemoteArgs,
+        #[command(flatten)]
+        dist: learner::cli::RunArgs,
+    }
+
+    #[test]
+    fn remote_actors_with_lockstep_is_an_error_naming_both_flags() {
+        let err = Flags::try_parse_from(["launcher", "--remote-actors", "2", "--lockstep", "8"]).unwrap_err();
+        assert_eq!(err.kind(), clap::error::ErrorKind::ArgumentConflict);
+        let text = err.to_string();
+        assert!(text.contains("--remote-actors") && text.contains("--lockstep"), "{text}");
+        // Either alone is fine; the bare --lockstep (its default S) conflicts too.
+        assert!(Flags::try_parse_from(["launcher", "--lockstep"]).is_ok());
+        let f = Flags::try_parse_from(["launcher", "--remote-actors", "2"]).unwrap();
+        assert_eq!((f.remote.remote_actors, f.dist.lockstep), (Some(2), None));
+        assert!(Flags::try_parse_from(["launcher", "--lockstep", "--remote-actors", "1"]).is_err());
     }
 }
