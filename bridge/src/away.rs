@@ -188,15 +188,17 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
     let control_pub = control.samples.publisher_builder().create().map_err(port("control publisher"))?;
     let status_pub = status.samples.publisher_builder().create().map_err(port("status publisher"))?;
 
+    // The subscriber before the token: the learner's bridge sends the latest
+    // values again when the token appears, so they must find it declared.
+    let down = session
+        .declare_subscriber(keys.down_all())
+        .wait()
+        .map_err(|e| BridgeError::Zenoh(format!("declare subscriber {}: {e}", keys.down_all())))?;
     let _token = session
         .liveliness()
         .declare_token(keys.host(&joined.host))
         .wait()
         .map_err(|e| BridgeError::Zenoh(format!("liveliness token: {e}")))?;
-    let down = session
-        .declare_subscriber(keys.down_all())
-        .wait()
-        .map_err(|e| BridgeError::Zenoh(format!("declare subscriber {}: {e}", keys.down_all())))?;
     let outbox = Arc::new(Outbox::new(count));
     let (ready_tx, ready) = std::sync::mpsc::channel();
     let up = {
@@ -328,6 +330,11 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
     up
 }
 
+/// A transitions frame holds the batches that arrived meanwhile, up to
+/// about this many bytes (under zenoh's 64 KiB batch, so a frame is not
+/// fragmented).
+pub const FRAME_BYTES: usize = 32 * 1024;
+
 /// A batch not acknowledged within this long is sent again.
 pub const RESEND_AFTER: Duration = Duration::from_millis(300);
 
@@ -405,18 +412,28 @@ fn actors_to_link(
                     put(k, bytes.clone())?;
                 }
             }
-            while let Some(s) = sub.receive().map_err(port("receive transitions"))? {
-                let at = Sequenced { epoch: outbox.epoch, seq: next_seq[k] };
-                let bytes = frame::encode(
-                    Kind::Transitions,
-                    (first + k) as u16,
-                    tag,
-                    &[&at.to_bytes(), plain::bytes_of(s.payload())],
-                );
-                drop(s);
-                let bytes = ZBytes::from(bytes);
+            // What has arrived goes out in frames of up to FRAME_BYTES:
+            // a few batches per zenoh sample (and per acknowledgement).
+            loop {
+                let mut body: Option<Vec<u8>> = None;
+                while let Some(s) = sub.receive().map_err(port("receive transitions"))? {
+                    let batch = plain::bytes_of(s.payload());
+                    let b = body.get_or_insert_with(|| {
+                        let at = Sequenced { epoch: outbox.epoch, seq: next_seq[k] };
+                        let mut b = frame::start(Kind::Transitions, (first + k) as u16, tag, FRAME_BYTES + batch.len());
+                        b.extend_from_slice(&at.to_bytes());
+                        b
+                    });
+                    b.extend_from_slice(batch);
+                    drop(s);
+                    if b.len() >= FRAME_BYTES {
+                        break;
+                    }
+                }
+                let Some(b) = body else { break };
+                let bytes = ZBytes::from(b);
                 put(k, bytes.clone())?;
-                unacked[k].push_back((at.seq, Instant::now(), bytes));
+                unacked[k].push_back((next_seq[k], Instant::now(), bytes));
                 next_seq[k] += 1;
             }
         }

@@ -131,14 +131,20 @@ impl Sequenced {
     }
 }
 
-/// Encode a frame whose body is `parts` one after the other.
-pub fn encode(kind: Kind, index: u16, tag: RunTag, parts: &[&[u8]]) -> Vec<u8> {
-    let len = HEADER_LEN + parts.iter().map(|p| p.len()).sum::<usize>();
-    let mut out = Vec::with_capacity(len);
+/// A frame's header, in a buffer with room for `body` more bytes: the
+/// caller appends the body.
+pub fn start(kind: Kind, index: u16, tag: RunTag, body: usize) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER_LEN + body);
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&[kind as u8, 0]);
     out.extend_from_slice(&index.to_le_bytes());
     out.extend_from_slice(&tag.0.to_le_bytes());
+    out
+}
+
+/// Encode a frame whose body is `parts` one after the other.
+pub fn encode(kind: Kind, index: u16, tag: RunTag, parts: &[&[u8]]) -> Vec<u8> {
+    let mut out = start(kind, index, tag, parts.iter().map(|p| p.len()).sum::<usize>());
     for p in parts {
         out.extend_from_slice(p);
     }
@@ -176,6 +182,9 @@ mod tests {
         let tag = RunTag::new("r1-5", 42);
         let bytes = encode(Kind::Credit, 3, tag, &[b"abc", b"de"]);
         assert_eq!(bytes.len(), HEADER_LEN + 5);
+        let mut started = start(Kind::Credit, 3, tag, 5);
+        started.extend_from_slice(b"abcde");
+        assert_eq!(started, bytes);
         let f = decode(&bytes, tag).unwrap();
         assert_eq!((f.kind, f.index, f.body), (Kind::Credit, 3, &b"abcde"[..]));
         // Same layout, another run id; same run id, another network.

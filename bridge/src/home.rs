@@ -129,7 +129,8 @@ pub fn run(opts: &HomeOptions) -> Result<Arc<HomeCounters>, BridgeError> {
             .wait()
             .map_err(|e| BridgeError::Zenoh(format!("declare {}: {e}", keys.join())))?
     };
-    let watch = Arc::new(HostWatch { seats: seats.clone(), gone: Mutex::new(Default::default()) });
+    let watch =
+        Arc::new(HostWatch { seats: seats.clone(), gone: Mutex::new(Default::default()), connected: rejoined.clone() });
     let _hosts = {
         let watch = watch.clone();
         session
@@ -146,11 +147,14 @@ pub fn run(opts: &HomeOptions) -> Result<Arc<HomeCounters>, BridgeError> {
 
     let up = {
         let (space, session, keys, counters) = (space.clone(), session.clone(), keys.clone(), counters.clone());
-        // A batch is `batch` transitions of `4 + obs_dim` words each.
-        let (first, count, batch) = (opts.first, opts.count, valid.batch * protocol::stride_words(valid.obs_dim));
+        // A batch is `batch` transitions of `stride` words each.
+        let stride = protocol::stride_words(valid.obs_dim);
+        let (first, count, batch) = (opts.first, opts.count, valid.batch * stride);
         std::thread::Builder::new()
             .name("bridge-up".into())
-            .spawn(move || link_to_learner(&space, &session, &keys, tag, (first, count, actors, batch), &counters))
+            .spawn(move || {
+                link_to_learner(&space, &session, &keys, tag, (first, count, actors, batch, stride), &counters)
+            })
             .map_err(|e| BridgeError::Usage(format!("cannot start a thread: {e}")))?
     };
     let down = learner_to_link(
@@ -341,7 +345,7 @@ fn link_to_learner(
     session: &zenoh::Session,
     keys: &Keys,
     tag: RunTag,
-    (first, count, actors, batch): (usize, usize, usize, usize),
+    (first, count, actors, batch_words, stride): (usize, usize, usize, usize, usize),
     counters: &HomeCounters,
 ) -> Result<(), BridgeError> {
     let node = space.node("bridge-home-up")?;
@@ -352,7 +356,7 @@ fn link_to_learner(
         publishers.push(
             flow.samples
                 .publisher_builder()
-                .initial_max_slice_len(batch)
+                .initial_max_slice_len(batch_words)
                 .allocation_strategy(AllocationStrategy::PowerOfTwo)
                 .create()
                 .map_err(port("transitions publisher"))?,
@@ -434,7 +438,14 @@ fn link_to_learner(
                     ack(expected[k].map_or(0, |e| e.seq))?;
                     continue;
                 };
-                let n = publish_raw(&publishers[k], batch)?;
+                // A frame holds one or more of the actor's batches: each is
+                // published as the actor's own would be, `batch_words` at most.
+                let n = plain::count::<protocol::TransitionWord>(batch).filter(|n| *n > 0 && n % stride.max(1) == 0);
+                if n.is_some() {
+                    for chunk in batch.chunks(batch_words.max(1) * size_of::<protocol::TransitionWord>()) {
+                        publish_raw(&publishers[k], chunk)?;
+                    }
+                }
                 expected[k] = Some(Sequenced { epoch: at.epoch, seq: next });
                 ack(next)?;
                 let Some(n) = n else {
@@ -444,7 +455,8 @@ fn link_to_learner(
                 if let Some(w) = &wakeup {
                     w.notify().map_err(port("notify the learner"))?;
                 }
-                counters.transitions.fetch_add(n as u64, Ordering::Relaxed);
+                // n counts words; a transition is `stride` of them.
+                counters.transitions.fetch_add((n / stride.max(1)) as u64, Ordering::Relaxed);
                 counters.batches.fetch_add(1, Ordering::Relaxed);
             }
             Kind::Episodes => {
@@ -495,6 +507,10 @@ struct HostWatch {
     seats: Arc<Mutex<Seats>>,
     /// Disconnected hosts: since when, and whether reported.
     gone: Mutex<std::collections::HashMap<String, (Instant, bool)>>,
+    /// Set when a host's token appears (it connected, or reconnected after
+    /// a cut): the learner → link loop then sends every latest value again,
+    /// the weights too, which it otherwise sends once.
+    connected: Arc<AtomicBool>,
 }
 
 impl HostWatch {
@@ -507,6 +523,7 @@ impl HostWatch {
         let Ok(mut gone) = self.gone.lock() else { return };
         let range = self.range(host);
         if connected {
+            self.connected.store(true, Ordering::SeqCst);
             match gone.remove(host) {
                 Some((_, true)) => tracing::warn!(%host, %range, "remote host back"),
                 _ => tracing::info!(%host, %range, "remote host connected"),

@@ -25,9 +25,16 @@
 //!   consumed transitions per second with 0, 1, 2 and 4 actors, TD(0)-A2C
 //!   against A2C and PPO on one network; A2C and PPO end to end with 0, 1
 //!   and 2 actors.
+//! - Remote actors ([`remote`], `--only remote`): transitions per second
+//!   into the learner from 2 actors on another host over the bridges, beside
+//!   2 local ones, with the bridges' CPU per million transitions; weights
+//!   publish → acted with by remote actors, at loopback speed and capped to
+//!   1 Gbit/s; two hosts simulated with namespaces (root only; skipped with
+//!   the reason elsewhere).
 
 mod batched;
 mod python_actors;
+mod remote;
 
 use crate::bench_transport::BenchPolicy;
 use anyhow::Result;
@@ -206,6 +213,9 @@ pub enum Part {
     /// The batched actor-critics: learner throughput with 0–4 actors, and
     /// A2C and PPO end to end with 0–2 actors.
     Batched,
+    /// Actors on another host over the bridges, against local ones (needs
+    /// root for the namespaces that simulate the two hosts).
+    Remote,
 }
 
 /// Print the benchmark tables; `quick` shortens every measurement and runs
@@ -222,6 +232,9 @@ pub fn run(quick: bool, only: Option<Part>, python: Option<&std::path::Path>) ->
     }
     if only.is_none() || only == Some(Part::Batched) {
         batched::run(quick)?;
+    }
+    if only.is_none() || only == Some(Part::Remote) {
+        remote::run(quick)?;
     }
     Ok(())
 }

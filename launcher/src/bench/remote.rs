@@ -1,0 +1,669 @@
+//! The remote-actor rows of `launcher bench` (`--only remote`): what the
+//! bridges (`bridge home` on the learner's host, `bridge away` on a remote
+//! one, zenoh with mutual TLS between them) cost against actors on the
+//! learner's own host, measured the same way for both in the same run.
+//!
+//! - Transitions per second into the learner from 2 actors stepping Acrobot
+//!   with a random policy (16 envs each, batches of 64; checked, no
+//!   training): 2 local actors, then 2 remote ones over the bridges; with
+//!   each bridge's CPU seconds per million transitions (`/proc/PID/stat`).
+//! - Weights publish → acted with (the later of 2 acting actors, DQN's
+//!   256×256 network, each actor timing it against the publish time in the
+//!   weights header): local actors, remote ones at full loopback speed, and
+//!   remote ones with the loopback capped to 1 Gbit/s (`tc … tbf`), beside
+//!   that link's floor, the weights' bytes over its bandwidth.
+//!
+//! Two hosts on one machine, as `tests/tests/remote.rs` makes them: this
+//! process starts itself again (`launcher bench --only remote`, with
+//! [`INSIDE`] set to its working directory) in a private network namespace
+//! whose loopback carries all the traffic and a private mount namespace (its
+//! own `/dev/shm` and `/tmp`): there it plays the learner's side (the real
+//! inbox, credit grants, weights publisher and spec, as the transport rows
+//! do) with its local actors and the learner's bridge; the remote host is a
+//! second mount namespace inside the first, with the remote bridge and its
+//! actors. Certificates are made with `openssl` as `deploy/two-hosts.md`
+//! shows, in a directory beside this binary (every namespace sees it), and
+//! removed at the end. It needs root (`unshare`); where that is refused, or
+//! `openssl`, `ip` or `tc` is missing, the rows say why and are skipped —
+//! never an error of the rest of the bench.
+
+use super::{Row, row};
+use crate::bench_transport::cpu_seconds;
+use anyhow::{Context, Result, bail};
+use learner::broadcast::WeightsPublisher;
+use learner::grants::CreditGrants;
+use learner::inbox::TransitionInbox;
+use learner::run_spec::SpecPublisher;
+use protocol::control::{EVERY_ACTOR, STOP};
+use protocol::ipc::{IpcError, RunSpace};
+use protocol::spec::{BehaviourPolicy, Head, NetworkShape};
+use protocol::{AlgoId, Control, RunSpec, WeightsHeader, unix_ns};
+use rlcore::nn::{Init, Mlp};
+use rlcore::rng::seeded;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Set (to the working directory) in the process started inside the
+/// namespaces: it measures instead of starting itself again.
+pub const INSIDE: &str = "RL_BENCH_REMOTE_INSIDE";
+
+/// Set to keep the working directory (the processes' logs) after a run
+/// where every row succeeded; it is always kept after a failure.
+pub const KEEP: &str = "RL_BENCH_REMOTE_KEEP";
+
+/// Actors per row, local or remote.
+const ACTORS: usize = 2;
+
+/// Environments per actor and transitions per batch in the ingest rows (as
+/// the transport row "transitions into the learner").
+const INGEST_SHAPE: (usize, usize) = (16, 64);
+
+/// Environments per actor and transitions per batch in the weights rows (as
+/// the transport row "DQN weights, publish → acted with").
+const WEIGHTS_SHAPE: (usize, usize) = (4, 64);
+
+/// Credit granted ahead of consumption in the ingest rows.
+const INGEST_SLACK: u64 = 2048;
+
+/// The port the learner's bridge listens on (in the namespace's own loopback).
+const PORT: u16 = 17447;
+
+/// How long a row's actors may take to deliver their first transitions.
+const START_WITHIN: Duration = Duration::from_secs(60);
+
+/// The shaping of the capped rows, as the issue gives it.
+const TBF: &[&str] =
+    &["qdisc", "add", "dev", "lo", "root", "tbf", "rate", "1gbit", "burst", "32kbit", "latency", "50ms"];
+
+/// The capped link's bandwidth, bits per second.
+const CAPPED_BPS: f64 = 1e9;
+
+/// The rows: measured in the namespaces, or one row saying why not.
+pub fn run(quick: bool) -> Result<()> {
+    if let Some(dir) = std::env::var_os(INSIDE) {
+        let rows = inside(Path::new(&dir), quick);
+        print(&rows);
+        if rows.iter().any(|r| r.value == "failed") {
+            // The logs the failed rows point at stay.
+            let _ = std::fs::write(Path::new(&dir).join("failed"), "");
+        }
+        return Ok(());
+    }
+    if let Err(why) = outside(quick) {
+        print(&[row("remote actors", "skipped", format!("{why:#}"))]);
+    }
+    Ok(())
+}
+
+fn print(rows: &[Row]) {
+    let w0 = rows.iter().map(|r| r.what.chars().count()).max().unwrap_or(0);
+    let w1 = rows.iter().map(|r| r.value.chars().count()).max().unwrap_or(0);
+    println!("{:<w0$}  {:<w1$}  note", "remote actors (two hosts on this machine)", "figure");
+    for r in rows {
+        println!("{:<w0$}  {:<w1$}  {}", r.what, r.value, r.note);
+    }
+}
+
+/// Check what the rows need, make the certificates, and start this binary
+/// again inside the namespaces (it prints the rows).
+fn outside(quick: bool) -> Result<()> {
+    let exe = std::env::current_exe().context("cannot find the launcher's own path")?;
+    for bin in ["bridge", "actor"] {
+        crate::run::sibling(bin)?;
+    }
+    let namespaces = Command::new("unshare")
+        .args(["-n", "-m", "--propagation", "private", "true"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !namespaces {
+        bail!(
+            "`unshare -n -m` was refused (needs root): two hosts on one machine need private network and mount namespaces"
+        );
+    }
+    for (tool, arg) in [("openssl", "version"), ("ip", "-V"), ("tc", "-V")] {
+        if Command::new(tool).arg(arg).stdout(Stdio::null()).stderr(Stdio::null()).status().is_err() {
+            bail!(
+                "{tool} is not installed (certificates need openssl, the namespace's loopback ip, the capped link tc)"
+            );
+        }
+    }
+    let dir = exe.with_file_name(format!("remote-bench-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let result = (|| {
+        certificates(&dir)?;
+        let mut cmd = Command::new("timeout");
+        cmd.args(["-s", "KILL", if quick { "240" } else { "600" }, "unshare", "-n", "-m", "--propagation", "private"]);
+        cmd.args([
+            "sh",
+            "-c",
+            "ip link set lo up && mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp && exec \"$0\" \"$@\"",
+        ]);
+        cmd.arg(&exe).args(["bench", "--only", "remote"]);
+        if quick {
+            cmd.arg("--quick");
+        }
+        let status = cmd.env(INSIDE, &dir).stdin(Stdio::null()).status().context("cannot start unshare")?;
+        if !status.success() {
+            bail!("the measurement inside the namespaces failed ({status}); its logs were in {}", dir.display());
+        }
+        Ok(())
+    })();
+    if result.is_ok() && !dir.join("failed").exists() && std::env::var_os(KEEP).is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    result
+}
+
+/// A CA, and `DIR/learner/` and `DIR/worker/` with `ca.pem`, `cert.pem`,
+/// `key.pem` signed by it (deploy/two-hosts.md's commands).
+fn certificates(dir: &Path) -> Result<()> {
+    let script = r#"set -e
+openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:P-256 -nodes -days 2 -subj "/CN=bench-ca" \
+  -addext basicConstraints=critical,CA:TRUE -addext keyUsage=critical,keyCertSign,cRLSign \
+  -keyout ca.key -out ca.pem
+for host in learner worker; do
+  mkdir -p $host
+  openssl req -newkey ec -pkeyopt ec_paramgen_curve:P-256 -nodes -subj "/CN=$host" -keyout $host/key.pem -out $host/req.csr
+  printf 'subjectAltName=DNS:localhost,IP:127.0.0.1\nextendedKeyUsage=serverAuth,clientAuth\n' > $host/ext.cnf
+  openssl x509 -req -in $host/req.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 -extfile $host/ext.cnf -out $host/cert.pem
+  cp ca.pem $host/ca.pem
+done
+"#;
+    let out = Command::new("sh").arg("-c").arg(script).current_dir(dir).output().context("cannot run openssl")?;
+    if !out.status.success() {
+        bail!("openssl failed: {}", String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or(""));
+    }
+    Ok(())
+}
+
+/// Where a row's actors run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Where {
+    /// On the learner's host.
+    Local,
+    /// On the remote host, over the bridges.
+    Remote,
+}
+
+/// Every row, measured in the namespaces; a failed measurement is a row
+/// saying so.
+fn inside(dir: &Path, quick: bool) -> Vec<Row> {
+    let mut rows = Vec::new();
+    let window = if quick { Duration::from_secs(1) } else { Duration::from_secs(3) };
+    let mut local_rate = None;
+    for at in [Where::Local, Where::Remote] {
+        let what = match at {
+            Where::Local => "2 local actors → learner",
+            Where::Remote => "2 remote actors → bridges → learner",
+        };
+        match ingest(dir, at, window) {
+            Ok(m) => {
+                let mut note = "random policy, 16 Acrobot envs each, batches of 64; checked, no training".to_string();
+                if let (Some(home), Some(away)) = (m.home_cpu_per_m, m.away_cpu_per_m) {
+                    note = format!(
+                        "bridges' CPU per M transitions: learner's {home:.2} s, remote's {away:.2} s; {:.2}× the local",
+                        m.rate / local_rate.unwrap_or(f64::NAN)
+                    );
+                }
+                if at == Where::Local {
+                    local_rate = Some(m.rate);
+                }
+                rows.push(row(what, format!("{:.2} M transitions/s", m.rate / 1e6), note));
+            }
+            Err(e) => rows.push(row(what, "failed", format!("{e:#}"))),
+        }
+    }
+    let rounds = if quick { 100 } else { 400 };
+    let n_params = Mlp::new(&[6, 256, 256, 3], false, 0.0).map_or(0, |n| n.n_params());
+    // What crosses the link per broadcast: the frame's header, the weights' header, the parameters.
+    let bytes = bridge::frame::HEADER_LEN + size_of::<WeightsHeader>() + 4 * n_params;
+    let floor_us = bytes as f64 * 8.0 / CAPPED_BPS * 1e6;
+    let mut local_p50 = f64::NAN;
+    for (at, capped) in [(Where::Local, false), (Where::Remote, false), (Where::Remote, true)] {
+        let what = match (at, capped) {
+            (Where::Local, _) => "weights publish → acted with, local",
+            (Where::Remote, false) => "weights publish → acted with, remote",
+            (Where::Remote, true) => "  … remote, loopback capped to 1 Gbit/s",
+        };
+        let gap = if capped { Duration::from_millis(10) } else { Duration::from_millis(5) };
+        let measured = (|| {
+            if capped {
+                // A real link's frames: the bucket (32 kbit = 4000 bytes) must
+                // hold a packet, and loopback's are 64 KiB.
+                ip(&["link", "set", "lo", "mtu", "1500"])?;
+                tc(TBF)?;
+            }
+            let m = weights_latency(dir, at, capped, rounds, gap);
+            if capped {
+                tc(&["qdisc", "del", "dev", "lo", "root"])?;
+                ip(&["link", "set", "lo", "mtu", "65536"])?;
+            }
+            m
+        })();
+        match measured {
+            Ok(l) => {
+                let note = match (at, capped) {
+                    (Where::Local, _) => {
+                        local_p50 = l.p50;
+                        format!("DQN 256×256 ({n_params} f32), the later of 2 acting actors; {} broadcasts", l.n)
+                    }
+                    (Where::Remote, false) => {
+                        format!("p50 {:+.0} µs against the local; {} broadcasts", l.p50 - local_p50, l.n)
+                    }
+                    (Where::Remote, true) => format!(
+                        "floor {floor_us:.0} µs ({bytes} bytes at 1 Gbit/s): p50 = {:.2}× the floor; {} of {rounds} broadcasts acted with",
+                        l.p50 / floor_us,
+                        l.n
+                    ),
+                };
+                rows.push(row(what, format!("p50 {:.0} µs, p99 {:.0} µs", l.p50, l.p99), note));
+            }
+            Err(e) => rows.push(row(what, "failed", format!("{e:#}"))),
+        }
+    }
+    rows
+}
+
+fn tc(args: &[&str]) -> Result<()> {
+    command("tc", args)
+}
+
+fn ip(args: &[&str]) -> Result<()> {
+    command("ip", args)
+}
+
+fn command(program: &str, args: &[&str]) -> Result<()> {
+    let out = Command::new(program).args(args).output().with_context(|| format!("cannot run {program}"))?;
+    if !out.status.success() {
+        bail!("{program} {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr).trim());
+    }
+    Ok(())
+}
+
+/// The learner's side of a row (the real inbox, grants, weights and spec),
+/// and the processes of the row: local actors, or the learner's bridge and
+/// the remote host.
+struct Side {
+    run: String,
+    dir: PathBuf,
+    inbox: TransitionInbox,
+    grants: CreditGrants,
+    weights: WeightsPublisher,
+    spec: SpecPublisher,
+    _episodes: protocol::ipc::EpisodeFlow,
+    control: iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, Control, ()>,
+    params: Vec<f32>,
+    layout_hash: u64,
+    /// Local actors, or the learner's bridge then the remote host's `unshare`.
+    children: Vec<Child>,
+    at: Where,
+    last_connections: Instant,
+    _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
+    /// Last, so that it goes after every port (fields drop in order).
+    _space: SpaceGuard,
+}
+
+/// Removes a row's shared memory when dropped.
+struct SpaceGuard(RunSpace);
+
+impl Drop for SpaceGuard {
+    fn drop(&mut self) {
+        self.0.remove_leftovers();
+    }
+}
+
+impl Side {
+    /// Ports for [`ACTORS`] actors of `envs` Acrobot envs publishing batches
+    /// of `batch`, the spec published, then the row's processes started;
+    /// the actors act as `mode` (`actor bench --mode`).
+    fn start(dir: &Path, name: &str, at: Where, (envs, batch): (usize, usize), mode: &str) -> Result<Side> {
+        let run = format!("rb{}-{name}", std::process::id());
+        let space = RunSpace::for_run(&run)?;
+        let node = space.node("learner")?;
+        let flows = (0..ACTORS).map(|i| space.transitions(&node, i, ACTORS)).collect::<Result<Vec<_>, _>>()?;
+        let inbox = TransitionInbox::new(&flows, envs, 6, 3)?;
+        let credit = (0..ACTORS).map(|i| space.credit(&node, i)).collect::<Result<Vec<_>, _>>()?;
+        let grants = CreditGrants::new(&credit)?;
+        let net = Mlp::new(&[6, 256, 256, 3], false, 0.0)?;
+        let mut params = vec![0.0; net.n_params()];
+        net.init_params(&mut params, Init::XavierNormal, &mut seeded(2));
+        let weights = WeightsPublisher::new(&space.weights(&node, ACTORS)?, net.n_params())?;
+        let control = space
+            .control(&node, ACTORS)?
+            .samples
+            .publisher_builder()
+            .create()
+            .map_err(|e| IpcError::port("control publisher")(&e))?;
+        let episodes = space.episodes(&node, ACTORS)?;
+        let shape = NetworkShape { sizes: net.sizes(), bias: net.has_bias(), head: Head::QValues };
+        let spec =
+            RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (ACTORS, envs), batch, 1)?;
+        let spec = SpecPublisher::publish(&space.spec(&node, ACTORS)?, spec)?;
+        let mut side = Side {
+            run,
+            dir: dir.to_path_buf(),
+            inbox,
+            grants,
+            weights,
+            spec,
+            _episodes: episodes,
+            control,
+            params,
+            layout_hash: net.layout_hash(),
+            children: Vec::new(),
+            at,
+            last_connections: Instant::now(),
+            _node: node,
+            _space: SpaceGuard(space),
+        };
+        side.spawn(mode)?;
+        Ok(side)
+    }
+
+    fn spawn(&mut self, mode: &str) -> Result<()> {
+        let (actor, run) = (crate::run::sibling("actor")?, self.run.clone());
+        let log = |name: &str| -> Result<std::fs::File> {
+            let path = self.dir.join(format!("{run}-{name}.log"));
+            std::fs::File::create(&path).with_context(|| format!("cannot create {}", path.display()))
+        };
+        match self.at {
+            Where::Local => {
+                for i in 0..ACTORS {
+                    let child = Command::new(&actor)
+                        .args(["bench", "--run", &run, "--index", &i.to_string(), "--mode", mode])
+                        .stdin(Stdio::null())
+                        .stdout(std::fs::File::create(self.dir.join(format!("{run}-actor-{i}.json")))?)
+                        .stderr(log(&format!("actor-{i}"))?)
+                        .spawn()
+                        .context("cannot start an actor")?;
+                    self.children.push(child);
+                }
+            }
+            Where::Remote => {
+                let bridge = crate::run::sibling("bridge")?;
+                let listen = format!("tls/127.0.0.1:{PORT}");
+                let home = Command::new(&bridge)
+                    .args(["home", "--run", &run, "--first", "0", "--count", &ACTORS.to_string()])
+                    .args(["--listen", &listen, "--tls"])
+                    .arg(self.dir.join("learner"))
+                    .args(["-v"])
+                    .stdin(Stdio::null())
+                    .stdout(Stdio::null())
+                    .stderr(log("home")?)
+                    .spawn()
+                    .context("cannot start the learner's bridge")?;
+                self.children.push(home);
+                // The remote host: its own /dev/shm and /tmp, the remote bridge and the actors.
+                let (b, a) = (bridge.display(), actor.display());
+                let mut script = format!(
+                    "mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp || exit 1\n\
+                     cd '{}' || exit 1\n\
+                     '{b}' away -v --connect tls/127.0.0.1:{PORT} --tls worker --actors {ACTORS} --run {run} --host worker --silence 20 2> {run}-away.log &\n\
+                     echo $! > {run}-away.pid\n",
+                    self.dir.display()
+                );
+                for i in 0..ACTORS {
+                    script.push_str(&format!(
+                        "'{a}' bench --run {run} --index {i} --mode {mode} > {run}-actor-{i}.json 2> {run}-actor-{i}.log &\n\
+                         echo $! >> {run}-actors.pid\n"
+                    ));
+                }
+                script.push_str("wait\n");
+                let host = Command::new("unshare")
+                    .args(["-m", "--propagation", "private", "sh", "-c", &script])
+                    .stdin(Stdio::null())
+                    .stdout(Stdio::null())
+                    .stderr(log("remote-host")?)
+                    .spawn()
+                    .context("cannot start the remote host")?;
+                self.children.push(host);
+            }
+        }
+        Ok(())
+    }
+
+    /// The pids whose CPU a row reads: the learner's bridge and the remote one.
+    fn bridges(&self) -> Result<(u32, u32)> {
+        let home = self.children.first().map(Child::id).context("no learner's bridge")?;
+        let path = self.dir.join(format!("{}-away.pid", self.run));
+        let away = std::fs::read_to_string(&path)
+            .ok()
+            .and_then(|s| s.trim().parse().ok())
+            .with_context(|| format!("no pid in {}", path.display()))?;
+        Ok((home, away))
+    }
+
+    fn publish(&mut self, sequence: u64) -> Result<()> {
+        let header = WeightsHeader {
+            version: sequence,
+            sequence,
+            published_ns: unix_ns(),
+            layout_hash: self.layout_hash,
+            n_params: self.params.len() as u32,
+            epsilon: 0.1,
+            tau: 1.0,
+            algo: AlgoId::Dqn.code(),
+            _pad: [0; 3],
+        };
+        self.weights.publish(header, &self.params)?;
+        Ok(())
+    }
+
+    /// Consume what arrived; keep every actor `slack` ahead; returns
+    /// transitions taken.
+    fn pump(&mut self, slack: u64) -> Result<u64> {
+        if self.last_connections.elapsed() >= Duration::from_millis(50) {
+            self.grants.update_connections()?;
+            self.weights.update_connections()?;
+            self.spec.update_connections()?;
+            self.last_connections = Instant::now();
+        }
+        let before = self.inbox.received();
+        self.inbox.drain(64, |_| {})?;
+        for i in 0..ACTORS {
+            let target = self.inbox.consumed(i) + slack;
+            if target >= self.grants.granted(i) + slack / 2 {
+                self.grants.grant(i, target, 0, self.inbox.consumed(i))?;
+            }
+        }
+        Ok(self.inbox.received() - before)
+    }
+
+    /// Fail if a process of the row has ended.
+    fn check_alive(&mut self) -> Result<()> {
+        for child in &mut self.children {
+            if let Some(status) = child.try_wait()? {
+                bail!("a process of the row ended early ({status}); logs in {}", self.dir.display());
+            }
+        }
+        Ok(())
+    }
+
+    /// Until every actor has delivered (bounded by [`START_WITHIN`]).
+    fn wait_for_every_actor(&mut self, slack: u64) -> Result<()> {
+        let started = Instant::now();
+        while (0..ACTORS).any(|i| self.inbox.consumed(i) == 0) {
+            self.check_alive()?;
+            if started.elapsed() > START_WITHIN {
+                bail!("an actor delivered nothing within {} s; logs in {}", START_WITHIN.as_secs(), self.dir.display());
+            }
+            if self.pump(slack)? == 0 {
+                self.inbox.wait(Duration::from_millis(5))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Stop the actors (and with them the bridges), wait for every process
+    /// (10 s at most, then kill it), and read the actors' JSON reports.
+    fn finish(mut self) -> Result<Vec<serde_json::Value>> {
+        let stop = Control { sequence: 1, command: STOP, actor: EVERY_ACTOR, _pad: [0; 2] };
+        self.control.send_copy(stop).map_err(|e| IpcError::port("send stop")(&e))?;
+        self.grants.wake_all()?;
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let mut clean = true;
+        for child in &mut self.children {
+            while child.try_wait()?.is_none() {
+                self.inbox.drain(usize::MAX, |_| {})?;
+                if Instant::now() >= deadline {
+                    clean = false;
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+        if !clean {
+            self.kill_all();
+            bail!("the row's processes did not stop within 10 s of the stop; logs in {}", self.dir.display());
+        }
+        let mut reports = Vec::new();
+        for i in 0..ACTORS {
+            let path = self.dir.join(format!("{}-actor-{i}.json", self.run));
+            let text = std::fs::read_to_string(&path).unwrap_or_default();
+            match text.lines().last().map(serde_json::from_str::<serde_json::Value>) {
+                Some(Ok(v)) => reports.push(v),
+                _ => bail!("actor {i} gave no report ({})", path.display()),
+            }
+        }
+        Ok(reports)
+    }
+
+    /// Kill every process of the row this side started (the remote host's
+    /// by the pids its script wrote).
+    fn kill_all(&mut self) {
+        for file in ["away.pid", "actors.pid"] {
+            let text = std::fs::read_to_string(self.dir.join(format!("{}-{file}", self.run))).unwrap_or_default();
+            for pid in text.lines().filter_map(|l| l.trim().parse::<i32>().ok()) {
+                // SAFETY: kill(2) on a process the remote host's script (this side's child) started.
+                unsafe { libc::kill(pid, libc::SIGKILL) };
+            }
+        }
+        for c in &mut self.children {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Drop for Side {
+    fn drop(&mut self) {
+        if self.children.iter_mut().any(|c| c.try_wait().ok().flatten().is_none()) {
+            self.kill_all();
+        }
+    }
+}
+
+/// An ingest row's figures.
+struct Ingest {
+    /// Transitions per second into the learner's inbox.
+    rate: f64,
+    /// The learner's bridge's CPU seconds per million transitions (remote rows).
+    home_cpu_per_m: Option<f64>,
+    /// The remote bridge's.
+    away_cpu_per_m: Option<f64>,
+}
+
+/// Transitions per second into the learner from [`ACTORS`] actors at `at`,
+/// random policy, over `window` after every actor delivered and 300 ms more.
+fn ingest(dir: &Path, at: Where, window: Duration) -> Result<Ingest> {
+    let name = match at {
+        Where::Local => "ingest-local",
+        Where::Remote => "ingest-remote",
+    };
+    let mut s = Side::start(dir, name, at, INGEST_SHAPE, "random")?;
+    s.publish(1)?;
+    s.wait_for_every_actor(INGEST_SLACK)?;
+    let warm = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < warm {
+        if s.pump(INGEST_SLACK)? == 0 {
+            s.inbox.wait(Duration::from_millis(5))?;
+        }
+    }
+    let bridges = if at == Where::Remote { Some(s.bridges()?) } else { None };
+    let cpu = |b: Option<(u32, u32)>| -> Result<Option<(f64, f64)>> {
+        b.map(|(h, a)| Ok((cpu_seconds(h)?, cpu_seconds(a)?))).transpose()
+    };
+    let c0 = cpu(bridges)?;
+    let (start, mut n) = (Instant::now(), 0u64);
+    while start.elapsed() < window {
+        let got = s.pump(INGEST_SLACK)?;
+        n += got;
+        if got == 0 {
+            s.inbox.wait(Duration::from_millis(5))?;
+        }
+    }
+    let c1 = cpu(bridges)?;
+    let secs = start.elapsed().as_secs_f64();
+    s.check_alive()?;
+    let rejected = s.inbox.rejections().total();
+    if rejected > 0 {
+        bail!("the inbox rejected {rejected} of {} transitions", s.inbox.received());
+    }
+    s.finish()?;
+    let per_m = |d: f64| d / (n as f64 / 1e6);
+    let (home, away) = match (c0, c1) {
+        (Some((h0, a0)), Some((h1, a1))) => (Some(per_m(h1 - h0)), Some(per_m(a1 - a0))),
+        _ => (None, None),
+    };
+    Ok(Ingest { rate: n as f64 / secs, home_cpu_per_m: home, away_cpu_per_m: away })
+}
+
+/// A weights row's figures (µs).
+struct Latency {
+    p50: f64,
+    p99: f64,
+    /// Broadcasts every actor acted with.
+    n: usize,
+}
+
+/// From publishing DQN's weights to the moment the later of [`ACTORS`]
+/// acting actors at `at` acts with them, over `rounds` broadcasts `gap`
+/// apart.
+fn weights_latency(dir: &Path, at: Where, capped: bool, rounds: usize, gap: Duration) -> Result<Latency> {
+    let name = match (at, capped) {
+        (Where::Local, _) => "weights-local",
+        (Where::Remote, false) => "weights-remote",
+        (Where::Remote, true) => "weights-capped",
+    };
+    let mut s = Side::start(dir, name, at, WEIGHTS_SHAPE, "behaviour")?;
+    s.publish(1)?;
+    s.wait_for_every_actor(1024)?;
+    let warm = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < warm {
+        s.pump(1024)?;
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    for sequence in 2..rounds as u64 + 2 {
+        s.publish(sequence)?;
+        let next = Instant::now() + gap;
+        while Instant::now() < next {
+            s.pump(1024)?;
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+    s.check_alive()?;
+    let reports = s.finish()?;
+    let mut worst = std::collections::BTreeMap::<u64, (usize, u64)>::new();
+    for r in &reports {
+        for pair in r["weights_latency_ns"].as_array().into_iter().flatten() {
+            let (Some(seq), Some(ns)) = (pair[0].as_u64(), pair[1].as_u64()) else { continue };
+            let e = worst.entry(seq).or_insert((0, 0));
+            *e = (e.0 + 1, e.1.max(ns));
+        }
+    }
+    // Only versions every actor acted with, the warm-up's first excluded.
+    let mut lat: Vec<f64> = worst
+        .iter()
+        .filter(|&(&s, &(n, _))| s > 1 && n == reports.len())
+        .map(|(_, &(_, ns))| ns as f64 / 1e3)
+        .collect();
+    if lat.is_empty() {
+        bail!("no broadcast reached every actor");
+    }
+    lat.sort_by(f64::total_cmp);
+    let pick = |q: f64| lat[((lat.len() as f64 - 1.0) * q) as usize];
+    Ok(Latency { p50: pick(0.5), p99: pick(0.99), n: lat.len() })
+}
