@@ -129,8 +129,7 @@ pub fn run(opts: &HomeOptions) -> Result<Arc<HomeCounters>, BridgeError> {
             .wait()
             .map_err(|e| BridgeError::Zenoh(format!("declare {}: {e}", keys.join())))?
     };
-    let watch =
-        Arc::new(HostWatch { seats: seats.clone(), gone: Mutex::new(Default::default()), connected: rejoined.clone() });
+    let watch = Arc::new(HostWatch { seats: seats.clone(), connected: rejoined.clone() });
     let _hosts = {
         let watch = watch.clone();
         session
@@ -147,26 +146,19 @@ pub fn run(opts: &HomeOptions) -> Result<Arc<HomeCounters>, BridgeError> {
 
     let up = {
         let (space, session, keys, counters) = (space.clone(), session.clone(), keys.clone(), counters.clone());
+        let seats = seats.clone();
         // A batch is `batch` transitions of `stride` words each.
         let stride = protocol::stride_words(valid.obs_dim);
         let (first, count, batch) = (opts.first, opts.count, valid.batch * stride);
         std::thread::Builder::new()
             .name("bridge-up".into())
             .spawn(move || {
-                link_to_learner(&space, &session, &keys, tag, (first, count, actors, batch, stride), &counters)
+                link_to_learner(&space, &session, &keys, tag, (first, count, actors, batch, stride), &seats, &counters)
             })
             .map_err(|e| BridgeError::Usage(format!("cannot start a thread: {e}")))?
     };
-    let down = learner_to_link(
-        &space,
-        &node,
-        &session,
-        &keys,
-        tag,
-        (opts.first, opts.count, actors),
-        (&rejoined, &watch),
-        &counters,
-    );
+    let down =
+        learner_to_link(&space, &node, &session, &keys, tag, (opts.first, opts.count, actors), &rejoined, &counters);
     signals::request();
     let up = up.join().unwrap_or_else(|_| Err(BridgeError::Usage("the link → learner thread panicked".into())));
     down?;
@@ -215,7 +207,7 @@ fn learner_to_link(
     keys: &Keys,
     tag: RunTag,
     (first, count, actors): (usize, usize, usize),
-    (rejoined, watch): (&AtomicBool, &HostWatch),
+    rejoined: &AtomicBool,
     counters: &HomeCounters,
 ) -> Result<(), BridgeError> {
     let weights =
@@ -321,7 +313,6 @@ fn learner_to_link(
         let joined = rejoined.swap(false, Ordering::SeqCst);
         if joined || Instant::now() >= resend_at {
             resend_at = Instant::now() + RESEND;
-            watch.report_gone();
             for (k, c) in last_credit.iter().enumerate() {
                 if let Some(bytes) = c {
                     put(&credit_pubs[k], bytes.clone())?;
@@ -346,8 +337,10 @@ fn link_to_learner(
     keys: &Keys,
     tag: RunTag,
     (first, count, actors, batch_words, stride): (usize, usize, usize, usize, usize),
+    seats: &Mutex<Seats>,
     counters: &HomeCounters,
 ) -> Result<(), BridgeError> {
+    let mut silence = Silence::new(first, count);
     let node = space.node("bridge-home-up")?;
     let mut publishers = Vec::with_capacity(count);
     let mut wakeup = None;
@@ -385,6 +378,7 @@ fn link_to_learner(
         .map_err(|e| BridgeError::Zenoh(format!("declare subscriber {}: {e}", keys.up_all())))?;
     let mut refusals = Refusals::default();
     while !signals::requested() {
+        silence.check(seats);
         let sample = match sub.recv_timeout(Duration::from_millis(100)) {
             Ok(Some(s)) => s,
             Ok(None) => continue,
@@ -409,6 +403,7 @@ fn link_to_learner(
                     refusals.note("a transitions frame without its sequence number", counters);
                     continue;
                 };
+                silence.heard(k);
                 let next = match expected[k] {
                     // A copy of a batch already published (sent again after a reconnect).
                     Some(e) if e.epoch == at.epoch && at.seq < e.seq => None,
@@ -496,17 +491,17 @@ pub fn publish_raw<T: Plain + std::fmt::Debug + ZeroCopySend>(
     Ok(Some(n))
 }
 
-/// How long a remote host may stay disconnected before it is reported gone
-/// (zenoh's client reconnects by itself within milliseconds after a dropped
-/// link; a host that stays away this long has died or lost its network).
+/// How long a remote host may send nothing before it is reported gone. Its
+/// actors always have some credit while the learner trains, so a host that
+/// delivers no transitions this long has died, or its link is cut (zenoh may
+/// take much longer to notice: closing a link whose packets are dropped
+/// waits for TCP to give up).
 pub const GONE_AFTER: Duration = Duration::from_secs(10);
 
-/// Which remote hosts are connected (their liveliness tokens), and reporting
-/// those gone for [`GONE_AFTER`].
+/// Which remote hosts are connected (their liveliness tokens): logged, and a
+/// (re)connection makes the learner → link loop send the latest values again.
 struct HostWatch {
     seats: Arc<Mutex<Seats>>,
-    /// Disconnected hosts: since when, and whether reported.
-    gone: Mutex<std::collections::HashMap<String, (Instant, bool)>>,
     /// Set when a host's token appears (it connected, or reconnected after
     /// a cut): the learner → link loop then sends every latest value again,
     /// the weights too, which it otherwise sends once.
@@ -514,34 +509,75 @@ struct HostWatch {
 }
 
 impl HostWatch {
-    fn range(&self, host: &str) -> String {
-        let range = self.seats.lock().map(|s| s.of(host)).unwrap_or(None);
-        range.map_or_else(|| "no actors".to_string(), |r| format!("actors {}..{}", r.start, r.end))
-    }
-
     fn seen(&self, host: &str, connected: bool) {
-        let Ok(mut gone) = self.gone.lock() else { return };
-        let range = self.range(host);
+        let range = self.seats.lock().map(|s| s.of(host)).unwrap_or(None);
+        let range = range.map_or_else(|| "no actors".to_string(), |r| format!("actors {}..{}", r.start, r.end));
         if connected {
             self.connected.store(true, Ordering::SeqCst);
-            match gone.remove(host) {
-                Some((_, true)) => tracing::warn!(%host, %range, "remote host back"),
-                _ => tracing::info!(%host, %range, "remote host connected"),
-            }
+            tracing::info!(%host, %range, "remote host connected");
         } else {
             tracing::info!(%host, %range, "remote host's link closed; waiting for it to reconnect");
-            gone.insert(host.to_string(), (Instant::now(), false));
         }
     }
+}
 
-    fn report_gone(&self) {
-        let Ok(mut gone) = self.gone.lock() else { return };
-        for (host, (since, reported)) in gone.iter_mut() {
-            if !*reported && since.elapsed() >= GONE_AFTER {
-                *reported = true;
+/// When each remote host was last heard from (a transitions frame of one of
+/// its actors), and whether its silence was reported: a host silent for
+/// [`GONE_AFTER`] is reported gone once, with its actor indices, and
+/// reported back when it delivers again. The index → host map is refreshed
+/// from the seats once a second, so a frame costs no lock.
+struct Silence {
+    first: usize,
+    /// Per remote index: its host's position in `hosts`.
+    host_of: Vec<Option<usize>>,
+    /// Per host: name, actor indices, last heard, whether reported gone.
+    hosts: Vec<(String, std::ops::Range<usize>, Option<Instant>, bool)>,
+    refreshed: Instant,
+}
+
+impl Silence {
+    fn new(first: usize, count: usize) -> Silence {
+        Silence { first, host_of: vec![None; count], hosts: Vec::new(), refreshed: Instant::now() - RESEND * 10 }
+    }
+
+    /// Actor `k` (remote index `first + k`) delivered.
+    fn heard(&mut self, k: usize) {
+        let Some(Some(h)) = self.host_of.get(k) else { return };
+        let (host, range, last, gone) = &mut self.hosts[*h];
+        if *gone {
+            let silent = last.map_or(0.0, |t| t.elapsed().as_secs_f64());
+            tracing::warn!(%host, range = %format!("actors {}..{}", range.start, range.end), silent_s = format!("{silent:.1}"), "remote host back");
+            *gone = false;
+        }
+        *last = Some(Instant::now());
+    }
+
+    /// Refresh the map from `seats` (once a second) and report hosts silent
+    /// for [`GONE_AFTER`].
+    fn check(&mut self, seats: &Mutex<Seats>) {
+        if self.refreshed.elapsed() >= Duration::from_secs(1) {
+            self.refreshed = Instant::now();
+            if let Ok(seats) = seats.lock() {
+                for (name, range) in seats.hosts() {
+                    if !self.hosts.iter().any(|(h, ..)| h == name) {
+                        self.hosts.push((name.to_string(), range.clone(), None, false));
+                    }
+                }
+            }
+            for (h, (_, range, ..)) in self.hosts.iter().enumerate() {
+                for i in range.clone() {
+                    if let Some(slot) = i.checked_sub(self.first).and_then(|k| self.host_of.get_mut(k)) {
+                        *slot = Some(h);
+                    }
+                }
+            }
+        }
+        for (host, range, last, gone) in &mut self.hosts {
+            if !*gone && last.is_some_and(|t| t.elapsed() >= GONE_AFTER) {
+                *gone = true;
                 tracing::warn!(
-                    %host, range = %self.range(host),
-                    "remote host gone for {GONE_AFTER:?} (its bridge died, or its link): the run goes on without its actors"
+                    %host, range = %format!("actors {}..{}", range.start, range.end),
+                    "remote host gone: nothing from its actors for {GONE_AFTER:?} (its bridge died, or the link is cut); the run goes on without them"
                 );
             }
         }

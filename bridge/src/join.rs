@@ -90,6 +90,11 @@ impl Seats {
         self.hosts.iter().find(|(h, _)| h == host).map(|(_, r)| r.clone())
     }
 
+    /// Every host that joined, with its actor indices, in joining order.
+    pub fn hosts(&self) -> impl Iterator<Item = (&str, &Range<usize>)> {
+        self.hosts.iter().map(|(h, r)| (h.as_str(), r))
+    }
+
     /// Whether actor `i` is a remote one.
     pub fn is_remote(&self, i: usize) -> bool {
         self.remote.contains(&i)
@@ -113,6 +118,8 @@ mod tests {
         assert!(s.take("d", 1).is_err());
         assert!(s.take("e", 0).is_err());
         assert_eq!(s.of("b"), Some(4..5));
+        let hosts: Vec<_> = s.hosts().map(|(h, r)| (h.to_string(), r.clone())).collect();
+        assert_eq!(hosts, [("a".to_string(), 2..4), ("b".to_string(), 4..5), ("c".to_string(), 5..6)]);
         assert!(s.is_remote(5) && !s.is_remote(1));
     }
 }

@@ -70,7 +70,10 @@ fn new_run_id() -> String {
 
 /// Remove what runs whose launcher died (killed, or the machine lost power)
 /// left in `/dev/shm` and the temporary directory: their run ids are
-/// `r<pid>-<seconds>`, and a run is dead when no launcher has that pid.
+/// `r<pid>-<seconds>`, and a run is dead when no launcher has that pid and
+/// none of its iceoryx2 nodes is alive. The second condition keeps a run
+/// this host joined (`launcher join`): its id names the launcher on the
+/// learner's host, which no pid here is, while its bridge and actors run.
 /// Returns the runs cleaned.
 pub(crate) fn clean_dead_runs() -> Vec<String> {
     let alive = |pid: u32| {
@@ -91,6 +94,11 @@ pub(crate) fn clean_dead_runs() -> Vec<String> {
         .collect();
     runs.sort();
     runs.dedup();
+    // A run with a live node is in use (joined from another host, or a
+    // launcher this check cannot see): left alone.
+    runs.retain(|run| {
+        protocol::ipc::RunSpace::for_run(run).and_then(|s| s.alive_nodes()).is_ok_and(|nodes| nodes.is_empty())
+    });
     for run in &runs {
         if let Ok(space) = protocol::ipc::RunSpace::for_run(run) {
             space.remove_leftovers();
@@ -245,4 +253,26 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         bail!("the learner failed ({})", outcome.learner_status);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clean_dead_runs_keeps_a_run_with_a_live_node_and_removes_it_once_dead() {
+        // Pid 1 is no launcher, as on a host that joined a run: the id names
+        // the launcher on the learner's host.
+        let run = format!("r1-{}", std::process::id());
+        let space = protocol::ipc::RunSpace::for_run(&run).unwrap();
+        let node = space.node("bridge-away").unwrap();
+        let _spec = space.spec(&node, 1).unwrap();
+        assert!(!space.segments().is_empty(), "the run made nothing in /dev/shm");
+        assert!(!clean_dead_runs().contains(&run), "a run with a live node was cleaned");
+        assert!(!space.segments().is_empty(), "a run with a live node lost its shared memory");
+        drop(_spec);
+        drop(node);
+        assert!(clean_dead_runs().contains(&run), "a run without live nodes was kept");
+        assert!(space.segments().is_empty(), "{:?}", space.segments());
+    }
 }

@@ -301,17 +301,6 @@ fn a_peer_without_the_runs_certificates_is_refused_and_a_second_run_does_not_cro
     }
 }
 
-/// The pid of the child of `parent` whose command is `name`.
-fn child_named(parent: u32, name: &str) -> Option<u32> {
-    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
-        let pid: u32 = e.file_name().to_str()?.parse().ok()?;
-        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-        let (comm, rest) = stat.split_once(" (")?.1.rsplit_once(") ")?;
-        let ppid: u32 = rest.split_whitespace().nth(1)?.parse().ok()?;
-        (ppid == parent && comm == name).then_some(pid)
-    })
-}
-
 fn lines_of(path: &Path) -> Vec<serde_json::Value> {
     std::fs::read_to_string(path)
         .unwrap_or_default()
@@ -346,7 +335,7 @@ fn the_remote_bridge_killed_mid_run_comes_back_and_the_run_reaches_its_goal() {
         let episodes = lines_of(&metrics);
         if episodes.iter().filter(|e| e["actor"].as_u64().is_some_and(|a| a >= 2)).count() >= 10 {
             let join: u32 = std::fs::read_to_string(dir.join("worker.pid")).unwrap().trim().parse().unwrap();
-            let bridge = child_named(join, "bridge").expect("the remote host's bridge");
+            let bridge = *children_named(join, "bridge").first().expect("the remote host's bridge");
             // SAFETY: kill(2) on a pid this test started (a child of its own launcher).
             assert_eq!(unsafe { libc_kill(bridge as i32, 9) }, 0);
             break episodes.len();
@@ -360,6 +349,119 @@ fn the_remote_bridge_killed_mid_run_comes_back_and_the_run_reaches_its_goal() {
     let (episodes, summary) = read_metrics(&metrics);
     assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
     let after = actors_of(&episodes[killed_at..]);
+    assert!(after.contains(&2) && after.contains(&3), "the remote actors' episodes did not resume: {after:?}");
+    for host in ["learner-host", "remote-host"] {
+        assert_eq!(hosts.shm_left(host).trim(), "", "{host}'s /dev/shm is not empty");
+    }
+}
+
+/// The pids of the children of `parent` whose command is `name`.
+fn children_named(parent: u32, name: &str) -> Vec<u32> {
+    let Ok(dir) = std::fs::read_dir("/proc") else { return Vec::new() };
+    dir.flatten()
+        .filter_map(|e| {
+            let pid: u32 = e.file_name().to_str()?.parse().ok()?;
+            let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+            let (comm, rest) = stat.split_once(" (")?.1.rsplit_once(") ")?;
+            let ppid: u32 = rest.split_whitespace().nth(1)?.parse().ok()?;
+            (ppid == parent && comm == name).then_some(pid)
+        })
+        .collect()
+}
+
+/// Run `iptables ARGS` in the network namespace of process `pid`.
+fn iptables_in(pid: u32, args: &str) {
+    let net = format!("--net=/proc/{pid}/ns/net");
+    let out = Command::new("nsenter")
+        .arg(&net)
+        .arg("iptables")
+        .args(args.split_whitespace())
+        .output()
+        .expect("run nsenter iptables");
+    assert!(out.status.success(), "iptables {args}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn a_cut_link_holds_the_remote_actors_back_and_the_run_goes_on() {
+    let test = "a_cut_link_holds_the_remote_actors_back_and_the_run_goes_on";
+    if namespaces_or_skip(test).is_none() {
+        return;
+    }
+    for (tool, arg) in [("iptables", "-V"), ("nsenter", "-V")] {
+        if Command::new(tool).arg(arg).stdout(Stdio::null()).stderr(Stdio::null()).status().is_err() {
+            eprintln!("{test}: skipped: {tool} is not installed (.ci/run installs iptables; nsenter is util-linux's)");
+            return;
+        }
+    }
+    let l = launcher();
+    let dir = workdir("cut");
+    certificates(&dir, "ca", &["learner", "worker"]);
+    let p = port(5);
+    let goal = "--episodes 1500 --until-ema -100 --max-seconds 230";
+    let mut hosts = Hosts::start(
+        &dir,
+        &[
+            ("learner-host", vec![learner_host("home", &l, p, 2, 2, goal)]),
+            // Silent longer than the cut: the remote bridge waits rather than restarting.
+            ("remote-host", vec![remote_host("worker", &l, p, 2, "worker", "--silence 90")]),
+        ],
+        Duration::from_secs(290),
+    );
+    let metrics = dir.join("home.jsonl");
+    let remote = |e: &serde_json::Value| e["actor"].as_u64().is_some_and(|a| a >= 2);
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while lines_of(&metrics).iter().filter(|e| remote(e)).count() < 10 {
+        assert!(Instant::now() < deadline, "no remote episodes within 120 s: {}", hosts.log("home"));
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let pid_of = |name: &str| -> u32 {
+        std::fs::read_to_string(dir.join(format!("{name}.pid"))).unwrap().trim().parse().unwrap()
+    };
+    let (home, join) = (pid_of("home"), pid_of("worker"));
+    let actors = children_named(join, "actor");
+    assert_eq!(actors.len(), 2, "the remote host's actors");
+    // Cut: every packet to and from the learner's bridge's port is dropped,
+    // longer than zenoh's lease (10 s) and the bridge's report of a gone host (10 s more).
+    let rules = [format!("INPUT -p tcp --dport {p} -j DROP"), format!("INPUT -p tcp --sport {p} -j DROP")];
+    for r in &rules {
+        iptables_in(home, &format!("-I {r}"));
+    }
+    let cut_at = lines_of(&metrics);
+    std::thread::sleep(Duration::from_secs(3));
+    // Once what was in flight has drained, the remote actors wait on their credit.
+    let (t0, cpu0) = (Instant::now(), actors.iter().map(|&a| integration_tests::cpu_seconds(a)).collect::<Vec<_>>());
+    let before_window = lines_of(&metrics).len();
+    std::thread::sleep(Duration::from_secs(21));
+    let window = t0.elapsed().as_secs_f64();
+    let shares: Vec<f64> =
+        actors.iter().zip(&cpu0).map(|(&a, c0)| (integration_tests::cpu_seconds(a) - c0) / window).collect();
+    let during = lines_of(&metrics);
+    for r in &rules {
+        iptables_in(home, &format!("-D {r}"));
+    }
+    let restored_at = lines_of(&metrics).len();
+    hosts.wait();
+    assert_eq!(hosts.rc("home"), "0", "learner's host: {}", hosts.log("home"));
+    assert_eq!(hosts.rc("worker"), "0", "remote host: {}", hosts.log("worker"));
+    for (a, share) in actors.iter().zip(&shares) {
+        assert!(*share < 0.10, "remote actor {a} used {:.0} % of a core while the link was cut", 100.0 * share);
+    }
+    let local_during = during[cut_at.len()..].iter().filter(|e| !remote(e)).count();
+    assert!(local_during >= 3, "the learner got {local_during} local episodes while the link was cut");
+    let remote_during = during[before_window..].iter().filter(|e| remote(e)).count();
+    assert_eq!(remote_during, 0, "remote episodes arrived while the link was cut");
+    let log = hosts.log("home");
+    let gone = log.find("remote host gone").unwrap_or_else(|| panic!("no report of the gone host: {log}"));
+    assert!(
+        log[gone..].lines().next().is_some_and(|l| l.contains("host=worker") && l.contains("actors 2..4")),
+        "{log}"
+    );
+    assert!(log[gone..].contains("remote host back"), "no report of the host's return: {log}");
+    let (episodes, summary) = read_metrics(&metrics);
+    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
+    let after = actors_of(
+        &episodes[restored_at.min(episodes.len())..].iter().filter(|e| remote(e)).cloned().collect::<Vec<_>>(),
+    );
     assert!(after.contains(&2) && after.contains(&3), "the remote actors' episodes did not resume: {after:?}");
     for host in ["learner-host", "remote-host"] {
         assert_eq!(hosts.shm_left(host).trim(), "", "{host}'s /dev/shm is not empty");
