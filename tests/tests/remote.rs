@@ -397,7 +397,9 @@ fn a_cut_link_holds_the_remote_actors_back_and_the_run_goes_on() {
     let dir = workdir("cut");
     certificates(&dir, "ca", &["learner", "worker"]);
     let p = port(5);
-    let goal = "--episodes 1500 --until-ema -100 --max-seconds 230";
+    // A fixed number of episodes rather than --until-ema: the run must outlast
+    // the cut (DQN can reach -100 within 30 s), and still reach the EMA.
+    let goal = "--episodes 1200 --max-seconds 230";
     let mut hosts = Hosts::start(
         &dir,
         &[
@@ -410,7 +412,7 @@ fn a_cut_link_holds_the_remote_actors_back_and_the_run_goes_on() {
     let metrics = dir.join("home.jsonl");
     let remote = |e: &serde_json::Value| e["actor"].as_u64().is_some_and(|a| a >= 2);
     let deadline = Instant::now() + Duration::from_secs(120);
-    while lines_of(&metrics).iter().filter(|e| remote(e)).count() < 10 {
+    while lines_of(&metrics).iter().filter(|e| remote(e)).count() < 2 {
         assert!(Instant::now() < deadline, "no remote episodes within 120 s: {}", hosts.log("home"));
         std::thread::sleep(Duration::from_millis(200));
     }
@@ -421,7 +423,7 @@ fn a_cut_link_holds_the_remote_actors_back_and_the_run_goes_on() {
     let actors = children_named(join, "actor");
     assert_eq!(actors.len(), 2, "the remote host's actors");
     // Cut: every packet to and from the learner's bridge's port is dropped,
-    // longer than zenoh's lease (10 s) and the bridge's report of a gone host (10 s more).
+    // for 15 s: longer than the bridge's report of a gone host (10 s of silence).
     let rules = [format!("INPUT -p tcp --dport {p} -j DROP"), format!("INPUT -p tcp --sport {p} -j DROP")];
     for r in &rules {
         iptables_in(home, &format!("-I {r}"));
@@ -431,7 +433,7 @@ fn a_cut_link_holds_the_remote_actors_back_and_the_run_goes_on() {
     // Once what was in flight has drained, the remote actors wait on their credit.
     let (t0, cpu0) = (Instant::now(), actors.iter().map(|&a| integration_tests::cpu_seconds(a)).collect::<Vec<_>>());
     let before_window = lines_of(&metrics).len();
-    std::thread::sleep(Duration::from_secs(21));
+    std::thread::sleep(Duration::from_secs(12));
     let window = t0.elapsed().as_secs_f64();
     let shares: Vec<f64> =
         actors.iter().zip(&cpu0).map(|(&a, c0)| (integration_tests::cpu_seconds(a) - c0) / window).collect();

@@ -6,7 +6,8 @@
 //! - Transitions per second into the learner from 2 actors stepping Acrobot
 //!   with a random policy (16 envs each, batches of 64; checked, no
 //!   training): 2 local actors, then 2 remote ones over the bridges; with
-//!   each bridge's CPU seconds per million transitions (`/proc/PID/stat`).
+//!   each bridge's CPU seconds per million transitions (`/proc/PID/stat`);
+//!   then the transport alone, the same actors not stepping (batches of 256).
 //! - Weights publish → acted with (the later of 2 acting actors, DQN's
 //!   256×256 network, each actor timing it against the publish time in the
 //!   weights header): local actors, remote ones at full loopback speed, and
@@ -58,6 +59,10 @@ const ACTORS: usize = 2;
 /// Environments per actor and transitions per batch in the ingest rows (as
 /// the transport row "transitions into the learner").
 const INGEST_SHAPE: (usize, usize) = (16, 64);
+
+/// The same without stepping (the transport alone), as the transport row
+/// "transport alone".
+const ALONE_SHAPE: (usize, usize) = (16, 256);
 
 /// Environments per actor and transitions per batch in the weights rows (as
 /// the transport row "DQN weights, publish → acted with").
@@ -194,14 +199,20 @@ fn inside(dir: &Path, quick: bool) -> Vec<Row> {
     let mut rows = Vec::new();
     let window = if quick { Duration::from_secs(1) } else { Duration::from_secs(3) };
     let mut local_rate = None;
-    for at in [Where::Local, Where::Remote] {
-        let what = match at {
-            Where::Local => "2 local actors → learner",
-            Where::Remote => "2 remote actors → bridges → learner",
-        };
-        match ingest(dir, at, window) {
+    let cases = [
+        (Where::Local, "random", INGEST_SHAPE, "2 local actors → learner"),
+        (Where::Remote, "random", INGEST_SHAPE, "2 remote actors → bridges → learner"),
+        (Where::Local, "synthetic", ALONE_SHAPE, "  transport alone, local"),
+        (Where::Remote, "synthetic", ALONE_SHAPE, "  transport alone, remote"),
+    ];
+    for (at, mode, shape, what) in cases {
+        match ingest(dir, at, mode, shape, window) {
             Ok(m) => {
-                let mut note = "random policy, 16 Acrobot envs each, batches of 64; checked, no training".to_string();
+                let mut note = if mode == "random" {
+                    "random policy, 16 Acrobot envs each, batches of 64; checked, no training".to_string()
+                } else {
+                    "the same actors without stepping (first observations again), batches of 256".to_string()
+                };
                 if let (Some(home), Some(away)) = (m.home_cpu_per_m, m.away_cpu_per_m) {
                     note = format!(
                         "bridges' CPU per M transitions: learner's {home:.2} s, remote's {away:.2} s; {:.2}× the local",
@@ -566,14 +577,15 @@ struct Ingest {
     away_cpu_per_m: Option<f64>,
 }
 
-/// Transitions per second into the learner from [`ACTORS`] actors at `at`,
-/// random policy, over `window` after every actor delivered and 300 ms more.
-fn ingest(dir: &Path, at: Where, window: Duration) -> Result<Ingest> {
+/// Transitions per second into the learner from [`ACTORS`] actors at `at`
+/// acting as `mode` (`random`, or `synthetic`: not stepping) with `shape`
+/// (envs, batch), over `window` after every actor delivered and 300 ms more.
+fn ingest(dir: &Path, at: Where, mode: &str, shape: (usize, usize), window: Duration) -> Result<Ingest> {
     let name = match at {
-        Where::Local => "ingest-local",
-        Where::Remote => "ingest-remote",
+        Where::Local => format!("{mode}-local"),
+        Where::Remote => format!("{mode}-remote"),
     };
-    let mut s = Side::start(dir, name, at, INGEST_SHAPE, "random")?;
+    let mut s = Side::start(dir, &name, at, shape, mode)?;
     s.publish(1)?;
     s.wait_for_every_actor(INGEST_SLACK)?;
     let warm = Instant::now() + Duration::from_millis(300);
