@@ -227,7 +227,7 @@ fn inside(dir: &Path, quick: bool) -> Vec<Row> {
             Err(e) => rows.push(row(what, "failed", format!("{e:#}"))),
         }
     }
-    let rounds = if quick { 100 } else { 400 };
+    let rounds = if quick { 50 } else { 200 };
     let n_params = Mlp::new(&[6, 256, 256, 3], false, 0.0).map_or(0, |n| n.n_params());
     // What crosses the link per broadcast: the frame's header, the weights' header, the parameters.
     let bytes = bridge::frame::HEADER_LEN + size_of::<WeightsHeader>() + 4 * n_params;
@@ -239,7 +239,9 @@ fn inside(dir: &Path, quick: bool) -> Vec<Row> {
             (Where::Remote, false) => "weights publish → acted with, remote",
             (Where::Remote, true) => "  … remote, loopback capped to 1 Gbit/s",
         };
-        let gap = if capped { Duration::from_millis(10) } else { Duration::from_millis(5) };
+        // Far apart enough that a set is acted with before the next one
+        // supersedes it, even with a loaded machine or the capped link.
+        let gap = Duration::from_millis(20);
         let measured = (|| {
             if capped {
                 // A real link's frames: the bucket (32 kbit = 4000 bytes) must
@@ -633,7 +635,9 @@ struct Latency {
 
 /// From publishing DQN's weights to the moment the later of [`ACTORS`]
 /// acting actors at `at` acts with them, over `rounds` broadcasts `gap`
-/// apart.
+/// apart (the transport row's are 5 ms apart; over the link a set can then
+/// be superseded before both remote actors act with it, and only the
+/// quicker ones would count).
 fn weights_latency(dir: &Path, at: Where, capped: bool, rounds: usize, gap: Duration) -> Result<Latency> {
     let name = match (at, capped) {
         (Where::Local, _) => "weights-local",
