@@ -171,6 +171,8 @@ const ACTOR_FLAGS: &[(&str, &str)] = &[
     ("vtrace", "--vtrace"),
     ("vtrace_rho_bar", "--vtrace-rho-bar"),
     ("vtrace_c_bar", "--vtrace-c-bar"),
+    // Actors that never hurt learning (issue 13's goal)
+    ("pg_clip", "--pg-clip"),
 ];
 
 /// Flags that a run with actors sets itself: given with `--actors` > 0 (or

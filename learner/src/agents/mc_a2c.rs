@@ -93,6 +93,7 @@ impl McA2c {
                 *a = rho * (g - v);
             }
         }
+        pass.trust_region(&ep.actions, &ep.behaviour, &mut self.advantages);
         pass.step(&ep.actions, &self.advantages, &self.returns);
         self.episode.clear();
     }

@@ -73,6 +73,8 @@ pub struct PolicyCore {
     pub(crate) rngs: Rngs,
     /// V-trace's truncation (`None`: `--vtrace false`).
     vtrace: Option<Truncation>,
+    /// ε of the Monte-Carlo agents' trust region (`pg_clip`; 0: none).
+    pg_clip: f32,
     probs: Vec<f32>,
     /// The actor's outputs of the last [`PolicyCore::forward`].
     out: Vec<f32>,
@@ -125,6 +127,7 @@ impl PolicyCore {
             gamma: cfg.gamma,
             rngs,
             vtrace: cfg.vtrace.then_some(Truncation { rho_bar: cfg.vtrace_rho_bar, c_bar: cfg.vtrace_c_bar }),
+            pg_clip: cfg.pg_clip,
             probs: vec![0.0; n_actions],
             out: Vec::new(),
             values: Vec::new(),
@@ -331,6 +334,38 @@ impl Pass<'_> {
             rho.push(r);
             c.push(t);
         }
+    }
+
+    /// The trust region of a Monte-Carlo update from an actor's episode
+    /// (`pg_clip` = ε > 0): PPO's clipped surrogate (Schulman et al. 2017),
+    /// `−min(r_t A_t, clip(r_t, 1 − ε, 1 + ε) A_t)` with `r_t =
+    /// π(a_t|s_t)/μ_t`, has no gradient where the clip is taken, so the
+    /// advantage of a step whose action the policy already made more likely
+    /// than `1 + ε` times (with `A_t > 0`), or less likely than `1 − ε`
+    /// times (with `A_t < 0`), since the actor chose it is set to 0: the
+    /// learner does not push further a change that the same old weights'
+    /// episodes already made. A step without a behaviour probability (one
+    /// process: `r_t = 1`) or with `ε = 0` keeps its advantage as it is,
+    /// bit for bit. Returns the number of steps clipped.
+    pub fn trust_region(&mut self, actions: &[u8], behaviour: &[Option<f32>], advantages: &mut [f32]) -> usize {
+        let core = &mut *self.core;
+        let eps = core.pg_clip;
+        if eps <= 0.0 {
+            return 0;
+        }
+        let (n, width) = (core.n_actions, core.actor.net.output_dim());
+        let mut clipped = 0;
+        for (b, ((&a, &mu), adv)) in actions.iter().zip(behaviour).zip(advantages.iter_mut()).enumerate().take(self.batch)
+        {
+            let Some(mu) = mu else { continue };
+            rlcore::nn::softmax(&core.out[b * width..b * width + n], core.tau, &mut core.probs);
+            let r = core.probs[usize::from(a)] / mu;
+            if (*adv > 0.0 && r > 1.0 + eps) || (*adv < 0.0 && r < 1.0 - eps) {
+                *adv = 0.0;
+                clipped += 1;
+            }
+        }
+        clipped
     }
 
     /// `V(s')` of a [`PolicyCore::forward_with_next`] pass (training mode).

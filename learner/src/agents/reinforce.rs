@@ -69,6 +69,7 @@ impl Reinforce {
         pass.importance_weights(&ep.actions, &ep.behaviour, &mut self.rho, &mut self.c);
         self.advantages.clear();
         self.advantages.extend(self.rho.iter().zip(&self.returns).map(|(&rho, &g)| rho * g));
+        pass.trust_region(&ep.actions, &ep.behaviour, &mut self.advantages);
         pass.step(&ep.actions, &self.advantages, &[]);
         self.episode.clear();
     }

@@ -246,6 +246,15 @@ pub struct Config {
     /// bootstrap (old Gym's `done`, which the report's code learned from).
     #[serde(default)]
     pub time_limit_terminal: bool,
+    // --- Actors that never hurt learning (issue 13's goal) ---
+    /// ε of the Monte-Carlo agents' trust region with actors (REINFORCE,
+    /// MC-A2C): a step an actor played whose action the learner's policy has
+    /// since made more than `1 + ε` times as likely (advantage > 0), or less
+    /// than `1 − ε` times (advantage < 0), adds no gradient (PPO's clip).
+    /// 0: no trust region. Steps without a behaviour probability (one
+    /// process) are never clipped.
+    #[serde(default)]
+    pub pg_clip: f32,
 }
 
 fn yes() -> bool {
@@ -367,7 +376,9 @@ impl Config {
             discount_actor_loss,
             critic_full_gradient,
             reinit_keeps_adam,
-            time_limit_terminal
+            time_limit_terminal,
+            // Actors that never hurt learning (issue 13's goal)
+            pg_clip
         );
         set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions, critic_layers);
     }
@@ -461,6 +472,8 @@ impl Config {
         for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
             check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
         }
+        // Actors that never hurt learning (issue 13's goal)
+        check(self.pg_clip >= 0.0 && self.pg_clip.is_finite(), "pg_clip", self.pg_clip.to_string(), "≥ 0 (0: none)")?;
         self.validate_report_code_keys()
     }
 

@@ -191,6 +191,10 @@ pub struct Overrides {
     /// Treat the time limit as terminal: no bootstrap on truncation, as old Gym's done (true/false) [default: false; report-code: true].
     #[arg(long)]
     pub time_limit_terminal: Option<bool>,
+    // --- Actors that never hurt learning (issue 13's goal) ---
+    /// reinforce, mc-a2c with actors: PPO's clip ε on each actor's step (no gradient where π/μ left [1 − ε, 1 + ε] in the advantage's direction); 0: none [default: 0.2].
+    #[arg(long)]
+    pub pg_clip: Option<f32>,
 }
 
 impl Overrides {
@@ -211,7 +215,7 @@ impl Overrides {
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
         let per = cfg.prioritized;
         let separate_critic = critic && !cfg.shared_net;
-        let checks: [(bool, bool, &'static str, &'static str); 41] = [
+        let checks: [(bool, bool, &'static str, &'static str); 42] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -317,6 +321,13 @@ impl Overrides {
                 algo != AlgoId::Reinforce,
                 "time-limit-terminal",
                 "REINFORCE never bootstraps, so a time limit always ends its returns",
+            ),
+            // Actors that never hurt learning (issue 13's goal)
+            (
+                self.pg_clip.is_some(),
+                matches!(algo, AlgoId::Reinforce | AlgoId::McA2c),
+                "pg-clip",
+                "only reinforce's and mc-a2c's Monte-Carlo updates have this trust region (ppo has --clip)",
             ),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
