@@ -25,7 +25,11 @@
 //!   consumed transitions per second with 0, 1, 2 and 4 actors, TD(0)-A2C
 //!   against A2C and PPO on one network; A2C and PPO end to end with 0, 1
 //!   and 2 actors.
+//! - Actors and learning ([`actors`], `--only actors`): seeds at the goal,
+//!   env steps and seconds to it, one process against two actors, with and
+//!   without V-trace.
 
+mod actors;
 mod batched;
 mod python_actors;
 
@@ -206,6 +210,8 @@ pub enum Part {
     /// The batched actor-critics: learner throughput with 0–4 actors, and
     /// A2C and PPO end to end with 0–2 actors.
     Batched,
+    /// One process against two actors, with and without V-trace.
+    Actors,
 }
 
 /// Print the benchmark tables; `quick` shortens every measurement and runs
@@ -222,6 +228,9 @@ pub fn run(quick: bool, only: Option<Part>, python: Option<&std::path::Path>) ->
     }
     if only.is_none() || only == Some(Part::Batched) {
         batched::run(quick)?;
+    }
+    if only.is_none() || only == Some(Part::Actors) {
+        actors::run(quick)?;
     }
     Ok(())
 }

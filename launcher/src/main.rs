@@ -236,7 +236,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         );
     }
     if cli.actors > 0 || remote.is_some() {
-        if cli.dist.envs == 0 {
+        if cli.dist.envs == Some(0) {
             bail!("--envs must be at least 1");
         }
         let Ok(status_every) = std::time::Duration::try_from_secs_f64(cli.status_every) else {

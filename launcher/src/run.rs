@@ -136,7 +136,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         "--actors".into(),
         all_actors.to_string(),
         "--envs".into(),
-        dist.envs.to_string(),
+        dist.envs(cfg.algo).to_string(),
         "--broadcast-every".into(),
         dist.broadcast_every(cfg.algo).to_string(),
         "--max-ahead".into(),
@@ -214,7 +214,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         k if k == flags.actors => format!("{k} Python actors"),
         k => format!("{} actors ({} Rust, {k} Python)", flags.actors, flags.actors - k),
     };
-    eprintln!("launcher: run {id}: learner and {kinds} ({} environments each, {mode})", dist.envs);
+    eprintln!("launcher: run {id}: learner and {kinds} ({} environments each, {mode})", dist.envs(cfg.algo));
     if let Some(r) = &flags.remote {
         eprintln!(
             "launcher: run {id}: waiting for {} remote actors (indices {}..{all_actors}) at {:?}",

@@ -3,7 +3,7 @@
 
 use crate::checkpoint::{Checkpoint, CheckpointDir, CheckpointError, Checkpointing};
 use crate::config::{Config, ConfigError, Overrides};
-use crate::distributed::{LearnerOptions, default_broadcast_every, default_max_ahead};
+use crate::distributed::{LearnerOptions, default_broadcast_every, default_envs, default_max_ahead};
 use crate::report::Progress;
 use crate::session::{EvalEvery, Outputs};
 use protocol::AlgoId;
@@ -206,9 +206,9 @@ pub fn refuse_gym_in_process(cfg: &Config, in_process: bool, outputs: &Outputs) 
 /// them on) and the `learner`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RunArgs {
-    /// Environments each actor steps as a batch (actors take it from the run spec and must match it).
-    #[arg(long, default_value_t = 4)]
-    pub envs: usize,
+    /// Environments each actor steps as a batch (actors take it from the run spec and must match it) [default: 1 for reinforce, 4 for the others].
+    #[arg(long)]
+    pub envs: Option<usize>,
     /// Learner updates between weight broadcasts to the actors (ignored with --lockstep) [default: 25 for dqn and dqn-sarsa, 4 for the others].
     #[arg(long)]
     pub broadcast_every: Option<u64>,
@@ -221,6 +221,11 @@ pub struct RunArgs {
 }
 
 impl RunArgs {
+    /// `--envs`, or its default for `algo`.
+    pub fn envs(&self, algo: AlgoId) -> usize {
+        self.envs.unwrap_or_else(|| default_envs(algo))
+    }
+
     /// `--max-ahead`, or its default for `algo`.
     pub fn max_ahead(&self, algo: AlgoId) -> u64 {
         self.max_ahead.unwrap_or_else(|| default_max_ahead(algo)).max(1)
@@ -236,7 +241,7 @@ impl RunArgs {
         LearnerOptions {
             run: run.to_string(),
             actors,
-            envs: self.envs,
+            envs: self.envs(algo),
             broadcast_every: self.broadcast_every(algo),
             max_ahead: self.max_ahead(algo),
             lockstep: self.lockstep.map(|s| s.max(1)),

@@ -138,6 +138,20 @@ pub fn default_broadcast_every(algo: AlgoId) -> u64 {
     }
 }
 
+/// The default of `--envs` for `algo`: 1 for REINFORCE, 4 for the others.
+/// A Monte-Carlo agent learns once per episode, and the episodes in flight
+/// (actors × envs) are played by about the same weights and end close
+/// together: REINFORCE, which has no critic and (tuned) standardised
+/// returns, reaches the goal with actors only with few episodes in flight
+/// (docs/performance.md, "REINFORCE" under "With two actors"). MC-A2C keeps 4 (its trust
+/// region, `pg_clip`, bounds what those episodes do).
+pub fn default_envs(algo: AlgoId) -> usize {
+    match algo {
+        AlgoId::Reinforce => 1,
+        _ => 4,
+    }
+}
+
 /// Why a distributed run failed.
 #[derive(Debug, thiserror::Error)]
 pub enum DistributedError {

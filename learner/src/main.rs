@@ -273,7 +273,7 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     let mut cfg = args.resolve()?;
     if cli.run.is_some() && cfg.algo.is_batched() {
         // With actors a rollout holds every actor's environments.
-        cfg.n_envs = cli.actors.max(1) * cli.dist.envs.max(1);
+        cfg.n_envs = cli.actors.max(1) * cli.dist.envs(cfg.algo).max(1);
         cfg.validate()?;
     }
     learner::cli::refuse_gym_in_process(&cfg, mode == Mode::OneProcess, &outputs).map_err(anyhow::Error::msg)?;

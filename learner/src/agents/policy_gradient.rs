@@ -355,7 +355,8 @@ impl Pass<'_> {
         }
         let (n, width) = (core.n_actions, core.actor.net.output_dim());
         let mut clipped = 0;
-        for (b, ((&a, &mu), adv)) in actions.iter().zip(behaviour).zip(advantages.iter_mut()).enumerate().take(self.batch)
+        for (b, ((&a, &mu), adv)) in
+            actions.iter().zip(behaviour).zip(advantages.iter_mut()).enumerate().take(self.batch)
         {
             let Some(mu) = mu else { continue };
             rlcore::nn::softmax(&core.out[b * width..b * width + n], core.tau, &mut core.probs);
@@ -555,6 +556,49 @@ mod tests {
         let mut s = State::default();
         shared.save(&mut s);
         assert!(!s.has("agent.ac.critic.params"));
+    }
+
+    /// The trust region (`pg_clip`): a step without a behaviour probability
+    /// (one process) or with `ε = 0` keeps its advantage bit for bit; an
+    /// actor's step loses it only where `π/μ` left `[1 − ε, 1 + ε]` in the
+    /// advantage's direction.
+    #[test]
+    fn the_trust_region_clips_only_actor_steps_the_policy_moved_past() {
+        let mut c = cfg(AlgoId::McA2c, false);
+        assert_eq!(c.pg_clip, 0.2, "mc-a2c's default");
+        let obs = [0.5f32, -0.2, 0.1, 0.9, -1.0, 0.3, 0.5, -0.2, 0.1, 0.9, -1.0, 0.3];
+        let actions = [1u8, 1];
+        let pi = {
+            let mut core = PolicyCore::with_critic(&c, 6, 3).unwrap();
+            let z = core.actor.eval(&obs[..6], 1)[..3].to_vec();
+            let mut p = [0.0; 3];
+            rlcore::nn::softmax(&z, core.tau, &mut p);
+            p[1]
+        };
+        let advantages = [0.75f32, -1.25];
+        let clipped = |c: &Config, mu: [Option<f32>; 2]| {
+            let mut core = PolicyCore::with_critic(c, 6, 3).unwrap();
+            let mut pass = core.forward(&obs, 2);
+            let mut a = advantages;
+            let n = pass.trust_region(&actions, &mu, &mut a);
+            (n, a)
+        };
+        // One process: no behaviour probability, nothing clipped.
+        assert_eq!(clipped(&c, [None, None]), (0, advantages));
+        // π/μ = 1.5 > 1.2: clipped where A > 0 (step 0), kept where A < 0 (step 1).
+        let mu = Some(pi / 1.5);
+        assert_eq!(clipped(&c, [mu, mu]), (1, [0.0, -1.25]));
+        // π/μ = 0.5 < 0.8: clipped where A < 0 only.
+        let mu = Some((pi / 0.5).min(1.0));
+        assert!(pi / mu.unwrap() < 0.8);
+        assert_eq!(clipped(&c, [mu, mu]), (1, [0.75, 0.0]));
+        // Within [0.8, 1.2]: kept.
+        let mu = Some(pi / 1.1);
+        assert_eq!(clipped(&c, [mu, mu]), (0, advantages));
+        // ε = 0: no trust region.
+        c.pg_clip = 0.0;
+        let mu = Some(pi / 1.5);
+        assert_eq!(clipped(&c, [mu, mu]), (0, advantages));
     }
 
     /// A step with positive advantage makes the taken action more likely, and

@@ -192,7 +192,7 @@ pub struct Overrides {
     #[arg(long)]
     pub time_limit_terminal: Option<bool>,
     // --- Actors that never hurt learning (issue 13's goal) ---
-    /// reinforce, mc-a2c with actors: PPO's clip ε on each actor's step (no gradient where π/μ left [1 − ε, 1 + ε] in the advantage's direction); 0: none [default: 0.2].
+    /// reinforce, mc-a2c with actors: PPO's clip ε on each actor's step (no gradient where π/μ left [1 − ε, 1 + ε] in the advantage's direction); 0: none [default: 0.2 for mc-a2c, 0 for reinforce].
     #[arg(long)]
     pub pg_clip: Option<f32>,
 }

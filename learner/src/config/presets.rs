@@ -113,7 +113,7 @@ impl Config {
             reinit_keeps_adam: false,
             time_limit_terminal: false,
             // Actors that never hurt learning (issue 13's goal)
-            pg_clip: 0.2,
+            pg_clip: if algo == AlgoId::McA2c { 0.2 } else { 0.0 },
         };
         // Stable-Baselines3's defaults for A2C and PPO (its MlpPolicy: two
         // networks of 64×64, one loss `L_π + vf_coef·L_V − ent_coef·H`,
