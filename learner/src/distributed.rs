@@ -478,3 +478,27 @@ pub fn run_with(
     cleanup.ended();
     Ok(summary)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser as _;
+
+    #[derive(clap::Parser)]
+    struct Flags {
+        #[command(flatten)]
+        dist: crate::cli::RunArgs,
+    }
+
+    /// REINFORCE steps one environment per actor unless `--envs` says
+    /// otherwise; the other agents four.
+    #[test]
+    fn the_default_envs_follow_the_agent_and_a_given_envs_wins() {
+        let flags = |args: &[&str]| Flags::parse_from(std::iter::once("t").chain(args.iter().copied())).dist;
+        let none = flags(&[]);
+        assert_eq!((none.envs(AlgoId::Reinforce), none.envs(AlgoId::McA2c), none.envs(AlgoId::Dqn)), (1, 4, 4));
+        assert_eq!(none.options("r", 2, AlgoId::Reinforce, Duration::from_secs(1)).envs, 1);
+        let given = flags(&["--envs", "3"]);
+        assert_eq!((given.envs(AlgoId::Reinforce), given.envs(AlgoId::TdA2c)), (3, 3));
+    }
+}

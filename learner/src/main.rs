@@ -180,6 +180,13 @@ const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
         &[Mode::Offline, Mode::OneProcess],
         "only steps played by actors (with older weights) have a policy lag to correct",
     ),
+    // Actors that never hurt learning (issue 13's goal)
+    (
+        "pg_clip",
+        "--pg-clip",
+        &[Mode::OneProcess],
+        "only steps played by actors (with older weights) can leave the trust region",
+    ),
     (
         "idle_timeout",
         "--idle-timeout",

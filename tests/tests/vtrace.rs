@@ -32,6 +32,10 @@ fn mc_a2c_with_stale_weights_reaches_the_goal_with_vtrace_and_not_without() {
             "500",
             "--vtrace",
             vtrace,
+            // V-trace alone: without MC-A2C's trust region, which bounds
+            // the same stale steps in both runs.
+            "--pg-clip",
+            "0",
             "--episodes",
             "600",
             "--until-mean100",

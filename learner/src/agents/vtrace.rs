@@ -151,8 +151,10 @@ mod tests {
     /// One process (no behaviour probability) against a twin fed the same
     /// steps with behaviour probabilities that give `ρ = c = 1`: the
     /// on-policy ones an actor with the learner's current weights sends, and
-    /// tiny ones (ratios far above ρ̄ = c̄ = 1, truncated to 1). Every policy
-    /// agent's weights stay equal bit for bit, episode after episode.
+    /// tiny ones (ratios far above ρ̄ = c̄ = 1, truncated to 1; without the
+    /// trust region, which drops such steps). Every policy agent's weights
+    /// stay equal bit for bit, episode after episode: on-policy data passes
+    /// MC-A2C's trust region untouched too.
     #[test]
     fn on_policy_data_with_rho_and_c_one_learns_exactly_as_one_process() {
         use crate::agents::{Step, make};
@@ -163,6 +165,11 @@ mod tests {
                 let mut cfg = Config::defaults(algo);
                 cfg.hidden = vec![16];
                 cfg.shared_net = shared && algo != AlgoId::Reinforce;
+                if tiny {
+                    // Ratios far above 1 are V-trace's to truncate; the
+                    // trust region (`pg_clip`) would rightly drop them.
+                    cfg.pg_clip = 0.0;
+                }
                 let (mut plain, mut fed) = (make(&cfg, 6, 3).unwrap(), make(&cfg, 6, 3).unwrap());
                 let mut rng = rlcore::rng::seeded(11);
                 let mut mus = 0;

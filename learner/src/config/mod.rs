@@ -855,6 +855,26 @@ mod tests {
         assert!(err.starts_with("invalid obs_dim = 6: expected unset: a built-in environment"), "{err}");
     }
 
+    // Actors that never hurt learning (issue 13's goal)
+    #[test]
+    fn pg_clip_is_mc_a2c_s_by_default_and_refused_where_it_does_nothing() {
+        let algo = |a: AlgoId| Overrides { algo: Some(a), preset: Some(Preset::Tuned), ..Overrides::default() };
+        let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));
+        assert_eq!(resolve(&algo(AlgoId::McA2c)).unwrap().pg_clip, 0.2);
+        assert_eq!(resolve(&algo(AlgoId::Reinforce)).unwrap().pg_clip, 0.0);
+        let set = |a: AlgoId, eps: f32| resolve(&Overrides { pg_clip: Some(eps), ..algo(a) });
+        assert_eq!(set(AlgoId::Reinforce, 0.1).unwrap().pg_clip, 0.1);
+        let e = set(AlgoId::TdA2c, 0.1).unwrap_err().to_string();
+        assert!(e.starts_with("--pg-clip does nothing with --algo td-a2c"), "{e}");
+        let e = set(AlgoId::McA2c, -0.1).unwrap_err().to_string();
+        assert_eq!(e, "invalid pg_clip = -0.1: expected ≥ 0 (0: none)");
+        assert!(set(AlgoId::McA2c, f32::NAN).is_err());
+        // A config written before the key existed still reads, with no trust region.
+        let old = toml::to_string(&Config::tuned(AlgoId::McA2c)).unwrap();
+        let old: String = old.lines().filter(|l| !l.starts_with("pg_clip ")).collect::<Vec<_>>().join("\n");
+        assert_eq!(toml::from_str::<Config>(&old).unwrap().pg_clip, 0.0);
+    }
+
     #[test]
     fn a_built_in_config_serialises_as_before() {
         let text = toml::to_string(&Config::defaults(AlgoId::Dqn)).unwrap();
