@@ -589,9 +589,9 @@ mod tests {
         let mu = Some(pi / 1.5);
         assert_eq!(clipped(&c, [mu, mu]), (1, [0.0, -1.25]));
         // π/μ = 0.5 < 0.8: clipped where A < 0 only.
-        let mu = Some((pi / 0.5).min(1.0));
-        assert!(pi / mu.unwrap() < 0.8);
-        assert_eq!(clipped(&c, [mu, mu]), (1, [0.75, 0.0]));
+        let mu = (pi / 0.5).min(1.0);
+        assert!(pi / mu < 0.8);
+        assert_eq!(clipped(&c, [Some(mu), Some(mu)]), (1, [0.75, 0.0]));
         // Within [0.8, 1.2]: kept.
         let mu = Some(pi / 1.1);
         assert_eq!(clipped(&c, [mu, mu]), (0, advantages));
