@@ -23,6 +23,15 @@
 //! traces. Where `ρ_t = c_t = 1` (one process: no `μ`; or `--vtrace false`)
 //! these are exactly the box's `G_t` and `G_t − V(s_t)`, bit for bit.
 //!
+//! # With actors: a trust region
+//! The episodes in flight (actors × envs) are played by about the same
+//! weights and end close together, and each is one full step at α. With
+//! `pg_clip = ε` (0.2 by default) an actor's step whose action the policy
+//! has since made more than `1 + ε` times as likely (`A_t > 0`), or less
+//! than `1 − ε` times (`A_t < 0`), adds no gradient (PPO's clip;
+//! [`super::policy_gradient::Pass::trust_region`]). One process has no
+//! behaviour probability and is never clipped.
+//!
 //! With `normalize_returns` (off by default; the report's code has it) the
 //! returns are standardised over the episode, as REINFORCE's are, before the
 //! advantages are formed, and the critic fits the standardised returns.

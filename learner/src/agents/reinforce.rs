@@ -20,6 +20,8 @@
 //! `ρ_t = min(ρ̄, π(a_t|s_t)/μ(a_t|s_t))` (V-trace's policy-gradient weight,
 //! Espeholt et al. 2018; [`super::vtrace`]): the advantage is `ρ_t G_t`. With
 //! `ρ_t = 1` (one process, or `--vtrace false`) it is `G_t`, bit for bit.
+//! MC-A2C's trust region (`--pg-clip ε`) applies here too when asked; it is
+//! off by default, as it did not help REINFORCE (docs/performance.md).
 
 use super::policy_gradient::{EpisodeBuffer, PolicyCore};
 use super::{Agent, Core, Feed, Step};
