@@ -31,7 +31,11 @@
 //!   publish → acted with by remote actors, at loopback speed and capped to
 //!   1 Gbit/s; two hosts simulated with namespaces (root only; skipped with
 //!   the reason elsewhere).
+//! - Actors and learning ([`actors`], `--only actors`): seeds at the goal,
+//!   env steps and seconds to it, one process against two actors, with and
+//!   without V-trace.
 
+mod actors;
 mod batched;
 mod python_actors;
 mod remote;
@@ -216,6 +220,8 @@ pub enum Part {
     /// Actors on another host over the bridges, against local ones (needs
     /// root for the namespaces that simulate the two hosts).
     Remote,
+    /// One process against two actors, with and without V-trace.
+    Actors,
 }
 
 /// Print the benchmark tables; `quick` shortens every measurement and runs
@@ -235,6 +241,9 @@ pub fn run(quick: bool, only: Option<Part>, python: Option<&std::path::Path>) ->
     }
     if only.is_none() || only == Some(Part::Remote) {
         remote::run(quick)?;
+    }
+    if only.is_none() || only == Some(Part::Actors) {
+        actors::run(quick)?;
     }
     Ok(())
 }

@@ -171,6 +171,8 @@ const ACTOR_FLAGS: &[(&str, &str)] = &[
     ("vtrace", "--vtrace"),
     ("vtrace_rho_bar", "--vtrace-rho-bar"),
     ("vtrace_c_bar", "--vtrace-c-bar"),
+    // Actors that never hurt learning (issue 13's goal)
+    ("pg_clip", "--pg-clip"),
 ];
 
 /// Flags that a run with actors sets itself: given with `--actors` > 0 (or
@@ -234,7 +236,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         );
     }
     if cli.actors > 0 || remote.is_some() {
-        if cli.dist.envs == 0 {
+        if cli.dist.envs == Some(0) {
             bail!("--envs must be at least 1");
         }
         let Ok(status_every) = std::time::Duration::try_from_secs_f64(cli.status_every) else {

@@ -138,6 +138,20 @@ pub fn default_broadcast_every(algo: AlgoId) -> u64 {
     }
 }
 
+/// The default of `--envs` for `algo`: 1 for REINFORCE, 4 for the others.
+/// A Monte-Carlo agent learns once per episode, and the episodes in flight
+/// (actors × envs) are played by about the same weights and end close
+/// together: REINFORCE, which has no critic and (tuned) standardised
+/// returns, reaches the goal with actors only with few episodes in flight
+/// (docs/performance.md, "REINFORCE" under "With two actors"). MC-A2C keeps 4 (its trust
+/// region, `pg_clip`, bounds what those episodes do).
+pub fn default_envs(algo: AlgoId) -> usize {
+    match algo {
+        AlgoId::Reinforce => 1,
+        _ => 4,
+    }
+}
+
 /// Why a distributed run failed.
 #[derive(Debug, thiserror::Error)]
 pub enum DistributedError {
@@ -463,4 +477,28 @@ pub fn run_with(
     let summary = run.session.finish(&no_extra_state, Some(stats))?;
     cleanup.ended();
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser as _;
+
+    #[derive(clap::Parser)]
+    struct Flags {
+        #[command(flatten)]
+        dist: crate::cli::RunArgs,
+    }
+
+    /// REINFORCE steps one environment per actor unless `--envs` says
+    /// otherwise; the other agents four.
+    #[test]
+    fn the_default_envs_follow_the_agent_and_a_given_envs_wins() {
+        let flags = |args: &[&str]| Flags::parse_from(std::iter::once("t").chain(args.iter().copied())).dist;
+        let none = flags(&[]);
+        assert_eq!((none.envs(AlgoId::Reinforce), none.envs(AlgoId::McA2c), none.envs(AlgoId::Dqn)), (1, 4, 4));
+        assert_eq!(none.options("r", 2, AlgoId::Reinforce, Duration::from_secs(1)).envs, 1);
+        let given = flags(&["--envs", "3"]);
+        assert_eq!((given.envs(AlgoId::Reinforce), given.envs(AlgoId::TdA2c)), (3, 3));
+    }
 }

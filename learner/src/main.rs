@@ -180,6 +180,13 @@ const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
         &[Mode::Offline, Mode::OneProcess],
         "only steps played by actors (with older weights) have a policy lag to correct",
     ),
+    // Actors that never hurt learning (issue 13's goal)
+    (
+        "pg_clip",
+        "--pg-clip",
+        &[Mode::OneProcess],
+        "only steps played by actors (with older weights) can leave the trust region",
+    ),
     (
         "idle_timeout",
         "--idle-timeout",
@@ -273,7 +280,7 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     let mut cfg = args.resolve()?;
     if cli.run.is_some() && cfg.algo.is_batched() {
         // With actors a rollout holds every actor's environments.
-        cfg.n_envs = cli.actors.max(1) * cli.dist.envs.max(1);
+        cfg.n_envs = cli.actors.max(1) * cli.dist.envs(cfg.algo).max(1);
         cfg.validate()?;
     }
     learner::cli::refuse_gym_in_process(&cfg, mode == Mode::OneProcess, &outputs).map_err(anyhow::Error::msg)?;

@@ -73,6 +73,8 @@ pub struct PolicyCore {
     pub(crate) rngs: Rngs,
     /// V-trace's truncation (`None`: `--vtrace false`).
     vtrace: Option<Truncation>,
+    /// ε of the Monte-Carlo agents' trust region (`pg_clip`; 0: none).
+    pg_clip: f32,
     probs: Vec<f32>,
     /// The actor's outputs of the last [`PolicyCore::forward`].
     out: Vec<f32>,
@@ -125,6 +127,7 @@ impl PolicyCore {
             gamma: cfg.gamma,
             rngs,
             vtrace: cfg.vtrace.then_some(Truncation { rho_bar: cfg.vtrace_rho_bar, c_bar: cfg.vtrace_c_bar }),
+            pg_clip: cfg.pg_clip,
             probs: vec![0.0; n_actions],
             out: Vec::new(),
             values: Vec::new(),
@@ -333,6 +336,39 @@ impl Pass<'_> {
         }
     }
 
+    /// The trust region of a Monte-Carlo update from an actor's episode
+    /// (`pg_clip` = ε > 0): PPO's clipped surrogate (Schulman et al. 2017),
+    /// `−min(r_t A_t, clip(r_t, 1 − ε, 1 + ε) A_t)` with `r_t =
+    /// π(a_t|s_t)/μ_t`, has no gradient where the clip is taken, so the
+    /// advantage of a step whose action the policy already made more likely
+    /// than `1 + ε` times (with `A_t > 0`), or less likely than `1 − ε`
+    /// times (with `A_t < 0`), since the actor chose it is set to 0: the
+    /// learner does not push further a change that the same old weights'
+    /// episodes already made. A step without a behaviour probability (one
+    /// process: `r_t = 1`) or with `ε = 0` keeps its advantage as it is,
+    /// bit for bit. Returns the number of steps clipped.
+    pub fn trust_region(&mut self, actions: &[u8], behaviour: &[Option<f32>], advantages: &mut [f32]) -> usize {
+        let core = &mut *self.core;
+        let eps = core.pg_clip;
+        if eps <= 0.0 {
+            return 0;
+        }
+        let (n, width) = (core.n_actions, core.actor.net.output_dim());
+        let mut clipped = 0;
+        for (b, ((&a, &mu), adv)) in
+            actions.iter().zip(behaviour).zip(advantages.iter_mut()).enumerate().take(self.batch)
+        {
+            let Some(mu) = mu else { continue };
+            rlcore::nn::softmax(&core.out[b * width..b * width + n], core.tau, &mut core.probs);
+            let r = core.probs[usize::from(a)] / mu;
+            if (*adv > 0.0 && r > 1.0 + eps) || (*adv < 0.0 && r < 1.0 - eps) {
+                *adv = 0.0;
+                clipped += 1;
+            }
+        }
+        clipped
+    }
+
     /// `V(s')` of a [`PolicyCore::forward_with_next`] pass (training mode).
     pub fn next_value(&self) -> f32 {
         self.core.next_value
@@ -520,6 +556,49 @@ mod tests {
         let mut s = State::default();
         shared.save(&mut s);
         assert!(!s.has("agent.ac.critic.params"));
+    }
+
+    /// The trust region (`pg_clip`): a step without a behaviour probability
+    /// (one process) or with `ε = 0` keeps its advantage bit for bit; an
+    /// actor's step loses it only where `π/μ` left `[1 − ε, 1 + ε]` in the
+    /// advantage's direction.
+    #[test]
+    fn the_trust_region_clips_only_actor_steps_the_policy_moved_past() {
+        let mut c = cfg(AlgoId::McA2c, false);
+        assert_eq!(c.pg_clip, 0.2, "mc-a2c's default");
+        let obs = [0.5f32, -0.2, 0.1, 0.9, -1.0, 0.3, 0.5, -0.2, 0.1, 0.9, -1.0, 0.3];
+        let actions = [1u8, 1];
+        let pi = {
+            let mut core = PolicyCore::with_critic(&c, 6, 3).unwrap();
+            let z = core.actor.eval(&obs[..6], 1)[..3].to_vec();
+            let mut p = [0.0; 3];
+            rlcore::nn::softmax(&z, core.tau, &mut p);
+            p[1]
+        };
+        let advantages = [0.75f32, -1.25];
+        let clipped = |c: &Config, mu: [Option<f32>; 2]| {
+            let mut core = PolicyCore::with_critic(c, 6, 3).unwrap();
+            let mut pass = core.forward(&obs, 2);
+            let mut a = advantages;
+            let n = pass.trust_region(&actions, &mu, &mut a);
+            (n, a)
+        };
+        // One process: no behaviour probability, nothing clipped.
+        assert_eq!(clipped(&c, [None, None]), (0, advantages));
+        // π/μ = 1.5 > 1.2: clipped where A > 0 (step 0), kept where A < 0 (step 1).
+        let mu = Some(pi / 1.5);
+        assert_eq!(clipped(&c, [mu, mu]), (1, [0.0, -1.25]));
+        // π/μ = 0.5 < 0.8: clipped where A < 0 only.
+        let mu = (pi / 0.5).min(1.0);
+        assert!(pi / mu < 0.8);
+        assert_eq!(clipped(&c, [Some(mu), Some(mu)]), (1, [0.75, 0.0]));
+        // Within [0.8, 1.2]: kept.
+        let mu = Some(pi / 1.1);
+        assert_eq!(clipped(&c, [mu, mu]), (0, advantages));
+        // ε = 0: no trust region.
+        c.pg_clip = 0.0;
+        let mu = Some(pi / 1.5);
+        assert_eq!(clipped(&c, [mu, mu]), (0, advantages));
     }
 
     /// A step with positive advantage makes the taken action more likely, and

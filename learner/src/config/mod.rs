@@ -246,6 +246,15 @@ pub struct Config {
     /// bootstrap (old Gym's `done`, which the report's code learned from).
     #[serde(default)]
     pub time_limit_terminal: bool,
+    // --- Actors that never hurt learning (issue 13's goal) ---
+    /// ε of the Monte-Carlo agents' trust region with actors (REINFORCE,
+    /// MC-A2C): a step an actor played whose action the learner's policy has
+    /// since made more than `1 + ε` times as likely (advantage > 0), or less
+    /// than `1 − ε` times (advantage < 0), adds no gradient (PPO's clip).
+    /// 0: no trust region. Steps without a behaviour probability (one
+    /// process) are never clipped.
+    #[serde(default)]
+    pub pg_clip: f32,
 }
 
 fn yes() -> bool {
@@ -367,7 +376,9 @@ impl Config {
             discount_actor_loss,
             critic_full_gradient,
             reinit_keeps_adam,
-            time_limit_terminal
+            time_limit_terminal,
+            // Actors that never hurt learning (issue 13's goal)
+            pg_clip
         );
         set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions, critic_layers);
     }
@@ -461,6 +472,8 @@ impl Config {
         for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
             check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
         }
+        // Actors that never hurt learning (issue 13's goal)
+        check(self.pg_clip >= 0.0 && self.pg_clip.is_finite(), "pg_clip", self.pg_clip.to_string(), "≥ 0 (0: none)")?;
         self.validate_report_code_keys()
     }
 
@@ -840,6 +853,26 @@ mod tests {
         let builtin: Overrides = toml::from_str("algo = \"dqn\"\nobs_dim = 6").unwrap();
         let err = Config::resolve(&[&builtin]).unwrap_err().to_string();
         assert!(err.starts_with("invalid obs_dim = 6: expected unset: a built-in environment"), "{err}");
+    }
+
+    // Actors that never hurt learning (issue 13's goal)
+    #[test]
+    fn pg_clip_is_mc_a2c_s_by_default_and_refused_where_it_does_nothing() {
+        let algo = |a: AlgoId| Overrides { algo: Some(a), preset: Some(Preset::Tuned), ..Overrides::default() };
+        let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));
+        assert_eq!(resolve(&algo(AlgoId::McA2c)).unwrap().pg_clip, 0.2);
+        assert_eq!(resolve(&algo(AlgoId::Reinforce)).unwrap().pg_clip, 0.0);
+        let set = |a: AlgoId, eps: f32| resolve(&Overrides { pg_clip: Some(eps), ..algo(a) });
+        assert_eq!(set(AlgoId::Reinforce, 0.1).unwrap().pg_clip, 0.1);
+        let e = set(AlgoId::TdA2c, 0.1).unwrap_err().to_string();
+        assert!(e.starts_with("--pg-clip does nothing with --algo td-a2c"), "{e}");
+        let e = set(AlgoId::McA2c, -0.1).unwrap_err().to_string();
+        assert_eq!(e, "invalid pg_clip = -0.1: expected ≥ 0 (0: none)");
+        assert!(set(AlgoId::McA2c, f32::NAN).is_err());
+        // A config written before the key existed still reads, with no trust region.
+        let old = toml::to_string(&Config::tuned(AlgoId::McA2c)).unwrap();
+        let old: String = old.lines().filter(|l| !l.starts_with("pg_clip ")).collect::<Vec<_>>().join("\n");
+        assert_eq!(toml::from_str::<Config>(&old).unwrap().pg_clip, 0.0);
     }
 
     #[test]
