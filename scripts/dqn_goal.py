@@ -7,10 +7,13 @@ run of that seed); a second run of exactly E episodes saves its final policy (`-
 `launcher eval --weights F --json` plays for 100 greedy episodes from start states no training run used.
 
 Usage (from the repository root, after `cargo build --release`):
-    python3 scripts/dqn_goal.py [--seeds 41-50] [--budget 100000] -- --algo dqn --preset tuned-plus
+    python3 scripts/dqn_goal.py [--seeds 41-50] [--budget 100000] [--jobs 2] -- --algo dqn --preset tuned-plus
+
+`--jobs K` runs K seeds at once (each seed's runs are deterministic, so the rows do not depend on it).
 """
 
 import argparse
+import concurrent.futures
 import json
 import os
 import statistics
@@ -40,12 +43,12 @@ def train(flags, seed, episodes, metrics, save=None):
 
 
 def one_seed(flags, seed, budget, d):
-    probe = budget // 70
+    probe = budget // 80
     while True:
         episodes, summary = train(flags, seed, probe, os.path.join(d, f"probe{seed}.jsonl"))
         if summary["env_steps"] > budget:
             break
-        probe *= 2
+        probe = probe * 3 // 2
     within = [e for e in episodes if e["env_steps"] <= budget]
     last = within[-1]["episode"]
     reached = next((e["env_steps"] for e in episodes if e["mean100"] >= -100 and e["episode"] >= 100), None)
@@ -62,18 +65,22 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", default="41-50")
     p.add_argument("--budget", type=int, default=100_000)
+    p.add_argument("--jobs", type=int, default=1, help="seeds run at once (default 1)")
     p.add_argument("flags", nargs=argparse.REMAINDER)
     a = p.parse_args()
     flags = [f for f in a.flags if f != "--"]
     rows = []
     with tempfile.TemporaryDirectory() as d:
-        for s in seeds_of(a.seeds):
-            rows.append(one_seed(flags, s, a.budget, d))
-            print(json.dumps(rows[-1]), flush=True)
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
+            runs = [pool.submit(one_seed, flags, s, a.budget, d) for s in seeds_of(a.seeds)]
+            for run in runs:
+                rows.append(run.result())
+                print(json.dumps(rows[-1]), flush=True)
     reach = [r["to_mean100_-100"] for r in rows]
     median = statistics.median(float("inf") if x is None else x for x in reach)
     print(json.dumps({"flags": " ".join(flags), "seeds": a.seeds, "budget": a.budget,
                       "greedy_mean_of_seeds": statistics.mean(r["greedy_mean"] for r in rows),
+                      "greedy_median_of_seeds": statistics.median(r["greedy_mean"] for r in rows),
                       "median_steps_to_mean100_-100": None if median == float("inf") else median,
                       "reached": sum(x is not None for x in reach)}))
 

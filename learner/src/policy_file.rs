@@ -91,10 +91,11 @@ fn config() -> impl bincode::config::Config {
 }
 
 impl SavedPolicy {
-    /// The behaviour network of `agent`, trained as `algo` on `env` (its name:
-    /// `acrobot-v1`, `gym:CartPole-v1`).
+    /// The policy network of `agent` ([`Agent::policy_net`]: its behaviour
+    /// network, or DQN's `--policy-ema` average), trained as `algo` on `env`
+    /// (its name: `acrobot-v1`, `gym:CartPole-v1`).
     pub fn of(agent: &dyn Agent, algo: AlgoId, env: &str, n_actions: usize) -> Self {
-        let (net, params) = agent.behaviour_net();
+        let (net, params) = agent.policy_net();
         SavedPolicy {
             algo: algo.to_string(),
             env: env.to_string(),

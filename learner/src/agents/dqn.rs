@@ -27,6 +27,19 @@
 //!
 //! The target network, the SARSA target, `updates_per_step` and
 //! `learning_starts` are as above in every combination.
+//!
+//! # The final policy ([`polyak`]; each a flag, off by default)
+//!
+//! ```text
+//! --target-tau τ:  every C updates: Q̂ ← τ Q + (1 − τ) Q̂        (τ = 1: the hard copy above)
+//! --policy-ema β:  after every update: θ̄ ← θ̄ + β (θ − θ̄)     (the policy --save writes)
+//! ```
+//!
+//! With `--policy-ema` the saved and evaluated policy ([`Agent::policy_net`])
+//! is θ̄, the average of the online network over about its last 1/β
+//! updates; the behaviour policy and what actors receive stay θ.
+
+pub mod polyak;
 
 use super::value::ValueCore;
 use super::{Agent, Core, Step};
@@ -34,8 +47,9 @@ use crate::config::Config;
 use crate::n_step::NStepWindows;
 use crate::replay::{Minibatch, ReplayBuffer};
 use crate::sum_tree::Priorities;
+use polyak::WeightAverage;
 use protocol::AlgoId;
-use rlcore::nn::{NnError, Workspace, argmax};
+use rlcore::nn::{Mlp, NnError, Workspace, argmax};
 use rlcore::state::{State, StateError};
 
 /// The DQN agent.
@@ -61,6 +75,10 @@ pub struct Dqn {
     n_actions: usize,
     batch_size: usize,
     target_period: u64,
+    /// τ of the target network's update (1: a hard copy).
+    target_tau: f32,
+    /// θ̄ of the plain (folded) network, the saved policy (`--policy-ema`).
+    average: Option<WeightAverage>,
     learning_starts: usize,
     sarsa_target: bool,
     updates_per_step: f32,
@@ -75,6 +93,7 @@ impl Dqn {
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Self, NnError> {
         let core = ValueCore::new(cfg, obs_dim, n_actions)?;
+        let average = (cfg.policy_ema > 0.0).then(|| WeightAverage::new(core.q.plain().1.len(), cfg.policy_ema));
         Ok(Dqn {
             target_params: core.q.model.params.clone(),
             core,
@@ -94,6 +113,8 @@ impl Dqn {
             n_actions,
             batch_size: cfg.batch_size,
             target_period: cfg.target_period as u64,
+            target_tau: cfg.target_tau,
+            average,
             learning_starts: cfg.learning_starts.max(cfg.batch_size),
             sarsa_target: cfg.algo == AlgoId::DqnSarsa,
             updates_per_step: cfg.updates_per_step,
@@ -142,7 +163,10 @@ impl Dqn {
             }
         }
         if self.target_period > 1 && core.q.model.updates().is_multiple_of(self.target_period) {
-            self.target_params.copy_from_slice(&core.q.model.params);
+            polyak::soft_update(&mut self.target_params, &core.q.model.params, self.target_tau);
+        }
+        if let Some(avg) = &mut self.average {
+            avg.update(core.q.plain().1);
         }
     }
 
@@ -192,18 +216,32 @@ impl Agent for Dqn {
         }
     }
 
-    /// Fresh online weights, copied to the target network.
+    /// Fresh online weights, copied to the target network; a new average.
     fn reinitialise(&mut self) {
         self.core.reinitialise();
         self.target_params.copy_from_slice(&self.core.q.model.params);
+        if let Some(avg) = &mut self.average {
+            avg.reset();
+        }
+    }
+
+    /// θ̄ with `--policy-ema` once an update has been made, else the
+    /// behaviour network.
+    fn policy_net(&self) -> (&Mlp, &[f32]) {
+        let (net, params) = self.core.q.plain();
+        (net, self.average.as_ref().and_then(WeightAverage::get).unwrap_or(params))
     }
 
     /// The core's parts, `agent.target`, `agent.owed`, `agent.stored`, the
-    /// n-step windows under `agent.nstep`, and with `replay` the replay
-    /// memory under `agent.replay` (and its priorities under `agent.per`).
+    /// n-step windows under `agent.nstep`, θ̄ under `agent.average`
+    /// (`--policy-ema`), and with `replay` the replay memory under
+    /// `agent.replay` (and its priorities under `agent.per`).
     fn save(&self, s: &mut State, replay: bool) {
         self.core.save(s);
         s.put_f32s("agent.target", &self.target_params);
+        if let Some(avg) = &self.average {
+            avg.save(s, "agent.average");
+        }
         s.put_f64("agent.owed", f64::from(self.owed));
         s.put_u64("agent.stored", self.stored);
         self.windows.save(s, "agent.nstep");
@@ -225,6 +263,13 @@ impl Agent for Dqn {
             self.stored = s.get_u64("agent.stored")?;
         }
         self.windows.load(s, "agent.nstep")?;
+        if let Some(avg) = &mut self.average {
+            if s.has("agent.average.params") {
+                avg.load(s, "agent.average")?;
+            } else {
+                avg.reset(); // a checkpoint from a run without the average starts one
+            }
+        }
         if s.has("agent.replay.len") {
             self.replay.load(s, "agent.replay")?;
             if let Some(p) = &mut self.priorities {
@@ -368,5 +413,66 @@ mod tests {
         assert_eq!(back.core.q.model.params, d.core.q.model.params, "the same updates after a resume");
         let (p, q) = (d.priorities.as_ref().unwrap().tree(), back.priorities.as_ref().unwrap().tree());
         assert_eq!((0..7).map(|i| p.get(i)).collect::<Vec<_>>(), (0..7).map(|i| q.get(i)).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_soft_target_update_moves_tau_of_the_way_every_c_updates() {
+        let mut d = tiny(|c| (c.target_period, c.target_tau) = (2, 0.25));
+        let before = d.target_params.clone();
+        target_of(&mut d, -1.0, false, 1);
+        assert_eq!(d.target_params, before, "held for C = 2 updates");
+        assert!(d.learn_step());
+        let online = d.core.q.model.params.clone();
+        assert_ne!(online, before);
+        for ((t, o), b) in d.target_params.iter().zip(&online).zip(&before) {
+            assert!((t - (0.25 * o + 0.75 * b)).abs() < 1e-6, "{t} vs 0.25·{o} + 0.75·{b}");
+        }
+        let mut hard = tiny(|c| c.target_period = 2);
+        target_of(&mut hard, -1.0, false, 1);
+        assert!(hard.learn_step());
+        assert_eq!(hard.target_params, hard.core.q.model.params, "τ = 1: the hard copy");
+    }
+
+    #[test]
+    fn the_saved_policy_is_the_moving_average_of_the_online_weights() {
+        let plain = tiny(|_| {});
+        assert_eq!(plain.policy_net().1, plain.behaviour_net().1, "without --policy-ema: the online network");
+        let averaged = |dueling: bool| {
+            if !dueling {
+                return tiny(|c| c.policy_ema = 0.5);
+            }
+            let mut cfg = Config::tuned(AlgoId::Dqn);
+            (cfg.hidden, cfg.bias, cfg.batch_size, cfg.learning_starts) = (vec![2], true, 1, 1);
+            (cfg.dueling, cfg.policy_ema) = (true, 0.5);
+            Dqn::new(&cfg, 1, 3).unwrap()
+        };
+        for dueling in [false, true] {
+            let mut d = averaged(dueling);
+            assert_eq!(d.policy_net().1, d.behaviour_net().1, "before any update: the online network");
+            let mut by_hand: Vec<f32> = Vec::new();
+            for i in 0..3 {
+                target_of(&mut d, -1.0 - i as f32, false, 1);
+                let online = d.behaviour_net().1.to_vec();
+                if by_hand.is_empty() {
+                    by_hand = online;
+                } else {
+                    for (m, o) in by_hand.iter_mut().zip(&online) {
+                        *m += 0.5 * (o - *m);
+                    }
+                }
+            }
+            assert_eq!(d.policy_net().0.output_dim(), 3, "a plain Q-network (dueling folded)");
+            assert_ne!(d.policy_net().1, d.behaviour_net().1, "dueling {dueling}: the average lags");
+            for (a, b) in d.policy_net().1.iter().zip(&by_hand) {
+                assert!((a - b).abs() < 1e-6, "dueling {dueling}: {:?} vs {by_hand:?}", d.policy_net().1);
+            }
+            let mut s = State::default();
+            d.save(&mut s, false);
+            let mut back = averaged(dueling);
+            back.load(&s).unwrap();
+            assert_eq!(back.policy_net().1, d.policy_net().1, "θ̄ survives a checkpoint");
+            d.reinitialise();
+            assert_eq!(d.policy_net().1, d.behaviour_net().1, "fresh weights start a new average");
+        }
     }
 }

@@ -167,6 +167,12 @@ pub trait Agent: Send {
     fn behaviour_net(&self) -> (&Mlp, &[f32]) {
         self.core().behaviour_net()
     }
+    /// The network a saved policy holds (`--save`, the periodic greedy
+    /// evaluation): the behaviour network, unless the agent keeps an average
+    /// of its weights for it (DQN's `--policy-ema`).
+    fn policy_net(&self) -> (&Mlp, &[f32]) {
+        self.behaviour_net()
+    }
     /// How interleaved streams of steps must be fed to [`Agent::observe`].
     fn feed(&self) -> Feed {
         Feed::Steps

@@ -62,6 +62,10 @@ impl Agent for TimeLimitTerminal {
         self.inner.behaviour_net()
     }
 
+    fn policy_net(&self) -> (&Mlp, &[f32]) {
+        self.inner.policy_net()
+    }
+
     fn feed(&self) -> Feed {
         self.inner.feed()
     }

@@ -246,6 +246,16 @@ pub struct Config {
     /// bootstrap (old Gym's `done`, which the report's code learned from).
     #[serde(default)]
     pub time_limit_terminal: bool,
+    // --- The stronger DQN's final policy (issue 14, dqngoal); each off by default ---
+    /// τ of the target network's update every C updates,
+    /// `θ⁻ ← τ θ + (1 − τ) θ⁻` (SB3's `tau`): 1 is DQN's hard copy.
+    #[serde(default = "one")]
+    pub target_tau: f32,
+    /// β of the saved policy's exponential moving average of the online
+    /// weights, `θ̄ ← θ̄ + β (θ − θ̄)` after every update (0: off, the saved
+    /// policy is the online network).
+    #[serde(default)]
+    pub policy_ema: f32,
 }
 
 fn yes() -> bool {
@@ -367,7 +377,10 @@ impl Config {
             discount_actor_loss,
             critic_full_gradient,
             reinit_keeps_adam,
-            time_limit_terminal
+            time_limit_terminal,
+            // The stronger DQN's final policy (dqngoal)
+            target_tau,
+            policy_ema
         );
         set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions, critic_layers);
     }
@@ -461,7 +474,15 @@ impl Config {
         for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
             check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
         }
-        self.validate_report_code_keys()
+        self.validate_report_code_keys()?;
+        // The stronger DQN's final policy (dqngoal)
+        check(
+            self.target_tau > 0.0 && self.target_tau <= 1.0,
+            "target_tau",
+            self.target_tau.to_string(),
+            "in (0, 1] (1: hard copies)",
+        )?;
+        check((0.0..1.0).contains(&self.policy_ema), "policy_ema", self.policy_ema.to_string(), "in [0, 1) (0: off)")
     }
 
     /// The keys of the report's code against the agent they change: each
@@ -847,5 +868,43 @@ mod tests {
         let text = toml::to_string(&Config::defaults(AlgoId::Dqn)).unwrap();
         assert!(text.contains("env = \"acrobot-v1\"") && !text.contains("obs_dim") && !text.contains("n_actions"));
         assert!(!Config::defaults(AlgoId::Dqn).bias);
+    }
+
+    // The stronger DQN's final policy (dqngoal)
+    #[test]
+    fn the_final_policy_keys_are_dqns_and_in_range() {
+        let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));
+        let dqn = Overrides { algo: Some(AlgoId::Dqn), ..Overrides::default() };
+        let cfg = resolve(&dqn).unwrap();
+        assert_eq!((cfg.target_tau, cfg.policy_ema), (1.0, 0.0), "off by default");
+        let cfg = resolve(&Overrides { target_tau: Some(0.05), policy_ema: Some(1e-4), ..dqn.clone() }).unwrap();
+        assert_eq!((cfg.target_tau, cfg.policy_ema), (0.05, 1e-4));
+        let err = |o: Overrides| resolve(&o).unwrap_err().to_string();
+        let e = err(Overrides { algo: Some(AlgoId::Q), target_tau: Some(0.5), ..Overrides::default() });
+        assert!(e.starts_with("--target-tau does nothing with --algo q"), "{e}");
+        let e = err(Overrides { algo: Some(AlgoId::TdA2c), policy_ema: Some(0.01), ..Overrides::default() });
+        assert!(e.starts_with("--policy-ema does nothing with --algo td-a2c"), "{e}");
+        let e = err(Overrides { target_tau: Some(0.5), target_period: Some(1), ..dqn.clone() });
+        assert!(e.contains("--target-tau does nothing") && e.contains("--target-period 1"), "{e}");
+        assert_eq!(
+            err(Overrides { target_tau: Some(0.0), ..dqn.clone() }),
+            "invalid target_tau = 0: expected in (0, 1] (1: hard copies)"
+        );
+        assert!(err(Overrides { target_tau: Some(f32::NAN), ..dqn.clone() }).starts_with("invalid target_tau = NaN"));
+        assert_eq!(
+            err(Overrides { policy_ema: Some(1.0), ..dqn.clone() }),
+            "invalid policy_ema = 1: expected in [0, 1) (0: off)"
+        );
+        assert!(err(Overrides { policy_ema: Some(-0.1), ..dqn.clone() }).starts_with("invalid policy_ema = -0.1"));
+        // A config file written before these keys existed reads with both off.
+        let text = toml::to_string(&Config::defaults(AlgoId::Dqn)).unwrap();
+        let old: String = text
+            .lines()
+            .filter(|l| !l.starts_with("target_tau") && !l.starts_with("policy_ema"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert_ne!(old, text);
+        let back: Config = toml::from_str(&old).unwrap();
+        assert_eq!((back.target_tau, back.policy_ema), (1.0, 0.0));
     }
 }

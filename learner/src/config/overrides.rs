@@ -191,6 +191,13 @@ pub struct Overrides {
     /// Treat the time limit as terminal: no bootstrap on truncation, as old Gym's done (true/false) [default: false; report-code: true].
     #[arg(long)]
     pub time_limit_terminal: Option<bool>,
+    // --- The stronger DQN's final policy (dqngoal) ---
+    /// DQN: τ of the target update every --target-period updates, θ⁻ ← τθ + (1−τ)θ⁻ (SB3's tau) [default: 1, a hard copy].
+    #[arg(long)]
+    pub target_tau: Option<f32>,
+    /// DQN: the saved policy (--save, --eval-every) is an exponential moving average of the online weights, θ̄ ← θ̄ + β(θ − θ̄) per update, with this β [default: 0, the online weights].
+    #[arg(long)]
+    pub policy_ema: Option<f32>,
 }
 
 impl Overrides {
@@ -211,7 +218,7 @@ impl Overrides {
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
         let per = cfg.prioritized;
         let separate_critic = critic && !cfg.shared_net;
-        let checks: [(bool, bool, &'static str, &'static str); 41] = [
+        let checks: [(bool, bool, &'static str, &'static str); 44] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -318,6 +325,15 @@ impl Overrides {
                 "time-limit-terminal",
                 "REINFORCE never bootstraps, so a time limit always ends its returns",
             ),
+            // The stronger DQN's final policy (dqngoal)
+            (self.target_tau.is_some(), dqn, "target-tau", "only the DQNs have a target network"),
+            (
+                self.target_tau.is_some(),
+                cfg.target_period > 1,
+                "target-tau",
+                "with --target-period 1 there is no target network to update",
+            ),
+            (self.policy_ema.is_some(), dqn, "policy-ema", "only the DQNs average their weights"),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),

@@ -112,6 +112,9 @@ impl Config {
             critic_full_gradient: false,
             reinit_keeps_adam: false,
             time_limit_terminal: false,
+            // The stronger DQN's final policy (dqngoal)
+            target_tau: 1.0,
+            policy_ema: 0.0,
         };
         // Stable-Baselines3's defaults for A2C and PPO (its MlpPolicy: two
         // networks of 64×64, one loss `L_π + vf_coef·L_V − ent_coef·H`,
