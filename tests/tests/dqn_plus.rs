@@ -65,3 +65,48 @@ fn every_flag_at_once_repeats_exactly_in_lockstep_with_actors() {
         "lockstep runs differ"
     );
 }
+
+/// The final policy's flags (dqngoal): `--policy-ema` changes the saved
+/// policy and nothing of training (the metrics are the same byte for byte);
+/// a run resumed from a checkpoint saves the same averaged policy as the
+/// whole run; `--target-tau` changes training.
+#[test]
+fn the_averaged_policy_is_saved_resumed_exactly_and_changes_no_training() {
+    let dir = scratch("dqn-plus-policy-ema");
+    let save = |name: &str| dir.join(name).display().to_string();
+    let ema = ["--policy-ema", "0.01", "--target-tau", "0.5"];
+    let (whole, plain) = (save("whole.policy"), save("plain.policy"));
+    one_process(&dir, "whole.jsonl", "30", &[&ema[..], &["--save", &whole]].concat());
+    one_process(&dir, "plain.jsonl", "30", &["--target-tau", "0.5", "--save", &plain]);
+    let metrics = metrics_without_wall_time(&dir.join("whole.jsonl"));
+    assert_eq!(metrics, metrics_without_wall_time(&dir.join("plain.jsonl")), "the average changed training");
+    let (w, p) = (std::fs::read(&whole).unwrap(), std::fs::read(&plain).unwrap());
+    assert_eq!(w.len(), p.len(), "the same plain Q-network's shape");
+    assert_ne!(w, p, "the saved policy is not the online network");
+
+    one_process(&dir, "hard.jsonl", "30", &[]);
+    assert_ne!(metrics, metrics_without_wall_time(&dir.join("hard.jsonl")), "--target-tau changed nothing");
+
+    let (ckpt, parts) = (save("ckpt"), save("parts.policy"));
+    one_process(
+        &dir,
+        "parts.jsonl",
+        "15",
+        &[&ema[..], &["--checkpoint-dir", &ckpt, "--checkpoint-every", "1000"]].concat(),
+    );
+    one_process(
+        &dir,
+        "parts.jsonl",
+        "30",
+        &[&ema[..], &["--checkpoint-dir", &ckpt, "--resume", "--save", &parts]].concat(),
+    );
+    assert_eq!(metrics, metrics_without_wall_time(&dir.join("parts.jsonl")), "the resumed run differs");
+    assert_eq!(w, std::fs::read(&parts).unwrap(), "the resumed run saved another average");
+
+    let out = Command::new(bin("launcher"))
+        .args(["eval", "--weights", &whole, "--episodes", "3", "--seed", "5", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("\"mean\""), "launcher eval plays the averaged policy");
+}
