@@ -339,8 +339,14 @@ impl Config {
     ///
     /// Prioritized replay is not in it: with the others it gained no env
     /// steps to the goal on seeds 1–6 (16.5 k) and costs a sum-tree
-    /// update per sampled transition. For another algorithm it is the
-    /// tuned preset, and [`Config::resolve`] refuses it.
+    /// update per sampled transition.
+    ///
+    /// Not in it either (issue 14's final-policy goal; docs/performance.md):
+    /// `--policy-ema` (the saved policy an average of the online weights)
+    /// gained nothing on seeds 1–2 (β = 10⁻⁴: greedy means −79.2, −81.7;
+    /// 10⁻³: −79.3, −79.8; without: −77.3, −81.7). Measured unchanged on
+    /// seeds 141–150. For another algorithm it is the tuned preset, and
+    /// [`Config::resolve`] refuses it.
     pub fn tuned_plus(algo: AlgoId) -> Config {
         let tuned = Config::tuned(algo);
         if algo != AlgoId::Dqn {
