@@ -344,8 +344,10 @@ impl Config {
     /// Not in it either (issue 14's final-policy goal; docs/performance.md):
     /// `--policy-ema` (the saved policy an average of the online weights)
     /// gained nothing on seeds 1–2 (β = 10⁻⁴: greedy means −79.2, −81.7;
-    /// 10⁻³: −79.3, −79.8; without: −77.3, −81.7). Measured unchanged on
-    /// seeds 141–150. For another algorithm it is the tuned preset, and
+    /// 10⁻³: −79.3, −79.8; without: −77.3, −81.7), nor did an ε floor of
+    /// 0.01 (−82.2, −84.2), 128 × 128 (−81.4, −79.0) or soft target
+    /// updates `--target-period 2 --target-tau 0.01` (−78.5, −79.6).
+    /// Measured unchanged on seeds 141–150. For another algorithm it is the tuned preset, and
     /// [`Config::resolve`] refuses it.
     pub fn tuned_plus(algo: AlgoId) -> Config {
         let tuned = Config::tuned(algo);
