@@ -114,6 +114,9 @@ impl Config {
             time_limit_terminal: false,
             // Actors that never hurt learning (issue 13's goal)
             pg_clip: if algo == AlgoId::McA2c { 0.2 } else { 0.0 },
+            // The stronger DQN's final policy (dqngoal)
+            target_tau: 1.0,
+            policy_ema: 0.0,
         };
         // Stable-Baselines3's defaults for A2C and PPO (its MlpPolicy: two
         // networks of 64×64, one loss `L_π + vf_coef·L_V − ent_coef·H`,
@@ -338,8 +341,16 @@ impl Config {
     ///
     /// Prioritized replay is not in it: with the others it gained no env
     /// steps to the goal on seeds 1–6 (16.5 k) and costs a sum-tree
-    /// update per sampled transition. For another algorithm it is the
-    /// tuned preset, and [`Config::resolve`] refuses it.
+    /// update per sampled transition.
+    ///
+    /// Not in it either (issue 14's final-policy goal; docs/performance.md):
+    /// `--policy-ema` (the saved policy an average of the online weights)
+    /// gained nothing on seeds 1–2 (β = 10⁻⁴: greedy means −79.2, −81.7;
+    /// 10⁻³: −79.3, −79.8; without: −77.3, −81.7), nor did an ε floor of
+    /// 0.01 (−82.2, −84.2), 128 × 128 (−81.4, −79.0) or soft target
+    /// updates `--target-period 2 --target-tau 0.01` (−78.5, −79.6).
+    /// Measured unchanged on seeds 141–150. For another algorithm it is the tuned preset, and
+    /// [`Config::resolve`] refuses it.
     pub fn tuned_plus(algo: AlgoId) -> Config {
         let tuned = Config::tuned(algo);
         if algo != AlgoId::Dqn {
