@@ -189,7 +189,7 @@ impl FedLearner<'_> {
             layout_hash: net.layout_hash(),
             n_params: params.len() as u32,
             epsilon: stats.epsilon.unwrap_or(0.0),
-            tau: self.session.config().tau,
+            tau: stats.tau.unwrap_or(self.session.config().tau),
             algo: self.session.config().algo.code(),
             _pad: [0; 3],
         };

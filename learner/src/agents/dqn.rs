@@ -136,6 +136,7 @@ impl Dqn {
         }
         let weights = self.priorities.is_some().then_some(&self.batch.weights[..]);
         core.q.fit_weighted(&self.batch.obs, &self.batch.actions, &self.td_targets, weights, &mut core.rngs.act);
+        core.adapt_exploration(&self.td_targets);
         if let Some(p) = &mut self.priorities {
             for ((&slot, &q), &y) in self.batch.slots.iter().zip(core.q.fitted_q()).zip(&self.td_targets) {
                 p.update(slot, q - y);

@@ -45,6 +45,7 @@ pub mod sarsa;
 pub mod td_a2c;
 pub mod time_limit;
 pub mod value;
+pub mod vdbe;
 pub mod vtrace;
 
 use crate::config::Config;
@@ -125,6 +126,10 @@ pub struct AgentStats {
     pub epsilon: Option<f32>,
     /// Current learning rate.
     pub lr: f32,
+    /// Current softmax temperature τ of a value agent's softmax behaviour
+    /// policy (`None`: ε-greedy, or a policy agent, whose τ is the
+    /// configured one).
+    pub tau: Option<f32>,
 }
 
 /// A learning agent: picks actions with its behaviour policy and learns from

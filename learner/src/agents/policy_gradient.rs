@@ -418,7 +418,7 @@ impl Core for PolicyCore {
 
     /// The actor's updates (one per [`Pass::step`]) and learning rate.
     fn stats(&self) -> AgentStats {
-        AgentStats { updates: self.actor.updates(), epsilon: None, lr: self.actor.lr() }
+        AgentStats { updates: self.actor.updates(), epsilon: None, lr: self.actor.lr(), tau: None }
     }
 
     /// The policy network and its parameters.

@@ -274,6 +274,18 @@ impl ValueCore {
     /// One semi-gradient step towards `y` for the pair `(s, a)`.
     pub fn fit_one(&mut self, obs: &[f32], action: usize, y: f32) {
         self.q.fit(obs, &[action as u8], &[y], &mut self.rngs.act);
+        self.adapt_exploration(&[y]);
+    }
+
+    /// After a [`QFunction::fit`] towards `targets`: VDBE's ε update from the
+    /// value difference `α · mean_b |y_b − Q(s_b, a_b)|` (nothing without VDBE).
+    pub fn adapt_exploration(&mut self, targets: &[f32]) {
+        if !self.explore.adapts() {
+            return;
+        }
+        let q = self.q.fitted_q();
+        let td = q.iter().zip(targets).map(|(q, y)| (y - q).abs()).sum::<f32>() / q.len().max(1) as f32;
+        self.explore.observe_value_difference(self.q.model.lr() * td);
     }
 }
 
@@ -289,7 +301,7 @@ impl Core for ValueCore {
         argmax(self.q.values(obs, 1))
     }
 
-    /// Advance ε's and α's schedules.
+    /// Advance ε's (or τ's) and α's schedules.
     fn end_episode(&mut self, episode: usize) {
         self.explore.end_episode(episode);
         self.q.model.decay_lr(self.lr_decay);
@@ -300,7 +312,12 @@ impl Core for ValueCore {
     }
 
     fn stats(&self) -> AgentStats {
-        AgentStats { updates: self.q.model.updates(), epsilon: self.explore.epsilon(), lr: self.q.model.lr() }
+        AgentStats {
+            updates: self.q.model.updates(),
+            epsilon: self.explore.epsilon(),
+            lr: self.q.model.lr(),
+            tau: self.explore.tau(),
+        }
     }
 
     /// The Q-network and its parameters (a dueling one folded into a plain one).

@@ -246,6 +246,19 @@ pub struct Config {
     /// bootstrap (old Gym's `done`, which the report's code learned from).
     #[serde(default)]
     pub time_limit_terminal: bool,
+    // --- Exploration schedules (the report's future work: τ and VDBE); each off by default ---
+    /// Multiply the softmax temperature τ by this after every episode (1:
+    /// constant τ). Value agents with `policy = softmax` only.
+    #[serde(default = "one")]
+    pub tau_decay: f32,
+    /// The floor τ decays to.
+    #[serde(default)]
+    pub tau_min: f32,
+    /// σ of Value-Difference Based Exploration (Tokic, 2010): ε adapted after
+    /// every update from the value difference α·TD instead of decayed per
+    /// episode (`None`: off). Value agents with `policy = epsilon-greedy` only.
+    #[serde(default)]
+    pub vdbe_sigma: Option<f32>,
 }
 
 fn yes() -> bool {
@@ -367,9 +380,14 @@ impl Config {
             discount_actor_loss,
             critic_full_gradient,
             reinit_keeps_adam,
-            time_limit_terminal
+            time_limit_terminal,
+            // Exploration schedules (τ decay, VDBE)
+            tau_decay,
+            tau_min
         );
         set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions, critic_layers);
+        // Exploration schedules (VDBE)
+        set_opt!(vdbe_sigma);
     }
 
     /// Check every value's range.
@@ -461,7 +479,42 @@ impl Config {
         for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
             check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
         }
-        self.validate_report_code_keys()
+        self.validate_report_code_keys()?;
+        self.validate_exploration_keys()
+    }
+
+    /// τ's decay and VDBE: their ranges, and each only with the behaviour
+    /// policy it schedules (a value agent's softmax, a value agent's ε-greedy).
+    fn validate_exploration_keys(&self) -> Result<(), ConfigError> {
+        let invalid = |key, value: String, expected| Err(ConfigError::Invalid { key, value, expected });
+        let value_agent = !self.algo.is_policy_gradient();
+        let d = self.tau_decay;
+        if !(d > 0.0 && d <= 1.0) {
+            return invalid("tau_decay", d.to_string(), "in (0, 1]");
+        }
+        if !(self.tau_min >= 0.0 && self.tau_min <= self.tau) {
+            return invalid("tau_min", self.tau_min.to_string(), "from 0 to tau");
+        }
+        if d < 1.0 && !(value_agent && self.policy == PolicyKind::Softmax) {
+            return invalid(
+                "tau_decay",
+                d.to_string(),
+                "1 (no decay): τ decays only for a value agent's softmax behaviour policy (q, sarsa, dqn, dqn-sarsa with policy = softmax)",
+            );
+        }
+        if let Some(sigma) = self.vdbe_sigma {
+            if !(sigma > 0.0 && sigma.is_finite()) {
+                return invalid("vdbe_sigma", sigma.to_string(), "a positive number");
+            }
+            if !(value_agent && self.policy == PolicyKind::EpsilonGreedy) {
+                return invalid(
+                    "vdbe_sigma",
+                    sigma.to_string(),
+                    "unset: VDBE adapts ε, so only a value agent's ε-greedy behaviour policy (q, sarsa, dqn, dqn-sarsa) has one",
+                );
+            }
+        }
+        Ok(())
     }
 
     /// The keys of the report's code against the agent they change: each

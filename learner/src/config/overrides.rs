@@ -191,6 +191,16 @@ pub struct Overrides {
     /// Treat the time limit as terminal: no bootstrap on truncation, as old Gym's done (true/false) [default: false; report-code: true].
     #[arg(long)]
     pub time_limit_terminal: Option<bool>,
+    // --- Exploration schedules (the report's future work: τ and VDBE) ---
+    /// Multiply the softmax temperature τ by this after every episode; value agents with --policy softmax [default: 1, constant].
+    #[arg(long)]
+    pub tau_decay: Option<f32>,
+    /// The floor τ decays to with --tau-decay [default: 0].
+    #[arg(long)]
+    pub tau_min: Option<f32>,
+    /// VDBE (Tokic, 2010): adapt ε after every update from the value difference α·TD, with inverse sensitivity σ, in place of ε's decay; value agents with ε-greedy [default: off].
+    #[arg(long)]
+    pub vdbe_sigma: Option<f32>,
 }
 
 impl Overrides {
@@ -211,7 +221,9 @@ impl Overrides {
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
         let per = cfg.prioritized;
         let separate_critic = critic && !cfg.shared_net;
-        let checks: [(bool, bool, &'static str, &'static str); 41] = [
+        let softmax_value = !pg && cfg.policy == PolicyKind::Softmax;
+        let vdbe = cfg.vdbe_sigma.is_some();
+        let checks: [(bool, bool, &'static str, &'static str); 48] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -318,6 +330,34 @@ impl Overrides {
                 "time-limit-terminal",
                 "REINFORCE never bootstraps, so a time limit always ends its returns",
             ),
+            // Exploration schedules (τ decay, VDBE)
+            (
+                self.tau_decay.is_some(),
+                softmax_value,
+                "tau-decay",
+                "τ decays only for a value agent's softmax behaviour policy (--policy softmax)",
+            ),
+            (
+                self.tau_min.is_some(),
+                softmax_value,
+                "tau-min",
+                "τ decays only for a value agent's softmax (--policy softmax)",
+            ),
+            (self.tau_min.is_some(), cfg.tau_decay < 1.0, "tau-min", "τ does not decay (give --tau-decay F < 1)"),
+            (
+                self.vdbe_sigma.is_some(),
+                epsilon_greedy,
+                "vdbe-sigma",
+                "VDBE adapts ε, and only a value agent's ε-greedy behaviour policy has one",
+            ),
+            (self.epsilon_decay.is_some(), !vdbe, "epsilon-decay", "--vdbe-sigma adapts ε in place of its decay"),
+            (
+                self.epsilon_decay_start.is_some(),
+                !vdbe,
+                "epsilon-decay-start",
+                "--vdbe-sigma adapts ε in place of its decay",
+            ),
+            (self.epsilon_min.is_some(), !vdbe, "epsilon-min", "--vdbe-sigma adapts ε in place of its decay"),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),

@@ -112,6 +112,10 @@ impl Config {
             critic_full_gradient: false,
             reinit_keeps_adam: false,
             time_limit_terminal: false,
+            // Exploration schedules (τ decay, VDBE): off
+            tau_decay: 1.0,
+            tau_min: 0.0,
+            vdbe_sigma: None,
         };
         // Stable-Baselines3's defaults for A2C and PPO (its MlpPolicy: two
         // networks of 64×64, one loss `L_π + vf_coef·L_V − ent_coef·H`,
