@@ -213,3 +213,73 @@ fn tuned_presets_reach_the_benchmark_goal_and_stop_there() {
         assert!(before["mean100"].as_f64().unwrap() < -100.0 || episodes == 100, "{algo}: it went on past the goal");
     }
 }
+
+/// The report's future work on exploration: τ decaying per episode and VDBE.
+/// Each flag changes the run, a run with it repeats exactly (in one process,
+/// and with an actor in lockstep, which acts with the decayed τ and VDBE's ε
+/// the learner broadcasts), and it is refused where it does nothing.
+#[test]
+fn the_exploration_schedules_repeat_exactly_and_are_refused_where_unused() {
+    let dir = scratch("explore");
+    let run = |name: &str, args: &[&str]| {
+        let path = dir.join(name);
+        let out = launcher()
+            .args(["--env", "cartpole-v1", "--episodes", "8", "--seed", "4", "-q"])
+            .args(args)
+            .arg("--metrics")
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        metrics_without_wall_time(&path)
+    };
+    // CartPole's episodes end when the pole falls: a change of policy shows in their lengths at once.
+    let tau = [
+        "--algo",
+        "sarsa",
+        "--hidden",
+        "16",
+        "--policy",
+        "softmax",
+        "--tau",
+        "3",
+        "--tau-decay",
+        "0.5",
+        "--tau-min",
+        "0.05",
+    ];
+    let vdbe = ["--algo", "q", "--hidden", "16", "--vdbe-sigma", "1e-4"];
+    let vdbe_dqn = ["--algo", "dqn", "--hidden", "16,16", "--vdbe-sigma", "1e-4"];
+    for (i, (on, off)) in
+        [(&tau[..], &tau[..6]), (&vdbe[..], &vdbe[..2]), (&vdbe_dqn[..], &vdbe_dqn[..4])].into_iter().enumerate()
+    {
+        let (a, b) = (run(&format!("{i}-a.jsonl"), on), run(&format!("{i}-b.jsonl"), on));
+        assert_eq!(a.len(), 9, "8 episodes and a summary");
+        assert_eq!(a, b, "{on:?} does not repeat");
+        assert_ne!(a, run(&format!("{i}-off.jsonl"), off), "{on:?} changes nothing");
+    }
+    // With an actor, the actor picks every action (SARSA's a' too) and the learner only learns: the runs
+    // differ from the flag's absence only if the actor acts with the broadcast τ or ε.
+    for (on, off) in [(&tau[..], &tau[..8]), (&vdbe[..], &vdbe[..4])] {
+        let with_actor = |args: &[&'static str]| [&["--actors", "1", "--lockstep", "2"][..], args].concat();
+        let (a, b) = (run("actor-a.jsonl", &with_actor(on)), run("actor-b.jsonl", &with_actor(on)));
+        assert_eq!(a, b, "{on:?} with an actor in lockstep does not repeat");
+        assert_ne!(a, run("actor-off.jsonl", &with_actor(off)), "{on:?} does not reach the actor");
+    }
+    for (args, message) in [
+        (&["--algo", "sarsa", "--tau-decay", "0.9"][..], "invalid tau_decay = 0.9"),
+        (&["--algo", "td-a2c", "--tau-decay", "0.9"][..], "invalid tau_decay = 0.9"),
+        (&["--algo", "sarsa", "--tau-decay", "1"][..], "--tau-decay does nothing with --algo sarsa"),
+        (&["--algo", "sarsa", "--policy", "softmax", "--tau-min", "0.1"][..], "--tau-min does nothing"),
+        (&["--algo", "q", "--policy", "softmax", "--vdbe-sigma", "1"][..], "invalid vdbe_sigma = 1"),
+        (&["--algo", "reinforce", "--vdbe-sigma", "1"][..], "invalid vdbe_sigma = 1"),
+        (&["--algo", "q", "--vdbe-sigma", "0"][..], "invalid vdbe_sigma = 0: expected a positive number"),
+        (&["--algo", "q", "--vdbe-sigma", "1", "--epsilon-decay", "0.9"][..], "--epsilon-decay does nothing"),
+    ] {
+        let out = launcher().args(args).args(["--episodes", "1"]).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert_ne!(out.status.code(), Some(101), "{args:?} panicked: {stderr}");
+        assert!(stderr.contains(message), "{args:?}: expected '{message}' in: {stderr}");
+    }
+}

@@ -410,6 +410,32 @@ mod tests {
     }
 
     #[test]
+    fn the_current_tau_and_vdbe_epsilon_are_what_the_agent_reports_for_its_actors() {
+        let cfg = Config {
+            policy: rlcore::policy::PolicyKind::Softmax,
+            tau: 2.0,
+            tau_decay: 0.5,
+            ..Config::defaults(AlgoId::Sarsa)
+        };
+        let mut core = ValueCore::new(&cfg, 6, 3).unwrap();
+        assert_eq!((core.stats().tau, core.stats().epsilon), (Some(2.0), None));
+        core.end_episode(1);
+        assert_eq!(core.stats().tau, Some(1.0), "the broadcast τ is the decayed one");
+        // VDBE: one step with target y moves ε by δ·f(α·|y − Q(s, a)|) + (1 − δ)·ε, by hand.
+        let cfg = Config { vdbe_sigma: Some(1e-3), ..Config::defaults(AlgoId::Q) };
+        let mut core = ValueCore::new(&cfg, 6, 3).unwrap();
+        let obs = [1.0, 0.0, 1.0, 0.0, 0.1, -0.2];
+        let (lr, y) = (core.q.model.lr(), -5.0f32);
+        core.fit_one(&obs, 1, y);
+        let td = y - core.q.fitted_q()[0];
+        let e = (-(lr * td).abs() / 1e-3).exp();
+        let expect = (1.0 - e) / (1.0 + e) / 3.0 + 0.3 * 2.0 / 3.0;
+        assert!(td.abs() > 1.0);
+        assert!((core.stats().epsilon.unwrap() - expect).abs() < 1e-6, "{:?} vs {expect}", core.stats().epsilon);
+        assert_eq!(core.stats().tau, None);
+    }
+
+    #[test]
     fn importance_weights_scale_each_gradient() {
         let mut cfg = Config::tuned(AlgoId::Dqn);
         (cfg.hidden, cfg.loss) = (vec![4], Loss::Huber);
