@@ -165,7 +165,7 @@ mod tests {
             tau_min: 0.5,
             ..Config::defaults(AlgoId::Sarsa)
         };
-        let mut e = Exploration::new(&cfg, 3);
+        let mut e = Exploration::new(&cfg, 2);
         assert_eq!((e.tau(), e.epsilon()), (Some(3.0), None));
         e.end_episode(1);
         assert_eq!(e.tau(), Some(1.5));

@@ -901,4 +901,25 @@ mod tests {
         assert!(text.contains("env = \"acrobot-v1\"") && !text.contains("obs_dim") && !text.contains("n_actions"));
         assert!(!Config::defaults(AlgoId::Dqn).bias);
     }
+
+    #[test]
+    fn the_exploration_schedules_are_off_by_default_and_an_older_config_still_reads() {
+        let cfg = Config::defaults(AlgoId::Sarsa);
+        assert_eq!((cfg.tau_decay, cfg.tau_min, cfg.vdbe_sigma), (1.0, 0.0, None));
+        let old = toml::to_string(&cfg).unwrap();
+        let old: String = old
+            .lines()
+            .filter(|l| !l.starts_with("tau_decay ") && !l.starts_with("tau_min "))
+            .collect::<Vec<_>>()
+            .join("\n");
+        assert_eq!(toml::from_str::<Config>(&old).unwrap(), cfg);
+        let on = |text: &str| Config::resolve(&[&toml::from_str::<Overrides>(text).unwrap()]);
+        let cfg = on("algo = \"dqn\"\npolicy = \"softmax\"\ntau = 2.0\ntau_decay = 0.9\ntau_min = 0.2").unwrap();
+        assert_eq!((cfg.tau, cfg.tau_decay, cfg.tau_min), (2.0, 0.9, 0.2));
+        assert_eq!(on("algo = \"q\"\nvdbe_sigma = 0.5").unwrap().vdbe_sigma, Some(0.5));
+        let err = on("algo = \"q\"\npolicy = \"softmax\"\ntau = 1.0\ntau_decay = 0.9\ntau_min = 2.0").unwrap_err();
+        assert_eq!(err.to_string(), "invalid tau_min = 2: expected from 0 to tau");
+        assert!(matches!(on("algo = \"mc-a2c\"\ntau_decay = 0.9"), Err(ConfigError::Invalid { key: "tau_decay", .. })));
+        assert!(matches!(on("algo = \"dqn\"\nvdbe_sigma = -1.0"), Err(ConfigError::Invalid { key: "vdbe_sigma", .. })));
+    }
 }

@@ -221,8 +221,6 @@ impl Overrides {
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
         let per = cfg.prioritized;
         let separate_critic = critic && !cfg.shared_net;
-        let softmax_value = !pg && cfg.policy == PolicyKind::Softmax;
-        let vdbe = cfg.vdbe_sigma.is_some();
         let checks: [(bool, bool, &'static str, &'static str); 48] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
@@ -333,13 +331,13 @@ impl Overrides {
             // Exploration schedules (τ decay, VDBE)
             (
                 self.tau_decay.is_some(),
-                softmax_value,
+                !pg && cfg.policy == PolicyKind::Softmax,
                 "tau-decay",
                 "τ decays only for a value agent's softmax behaviour policy (--policy softmax)",
             ),
             (
                 self.tau_min.is_some(),
-                softmax_value,
+                !pg && cfg.policy == PolicyKind::Softmax,
                 "tau-min",
                 "τ decays only for a value agent's softmax (--policy softmax)",
             ),
@@ -350,14 +348,24 @@ impl Overrides {
                 "vdbe-sigma",
                 "VDBE adapts ε, and only a value agent's ε-greedy behaviour policy has one",
             ),
-            (self.epsilon_decay.is_some(), !vdbe, "epsilon-decay", "--vdbe-sigma adapts ε in place of its decay"),
+            (
+                self.epsilon_decay.is_some(),
+                cfg.vdbe_sigma.is_none(),
+                "epsilon-decay",
+                "--vdbe-sigma adapts ε in place of its decay",
+            ),
             (
                 self.epsilon_decay_start.is_some(),
-                !vdbe,
+                cfg.vdbe_sigma.is_none(),
                 "epsilon-decay-start",
                 "--vdbe-sigma adapts ε in place of its decay",
             ),
-            (self.epsilon_min.is_some(), !vdbe, "epsilon-min", "--vdbe-sigma adapts ε in place of its decay"),
+            (
+                self.epsilon_min.is_some(),
+                cfg.vdbe_sigma.is_none(),
+                "epsilon-min",
+                "--vdbe-sigma adapts ε in place of its decay",
+            ),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),
