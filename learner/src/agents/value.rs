@@ -274,6 +274,18 @@ impl ValueCore {
     /// One semi-gradient step towards `y` for the pair `(s, a)`.
     pub fn fit_one(&mut self, obs: &[f32], action: usize, y: f32) {
         self.q.fit(obs, &[action as u8], &[y], &mut self.rngs.act);
+        self.adapt_exploration(&[y]);
+    }
+
+    /// After a [`QFunction::fit`] towards `targets`: VDBE's ε update from the
+    /// value difference `α · mean_b |y_b − Q(s_b, a_b)|` (nothing without VDBE).
+    pub fn adapt_exploration(&mut self, targets: &[f32]) {
+        if !self.explore.adapts() {
+            return;
+        }
+        let q = self.q.fitted_q();
+        let td = q.iter().zip(targets).map(|(q, y)| (y - q).abs()).sum::<f32>() / q.len().max(1) as f32;
+        self.explore.observe_value_difference(self.q.model.lr() * td);
     }
 }
 
@@ -289,7 +301,7 @@ impl Core for ValueCore {
         argmax(self.q.values(obs, 1))
     }
 
-    /// Advance ε's and α's schedules.
+    /// Advance ε's (or τ's) and α's schedules.
     fn end_episode(&mut self, episode: usize) {
         self.explore.end_episode(episode);
         self.q.model.decay_lr(self.lr_decay);
@@ -300,7 +312,12 @@ impl Core for ValueCore {
     }
 
     fn stats(&self) -> AgentStats {
-        AgentStats { updates: self.q.model.updates(), epsilon: self.explore.epsilon(), lr: self.q.model.lr() }
+        AgentStats {
+            updates: self.q.model.updates(),
+            epsilon: self.explore.epsilon(),
+            lr: self.q.model.lr(),
+            tau: self.explore.tau(),
+        }
     }
 
     /// The Q-network and its parameters (a dueling one folded into a plain one).
@@ -390,6 +407,32 @@ mod tests {
         assert!(g.abs() > 1e-3);
         assert!((q.d_out[2] - g * 2.0 / 3.0).abs() < 1e-6 && (q.d_out[1] + g / 3.0).abs() < 1e-6);
         assert!((q.d_out[1..].iter().sum::<f32>()).abs() < 1e-6, "A's gradient sums to 0");
+    }
+
+    #[test]
+    fn the_current_tau_and_vdbe_epsilon_are_what_the_agent_reports_for_its_actors() {
+        let cfg = Config {
+            policy: rlcore::policy::PolicyKind::Softmax,
+            tau: 2.0,
+            tau_decay: 0.5,
+            ..Config::defaults(AlgoId::Sarsa)
+        };
+        let mut core = ValueCore::new(&cfg, 6, 3).unwrap();
+        assert_eq!((core.stats().tau, core.stats().epsilon), (Some(2.0), None));
+        core.end_episode(1);
+        assert_eq!(core.stats().tau, Some(1.0), "the broadcast τ is the decayed one");
+        // VDBE: one step with target y moves ε by δ·f(α·|y − Q(s, a)|) + (1 − δ)·ε, by hand.
+        let cfg = Config { vdbe_sigma: Some(1e-3), ..Config::defaults(AlgoId::Q) };
+        let mut core = ValueCore::new(&cfg, 6, 3).unwrap();
+        let obs = [1.0, 0.0, 1.0, 0.0, 0.1, -0.2];
+        let (lr, y) = (core.q.model.lr(), -5.0f32);
+        core.fit_one(&obs, 1, y);
+        let td = y - core.q.fitted_q()[0];
+        let e = (-(lr * td).abs() / 1e-3).exp();
+        let expect = (1.0 - e) / (1.0 + e) / 3.0 + 0.3 * 2.0 / 3.0;
+        assert!(td.abs() > 1.0);
+        assert!((core.stats().epsilon.unwrap() - expect).abs() < 1e-6, "{:?} vs {expect}", core.stats().epsilon);
+        assert_eq!(core.stats().tau, None);
     }
 
     #[test]

@@ -265,6 +265,19 @@ pub struct Config {
     /// policy is the online network).
     #[serde(default)]
     pub policy_ema: f32,
+    // --- Exploration schedules (the report's future work: τ and VDBE); each off by default ---
+    /// Multiply the softmax temperature τ by this after every episode (1:
+    /// constant τ). Value agents with `policy = softmax` only.
+    #[serde(default = "one")]
+    pub tau_decay: f32,
+    /// The floor τ decays to.
+    #[serde(default)]
+    pub tau_min: f32,
+    /// σ of Value-Difference Based Exploration (Tokic, 2010): ε adapted after
+    /// every update from the value difference α·TD instead of decayed per
+    /// episode (`None`: off). Value agents with `policy = epsilon-greedy` only.
+    #[serde(default)]
+    pub vdbe_sigma: Option<f32>,
 }
 
 fn yes() -> bool {
@@ -391,9 +404,14 @@ impl Config {
             pg_clip,
             // The stronger DQN's final policy (dqngoal)
             target_tau,
-            policy_ema
+            policy_ema,
+            // Exploration schedules (τ decay, VDBE)
+            tau_decay,
+            tau_min
         );
         set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions, critic_layers);
+        // Exploration schedules (VDBE)
+        set_opt!(vdbe_sigma);
     }
 
     /// Check every value's range.
@@ -495,7 +513,42 @@ impl Config {
             self.target_tau.to_string(),
             "in (0, 1] (1: hard copies)",
         )?;
-        check((0.0..1.0).contains(&self.policy_ema), "policy_ema", self.policy_ema.to_string(), "in [0, 1) (0: off)")
+        check((0.0..1.0).contains(&self.policy_ema), "policy_ema", self.policy_ema.to_string(), "in [0, 1) (0: off)")?;
+        self.validate_exploration_keys()
+    }
+
+    /// τ's decay and VDBE: their ranges, and each only with the behaviour
+    /// policy it schedules (a value agent's softmax, a value agent's ε-greedy).
+    fn validate_exploration_keys(&self) -> Result<(), ConfigError> {
+        let invalid = |key, value: String, expected| Err(ConfigError::Invalid { key, value, expected });
+        let value_agent = !self.algo.is_policy_gradient();
+        let d = self.tau_decay;
+        if !(d > 0.0 && d <= 1.0) {
+            return invalid("tau_decay", d.to_string(), "in (0, 1]");
+        }
+        if !(self.tau_min >= 0.0 && self.tau_min <= self.tau) {
+            return invalid("tau_min", self.tau_min.to_string(), "from 0 to tau");
+        }
+        if d < 1.0 && !(value_agent && self.policy == PolicyKind::Softmax) {
+            return invalid(
+                "tau_decay",
+                d.to_string(),
+                "1 (no decay): τ decays only for a value agent's softmax behaviour policy (q, sarsa, dqn, dqn-sarsa with policy = softmax)",
+            );
+        }
+        if let Some(sigma) = self.vdbe_sigma {
+            if !(sigma > 0.0 && sigma.is_finite()) {
+                return invalid("vdbe_sigma", sigma.to_string(), "a positive number");
+            }
+            if !(value_agent && self.policy == PolicyKind::EpsilonGreedy) {
+                return invalid(
+                    "vdbe_sigma",
+                    sigma.to_string(),
+                    "unset: VDBE adapts ε, so only a value agent's ε-greedy behaviour policy (q, sarsa, dqn, dqn-sarsa) has one",
+                );
+            }
+        }
+        Ok(())
     }
 
     /// The keys of the report's code against the agent they change: each
@@ -939,5 +992,24 @@ mod tests {
         assert_ne!(old, text);
         let back: Config = toml::from_str(&old).unwrap();
         assert_eq!((back.target_tau, back.policy_ema), (1.0, 0.0));
+    #[test]
+    fn the_exploration_schedules_are_off_by_default_and_an_older_config_still_reads() {
+        let cfg = Config::defaults(AlgoId::Sarsa);
+        assert_eq!((cfg.tau_decay, cfg.tau_min, cfg.vdbe_sigma), (1.0, 0.0, None));
+        let old = toml::to_string(&cfg).unwrap();
+        let old: String = old
+            .lines()
+            .filter(|l| !l.starts_with("tau_decay ") && !l.starts_with("tau_min "))
+            .collect::<Vec<_>>()
+            .join("\n");
+        assert_eq!(toml::from_str::<Config>(&old).unwrap(), cfg);
+        let on = |text: &str| Config::resolve(&[&toml::from_str::<Overrides>(text).unwrap()]);
+        let cfg = on("algo = \"dqn\"\npolicy = \"softmax\"\ntau = 2.0\ntau_decay = 0.9\ntau_min = 0.2").unwrap();
+        assert_eq!((cfg.tau, cfg.tau_decay, cfg.tau_min), (2.0, 0.9, 0.2));
+        assert_eq!(on("algo = \"q\"\nvdbe_sigma = 0.5").unwrap().vdbe_sigma, Some(0.5));
+        let err = on("algo = \"q\"\npolicy = \"softmax\"\ntau = 1.0\ntau_decay = 0.9\ntau_min = 2.0").unwrap_err();
+        assert_eq!(err.to_string(), "invalid tau_min = 2: expected from 0 to tau");
+        assert!(matches!(on("algo = \"mc-a2c\"\ntau_decay = 0.9"), Err(ConfigError::Invalid { key: "tau_decay", .. })));
+        assert!(matches!(on("algo = \"dqn\"\nvdbe_sigma = -1.0"), Err(ConfigError::Invalid { key: "vdbe_sigma", .. })));
     }
 }

@@ -117,6 +117,10 @@ impl Config {
             // The stronger DQN's final policy (dqngoal)
             target_tau: 1.0,
             policy_ema: 0.0,
+            // Exploration schedules (τ decay, VDBE): off
+            tau_decay: 1.0,
+            tau_min: 0.0,
+            vdbe_sigma: None,
         };
         // Stable-Baselines3's defaults for A2C and PPO (its MlpPolicy: two
         // networks of 64×64, one loss `L_π + vf_coef·L_V − ent_coef·H`,
