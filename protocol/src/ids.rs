@@ -90,13 +90,19 @@ id_enum!(
         /// Proximal policy optimisation: clipped surrogate, GAE, minibatch
         /// epochs (Schulman et al., 2017).
         Ppo = 9 => "ppo",
+        /// TD(λ) advantage actor-critic: eligibility traces over actor and
+        /// critic (Sutton & Barto 2018, §13.6; the report's future work).
+        TdLambdaA2c = 10 => "td-lambda-a2c",
     }
 );
 
 impl AlgoId {
     /// True for the agents whose network is a policy (softmax over actions).
     pub fn is_policy_gradient(self) -> bool {
-        matches!(self, AlgoId::Reinforce | AlgoId::McA2c | AlgoId::TdA2c | AlgoId::A2c | AlgoId::Ppo)
+        matches!(
+            self,
+            AlgoId::Reinforce | AlgoId::McA2c | AlgoId::TdA2c | AlgoId::A2c | AlgoId::Ppo | AlgoId::TdLambdaA2c
+        )
     }
 
     /// True for the batched actor-critics, which learn from rollouts of

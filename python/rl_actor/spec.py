@@ -18,7 +18,7 @@ OBS_MAX = 1024
 ACTIONS_MAX = 256
 MAX_SIZES = 16
 
-ALGOS = {1: "q", 2: "sarsa", 3: "dqn", 4: "dqn-sarsa", 5: "reinforce", 6: "mc-a2c", 7: "td-a2c", 8: "a2c", 9: "ppo"}
+ALGOS = {1: "q", 2: "sarsa", 3: "dqn", 4: "dqn-sarsa", 5: "reinforce", 6: "mc-a2c", 7: "td-a2c", 8: "a2c", 9: "ppo", 10: "td-lambda-a2c"}
 POLICY_EPSILON_GREEDY = 1
 POLICY_SOFTMAX = 2
 ACTIVATION_RELU = 1

@@ -10,6 +10,7 @@
 //! | TD(0) advantage actor-critic | [`td_a2c`] | every step | policy + value |
 //! | A2C (batched, n-step) | [`a2c`] | rollouts of every environment | policy + value |
 //! | PPO (clipped surrogate, GAE) | [`ppo`] | rollouts of every environment, several epochs | policy + value |
+//! | TD(λ) advantage actor-critic | [`td_lambda_a2c`] | every step, through eligibility traces | policy + value |
 //!
 //! Each agent's file holds what it computes (its targets, returns,
 //! advantages) in the order of its algorithm box. The pieces below them are
@@ -43,6 +44,7 @@ pub mod reinforce;
 pub mod rollout;
 pub mod sarsa;
 pub mod td_a2c;
+pub mod td_lambda_a2c;
 pub mod time_limit;
 pub mod value;
 pub mod vtrace;
@@ -263,6 +265,7 @@ pub fn make(cfg: &Config, obs_dim: usize, n_actions: usize) -> Result<Box<dyn Ag
         AlgoId::TdA2c => Box::new(td_a2c::TdA2c::new(cfg, obs_dim, n_actions)?),
         AlgoId::A2c => Box::new(a2c::A2c::new(cfg, obs_dim, n_actions)?),
         AlgoId::Ppo => Box::new(ppo::Ppo::new(cfg, obs_dim, n_actions)?),
+        AlgoId::TdLambdaA2c => Box::new(td_lambda_a2c::TdLambdaA2c::new(cfg, obs_dim, n_actions)?),
     };
     Ok(if cfg.time_limit_terminal { Box::new(time_limit::TimeLimitTerminal::new(agent)) } else { agent })
 }

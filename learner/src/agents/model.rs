@@ -2,7 +2,7 @@
 //! unit every agent trains.
 
 use crate::config::Config;
-use rlcore::nn::{Adam, AdamConfig, Init, Mlp, Mode, NnError, Workspace};
+use rlcore::nn::{Adam, AdamConfig, Init, Mlp, Mode, NnError, WeightPenalty, Workspace};
 use rlcore::rng::Rng;
 use rlcore::state::{State, StateError};
 
@@ -19,6 +19,8 @@ pub struct Model {
     /// `cfg.reinit_keeps_adam`: [`Model::reinitialise`] leaves the optimiser be.
     reinit_keeps_adam: bool,
     updates: u64,
+    /// `cfg.l1`, `cfg.l2`: the weight penalty's gradient, added to every step's.
+    penalty: Option<WeightPenalty>,
 }
 
 impl Model {
@@ -42,6 +44,7 @@ impl Model {
             init: cfg.init,
             reinit_keeps_adam: cfg.reinit_keeps_adam,
             updates: 0,
+            penalty: WeightPenalty::new(cfg.l1, cfg.l2),
         })
     }
 
@@ -56,9 +59,31 @@ impl Model {
     }
 
     /// Backpropagate `d_out = ∂L/∂output` through the last forward pass and
-    /// take one Adam step.
+    /// take one Adam step (with `l1`/`l2`, on the gradient plus the weight
+    /// penalty's).
     pub fn step(&mut self, d_out: &[f32]) {
         self.net.backward(&self.params, &mut self.ws, d_out, &mut self.grads);
+        if let Some(p) = &self.penalty {
+            p.add_gradient(&self.net, &self.params, &mut self.grads);
+        }
+        self.opt.step(&mut self.params, &mut self.grads);
+        self.updates += 1;
+    }
+
+    /// `∂L/∂θ` of the last forward pass for `d_out = ∂L/∂output`, into
+    /// `grads` (the parameters' length), without a step: what an eligibility
+    /// trace accumulates.
+    pub fn gradient_into(&mut self, d_out: &[f32], grads: &mut [f32]) {
+        self.net.backward(&self.params, &mut self.ws, d_out, grads);
+    }
+
+    /// One Adam step on a gradient the caller formed (a trace's `δ·z`), with
+    /// `l1`/`l2` the weight penalty's added, as [`Model::step`] does.
+    pub fn step_with_gradient(&mut self, grads: &[f32]) {
+        self.grads.copy_from_slice(grads);
+        if let Some(p) = &self.penalty {
+            p.add_gradient(&self.net, &self.params, &mut self.grads);
+        }
         self.opt.step(&mut self.params, &mut self.grads);
         self.updates += 1;
     }

@@ -246,6 +246,19 @@ pub struct Config {
     /// bootstrap (old Gym's `done`, which the report's code learned from).
     #[serde(default)]
     pub time_limit_terminal: bool,
+    // --- The report's future work: TD(λ)-A2C, L1/L2 regularisation (each off by default) ---
+    /// λ of TD(λ)-A2C's eligibility traces, for actor and critic alike
+    /// (Sutton & Barto's `λ^θ = λ^w`): 0 is TD(0)-A2C, 1 the Monte-Carlo limit.
+    #[serde(default = "td_lambda")]
+    pub lambda: f32,
+    /// `C₁` of an L1 penalty `C₁·Σ|w|` on the weights (not the biases) of
+    /// every network the agent steps (none by default).
+    #[serde(default)]
+    pub l1: Option<f32>,
+    /// `C₂` of an L2 penalty `(C₂/2)·Σw²` on the weights (not the biases) of
+    /// every network the agent steps, PyTorch's `weight_decay` (none by default).
+    #[serde(default)]
+    pub l2: Option<f32>,
 }
 
 fn yes() -> bool {
@@ -269,6 +282,9 @@ fn per_beta_steps() -> usize {
 }
 fn per_eps() -> f32 {
     1e-6
+}
+fn td_lambda() -> f32 {
+    0.9
 }
 
 impl Config {
@@ -294,6 +310,14 @@ impl Config {
                 key: "preset",
                 value: format!("report-code with algo {algo}"),
                 expected: "table1 or tuned: the report's code has no batched actor-critic",
+            });
+        }
+        // The report's future work: its code has no TD(λ)-A2C.
+        if preset == Preset::ReportCode && algo == AlgoId::TdLambdaA2c {
+            return Err(ConfigError::Invalid {
+                key: "preset",
+                value: format!("report-code with algo {algo}"),
+                expected: "table1 or tuned: the report's code has no TD(λ)-A2C (the report names it as future work)",
             });
         }
         let mut cfg = Config::preset_for(algo, preset, &env);
@@ -370,6 +394,9 @@ impl Config {
             time_limit_terminal
         );
         set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions, critic_layers);
+        // The report's future work: TD(λ)-A2C, L1/L2 regularisation.
+        set!(lambda);
+        set_opt!(l1, l2);
     }
 
     /// Check every value's range.
@@ -461,7 +488,34 @@ impl Config {
         for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
             check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
         }
-        self.validate_report_code_keys()
+        self.validate_report_code_keys()?;
+        self.validate_future_work_keys()
+    }
+
+    /// TD(λ)-A2C's λ and the weight penalties (the report's future work).
+    fn validate_future_work_keys(&self) -> Result<(), ConfigError> {
+        if !(0.0..=1.0).contains(&self.lambda) {
+            return Err(ConfigError::Invalid { key: "lambda", value: self.lambda.to_string(), expected: "in [0, 1]" });
+        }
+        for (key, c) in [("l1", self.l1), ("l2", self.l2)] {
+            if let Some(c) = c
+                && !(c > 0.0 && c.is_finite())
+            {
+                return Err(ConfigError::Invalid {
+                    key,
+                    value: c.to_string(),
+                    expected: "a positive number (leave the key out for no penalty)",
+                });
+            }
+        }
+        if self.algo == AlgoId::TdLambdaA2c && self.shared_net {
+            return Err(ConfigError::Invalid {
+                key: "shared_net",
+                value: "true".into(),
+                expected: "false with td-lambda-a2c: its actor and critic carry a trace each, over a network each",
+            });
+        }
+        Ok(())
     }
 
     /// The keys of the report's code against the agent they change: each
@@ -584,7 +638,7 @@ impl Config {
 pub enum ConfigError {
     /// Neither the file nor the flags name an algorithm.
     #[error(
-        "no algorithm given: pass --algo (q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c, a2c, ppo) or set algo in the config file"
+        "no algorithm given: pass --algo (q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c, a2c, ppo, td-lambda-a2c) or set algo in the config file"
     )]
     NoAlgorithm,
     /// A value is outside its range.

@@ -14,7 +14,7 @@ use std::path::Path;
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(deny_unknown_fields)]
 pub struct Overrides {
-    /// Algorithm: q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c, a2c, ppo.
+    /// Algorithm: q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c, a2c, ppo, td-lambda-a2c.
     #[arg(long)]
     pub algo: Option<AlgoId>,
     /// Defaults to start from: table1 (the report's Table 1), tuned (settings that reach a 100-episode mean of -100 in few env steps; for dqn on CartPole-v1 a mean of 475, on MountainCar-v0 -110; see docs/performance.md and docs/results.md), for dqn tuned-plus (tuned with 3-step returns, double DQN and dueling heads), or report-code (each of the report's agents as its own code ran it; docs/results.md) [default: table1].
@@ -191,6 +191,16 @@ pub struct Overrides {
     /// Treat the time limit as terminal: no bootstrap on truncation, as old Gym's done (true/false) [default: false; report-code: true].
     #[arg(long)]
     pub time_limit_terminal: Option<bool>,
+    // --- The report's future work: TD(λ)-A2C, L1/L2 regularisation ---
+    /// td-lambda-a2c: λ of the eligibility traces of actor and critic, from 0 (TD(0)-A2C) to 1 (the Monte-Carlo limit) [default: 0.9].
+    #[arg(long)]
+    pub lambda: Option<f32>,
+    /// C₁ of an L1 penalty C₁·Σ|w| on every network's weights (not biases), in place of dropout; > 0 [default: none].
+    #[arg(long)]
+    pub l1: Option<f32>,
+    /// C₂ of an L2 penalty (C₂/2)·Σw² on every network's weights (not biases), PyTorch's weight_decay; > 0 [default: none].
+    #[arg(long)]
+    pub l2: Option<f32>,
 }
 
 impl Overrides {
@@ -211,7 +221,7 @@ impl Overrides {
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
         let per = cfg.prioritized;
         let separate_critic = critic && !cfg.shared_net;
-        let checks: [(bool, bool, &'static str, &'static str); 41] = [
+        let checks: [(bool, bool, &'static str, &'static str); 42] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -318,6 +328,8 @@ impl Overrides {
                 "time-limit-terminal",
                 "REINFORCE never bootstraps, so a time limit always ends its returns",
             ),
+            // The report's future work: TD(λ)-A2C (--l1 and --l2 apply to every agent).
+            (self.lambda.is_some(), algo == AlgoId::TdLambdaA2c, "lambda", "only td-lambda-a2c has eligibility traces"),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),

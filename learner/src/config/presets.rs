@@ -112,6 +112,10 @@ impl Config {
             critic_full_gradient: false,
             reinit_keeps_adam: false,
             time_limit_terminal: false,
+            // The report's future work: TD(λ)-A2C, L1/L2 regularisation.
+            lambda: 0.9,
+            l1: None,
+            l2: None,
         };
         // Stable-Baselines3's defaults for A2C and PPO (its MlpPolicy: two
         // networks of 64×64, one loss `L_π + vf_coef·L_V − ent_coef·H`,
@@ -148,6 +152,8 @@ impl Config {
                 normalize_advantage: true,
                 ..batched
             },
+            // TD(λ)-A2C: TD(0)-A2C's Table 1 (the report has no TD(λ)).
+            AlgoId::TdLambdaA2c => Config { algo, ..Config::defaults(AlgoId::TdA2c) },
         }
     }
 
@@ -200,6 +206,8 @@ impl Config {
             AlgoId::TdA2c => Config { hidden: vec![64], ..base },
             AlgoId::A2c => Config { n_envs: 16, ..base },
             AlgoId::Ppo => Config { n_envs: 16, n_steps: 256, gae_lambda: 0.94, epochs: 4, ..base },
+            // TD(λ)-A2C: TD(0)-A2C's (not tuned for λ).
+            AlgoId::TdLambdaA2c => Config { hidden: vec![64], ..base },
         }
     }
 
@@ -445,6 +453,8 @@ impl Config {
                 critic_full_gradient: true,
                 ..base
             },
+            // The report's code has no TD(λ)-A2C: `Config::resolve` refuses it.
+            AlgoId::TdLambdaA2c => base,
         }
     }
 

@@ -48,12 +48,14 @@ mod kernels_x86;
 mod linear;
 mod loss;
 mod mlp;
+mod regularisation;
 
 pub use activation::{argmax, log_softmax, relu_backward, relu_forward, softmax};
 pub use adam::{Adam, AdamConfig, clip_grad_norm};
 pub use init::Init;
 pub use loss::{huber, mse, policy_gradient};
 pub use mlp::{Layer, Mlp, Mode, Workspace};
+pub use regularisation::WeightPenalty;
 
 /// Flush denormal floats to zero in this thread's arithmetic (x86-64 `FTZ`
 /// and `DAZ`; a no-op elsewhere), as `torch.set_flush_denormal(True)` does.
