@@ -175,6 +175,38 @@ mod tests {
         }
     }
 
+    /// `--l2`/`--l1` reach the optimiser through [`Model::step`] and
+    /// [`Model::step_with_gradient`]: with a zero loss gradient Adam's first
+    /// step is `−α·sign(C₂w + C₁ sign w)` on every weight, and no bias moves;
+    /// without a penalty nothing moves.
+    #[test]
+    fn the_weight_penalty_is_added_to_every_step_and_spares_the_biases() {
+        for (l1, l2) in [(None, Some(0.1)), (Some(0.01), None), (None, None)] {
+            for traced in [false, true] {
+                let cfg = Config { bias: true, l1, l2, ..Config::defaults(AlgoId::McA2c) };
+                let mut rng = seeded(3);
+                let mut m = Model::new(&[3, 4, 2], &cfg, &mut rng).unwrap();
+                m.params[12] = 0.5; // a bias of the first layer (after its 12 weights)
+                let before = m.params.clone();
+                m.train(&[0.5, -1.0, 2.0], 1, &mut rng);
+                if traced {
+                    m.step_with_gradient(&vec![0.0; before.len()]);
+                } else {
+                    m.step(&[0.0, 0.0]);
+                }
+                for l in m.net.layers() {
+                    let weights = l.weight..l.weight + l.fan_in * l.fan_out;
+                    for (i, (&p, &w)) in m.params[weights.clone()].iter().zip(&before[weights]).enumerate() {
+                        let moved = if l1.is_none() && l2.is_none() { 0.0 } else { -1e-3 * w.signum() };
+                        assert!((p - (w + moved)).abs() < 1e-7, "{l1:?} {l2:?}: weight {i} of a layer");
+                    }
+                    let b = l.bias.expect("biases");
+                    assert_eq!(&m.params[b..b + l.fan_out], &before[b..b + l.fan_out], "a bias moved");
+                }
+            }
+        }
+    }
+
     /// The report's code steps actor and critic with one Adam over both
     /// networks; Adam's moments and step count are per parameter, so that is
     /// the same as one Adam for each (what the agents here do), step for step.

@@ -478,8 +478,8 @@ mod tests {
         let td0_actor = saved.get_f32s("agent.ac.actor.params").unwrap();
         let td0_critic = saved.get_f32s("agent.ac.critic.params").unwrap();
         let wide = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect::<Vec<_>>();
-        close(&traced.core.actor.params, &wide(&td0_actor), 1e-5, "θ");
-        close(&traced.core.critic.params, &wide(&td0_critic), 1e-5, "w");
+        close(&traced.core.actor.params, &wide(td0_actor), 1e-5, "θ");
+        close(&traced.core.critic.params, &wide(td0_critic), 1e-5, "w");
         assert_ne!(traced.core.actor.params, actor0, "the actor moved");
         assert_ne!(traced.core.critic.params, critic0, "the critic moved");
     }
@@ -507,6 +507,41 @@ mod tests {
         assert_eq!(agent.feed(), Feed::Episodes);
     }
 
+    /// Keeps what a run reports of each episode but its wall time.
+    #[derive(Default)]
+    struct Keep(Vec<(usize, f64, u32, f64, u64, u64)>);
+
+    impl crate::session::Observer for Keep {
+        fn episode(&mut self, r: &crate::metrics::EpisodeRecord, a: &AgentStats) -> std::io::Result<()> {
+            self.0.push((r.episode, r.ret, r.length, r.ema, r.env_steps, a.updates));
+            Ok(())
+        }
+        fn summary(&mut self, _: &crate::metrics::Summary) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    /// A short one-process run is reproducible: the same seed twice gives
+    /// the same episodes (returns, lengths, EMA, env steps, updates), with
+    /// and without `--l2`; another seed, or the penalty, other ones.
+    #[test]
+    fn a_one_process_run_repeats_exactly_for_a_seed() {
+        let run = |seed: u64, l2: Option<f32>| {
+            let cfg = Config { seed, episodes: 40, hidden: vec![32, 32], l2, ..Config::defaults(AlgoId::TdLambdaA2c) };
+            let mut keep = Keep::default();
+            crate::train::run(&cfg, &mut keep).unwrap();
+            keep.0
+        };
+        let a = run(3, None);
+        assert_eq!(a.len(), 40);
+        assert!(a.iter().any(|e| e.1 > -500.0), "the run learned nothing to tell seeds apart by");
+        assert_eq!(a, run(3, None));
+        assert_ne!(a, run(4, None), "another seed, the same run");
+        let l2 = run(3, Some(1e-2));
+        assert_eq!(l2, run(3, Some(1e-2)));
+        assert_ne!(a, l2, "the L2 penalty changed nothing");
+    }
+
     /// On-policy, V-trace's ρ is 1 and a step with `μ = π(A|S)` is the same
     /// update as one without a behaviour probability; with `μ` twice π it is
     /// ρ = ½, and the traces are halved.
@@ -517,7 +552,7 @@ mod tests {
         let mut on = TdLambdaA2c::new(&cfg(0.5), 3, 2).unwrap();
         let mut off = TdLambdaA2c::new(&cfg(0.5), 3, 2).unwrap();
         let mut probs = [0.0f32; 2];
-        rlcore::nn::softmax(&plain.core.actor.eval(&s[0], 1)[..2].to_vec(), 1.0, &mut probs);
+        rlcore::nn::softmax(&plain.core.actor.eval(&s[0], 1)[..2], 1.0, &mut probs);
         plain.trace(&step(&s, 0, 9));
         on.trace(&Step { behaviour_prob: Some(probs[0]), ..step(&s, 0, 9) });
         off.trace(&Step { behaviour_prob: Some((2.0 * probs[0]).min(1.0)), ..step(&s, 0, 9) });

@@ -896,6 +896,38 @@ mod tests {
         assert!(err.starts_with("invalid obs_dim = 6: expected unset: a built-in environment"), "{err}");
     }
 
+    /// The report's future work: `--lambda` for td-lambda-a2c only and in
+    /// [0, 1]; `--l1`/`--l2` for every agent, positive; the report's code has
+    /// no TD(λ)-A2C; a config written before these keys reads with them off.
+    #[test]
+    fn the_td_lambda_and_penalty_keys_are_checked() {
+        let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));
+        let tdl = Overrides { algo: Some(AlgoId::TdLambdaA2c), ..Overrides::default() };
+        let cfg = resolve(&Overrides { lambda: Some(0.5), l2: Some(1e-3), ..tdl.clone() }).unwrap();
+        assert_eq!((cfg.lambda, cfg.l1, cfg.l2, cfg.hidden.clone()), (0.5, None, Some(1e-3), vec![512, 512]));
+        assert_eq!(Config::defaults(AlgoId::TdLambdaA2c).lambda, 0.9);
+        let err = |o: Overrides| resolve(&o).unwrap_err().to_string();
+        let e = err(Overrides { algo: Some(AlgoId::TdA2c), lambda: Some(0.5), ..Overrides::default() });
+        assert!(e.starts_with("--lambda does nothing with --algo td-a2c"), "{e}");
+        assert_eq!(err(Overrides { lambda: Some(1.5), ..tdl.clone() }), "invalid lambda = 1.5: expected in [0, 1]");
+        for algo in [AlgoId::Dqn, AlgoId::Reinforce, AlgoId::Ppo] {
+            let o = Overrides { algo: Some(algo), l1: Some(1e-4), l2: Some(1e-3), ..Overrides::default() };
+            assert_eq!(resolve(&o).unwrap().l1, Some(1e-4), "{algo}");
+        }
+        for (l1, l2, key) in [(Some(0.0), None, "l1"), (None, Some(-1e-3), "l2"), (Some(f32::NAN), None, "l1")] {
+            let e = err(Overrides { l1, l2, ..tdl.clone() });
+            assert!(e.starts_with(&format!("invalid {key} = ")) && e.contains("a positive number"), "{e}");
+        }
+        let e = err(Overrides { preset: Some(Preset::ReportCode), ..tdl.clone() });
+        assert!(e.starts_with("invalid preset = report-code with algo td-lambda-a2c"), "{e}");
+        let e = err(Overrides { shared_net: Some(true), ..tdl });
+        assert!(e.starts_with("invalid shared_net = true"), "{e}");
+        let old = toml::to_string(&Config::defaults(AlgoId::McA2c)).unwrap();
+        let old: String = old.lines().filter(|l| !l.starts_with("lambda ")).collect::<Vec<_>>().join("\n");
+        let back: Config = toml::from_str(&old).unwrap();
+        assert_eq!(back, Config::defaults(AlgoId::McA2c));
+    }
+
     #[test]
     fn a_built_in_config_serialises_as_before() {
         let text = toml::to_string(&Config::defaults(AlgoId::Dqn)).unwrap();
