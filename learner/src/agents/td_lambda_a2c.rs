@@ -11,7 +11,7 @@
 //! ```
 //!
 //! with `z^w = z^θ = 0` at the start of every episode, and one `λ`
-//! (`--lambda`) for both, `λ^θ = λ^w = λ`. With `λ = 0` the traces are the
+//! (`--lambda`, 0.9 by default) for both, `λ^θ = λ^w = λ`. With `λ = 0` the traces are the
 //! step's own gradients and this is [TD(0)-A2C](super::td_a2c); with `λ = 1`
 //! it is the Monte-Carlo limit: over an episode whose weights stay put, the
 //! sum of `δ_t z_t` is MC-A2C's `Σ_t (G_t − v̂(S_t)) ∇ln π(A_t|S_t)` (the TD
@@ -57,7 +57,10 @@
 //! `ρ = min(ρ̄, π(A|S)/μ(A|S))` (V-trace's truncated weight,
 //! [`super::vtrace`]; 1 in one process and with `--vtrace false`), which
 //! enters the traces as in Degris et al. (2012)'s off-policy actor-critic,
-//! `z ← ρ (γλ z + ∇)`: with `λ = 0` that is TD(0)-A2C's V-trace step, `ρδ`.
+//! `z ← ρ (γλ z + ∇)`: with `λ = 0` that is TD(0)-A2C's V-trace step, `ρδ`
+//! (for the critic exactly so with MSE; with Huber TD(0)-A2C clips `ρδ`,
+//! this agent `δ`). Not measured beyond a run of 2 actors in `--lockstep`
+//! repeating exactly (docs/results.md's runs are one process).
 //!
 //! Dropout, `--l1`/`--l2` and the α decay apply as for the other agents
 //! ([`super::model::Model`]); `V(S')` is read without dropout, `V(S)` and
