@@ -2,7 +2,7 @@
 //! unit every agent trains.
 
 use crate::config::Config;
-use rlcore::nn::{Adam, AdamConfig, Init, Mlp, Mode, NnError, Workspace};
+use rlcore::nn::{Adam, AdamConfig, Init, Mlp, Mode, NnError, WeightPenalty, Workspace};
 use rlcore::rng::Rng;
 use rlcore::state::{State, StateError};
 
@@ -19,6 +19,8 @@ pub struct Model {
     /// `cfg.reinit_keeps_adam`: [`Model::reinitialise`] leaves the optimiser be.
     reinit_keeps_adam: bool,
     updates: u64,
+    /// `cfg.l1`, `cfg.l2`: the weight penalty's gradient, added to every step's.
+    penalty: Option<WeightPenalty>,
 }
 
 impl Model {
@@ -42,6 +44,7 @@ impl Model {
             init: cfg.init,
             reinit_keeps_adam: cfg.reinit_keeps_adam,
             updates: 0,
+            penalty: WeightPenalty::new(cfg.l1, cfg.l2),
         })
     }
 
@@ -56,9 +59,31 @@ impl Model {
     }
 
     /// Backpropagate `d_out = ∂L/∂output` through the last forward pass and
-    /// take one Adam step.
+    /// take one Adam step (with `l1`/`l2`, on the gradient plus the weight
+    /// penalty's).
     pub fn step(&mut self, d_out: &[f32]) {
         self.net.backward(&self.params, &mut self.ws, d_out, &mut self.grads);
+        if let Some(p) = &self.penalty {
+            p.add_gradient(&self.net, &self.params, &mut self.grads);
+        }
+        self.opt.step(&mut self.params, &mut self.grads);
+        self.updates += 1;
+    }
+
+    /// `∂L/∂θ` of the last forward pass for `d_out = ∂L/∂output`, into
+    /// `grads` (the parameters' length), without a step: what an eligibility
+    /// trace accumulates.
+    pub fn gradient_into(&mut self, d_out: &[f32], grads: &mut [f32]) {
+        self.net.backward(&self.params, &mut self.ws, d_out, grads);
+    }
+
+    /// One Adam step on a gradient the caller formed (a trace's `δ·z`), with
+    /// `l1`/`l2` the weight penalty's added, as [`Model::step`] does.
+    pub fn step_with_gradient(&mut self, grads: &[f32]) {
+        self.grads.copy_from_slice(grads);
+        if let Some(p) = &self.penalty {
+            p.add_gradient(&self.net, &self.params, &mut self.grads);
+        }
         self.opt.step(&mut self.params, &mut self.grads);
         self.updates += 1;
     }
@@ -146,6 +171,38 @@ mod tests {
             for l in m.net.layers() {
                 let b = l.bias.expect("the network has biases");
                 assert!(m.params[b..b + l.fan_out].iter().all(|&x| x == 0.0), "keep {keep}: a bias is not 0");
+            }
+        }
+    }
+
+    /// `--l2`/`--l1` reach the optimiser through [`Model::step`] and
+    /// [`Model::step_with_gradient`]: with a zero loss gradient Adam's first
+    /// step is `−α·sign(C₂w + C₁ sign w)` on every weight, and no bias moves;
+    /// without a penalty nothing moves.
+    #[test]
+    fn the_weight_penalty_is_added_to_every_step_and_spares_the_biases() {
+        for (l1, l2) in [(None, Some(0.1)), (Some(0.01), None), (None, None)] {
+            for traced in [false, true] {
+                let cfg = Config { bias: true, l1, l2, ..Config::defaults(AlgoId::McA2c) };
+                let mut rng = seeded(3);
+                let mut m = Model::new(&[3, 4, 2], &cfg, &mut rng).unwrap();
+                m.params[12] = 0.5; // a bias of the first layer (after its 12 weights)
+                let before = m.params.clone();
+                m.train(&[0.5, -1.0, 2.0], 1, &mut rng);
+                if traced {
+                    m.step_with_gradient(&vec![0.0; before.len()]);
+                } else {
+                    m.step(&[0.0, 0.0]);
+                }
+                for l in m.net.layers() {
+                    let weights = l.weight..l.weight + l.fan_in * l.fan_out;
+                    for (i, (&p, &w)) in m.params[weights.clone()].iter().zip(&before[weights]).enumerate() {
+                        let moved = if l1.is_none() && l2.is_none() { 0.0 } else { -1e-3 * w.signum() };
+                        assert!((p - (w + moved)).abs() < 1e-7, "{l1:?} {l2:?}: weight {i} of a layer");
+                    }
+                    let b = l.bias.expect("biases");
+                    assert_eq!(&m.params[b..b + l.fan_out], &before[b..b + l.fan_out], "a bias moved");
+                }
             }
         }
     }

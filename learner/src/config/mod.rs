@@ -278,6 +278,19 @@ pub struct Config {
     /// episode (`None`: off). Value agents with `policy = epsilon-greedy` only.
     #[serde(default)]
     pub vdbe_sigma: Option<f32>,
+    // --- The report's future work: TD(λ)-A2C, L1/L2 regularisation (each off by default) ---
+    /// λ of TD(λ)-A2C's eligibility traces, for actor and critic alike
+    /// (Sutton & Barto's `λ^θ = λ^w`): 0 is TD(0)-A2C, 1 the Monte-Carlo limit.
+    #[serde(default = "td_lambda")]
+    pub lambda: f32,
+    /// `C₁` of an L1 penalty `C₁·Σ|w|` on the weights (not the biases) of
+    /// every network the agent steps (none by default).
+    #[serde(default)]
+    pub l1: Option<f32>,
+    /// `C₂` of an L2 penalty `(C₂/2)·Σw²` on the weights (not the biases) of
+    /// every network the agent steps, PyTorch's `weight_decay` (none by default).
+    #[serde(default)]
+    pub l2: Option<f32>,
 }
 
 fn yes() -> bool {
@@ -301,6 +314,9 @@ fn per_beta_steps() -> usize {
 }
 fn per_eps() -> f32 {
     1e-6
+}
+fn td_lambda() -> f32 {
+    0.9
 }
 
 impl Config {
@@ -326,6 +342,14 @@ impl Config {
                 key: "preset",
                 value: format!("report-code with algo {algo}"),
                 expected: "table1 or tuned: the report's code has no batched actor-critic",
+            });
+        }
+        // The report's future work: its code has no TD(λ)-A2C.
+        if preset == Preset::ReportCode && algo == AlgoId::TdLambdaA2c {
+            return Err(ConfigError::Invalid {
+                key: "preset",
+                value: format!("report-code with algo {algo}"),
+                expected: "table1 or tuned: the report's code has no TD(λ)-A2C (the report names it as future work)",
             });
         }
         let mut cfg = Config::preset_for(algo, preset, &env);
@@ -412,6 +436,9 @@ impl Config {
         set_opt!(until_ema, until_mean100, max_grad_norm, obs_dim, n_actions, critic_layers);
         // Exploration schedules (VDBE)
         set_opt!(vdbe_sigma);
+        // The report's future work: TD(λ)-A2C, L1/L2 regularisation.
+        set!(lambda);
+        set_opt!(l1, l2);
     }
 
     /// Check every value's range.
@@ -514,7 +541,8 @@ impl Config {
             "in (0, 1] (1: hard copies)",
         )?;
         check((0.0..1.0).contains(&self.policy_ema), "policy_ema", self.policy_ema.to_string(), "in [0, 1) (0: off)")?;
-        self.validate_exploration_keys()
+        self.validate_exploration_keys()?;
+        self.validate_future_work_keys()
     }
 
     /// τ's decay and VDBE: their ranges, and each only with the behaviour
@@ -547,6 +575,32 @@ impl Config {
                     "unset: VDBE adapts ε, so only a value agent's ε-greedy behaviour policy (q, sarsa, dqn, dqn-sarsa) has one",
                 );
             }
+        }
+        Ok(())
+    }
+
+    /// TD(λ)-A2C's λ and the weight penalties (the report's future work).
+    fn validate_future_work_keys(&self) -> Result<(), ConfigError> {
+        if !(0.0..=1.0).contains(&self.lambda) {
+            return Err(ConfigError::Invalid { key: "lambda", value: self.lambda.to_string(), expected: "in [0, 1]" });
+        }
+        for (key, c) in [("l1", self.l1), ("l2", self.l2)] {
+            if let Some(c) = c
+                && !(c > 0.0 && c.is_finite())
+            {
+                return Err(ConfigError::Invalid {
+                    key,
+                    value: c.to_string(),
+                    expected: "a positive number (leave the key out for no penalty)",
+                });
+            }
+        }
+        if self.algo == AlgoId::TdLambdaA2c && self.shared_net {
+            return Err(ConfigError::Invalid {
+                key: "shared_net",
+                value: "true".into(),
+                expected: "false with td-lambda-a2c: its actor and critic carry a trace each, over a network each",
+            });
         }
         Ok(())
     }
@@ -671,7 +725,7 @@ impl Config {
 pub enum ConfigError {
     /// Neither the file nor the flags name an algorithm.
     #[error(
-        "no algorithm given: pass --algo (q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c, a2c, ppo) or set algo in the config file"
+        "no algorithm given: pass --algo (q, sarsa, dqn, dqn-sarsa, reinforce, mc-a2c, td-a2c, a2c, ppo, td-lambda-a2c) or set algo in the config file"
     )]
     NoAlgorithm,
     /// A value is outside its range.
@@ -947,6 +1001,36 @@ mod tests {
         let old = toml::to_string(&Config::tuned(AlgoId::McA2c)).unwrap();
         let old: String = old.lines().filter(|l| !l.starts_with("pg_clip ")).collect::<Vec<_>>().join("\n");
         assert_eq!(toml::from_str::<Config>(&old).unwrap().pg_clip, 0.0);
+    /// The report's future work: `--lambda` for td-lambda-a2c only and in
+    /// [0, 1]; `--l1`/`--l2` for every agent, positive; the report's code has
+    /// no TD(λ)-A2C; a config written before these keys reads with them off.
+    #[test]
+    fn the_td_lambda_and_penalty_keys_are_checked() {
+        let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));
+        let tdl = Overrides { algo: Some(AlgoId::TdLambdaA2c), ..Overrides::default() };
+        let cfg = resolve(&Overrides { lambda: Some(0.5), l2: Some(1e-3), ..tdl.clone() }).unwrap();
+        assert_eq!((cfg.lambda, cfg.l1, cfg.l2, cfg.hidden.clone()), (0.5, None, Some(1e-3), vec![512, 512]));
+        assert_eq!(Config::defaults(AlgoId::TdLambdaA2c).lambda, 0.9);
+        let err = |o: Overrides| resolve(&o).unwrap_err().to_string();
+        let e = err(Overrides { algo: Some(AlgoId::TdA2c), lambda: Some(0.5), ..Overrides::default() });
+        assert!(e.starts_with("--lambda does nothing with --algo td-a2c"), "{e}");
+        assert_eq!(err(Overrides { lambda: Some(1.5), ..tdl.clone() }), "invalid lambda = 1.5: expected in [0, 1]");
+        for algo in [AlgoId::Dqn, AlgoId::Reinforce, AlgoId::Ppo] {
+            let o = Overrides { algo: Some(algo), l1: Some(1e-4), l2: Some(1e-3), ..Overrides::default() };
+            assert_eq!(resolve(&o).unwrap().l1, Some(1e-4), "{algo}");
+        }
+        for (l1, l2, key) in [(Some(0.0), None, "l1"), (None, Some(-1e-3), "l2"), (Some(f32::NAN), None, "l1")] {
+            let e = err(Overrides { l1, l2, ..tdl.clone() });
+            assert!(e.starts_with(&format!("invalid {key} = ")) && e.contains("a positive number"), "{e}");
+        }
+        let e = err(Overrides { preset: Some(Preset::ReportCode), ..tdl.clone() });
+        assert!(e.starts_with("invalid preset = report-code with algo td-lambda-a2c"), "{e}");
+        let e = err(Overrides { shared_net: Some(true), ..tdl });
+        assert!(e.starts_with("invalid shared_net = true"), "{e}");
+        let old = toml::to_string(&Config::defaults(AlgoId::McA2c)).unwrap();
+        let old: String = old.lines().filter(|l| !l.starts_with("lambda ")).collect::<Vec<_>>().join("\n");
+        let back: Config = toml::from_str(&old).unwrap();
+        assert_eq!(back, Config::defaults(AlgoId::McA2c));
     }
 
     #[test]
