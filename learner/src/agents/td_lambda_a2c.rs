@@ -115,7 +115,7 @@ impl Core for ActorCritic {
 
     /// The actor's updates (one per step) and learning rate.
     fn stats(&self) -> AgentStats {
-        AgentStats { updates: self.actor.updates(), epsilon: None, lr: self.actor.lr() }
+        AgentStats { updates: self.actor.updates(), epsilon: None, tau: None, lr: self.actor.lr() }
     }
 
     fn behaviour_net(&self) -> (&Mlp, &[f32]) {

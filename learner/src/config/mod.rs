@@ -1001,6 +1001,8 @@ mod tests {
         let old = toml::to_string(&Config::tuned(AlgoId::McA2c)).unwrap();
         let old: String = old.lines().filter(|l| !l.starts_with("pg_clip ")).collect::<Vec<_>>().join("\n");
         assert_eq!(toml::from_str::<Config>(&old).unwrap().pg_clip, 0.0);
+    }
+
     /// The report's future work: `--lambda` for td-lambda-a2c only and in
     /// [0, 1]; `--l1`/`--l2` for every agent, positive; the report's code has
     /// no TD(λ)-A2C; a config written before these keys reads with them off.
@@ -1076,6 +1078,8 @@ mod tests {
         assert_ne!(old, text);
         let back: Config = toml::from_str(&old).unwrap();
         assert_eq!((back.target_tau, back.policy_ema), (1.0, 0.0));
+    }
+
     #[test]
     fn the_exploration_schedules_are_off_by_default_and_an_older_config_still_reads() {
         let cfg = Config::defaults(AlgoId::Sarsa);
