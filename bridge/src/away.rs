@@ -279,6 +279,11 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
                 // SAFETY: fill initialised all n_params values.
                 unsafe { s.assume_init() }.send().map_err(port("publish weights"))?;
                 newest_weights = h.sequence;
+                // An actor blocked on credit takes new weights when woken:
+                // wake it now, not when the next grant crosses the link.
+                for w in &credit_wakes {
+                    w.notify().map_err(port("wake an actor"))?;
+                }
             }
             Kind::Credit => {
                 let i = usize::from(f.index);

@@ -14,13 +14,20 @@
 //! grant crosses the link, and the remote actor publishes no more than it —
 //! so at most `count × max_ahead` transitions are ever in flight, and a slow
 //! link slows the remote actors, never floods the learner's host. Latest
-//! values (credit, control) are sent again every [`RESEND`], and everything
+//! values (credit, control, and the weights while the learner publishes no
+//! newer ones: a set its link dropped, or sent before the host's subscriber
+//! was known, would otherwise leave the remote actors waiting for their
+//! first weights) are sent again every [`RESEND`], and everything
 //! when a host (re)joins, so a host that lost a sample or restarted gets them.
 //!
 //! Two threads, each with its own iceoryx2 node (iceoryx2 ports stay on the
-//! thread that made them): the learner → link loop wakes on the remote
-//! indices' credit events and looks at the latest-value services every
-//! [`POLL`]; the link → learner loop blocks on the zenoh subscriber.
+//! thread that made them): the learner → link loop looks at the remote
+//! indices' credit and the latest-value services every [`POLL`] while the
+//! run is active (the weights have no event to wake it, and an iceoryx2
+//! wait set's timeout is rounded up to whole milliseconds, which alone cost
+//! a broadcast 0.5 ms on average), and after [`IDLE_AFTER`] without news
+//! sleeps in the wait set on the credit events; the link → learner loop
+//! blocks on the zenoh subscriber.
 
 use crate::frame::{self, Kind, RunTag, Sequenced};
 use crate::join::{JoinReply, JoinRequest, Seats};
@@ -39,9 +46,14 @@ use zenoh::Wait;
 use zenoh::bytes::ZBytes;
 use zenoh::qos::CongestionControl;
 
-/// How often the learner → link loop looks at the weights, status and
-/// control when no credit event wakes it.
-pub const POLL: Duration = Duration::from_micros(500);
+/// How often the learner → link loop looks at the weights, credit, status
+/// and control while the run is active (a sleep, not the wait set's timeout:
+/// that one has a resolution of 1 ms).
+pub const POLL: Duration = Duration::from_micros(100);
+
+/// After this long without anything to carry, the learner → link loop
+/// waits in the wait set instead (woken by a credit event, or after 1 ms).
+pub const IDLE_AFTER: Duration = Duration::from_millis(50);
 
 /// How often latest values are sent again.
 pub const RESEND: Duration = Duration::from_millis(200);
@@ -256,13 +268,21 @@ fn learner_to_link(
     let mut last_credit: Vec<Option<ZBytes>> = vec![None; count];
     let mut last_control: Option<ZBytes> = None;
     let mut resend_at = Instant::now() + RESEND;
+    let mut weights_sent_at = Instant::now();
     let mut stop_at: Option<Instant> = None;
+    let mut active_at = Instant::now();
+    precise_sleeps();
     loop {
         if signals::requested() || stop_at.is_some_and(|t| Instant::now() >= t) {
             return Ok(());
         }
-        // Woken by a grant (or a stop) for a remote index, or after POLL.
-        let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
+        if active_at.elapsed() < IDLE_AFTER {
+            std::thread::sleep(POLL);
+        } else {
+            // Woken by a grant (or a stop) for a remote index, or after 1 ms.
+            let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
+        }
+        let mut active = false;
         for l in &listeners {
             let _ = l.try_wait(|_| {});
         }
@@ -272,6 +292,7 @@ fn learner_to_link(
                 latest = Some(*s.payload());
             }
             if let Some(c) = latest {
+                active = true;
                 let bytes =
                     ZBytes::from(frame::encode(Kind::Credit, (first + k) as u16, tag, &[plain::bytes_of(&[c])]));
                 put(&credit_pubs[k], bytes.clone())?;
@@ -280,6 +301,7 @@ fn learner_to_link(
         }
         while let Some(s) = control.receive().map_err(port("receive control"))? {
             let c: Control = *s.payload();
+            active = true;
             let bytes = ZBytes::from(frame::encode(Kind::Control, c.actor, tag, &[plain::bytes_of(&[c])]));
             put(&control_pub, bytes.clone())?;
             last_control = Some(bytes);
@@ -299,16 +321,22 @@ fn learner_to_link(
             }
         }
         if let Some((seq, bytes)) = newest {
+            active = true;
             put(&weights_pub, bytes.clone())?;
             counters.weights.fetch_add(1, Ordering::Relaxed);
             last_weights = Some((seq, bytes));
+            weights_sent_at = Instant::now();
         }
         let mut latest_status: Option<Status> = None;
         while let Some(s) = status.receive().map_err(port("receive status"))? {
             latest_status = Some(*s.payload());
         }
         if let Some(st) = latest_status {
+            active = true;
             put(&status_pub, ZBytes::from(frame::encode(Kind::Status, 0, tag, &[plain::bytes_of(&[st])])))?;
+        }
+        if active {
+            active_at = Instant::now();
         }
         let joined = rejoined.swap(false, Ordering::SeqCst);
         if joined || Instant::now() >= resend_at {
@@ -321,12 +349,25 @@ fn learner_to_link(
             if let Some(c) = &last_control {
                 put(&control_pub, c.clone())?;
             }
-            if joined && let Some((_, w)) = &last_weights {
+            if (joined || weights_sent_at.elapsed() >= RESEND)
+                && let Some((_, w)) = &last_weights
+            {
                 put(&weights_pub, w.clone())?;
+                weights_sent_at = Instant::now();
             }
             // iceoryx2 hands history to a late subscriber on the next update.
             let _ = weights.update_connections();
         }
+    }
+}
+
+/// Let this thread's sleeps of [`POLL`] end within a microsecond of their
+/// time rather than Linux's default slack of 50 µs (half the poll again).
+fn precise_sleeps() {
+    // SAFETY: PR_SET_TIMERSLACK takes a value and touches no memory of ours.
+    let done = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
+    if done != 0 {
+        tracing::debug!("the timer slack stays at its default");
     }
 }
 
