@@ -171,7 +171,7 @@ const ACTOR_FLAGS: &[(&str, &str)] = &[
     ("vtrace", "--vtrace"),
     ("vtrace_rho_bar", "--vtrace-rho-bar"),
     ("vtrace_c_bar", "--vtrace-c-bar"),
-    // Actors that never hurt learning (issue 13's goal)
+    // Actors that never hurt learning
     ("pg_clip", "--pg-clip"),
 ];
 

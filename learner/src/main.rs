@@ -180,7 +180,7 @@ const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
         &[Mode::Offline, Mode::OneProcess],
         "only steps played by actors (with older weights) have a policy lag to correct",
     ),
-    // Actors that never hurt learning (issue 13's goal)
+    // Actors that never hurt learning
     (
         "pg_clip",
         "--pg-clip",

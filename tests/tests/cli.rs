@@ -40,7 +40,7 @@ fn single_process_runs_are_reproducible() {
 
 #[test]
 fn every_algorithm_runs_from_the_command_line() {
-    for algo in ["q", "sarsa", "dqn", "dqn-sarsa", "reinforce", "mc-a2c", "td-a2c"] {
+    for algo in ["q", "sarsa", "dqn", "dqn-sarsa", "reinforce", "mc-a2c", "td-a2c", "td-lambda-a2c"] {
         let out =
             launcher().args(["--algo", algo, "--hidden", "16,16", "--episodes", "2", "--seed", "3"]).output().unwrap();
         assert!(out.status.success(), "{algo}: {}", String::from_utf8_lossy(&out.stderr));

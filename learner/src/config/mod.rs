@@ -246,7 +246,7 @@ pub struct Config {
     /// bootstrap (old Gym's `done`, which the report's code learned from).
     #[serde(default)]
     pub time_limit_terminal: bool,
-    // --- Actors that never hurt learning (issue 13's goal) ---
+    // --- Actors that never hurt learning ---
     /// ε of the Monte-Carlo agents' trust region with actors (REINFORCE,
     /// MC-A2C): a step an actor played whose action the learner's policy has
     /// since made more than `1 + ε` times as likely (advantage > 0), or less
@@ -255,7 +255,7 @@ pub struct Config {
     /// process) are never clipped.
     #[serde(default)]
     pub pg_clip: f32,
-    // --- The stronger DQN's final policy (issue 14, dqngoal); each off by default ---
+    // --- The stronger DQN's final policy; each off by default ---
     /// τ of the target network's update every C updates,
     /// `θ⁻ ← τ θ + (1 − τ) θ⁻` (SB3's `tau`): 1 is DQN's hard copy.
     #[serde(default = "one")]
@@ -424,9 +424,9 @@ impl Config {
             critic_full_gradient,
             reinit_keeps_adam,
             time_limit_terminal,
-            // Actors that never hurt learning (issue 13's goal)
+            // Actors that never hurt learning
             pg_clip,
-            // The stronger DQN's final policy (dqngoal)
+            // The stronger DQN's final policy
             target_tau,
             policy_ema,
             // Exploration schedules (τ decay, VDBE)
@@ -530,10 +530,10 @@ impl Config {
         for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
             check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
         }
-        // Actors that never hurt learning (issue 13's goal)
+        // Actors that never hurt learning
         check(self.pg_clip >= 0.0 && self.pg_clip.is_finite(), "pg_clip", self.pg_clip.to_string(), "≥ 0 (0: none)")?;
         self.validate_report_code_keys()?;
-        // The stronger DQN's final policy (dqngoal)
+        // The stronger DQN's final policy
         check(
             self.target_tau > 0.0 && self.target_tau <= 1.0,
             "target_tau",
@@ -983,7 +983,7 @@ mod tests {
         assert!(err.starts_with("invalid obs_dim = 6: expected unset: a built-in environment"), "{err}");
     }
 
-    // Actors that never hurt learning (issue 13's goal)
+    // Actors that never hurt learning
     #[test]
     fn pg_clip_is_mc_a2c_s_by_default_and_refused_where_it_does_nothing() {
         let algo = |a: AlgoId| Overrides { algo: Some(a), preset: Some(Preset::Tuned), ..Overrides::default() };
@@ -1042,7 +1042,7 @@ mod tests {
         assert!(!Config::defaults(AlgoId::Dqn).bias);
     }
 
-    // The stronger DQN's final policy (dqngoal)
+    // The stronger DQN's final policy
     #[test]
     fn the_final_policy_keys_are_dqns_and_in_range() {
         let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));

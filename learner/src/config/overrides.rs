@@ -191,11 +191,11 @@ pub struct Overrides {
     /// Treat the time limit as terminal: no bootstrap on truncation, as old Gym's done (true/false) [default: false; report-code: true].
     #[arg(long)]
     pub time_limit_terminal: Option<bool>,
-    // --- Actors that never hurt learning (issue 13's goal) ---
+    // --- Actors that never hurt learning ---
     /// reinforce, mc-a2c with actors: PPO's clip ε on each actor's step (no gradient where π/μ left [1 − ε, 1 + ε] in the advantage's direction); 0: none [default: 0.2 for mc-a2c, 0 for reinforce].
     #[arg(long)]
     pub pg_clip: Option<f32>,
-    // --- The stronger DQN's final policy (dqngoal) ---
+    // --- The stronger DQN's final policy ---
     /// DQN: τ of the target update every --target-period updates, θ⁻ ← τθ + (1−τ)θ⁻ (SB3's tau) [default: 1, a hard copy].
     #[arg(long)]
     pub target_tau: Option<f32>,
@@ -349,14 +349,14 @@ impl Overrides {
                 "time-limit-terminal",
                 "REINFORCE never bootstraps, so a time limit always ends its returns",
             ),
-            // Actors that never hurt learning (issue 13's goal)
+            // Actors that never hurt learning
             (
                 self.pg_clip.is_some(),
                 matches!(algo, AlgoId::Reinforce | AlgoId::McA2c),
                 "pg-clip",
                 "only reinforce's and mc-a2c's Monte-Carlo updates have this trust region (ppo has --clip)",
             ),
-            // The stronger DQN's final policy (dqngoal)
+            // The stronger DQN's final policy
             (self.target_tau.is_some(), dqn, "target-tau", "only the DQNs have a target network"),
             (
                 self.target_tau.is_some(),

@@ -112,9 +112,9 @@ impl Config {
             critic_full_gradient: false,
             reinit_keeps_adam: false,
             time_limit_terminal: false,
-            // Actors that never hurt learning (issue 13's goal)
+            // Actors that never hurt learning
             pg_clip: if algo == AlgoId::McA2c { 0.2 } else { 0.0 },
-            // The stronger DQN's final policy (dqngoal)
+            // The stronger DQN's final policy
             target_tau: 1.0,
             policy_ema: 0.0,
             // Exploration schedules (τ decay, VDBE): off
@@ -355,7 +355,7 @@ impl Config {
     /// steps to the goal on seeds 1–6 (16.5 k) and costs a sum-tree
     /// update per sampled transition.
     ///
-    /// Not in it either (issue 14's final-policy goal; docs/performance.md):
+    /// Not in it either (the final-policy goal of −70; docs/performance.md):
     /// `--policy-ema` (the saved policy an average of the online weights)
     /// gained nothing on seeds 1–2 (β = 10⁻⁴: greedy means −79.2, −81.7;
     /// 10⁻³: −79.3, −79.8; without: −77.3, −81.7), nor did an ε floor of
