@@ -130,24 +130,33 @@ pub fn default_max_ahead(algo: AlgoId) -> u64 {
 
 /// The default of `--broadcast-every` for `algo` (see [`default_max_ahead`]):
 /// the on-policy agents need the learner's current policy (TD(0)-A2C did
-/// not learn with 100).
+/// not learn with 100). REINFORCE updates once per batch of episodes (tuned:
+/// 4), so 4 updates between broadcasts would have the actors play 16
+/// episodes with one weights version: it broadcasts after every update
+/// (seeds 1–6, 2 actors, tuned: median 77.5 k env steps to the goal with 1,
+/// 103 k with 4; docs/performance.md).
 pub fn default_broadcast_every(algo: AlgoId) -> u64 {
     match algo {
         AlgoId::Dqn | AlgoId::DqnSarsa => 25,
+        AlgoId::Reinforce => 1,
         _ => 4,
     }
 }
 
-/// The default of `--envs` for `algo`: 1 for REINFORCE, 4 for the others.
-/// A Monte-Carlo agent learns once per episode, and the episodes in flight
-/// (actors × envs) are played by about the same weights and end close
-/// together: REINFORCE, which has no critic and (tuned) standardised
-/// returns, reaches the goal with actors only with few episodes in flight
-/// (docs/performance.md, "REINFORCE" under "With two actors"). MC-A2C keeps 4 (its trust
-/// region, `pg_clip`, bounds what those episodes do).
+/// The default of `--envs` for `algo`: 1 for REINFORCE and TD(λ)-A2C, 4 for
+/// the others. A Monte-Carlo agent learns once per episode, and the
+/// episodes in flight (actors × envs) are played by about the same weights
+/// and end close together: REINFORCE, which has no critic and (tuned)
+/// standardised returns, reaches the goal with actors only with few
+/// episodes in flight (docs/performance.md, "REINFORCE" under "With two
+/// actors"). TD(λ)-A2C is fed whole episodes too (its traces need each
+/// environment's steps in order), so a step reaches the learner only when
+/// its episode ends: with 4 environments per actor its env steps to the goal
+/// were 2.3× one process's on seeds 1–6, with 1 about the same. MC-A2C keeps
+/// 4 (its trust region, `pg_clip`, bounds what those episodes do).
 pub fn default_envs(algo: AlgoId) -> usize {
     match algo {
-        AlgoId::Reinforce => 1,
+        AlgoId::Reinforce | AlgoId::TdLambdaA2c => 1,
         _ => 4,
     }
 }
@@ -497,6 +506,9 @@ mod tests {
         let flags = |args: &[&str]| Flags::parse_from(std::iter::once("t").chain(args.iter().copied())).dist;
         let none = flags(&[]);
         assert_eq!((none.envs(AlgoId::Reinforce), none.envs(AlgoId::McA2c), none.envs(AlgoId::Dqn)), (1, 4, 4));
+        assert_eq!(none.envs(AlgoId::TdLambdaA2c), 1);
+        assert_eq!(default_broadcast_every(AlgoId::Reinforce), 1);
+        assert_eq!(default_broadcast_every(AlgoId::McA2c), 4);
         assert_eq!(none.options("r", 2, AlgoId::Reinforce, Duration::from_secs(1)).envs, 1);
         let given = flags(&["--envs", "3"]);
         assert_eq!((given.envs(AlgoId::Reinforce), given.envs(AlgoId::TdA2c)), (3, 3));

@@ -291,6 +291,12 @@ pub struct Config {
     /// every network the agent steps, PyTorch's `weight_decay` (none by default).
     #[serde(default)]
     pub l2: Option<f32>,
+    // --- REINFORCE's batch of episodes (issue 13's last goal rows) ---
+    /// REINFORCE: episodes per update. The returns of the whole batch are
+    /// standardised together (with `normalize_returns`) and one step is
+    /// taken on the mean over all its steps; 1 is one update per episode.
+    #[serde(default = "one_step")]
+    pub batch_episodes: usize,
 }
 
 fn yes() -> bool {
@@ -438,6 +444,8 @@ impl Config {
         set_opt!(vdbe_sigma);
         // The report's future work: TD(λ)-A2C, L1/L2 regularisation.
         set!(lambda);
+        // REINFORCE's batch of episodes
+        set!(batch_episodes);
         set_opt!(l1, l2);
     }
 
@@ -532,6 +540,12 @@ impl Config {
         }
         // Actors that never hurt learning (issue 13's goal)
         check(self.pg_clip >= 0.0 && self.pg_clip.is_finite(), "pg_clip", self.pg_clip.to_string(), "≥ 0 (0: none)")?;
+        check(
+            (1..=1000).contains(&self.batch_episodes),
+            "batch_episodes",
+            self.batch_episodes.to_string(),
+            "from 1 to 1000",
+        )?;
         self.validate_report_code_keys()?;
         // The stronger DQN's final policy (dqngoal)
         check(
@@ -1001,6 +1015,33 @@ mod tests {
         let old = toml::to_string(&Config::tuned(AlgoId::McA2c)).unwrap();
         let old: String = old.lines().filter(|l| !l.starts_with("pg_clip ")).collect::<Vec<_>>().join("\n");
         assert_eq!(toml::from_str::<Config>(&old).unwrap().pg_clip, 0.0);
+    }
+
+    /// REINFORCE's batch of episodes: 4 in the tuned preset, 1 in Table 1
+    /// and the report's code; refused for every other agent and out of
+    /// [1, 1000]; a config written before the key existed reads with 1.
+    #[test]
+    fn batch_episodes_is_tuned_reinforce_s_and_refused_where_it_does_nothing() {
+        let algo = |a: AlgoId, p: Preset| Overrides { algo: Some(a), preset: Some(p), ..Overrides::default() };
+        let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));
+        assert_eq!(resolve(&algo(AlgoId::Reinforce, Preset::Tuned)).unwrap().batch_episodes, 4);
+        for p in [Preset::Table1, Preset::ReportCode] {
+            assert_eq!(resolve(&algo(AlgoId::Reinforce, p)).unwrap().batch_episodes, 1, "{p:?}");
+        }
+        let tuned = Config::tuned(AlgoId::Reinforce);
+        assert_eq!((tuned.hidden.clone(), tuned.lr, tuned.normalize_returns), (vec![64], 5e-3, true));
+        for &a in AlgoId::ALL {
+            assert!(a == AlgoId::Reinforce || Config::tuned(a).batch_episodes == 1, "{a:?}");
+        }
+        let set = |a: AlgoId, k: usize| resolve(&Overrides { batch_episodes: Some(k), ..algo(a, Preset::Tuned) });
+        assert_eq!(set(AlgoId::Reinforce, 8).unwrap().batch_episodes, 8);
+        let e = set(AlgoId::McA2c, 4).unwrap_err().to_string();
+        assert!(e.starts_with("--batch-episodes does nothing with --algo mc-a2c"), "{e}");
+        let e = set(AlgoId::Reinforce, 0).unwrap_err().to_string();
+        assert_eq!(e, "invalid batch_episodes = 0: expected from 1 to 1000");
+        let old = toml::to_string(&Config::tuned(AlgoId::Reinforce)).unwrap();
+        let old: String = old.lines().filter(|l| !l.starts_with("batch_episodes ")).collect::<Vec<_>>().join("\n");
+        assert_eq!(toml::from_str::<Config>(&old).unwrap().batch_episodes, 1);
     }
 
     /// The report's future work: `--lambda` for td-lambda-a2c only and in

@@ -222,6 +222,10 @@ pub struct Overrides {
     /// C₂ of an L2 penalty (C₂/2)·Σw² on every network's weights (not biases), PyTorch's weight_decay; > 0 [default: none].
     #[arg(long)]
     pub l2: Option<f32>,
+    // --- REINFORCE's batch of episodes (issue 13's last goal rows) ---
+    /// reinforce: episodes per update; their returns are standardised together and one step is taken on the mean over all their steps [default: 1; tuned: 4].
+    #[arg(long)]
+    pub batch_episodes: Option<usize>,
 }
 
 impl Overrides {
@@ -242,7 +246,7 @@ impl Overrides {
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
         let per = cfg.prioritized;
         let separate_critic = critic && !cfg.shared_net;
-        let checks: [(bool, bool, &'static str, &'static str); 53] = [
+        let checks: [(bool, bool, &'static str, &'static str); 54] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -405,6 +409,13 @@ impl Overrides {
             ),
             // The report's future work: TD(λ)-A2C (--l1 and --l2 apply to every agent).
             (self.lambda.is_some(), algo == AlgoId::TdLambdaA2c, "lambda", "only td-lambda-a2c has eligibility traces"),
+            // REINFORCE's batch of episodes
+            (
+                self.batch_episodes.is_some(),
+                algo == AlgoId::Reinforce,
+                "batch-episodes",
+                "only reinforce batches whole episodes (mc-a2c steps once per episode against its critic)",
+            ),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),

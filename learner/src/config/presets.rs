@@ -125,6 +125,8 @@ impl Config {
             lambda: 0.9,
             l1: None,
             l2: None,
+            // REINFORCE's batch of episodes: one episode per update.
+            batch_episodes: 1,
         };
         // Stable-Baselines3's defaults for A2C and PPO (its MlpPolicy: two
         // networks of 64×64, one loss `L_π + vf_coef·L_V − ent_coef·H`,
@@ -178,8 +180,18 @@ impl Config {
     /// - DQN: 64×64, Huber loss, α = 10⁻³, mini-batches of 64, a memory of
     ///   50 000 filled with 1000 transitions before the first update, C = 250,
     ///   ε decayed by 0.95 per episode from the first.
-    /// - REINFORCE: one hidden layer of 64, α = 5·10⁻³ (it rarely reaches the
-    ///   goal in 1000 episodes).
+    /// - REINFORCE: one hidden layer of 64, α = 5·10⁻³, one update per batch
+    ///   of 4 episodes whose returns are standardised together
+    ///   (`batch_episodes`). One episode's standardised returns cannot tell
+    ///   a short episode from a long one on Acrobot (every reward is −1), and
+    ///   with one episode per update it reached the goal on 1 of seeds 1–6
+    ///   (its 100-episode mean hovered at −100 to −170). Swept on seeds 1–6,
+    ///   one process: batches of 2, 4, 8 × α = 5·10⁻³, 10⁻², 2·10⁻² reached
+    ///   it on 3 to 6 of 6; 4 at 5·10⁻³ on 6 of 6 with the fewest env steps
+    ///   of those (median 67.5 k), and with 2 actors on 6 of 6 (77.5 k, with
+    ///   a broadcast after every update). Without a batch, α 10⁻³–10⁻²
+    ///   decayed by 1–0.995 per episode, γ 0.95–0.999, 32, 128 or 64×64
+    ///   units, a gradient clip or raw returns reached it on 0 to 4 of 6.
     /// - MC-A2C: one hidden layer of 128, α = 10⁻².
     /// - TD(0)-A2C: one hidden layer of 64 (Table 1's α = 10⁻³).
     /// - A2C and PPO: rl-baselines3-zoo's Acrobot-v1 entries (hyperparams/
@@ -210,7 +222,7 @@ impl Config {
                 target_period: 250,
                 ..value_agent
             },
-            AlgoId::Reinforce => Config { hidden: vec![64], lr: 5e-3, ..base },
+            AlgoId::Reinforce => Config { hidden: vec![64], lr: 5e-3, batch_episodes: 4, ..base },
             AlgoId::McA2c => Config { hidden: vec![128], lr: 1e-2, ..base },
             AlgoId::TdA2c => Config { hidden: vec![64], ..base },
             AlgoId::A2c => Config { n_envs: 16, ..base },
