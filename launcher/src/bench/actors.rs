@@ -1,8 +1,10 @@
 //! `launcher bench --only actors`: do actors hurt learning? The
-//! per-transition and per-episode agents with `--preset tuned`, in one
-//! process against two actors (the defaults: V-trace, MC-A2C's trust region
-//! `pg_clip`, REINFORCE's one environment per actor), and for the policy
-//! agents two actors with `--vtrace false`. Each row runs a few seeds as a
+//! per-transition and per-episode agents with `--preset tuned` (Q-learning,
+//! SARSA, DQN, REINFORCE, MC-A2C, TD(0)-A2C, TD(λ)-A2C), in one process
+//! against two actors (the defaults: V-trace, MC-A2C's trust region
+//! `pg_clip`, one environment per actor for REINFORCE and TD(λ)-A2C,
+//! REINFORCE's broadcast after every update), and for the policy agents two
+//! actors with `--vtrace false`. Each row runs a few seeds as a
 //! user would type it — `launcher --actors N --algo A --preset tuned --seed S
 //! --until-mean100 -100 --episodes 1000 --max-seconds T [--vtrace false]` —
 //! and gives the seeds that reached the goal, the median env steps and
@@ -17,7 +19,15 @@ use std::path::Path;
 use std::time::Instant;
 
 /// The agents compared.
-const AGENTS: [AlgoId; 4] = [AlgoId::Reinforce, AlgoId::McA2c, AlgoId::TdA2c, AlgoId::Dqn];
+const AGENTS: [AlgoId; 7] = [
+    AlgoId::Q,
+    AlgoId::Sarsa,
+    AlgoId::Dqn,
+    AlgoId::Reinforce,
+    AlgoId::McA2c,
+    AlgoId::TdA2c,
+    AlgoId::TdLambdaA2c,
+];
 
 /// The goal: a 100-episode mean return of −100.
 const GOAL: &str = "-100";
@@ -53,10 +63,10 @@ impl Mode {
 
 /// The modes of `algo`: V-trace is the policy agents' only.
 fn modes(algo: AlgoId) -> &'static [Mode] {
-    if algo == AlgoId::Dqn {
-        &[Mode::OneProcess, Mode::Actors]
-    } else {
+    if algo.is_policy_gradient() {
         &[Mode::OneProcess, Mode::Actors, Mode::ActorsNoVtrace]
+    } else {
+        &[Mode::OneProcess, Mode::Actors]
     }
 }
 
@@ -197,6 +207,12 @@ mod tests {
             "--actors 2 --vtrace false --algo mc-a2c --preset tuned --seed S --until-mean100 -100 \
              --episodes 1000 --max-seconds 30"
         );
-        assert!(!modes(AlgoId::Dqn).contains(&Mode::ActorsNoVtrace), "--vtrace is refused for dqn");
+        for algo in [AlgoId::Dqn, AlgoId::Q, AlgoId::Sarsa] {
+            assert!(!modes(algo).contains(&Mode::ActorsNoVtrace), "--vtrace is refused for {algo:?}");
+        }
+        for algo in [AlgoId::Reinforce, AlgoId::TdLambdaA2c] {
+            assert!(modes(algo).contains(&Mode::ActorsNoVtrace), "{algo:?}");
+        }
+        assert!(AGENTS.contains(&AlgoId::TdLambdaA2c) && AGENTS.contains(&AlgoId::Sarsa));
     }
 }
