@@ -19,15 +19,8 @@ use std::path::Path;
 use std::time::Instant;
 
 /// The agents compared.
-const AGENTS: [AlgoId; 7] = [
-    AlgoId::Q,
-    AlgoId::Sarsa,
-    AlgoId::Dqn,
-    AlgoId::Reinforce,
-    AlgoId::McA2c,
-    AlgoId::TdA2c,
-    AlgoId::TdLambdaA2c,
-];
+const AGENTS: [AlgoId; 7] =
+    [AlgoId::Q, AlgoId::Sarsa, AlgoId::Dqn, AlgoId::Reinforce, AlgoId::McA2c, AlgoId::TdA2c, AlgoId::TdLambdaA2c];
 
 /// The goal: a 100-episode mean return of −100.
 const GOAL: &str = "-100";

@@ -236,8 +236,14 @@ impl Config {
     /// `gym:CartPole-v1` alike): settings that reach a 100-episode mean of
     /// 475 (the goal Gymnasium sets for CartPole-v1), for DQN and MC-A2C;
     /// `None` for the other algorithms and environments, whose tuned preset
-    /// is [`Config::tuned`] (on CartPole, REINFORCE and TD(0)-A2C reach 475
-    /// with it too, in more env steps: docs/performance.md).
+    /// is [`Config::tuned`] (on CartPole, TD(0)-A2C reaches 475 with it too,
+    /// in more env steps: docs/performance.md).
+    ///
+    /// **REINFORCE**: the Acrobot preset with one episode per update
+    /// (`batch_episodes = 1`). Acrobot's batch of 4 is there because every
+    /// reward is −1; on CartPole one episode per update reached 475 after
+    /// 173.5 k / 81.1 k / 72.2 k env steps on seeds 1 / 2 / 3, a batch of 4
+    /// after 122.0 k / 131.4 k / 114.6 k.
     ///
     /// **MC-A2C**, the fastest agent here on CartPole (`launcher --actors 0
     /// --env cartpole-v1 --algo mc-a2c --preset tuned --until-mean100 475`:
@@ -311,6 +317,7 @@ impl Config {
                 ..Config::tuned(algo)
             }),
             AlgoId::McA2c => Some(Config { hidden: vec![64], lr: 1.5e-2, ..Config::tuned(algo) }),
+            AlgoId::Reinforce => Some(Config { batch_episodes: 1, ..Config::tuned(algo) }),
             AlgoId::A2c => Some(Config { n_envs: 8, ..Config::tuned(algo) }),
             AlgoId::Ppo => Some(Config {
                 n_envs: 8,
@@ -524,15 +531,19 @@ mod tests {
             dqn.validate().unwrap();
             mc.validate().unwrap();
             // The other agents, and Table 1, are as on Acrobot.
-            for algo in [AlgoId::Reinforce, AlgoId::TdA2c, AlgoId::Q] {
+            for algo in [AlgoId::TdA2c, AlgoId::Q] {
                 assert_eq!(Config::preset_for(algo, Preset::Tuned, &env), Config::tuned(algo), "{algo:?} on {env}");
             }
+            // REINFORCE: Acrobot's preset with one episode per update.
+            let re = Config::preset_for(AlgoId::Reinforce, Preset::Tuned, &env);
+            assert_eq!(re, Config { batch_episodes: 1, ..Config::tuned(AlgoId::Reinforce) }, "{env}");
             assert_eq!(Config::preset_for(AlgoId::McA2c, Preset::Table1, &env), Config::defaults(AlgoId::McA2c));
         }
         for env in ["acrobot-v1", "gym:Acrobot-v1", "gym:CartPole-v0"] {
             let env: EnvName = env.parse().unwrap();
             assert_eq!(Config::tuned_for(AlgoId::McA2c, &env), None, "{env}");
             assert_eq!(Config::tuned_for(AlgoId::Dqn, &env), None, "{env}");
+            assert_eq!(Config::preset_for(AlgoId::Reinforce, Preset::Tuned, &env).batch_episodes, 4, "{env}");
         }
         for env in ["mountaincar-v0", "gym:MountainCar-v0"] {
             let env: EnvName = env.parse().unwrap();
