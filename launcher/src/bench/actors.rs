@@ -137,7 +137,7 @@ pub fn run(quick: bool) -> Result<()> {
          runs capped at 1000 episodes and {seconds} s (medians over the seeds that reached it)"
     );
     println!(
-        "{:<10} {:<26} {:>7}  {:>9}  {:>9}  {:>12}  command (seed S)",
+        "{:<13} {:<26} {:>7}  {:>9}  {:>9}  {:>12}  command (seed S)",
         "agent", "run", "reached", "env steps", "to goal", "× one proc."
     );
     for algo in AGENTS {
@@ -154,7 +154,7 @@ pub fn run(quick: bool) -> Result<()> {
                 _ => "—".into(),
             };
             println!(
-                "{:<10} {:<26} {:>7}  {:>9}  {:>9}  {:>12}  launcher {}",
+                "{:<13} {:<26} {:>7}  {:>9}  {:>9}  {:>12}  launcher {}",
                 algo.as_str(),
                 mode.label(),
                 format!("{}/{}", r.reached, seeds.len()),
