@@ -25,7 +25,8 @@
 //! of 80 steps and of one of 500 look the same, so the update cannot tell a
 //! good episode from a bad one. Standardised over a batch, a short
 //! episode's returns lie above a long one's. (The batch's mean is a
-//! constant baseline, not a learnt one: there is no critic.)
+//! constant baseline, not a learnt one: there is no critic.) A batch not yet
+//! full is not in a checkpoint: a restarted learner starts a new one.
 //!
 //! # With actors: a truncated importance weight
 //! A step an actor chose with older weights `μ` weighs its term with
@@ -44,7 +45,7 @@ use rlcore::nn::NnError;
 pub struct Reinforce {
     core: PolicyCore,
     episode: EpisodeBuffer,
-    /// `G_t` of the episode being learnt from.
+    /// `G_t` of the episode (or the batch) being learnt from.
     returns: Vec<f32>,
     normalize_returns: bool,
     /// The buffers of an update.
@@ -52,7 +53,7 @@ pub struct Reinforce {
     /// Episodes per update (`batch_episodes`).
     batch_episodes: usize,
     /// The batch so far: its episodes' steps one after the other, with each
-    /// step's `G_t` in `returns`.
+    /// step's return `G_t` in place of its reward (`batch.rewards`).
     batch: EpisodeBuffer,
     /// Episodes in `batch`.
     in_batch: usize,
