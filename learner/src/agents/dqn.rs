@@ -28,6 +28,16 @@
 //! The target network, the SARSA target, `updates_per_step` and
 //! `learning_starts` are as above in every combination.
 //!
+//! # QR-DQN ([`quantile`]; `--quantiles N`, off by default)
+//!
+//! ```text
+//! --quantiles N:  N quantiles θ_i(s, a) per action, Q = mean_i θ_i;
+//!                 T_jk = R_j + γ^k_j (1 − terminated_j) θ̂_k(s'_j, argmax_a' Q̂(s'_j, a')), quantile Huber loss
+//! ```
+//!
+//! with `--double` the argmax is the online network's. n-step returns, the
+//! target network, prioritized replay and the weight average are as above.
+//!
 //! # The final policy ([`polyak`]; each a flag, off by default)
 //!
 //! ```text
@@ -40,6 +50,7 @@
 //! updates; the behaviour policy and what actors receive stay θ.
 
 pub mod polyak;
+pub mod quantile;
 
 use super::value::ValueCore;
 use super::{Agent, Core, Step};
@@ -71,7 +82,12 @@ pub struct Dqn {
     stored: u64,
     double: bool,
     batch: Minibatch,
+    /// `y_j`; with quantiles the mean of `T_j·` (what priorities and VDBE read).
     td_targets: Vec<f32>,
+    /// N of QR-DQN (0: off).
+    quantiles: usize,
+    /// QR-DQN's target quantiles `T_jk` of the mini-batch (`B × N`, scratch).
+    target_quantiles: Vec<f32>,
     n_actions: usize,
     batch_size: usize,
     target_period: u64,
@@ -110,6 +126,8 @@ impl Dqn {
             double: cfg.double && cfg.algo == AlgoId::Dqn,
             batch: Minibatch::new(cfg.batch_size, obs_dim),
             td_targets: vec![0.0; cfg.batch_size],
+            quantiles: cfg.quantiles,
+            target_quantiles: vec![0.0; cfg.batch_size * cfg.quantiles],
             n_actions,
             batch_size: cfg.batch_size,
             target_period: cfg.target_period as u64,
@@ -124,7 +142,7 @@ impl Dqn {
 
     /// One update on a mini-batch from the replay memory.
     fn learn(&mut self) {
-        let (b, n) = (self.batch_size, self.n_actions);
+        let b = self.batch_size;
         let core = &mut self.core;
         match &self.priorities {
             Some(p) => {
@@ -133,6 +151,30 @@ impl Dqn {
             }
             None => self.replay.sample(&mut self.batch, b, &mut core.rngs.act),
         }
+        if self.quantiles > 0 {
+            self.fit_quantiles();
+        } else {
+            self.fit_expected();
+        }
+        let core = &mut self.core;
+        core.adapt_exploration(&self.td_targets);
+        if let Some(p) = &mut self.priorities {
+            for ((&slot, &q), &y) in self.batch.slots.iter().zip(core.q.fitted_q()).zip(&self.td_targets) {
+                p.update(slot, q - y);
+            }
+        }
+        if self.target_period > 1 && core.q.model.updates().is_multiple_of(self.target_period) {
+            polyak::soft_update(&mut self.target_params, &core.q.model.params, self.target_tau);
+        }
+        if let Some(avg) = &mut self.average {
+            avg.update(core.q.plain().1);
+        }
+    }
+
+    /// DQN's targets `y_j` and its regression step on the sampled mini-batch.
+    fn fit_expected(&mut self) {
+        let (b, n) = (self.batch_size, self.n_actions);
+        let core = &mut self.core;
         let target_params = if self.target_period > 1 { &self.target_params } else { &core.q.model.params };
         core.q.values_with(target_params, &self.batch.next_obs, b, &mut self.target_ws, &mut self.q_next);
         let q_next = &self.q_next;
@@ -157,18 +199,6 @@ impl Dqn {
         }
         let weights = self.priorities.is_some().then_some(&self.batch.weights[..]);
         core.q.fit_weighted(&self.batch.obs, &self.batch.actions, &self.td_targets, weights, &mut core.rngs.act);
-        core.adapt_exploration(&self.td_targets);
-        if let Some(p) = &mut self.priorities {
-            for ((&slot, &q), &y) in self.batch.slots.iter().zip(core.q.fitted_q()).zip(&self.td_targets) {
-                p.update(slot, q - y);
-            }
-        }
-        if self.target_period > 1 && core.q.model.updates().is_multiple_of(self.target_period) {
-            polyak::soft_update(&mut self.target_params, &core.q.model.params, self.target_tau);
-        }
-        if let Some(avg) = &mut self.average {
-            avg.update(core.q.plain().1);
-        }
     }
 
     /// Store a step in the replay memory without learning from it (offline

@@ -17,6 +17,13 @@
 //! folded network ([`QFunction::values`], [`ValueCore`]'s `behaviour_net`),
 //! refolded after every update: actors and saved policies see an ordinary
 //! Q-network and need nothing new.
+//!
+//! # Quantile heads (Dabney et al., 2018; `--quantiles N`, QR-DQN)
+//! The last layer has `n · N` outputs, the quantiles `θ_i(s, a)` at
+//! `a · N + i`, and `Q(s, a) = (1/N) Σ_i θ_i(s, a)`: linear in `h` again, so
+//! the heads fold the same way, `W_Q[a] = mean_i W[a · N + i]`. The
+//! quantile regression step itself is the agent's ([`QFunction::fit_quantiles`]
+//! takes `∂L/∂θ` from `agents::dqn::quantile`).
 
 use super::exploration::Exploration;
 use super::model::Model;
@@ -35,13 +42,17 @@ pub struct QFunction {
     q_sa: Vec<f32>,
     grad_sa: Vec<f32>,
     d_out: Vec<f32>,
-    /// The folded plain network of a dueling one (`None`: not dueling).
-    dueling: Option<Folded>,
+    /// The folded plain network of a dueling or a quantile one (`None`: a
+    /// plain network).
+    folded: Option<Folded>,
+    dueling: bool,
+    /// N, quantiles per action (0: a plain or dueling Q-network).
+    quantiles: usize,
     /// `Q` combined from a dueling network's outputs (scratch).
     q_all: Vec<f32>,
 }
 
-/// A dueling network folded into one plain Q-network.
+/// A dueling or quantile network folded into one plain Q-network.
 struct Folded {
     net: Mlp,
     params: Vec<f32>,
@@ -55,9 +66,16 @@ impl QFunction {
     /// # Errors
     /// Invalid network shape.
     pub fn new(cfg: &Config, obs_dim: usize, n_actions: usize, init_rng: &mut Rng) -> Result<Self, NnError> {
-        let outputs = if cfg.dueling { n_actions + 1 } else { n_actions };
+        let quantiles = if cfg.dueling { 0 } else { cfg.quantiles };
+        let outputs = if cfg.dueling {
+            n_actions + 1
+        } else if quantiles > 0 {
+            n_actions * quantiles
+        } else {
+            n_actions
+        };
         let model = Model::new(&cfg.layer_sizes(obs_dim, outputs), cfg, init_rng)?;
-        let dueling = if cfg.dueling {
+        let folded = if cfg.dueling || quantiles > 0 {
             let net = Mlp::new(&cfg.layer_sizes(obs_dim, n_actions), cfg.bias, cfg.dropout)?;
             Some(Folded { params: vec![0.0; net.n_params()], net, ws: Workspace::default() })
         } else {
@@ -70,7 +88,9 @@ impl QFunction {
             q_sa: Vec::new(),
             grad_sa: Vec::new(),
             d_out: Vec::new(),
-            dueling,
+            folded,
+            dueling: cfg.dueling,
+            quantiles,
             q_all: Vec::new(),
         };
         q.refold();
@@ -79,7 +99,7 @@ impl QFunction {
 
     /// `Q(s, ·)` for a batch of observations (`batch × n_actions`).
     pub fn values(&mut self, obs: &[f32], batch: usize) -> &[f32] {
-        match &mut self.dueling {
+        match &mut self.folded {
             None => self.model.eval(obs, batch),
             Some(f) => f.net.forward(&f.params, obs, batch, &mut f.ws, Mode::Eval),
         }
@@ -90,8 +110,10 @@ impl QFunction {
     pub fn values_with(&self, params: &[f32], obs: &[f32], batch: usize, ws: &mut Workspace, out: &mut Vec<f32>) {
         let y = self.model.net.forward(params, obs, batch, ws, Mode::Eval);
         out.resize(batch * self.n_actions, 0.0);
-        if self.dueling.is_some() {
+        if self.dueling {
             combine(y, self.n_actions, out);
+        } else if self.quantiles > 0 {
+            mean_quantiles(y, self.quantiles, out);
         } else {
             out.copy_from_slice(y);
         }
@@ -99,28 +121,51 @@ impl QFunction {
 
     /// Whether the network has dueling heads.
     pub fn is_dueling(&self) -> bool {
-        self.dueling.is_some()
+        self.dueling
+    }
+
+    /// N, the quantiles per action of a quantile network (0: not one).
+    pub fn quantiles(&self) -> usize {
+        self.quantiles
+    }
+
+    /// The network's raw outputs for `params` (a quantile network's
+    /// `batch × n × N` quantiles), in `ws`.
+    pub fn outputs_with<'w>(&self, params: &[f32], obs: &[f32], batch: usize, ws: &'w mut Workspace) -> &'w [f32] {
+        self.model.net.forward(params, obs, batch, ws, Mode::Eval)
     }
 
     /// The network actors and saved policies see: the plain one, or the
     /// dueling one folded.
     pub fn plain(&self) -> (&Mlp, &[f32]) {
-        match &self.dueling {
+        match &self.folded {
             None => (&self.model.net, &self.model.params),
             Some(f) => (&f.net, &f.params),
         }
     }
 
-    /// Recompute the folded network from the dueling one (after an update,
-    /// a re-initialisation or a load); nothing when not dueling.
+    /// Recompute the folded network from the dueling or quantile one (after
+    /// an update, a re-initialisation or a load); nothing for a plain one.
     pub fn refold(&mut self) {
-        let Some(f) = &mut self.dueling else { return };
+        let Some(f) = &mut self.folded else { return };
         let (net, params) = (&self.model.net, &self.model.params);
         let last = *net.layers().last().unwrap_or_else(|| unreachable!("an Mlp has a layer"));
         let folded = *f.net.layers().last().unwrap_or_else(|| unreachable!("an Mlp has a layer"));
         // Every layer before the heads is shared, at the same offsets.
         f.params[..last.weight].copy_from_slice(&params[..last.weight]);
         let n = self.n_actions;
+        if self.quantiles > 0 {
+            // W_Q[a] = mean_i W[a·N + i], and the same for the biases.
+            let (big_n, fan_out) = (self.quantiles, last.fan_out);
+            for i in 0..last.fan_in {
+                let col = &params[last.weight + i * fan_out..last.weight + (i + 1) * fan_out];
+                mean_quantiles(col, big_n, &mut f.params[folded.weight + i * n..folded.weight + (i + 1) * n]);
+            }
+            if let (Some(b), Some(fb)) = (last.bias, folded.bias) {
+                mean_quantiles(&params[b..b + fan_out], big_n, &mut f.params[fb..fb + n]);
+            }
+            return;
+        }
         let (fan_out, inv_n) = (last.fan_out, 1.0 / n as f32);
         for i in 0..last.fan_in {
             let col = &params[last.weight + i * fan_out..last.weight + (i + 1) * fan_out];
@@ -154,6 +199,12 @@ impl QFunction {
         Ok(())
     }
 
+    /// `∂L/∂output` of the last step (tests).
+    #[cfg(test)]
+    pub(crate) fn d_out(&self) -> &[f32] {
+        &self.d_out
+    }
+
     /// `Q(s_b, a_b)` of the last [`QFunction::fit`], before its step.
     pub fn fitted_q(&self) -> &[f32] {
         &self.q_sa
@@ -183,7 +234,7 @@ impl QFunction {
         self.grad_sa.resize(batch, 0.0);
         self.d_out.resize(batch * outputs, 0.0);
         let y = self.model.train(obs, batch, rng);
-        let q = if self.dueling.is_some() {
+        let q = if self.dueling {
             self.q_all.resize(batch * n, 0.0);
             combine(y, n, &mut self.q_all);
             &self.q_all[..]
@@ -204,7 +255,7 @@ impl QFunction {
             }
         }
         self.d_out.fill(0.0);
-        if self.dueling.is_some() {
+        if self.dueling {
             // Only Q(s, a_b) has gradient g: ∂L/∂V = g, ∂L/∂A(s, c) = g (1[c = a_b] − 1/n).
             let inv_n = 1.0 / n as f32;
             for (b, (&a, &g)) in actions.iter().zip(&self.grad_sa).enumerate() {
@@ -223,6 +274,42 @@ impl QFunction {
         self.model.step(&self.d_out);
         self.refold();
         loss
+    }
+
+    /// One gradient step of a quantile network on the quantiles
+    /// `θ_i(s_b, a_b)` of the taken actions: `gradient(b, θ(s_b, a_b), ∂L/∂θ)`
+    /// writes `∂L/∂θ_i` for row `b` given its N quantiles (the caller's loss,
+    /// batch mean and weights included). Records `fitted_q` as the mean
+    /// quantile `Q(s_b, a_b)` before the step.
+    pub fn fit_quantiles(
+        &mut self,
+        obs: &[f32],
+        actions: &[u8],
+        rng: &mut Rng,
+        mut gradient: impl FnMut(usize, &[f32], &mut [f32]),
+    ) {
+        let (batch, big_n, n) = (actions.len(), self.quantiles, self.n_actions);
+        self.q_sa.resize(batch, 0.0);
+        self.d_out.resize(batch * n * big_n, 0.0);
+        self.d_out.fill(0.0);
+        let y = self.model.train(obs, batch, rng);
+        for (b, (&a, q_sa)) in actions.iter().zip(self.q_sa.iter_mut()).enumerate() {
+            let at = (b * n + usize::from(a)) * big_n;
+            let theta = &y[at..at + big_n];
+            *q_sa = theta.iter().sum::<f32>() / big_n as f32;
+            gradient(b, theta, &mut self.d_out[at..at + big_n]);
+        }
+        self.model.step(&self.d_out);
+        self.refold();
+    }
+}
+
+/// `Q(s, a) = (1/N) Σ_i θ_i(s, a)` from rows of `n × N` quantiles (`a · N + i`)
+/// into `q` (`n` per row).
+pub fn mean_quantiles(y: &[f32], big_n: usize, q: &mut [f32]) {
+    let inv = 1.0 / big_n as f32;
+    for (qa, theta) in q.iter_mut().zip(y.chunks_exact(big_n)) {
+        *qa = theta.iter().sum::<f32>() * inv;
     }
 }
 

@@ -265,6 +265,11 @@ pub struct Config {
     /// policy is the online network).
     #[serde(default)]
     pub policy_ema: f32,
+    /// N of QR-DQN (Dabney et al., 2018): the Q-network learns N quantiles
+    /// of the return per action by quantile regression (0: off, DQN's
+    /// expected-value regression). dqn only, not with `dueling`.
+    #[serde(default)]
+    pub quantiles: usize,
     // --- Exploration schedules (the report's future work: τ and VDBE); each off by default ---
     /// Multiply the softmax temperature τ by this after every episode (1:
     /// constant τ). Value agents with `policy = softmax` only.
@@ -429,6 +434,8 @@ impl Config {
             // The stronger DQN's final policy (dqngoal)
             target_tau,
             policy_ema,
+            // QR-DQN
+            quantiles,
             // Exploration schedules (τ decay, VDBE)
             tau_decay,
             tau_min
@@ -541,6 +548,14 @@ impl Config {
             "in (0, 1] (1: hard copies)",
         )?;
         check((0.0..1.0).contains(&self.policy_ema), "policy_ema", self.policy_ema.to_string(), "in [0, 1) (0: off)")?;
+        // QR-DQN
+        check(self.quantiles <= 256, "quantiles", self.quantiles.to_string(), "from 0 (off) to 256")?;
+        check(
+            self.quantiles == 0 || (self.algo == AlgoId::Dqn && !self.dueling),
+            "quantiles",
+            self.quantiles.to_string(),
+            "0 for this configuration (quantile heads are dqn's, and not with dueling heads)",
+        )?;
         self.validate_exploration_keys()?;
         self.validate_future_work_keys()
     }

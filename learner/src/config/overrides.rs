@@ -202,6 +202,10 @@ pub struct Overrides {
     /// DQN: the saved policy (--save, --eval-every) is an exponential moving average of the online weights, θ̄ ← θ̄ + β(θ − θ̄) per update, with this β [default: 0, the online weights].
     #[arg(long)]
     pub policy_ema: Option<f32>,
+    // --- QR-DQN (issue 14) ---
+    /// dqn: QR-DQN (Dabney et al., 2018), N quantiles of the return per action learnt by quantile regression (quantile Huber loss, κ = 1); acts on their mean; not with --dueling [default: 0, off].
+    #[arg(long)]
+    pub quantiles: Option<usize>,
     // --- Exploration schedules (the report's future work: τ and VDBE) ---
     /// Multiply the softmax temperature τ by this after every episode; value agents with --policy softmax [default: 1, constant].
     #[arg(long)]
@@ -242,7 +246,7 @@ impl Overrides {
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
         let per = cfg.prioritized;
         let separate_critic = critic && !cfg.shared_net;
-        let checks: [(bool, bool, &'static str, &'static str); 53] = [
+        let checks: [(bool, bool, &'static str, &'static str); 54] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -405,6 +409,7 @@ impl Overrides {
             ),
             // The report's future work: TD(λ)-A2C (--l1 and --l2 apply to every agent).
             (self.lambda.is_some(), algo == AlgoId::TdLambdaA2c, "lambda", "only td-lambda-a2c has eligibility traces"),
+            (self.quantiles.is_some(), algo == AlgoId::Dqn, "quantiles", "only dqn has quantile heads (QR-DQN)"),
         ];
         match checks.iter().find(|(given, used, ..)| *given && !*used) {
             Some((_, _, flag, why)) => Err(ConfigError::Unused { flag, algo, why }),

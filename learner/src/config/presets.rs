@@ -117,6 +117,8 @@ impl Config {
             // The stronger DQN's final policy (dqngoal)
             target_tau: 1.0,
             policy_ema: 0.0,
+            // QR-DQN: off
+            quantiles: 0,
             // Exploration schedules (τ decay, VDBE): off
             tau_decay: 1.0,
             tau_min: 0.0,
