@@ -1095,6 +1095,26 @@ mod tests {
         assert_eq!((back.target_tau, back.policy_ema), (1.0, 0.0));
     }
 
+    // QR-DQN (issue 14)
+    #[test]
+    fn quantiles_are_dqns_without_dueling_heads_and_an_older_config_reads_without_them() {
+        let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));
+        let dqn = Overrides { algo: Some(AlgoId::Dqn), ..Overrides::default() };
+        assert_eq!(resolve(&dqn).unwrap().quantiles, 0, "off by default");
+        assert_eq!(resolve(&Overrides { quantiles: Some(25), ..dqn.clone() }).unwrap().quantiles, 25);
+        let err = |o: Overrides| resolve(&o).unwrap_err().to_string();
+        let e = err(Overrides { algo: Some(AlgoId::Sarsa), quantiles: Some(5), ..Overrides::default() });
+        assert!(e.contains("quantiles"), "{e}");
+        let e = err(Overrides { dueling: Some(true), quantiles: Some(5), ..dqn.clone() });
+        assert!(e.contains("not with dueling heads"), "{e}");
+        let e = err(Overrides { quantiles: Some(257), ..dqn.clone() });
+        assert!(e.starts_with("invalid quantiles = 257"), "{e}");
+        let text = toml::to_string(&Config::defaults(AlgoId::Dqn)).unwrap();
+        let old: String = text.lines().filter(|l| !l.starts_with("quantiles")).map(|l| format!("{l}\n")).collect();
+        assert_ne!(old, text);
+        assert_eq!(toml::from_str::<Config>(&old).unwrap().quantiles, 0);
+    }
+
     #[test]
     fn the_exploration_schedules_are_off_by_default_and_an_older_config_still_reads() {
         let cfg = Config::defaults(AlgoId::Sarsa);
