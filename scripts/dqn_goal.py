@@ -16,6 +16,7 @@ import argparse
 import concurrent.futures
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import tempfile
@@ -42,18 +43,31 @@ def train(flags, seed, episodes, metrics, save=None):
     return [x for x in lines if "episode" in x and "return" in x], lines[-1]["summary"]
 
 
-def one_seed(flags, seed, budget, d):
+def one_seed(flags, seed, budget, d, checkpoints=0):
     probe = budget // 80
+    ckpt = os.path.join(d, f"ckpt{seed}")
     while True:
-        episodes, summary = train(flags, seed, probe, os.path.join(d, f"probe{seed}.jsonl"))
+        extra = ["--checkpoint-dir", ckpt, "--checkpoint-every", str(checkpoints), "--checkpoint-keep", "1000"]
+        episodes, summary = train(flags + (extra if checkpoints else []), seed, probe,
+                                  os.path.join(d, f"probe{seed}.jsonl"))
         if summary["env_steps"] > budget:
             break
         probe = probe * 3 // 2
+        shutil.rmtree(ckpt, ignore_errors=True)
     within = [e for e in episodes if e["env_steps"] <= budget]
     last = within[-1]["episode"]
     reached = next((e["env_steps"] for e in episodes if e["mean100"] >= -100 and e["episode"] >= 100), None)
     policy = os.path.join(d, f"seed{seed}.policy")
-    _, summary = train(flags, seed, last, os.path.join(d, f"run{seed}.jsonl"), save=policy)
+    if checkpoints:
+        # Resume from the newest checkpoint at or before episode `last` (a resumed run repeats byte for byte).
+        for name in os.listdir(ckpt):
+            if int(name.removeprefix("ckpt-").removesuffix(".rlck")) > last:
+                os.remove(os.path.join(ckpt, name))
+        resume = ["--checkpoint-dir", ckpt, "--resume"]
+        _, summary = train(flags + resume, seed, last, os.path.join(d, f"run{seed}.jsonl"), save=policy)
+        shutil.rmtree(ckpt, ignore_errors=True)
+    else:
+        _, summary = train(flags, seed, last, os.path.join(d, f"run{seed}.jsonl"), save=policy)
     out = subprocess.run([LAUNCHER, "eval", "--weights", policy, "--episodes", "100", "--seed", str(1000 + seed),
                           "--json"], check=True, capture_output=True, text=True).stdout
     ev = json.loads(out.strip().splitlines()[-1])
@@ -66,13 +80,17 @@ def main():
     p.add_argument("--seeds", default="41-50")
     p.add_argument("--budget", type=int, default=100_000)
     p.add_argument("--jobs", type=int, default=1, help="seeds run at once (default 1)")
+    p.add_argument("--checkpoints", type=int, default=0, metavar="UPDATES",
+                   help="checkpoint the probe every UPDATES updates and resume the cut run from the last checkpoint "
+                        "before it instead of training it again (the same rows, in about half the time; "
+                        "default 0: train it again)")
     p.add_argument("flags", nargs=argparse.REMAINDER)
     a = p.parse_args()
     flags = [f for f in a.flags if f != "--"]
     rows = []
     with tempfile.TemporaryDirectory() as d:
         with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
-            runs = [pool.submit(one_seed, flags, s, a.budget, d) for s in seeds_of(a.seeds)]
+            runs = [pool.submit(one_seed, flags, s, a.budget, d, a.checkpoints) for s in seeds_of(a.seeds)]
             for run in runs:
                 rows.append(run.result())
                 print(json.dumps(rows[-1]), flush=True)
