@@ -41,18 +41,21 @@ pub fn quantile_huber(theta: &[f32], targets: &[f32], kappa: f32, scale: f32, gr
     let mut loss = 0.0;
     for (i, (&th, g)) in theta.iter().zip(grad.iter_mut()).enumerate() {
         let tau = midpoint(i, big_n);
-        let mut d_theta = 0.0;
+        let (mut l_i, mut dl_i) = (0.0, 0.0);
         for &t in targets {
+            // Without branches (N × M pairs per sample, signs at random):
+            // |τ − 1{u < 0}| = τ + 1{u < 0}(1 − 2τ); with c = min(|u|, κ),
+            // L_κ(u) = c (|u| − ½c) and L_κ'(u) = clamp(u, −κ, κ).
             let u = t - th;
-            let weight = if u < 0.0 { 1.0 - tau } else { tau }; // |τ − 1{u < 0}|
-            let (l, dl_du) =
-                if u.abs() <= kappa { (0.5 * u * u, u) } else { (kappa * (u.abs() - 0.5 * kappa), kappa * u.signum()) };
-            loss += weight * l / kappa;
-            d_theta -= weight * dl_du / kappa; // ∂u/∂θ_i = −1
+            let weight = tau + f32::from(u < 0.0) * (1.0 - 2.0 * tau);
+            let c = u.abs().min(kappa);
+            l_i += weight * c * (u.abs() - 0.5 * c);
+            dl_i += weight * u.clamp(-kappa, kappa);
         }
-        *g = scale * d_theta * inv_m;
+        loss += l_i;
+        *g = -scale * dl_i * inv_m / kappa; // ∂u/∂θ_i = −1
     }
-    loss * inv_m
+    loss * inv_m / kappa
 }
 
 impl Dqn {
