@@ -10,6 +10,9 @@ Usage (from the repository root, after `cargo build --release`):
     python3 scripts/dqn_goal.py [--seeds 41-50] [--budget 100000] [--jobs 2] -- --algo dqn --preset tuned-plus
 
 `--jobs K` runs K seeds at once (each seed's runs are deterministic, so the rows do not depend on it).
+`--checkpoints U` checkpoints the first run every U updates and resumes the second from its last checkpoint
+at or before episode E instead of training it from the start: the same rows (a resumed run repeats byte for
+byte; checked on seed 191 of tuned-plus), in about half the time.
 """
 
 import argparse
