@@ -265,6 +265,11 @@ pub struct Config {
     /// policy is the online network).
     #[serde(default)]
     pub policy_ema: f32,
+    /// N of QR-DQN (Dabney et al., 2018): the Q-network learns N quantiles
+    /// of the return per action by quantile regression (0: off, DQN's
+    /// expected-value regression). dqn only, not with `dueling`.
+    #[serde(default)]
+    pub quantiles: usize,
     // --- Exploration schedules (the report's future work: τ and VDBE); each off by default ---
     /// Multiply the softmax temperature τ by this after every episode (1:
     /// constant τ). Value agents with `policy = softmax` only.
@@ -435,6 +440,8 @@ impl Config {
             // The stronger DQN's final policy
             target_tau,
             policy_ema,
+            // QR-DQN
+            quantiles,
             // Exploration schedules (τ decay, VDBE)
             tau_decay,
             tau_min
@@ -555,6 +562,14 @@ impl Config {
             "in (0, 1] (1: hard copies)",
         )?;
         check((0.0..1.0).contains(&self.policy_ema), "policy_ema", self.policy_ema.to_string(), "in [0, 1) (0: off)")?;
+        // QR-DQN
+        check(self.quantiles <= 256, "quantiles", self.quantiles.to_string(), "from 0 (off) to 256")?;
+        check(
+            self.quantiles == 0 || (self.algo == AlgoId::Dqn && !self.dueling),
+            "quantiles",
+            self.quantiles.to_string(),
+            "0 for this configuration (quantile heads are dqn's, and not with dueling heads)",
+        )?;
         self.validate_exploration_keys()?;
         self.validate_future_work_keys()
     }
@@ -1119,6 +1134,26 @@ mod tests {
         assert_ne!(old, text);
         let back: Config = toml::from_str(&old).unwrap();
         assert_eq!((back.target_tau, back.policy_ema), (1.0, 0.0));
+    }
+
+    // QR-DQN (issue 14)
+    #[test]
+    fn quantiles_are_dqns_without_dueling_heads_and_an_older_config_reads_without_them() {
+        let resolve = |o: &Overrides| Config::resolve(&[o]).and_then(|c| o.refuse_unused(&c).map(|()| c));
+        let dqn = Overrides { algo: Some(AlgoId::Dqn), ..Overrides::default() };
+        assert_eq!(resolve(&dqn).unwrap().quantiles, 0, "off by default");
+        assert_eq!(resolve(&Overrides { quantiles: Some(25), ..dqn.clone() }).unwrap().quantiles, 25);
+        let err = |o: Overrides| resolve(&o).unwrap_err().to_string();
+        let e = err(Overrides { algo: Some(AlgoId::Sarsa), quantiles: Some(5), ..Overrides::default() });
+        assert!(e.contains("quantiles"), "{e}");
+        let e = err(Overrides { dueling: Some(true), quantiles: Some(5), ..dqn.clone() });
+        assert!(e.contains("not with dueling heads"), "{e}");
+        let e = err(Overrides { quantiles: Some(257), ..dqn.clone() });
+        assert!(e.starts_with("invalid quantiles = 257"), "{e}");
+        let text = toml::to_string(&Config::defaults(AlgoId::Dqn)).unwrap();
+        let old: String = text.lines().filter(|l| !l.starts_with("quantiles")).map(|l| format!("{l}\n")).collect();
+        assert_ne!(old, text);
+        assert_eq!(toml::from_str::<Config>(&old).unwrap().quantiles, 0);
     }
 
     #[test]
