@@ -248,6 +248,29 @@ pub fn run(quick: bool, only: Option<Part>, python: Option<&std::path::Path>) ->
     Ok(())
 }
 
+/// Run this launcher with `args` and `--metrics metrics`, its output
+/// discarded, and return the metrics file's summary line (the file removed).
+fn run_self(args: &[String], metrics: &std::path::Path) -> Result<serde_json::Value> {
+    use anyhow::Context;
+    let exe = std::env::current_exe().context("cannot find the launcher's own path")?;
+    let start = Instant::now();
+    let status = std::process::Command::new(exe)
+        .args(args)
+        .arg("--metrics")
+        .arg(metrics)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .context("cannot start a benchmark run")?;
+    if !status.success() {
+        anyhow::bail!("`launcher {}` failed ({status}) after {:.1} s", args.join(" "), start.elapsed().as_secs_f64());
+    }
+    let summary =
+        crate::experiment::summary_of(metrics).with_context(|| format!("{}: no summary line", metrics.display()))?;
+    let _ = std::fs::remove_file(metrics);
+    Ok(summary)
+}
+
 /// The end-to-end table: tuned presets (and with the full bench, Table 1)
 /// of every agent, with `--actors 0` and `--actors 2`.
 fn end_to_end(quick: bool) -> Result<()> {

@@ -418,23 +418,31 @@ pub fn broadcast_latency(rounds: usize) -> Result<(f64, f64)> {
         }
     }
     let reports = b.finish()?;
+    let lat = acted_with_latencies_us(&reports);
+    let pick = |q: f64| lat.get(((lat.len() as f64 - 1.0) * q) as usize).copied().unwrap_or(f64::NAN);
+    Ok((pick(0.5), pick(0.99)))
+}
+
+/// From the actors' reports (`actor bench`'s JSON, each with its
+/// `weights_latency_ns` pairs of sequence and nanoseconds): per weights
+/// version that every actor acted with (the warm-up's first, sequence 1,
+/// excluded), the later actor's publish → acted-with latency in µs, sorted.
+pub(crate) fn acted_with_latencies_us(reports: &[serde_json::Value]) -> Vec<f64> {
     let mut worst = std::collections::BTreeMap::<u64, (usize, u64)>::new();
-    for r in &reports {
+    for r in reports {
         for pair in r["weights_latency_ns"].as_array().into_iter().flatten() {
             let (Some(seq), Some(ns)) = (pair[0].as_u64(), pair[1].as_u64()) else { continue };
             let e = worst.entry(seq).or_insert((0, 0));
             *e = (e.0 + 1, e.1.max(ns));
         }
     }
-    // Only versions every actor acted with, the warm-up's first excluded.
     let mut lat: Vec<f64> = worst
         .iter()
         .filter(|&(&s, &(n, _))| s > 1 && n == reports.len())
         .map(|(_, &(_, ns))| ns as f64 / 1e3)
         .collect();
     lat.sort_by(f64::total_cmp);
-    let pick = |q: f64| lat.get(((lat.len() as f64 - 1.0) * q) as usize).copied().unwrap_or(f64::NAN);
-    Ok((pick(0.5), pick(0.99)))
+    lat
 }
 
 /// Share of a core (%) used by an actor process held back by credit (4

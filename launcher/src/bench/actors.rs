@@ -13,10 +13,9 @@
 //! Runs with actors are asynchronous: the same seed does not repeat, and a
 //! few seeds are a small sample (docs/performance.md has the table on ten).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use protocol::AlgoId;
 use std::path::Path;
-use std::time::Instant;
 
 /// The agents compared.
 const AGENTS: [AlgoId; 7] =
@@ -74,24 +73,9 @@ fn arguments(algo: AlgoId, mode: Mode, seed: &str, seconds: u64) -> Vec<String> 
 /// Learner seconds and env steps to the goal of one run, if it got there.
 fn run_once(algo: AlgoId, mode: Mode, seed: u64, seconds: u64, dir: &Path) -> Result<Option<(f64, u64)>> {
     let metrics = dir.join(format!("{}-{mode:?}-{seed}.jsonl", algo.as_str()));
-    let exe = std::env::current_exe().context("cannot find the launcher's own path")?;
-    let args = arguments(algo, mode, &seed.to_string(), seconds);
-    let start = Instant::now();
-    let status = std::process::Command::new(exe)
-        .args(&args)
-        .arg("-q")
-        .arg("--metrics")
-        .arg(&metrics)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .status()
-        .context("cannot start a benchmark run")?;
-    if !status.success() {
-        anyhow::bail!("`launcher {}` failed ({status}) after {:.1} s", args.join(" "), start.elapsed().as_secs_f64());
-    }
-    let summary =
-        crate::experiment::summary_of(&metrics).with_context(|| format!("{}: no summary line", metrics.display()))?;
-    let _ = std::fs::remove_file(&metrics);
+    let mut args = arguments(algo, mode, &seed.to_string(), seconds);
+    args.push("-q".into());
+    let summary = super::run_self(&args, &metrics)?;
     let goal = &summary["mean100_reached"][GOAL];
     Ok(goal["wall_s"].as_f64().zip(goal["env_steps"].as_u64()))
 }

@@ -16,7 +16,7 @@ use crate::bench_end_to_end::Case;
 use anyhow::{Context, Result};
 use learner::config::Preset;
 use protocol::AlgoId;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The agents compared: one per-transition, two batched.
 const AGENTS: [AlgoId; 3] = [AlgoId::TdA2c, AlgoId::A2c, AlgoId::Ppo];
@@ -33,7 +33,6 @@ struct Throughput {
 /// One run of `algo` with `actors` actors for `seconds`.
 fn throughput(algo: AlgoId, actors: usize, seconds: f64, dir: &std::path::Path) -> Result<Throughput> {
     let metrics = dir.join(format!("tp-{}-{actors}.jsonl", algo.as_str()));
-    let exe = std::env::current_exe().context("cannot find the launcher's own path")?;
     let args: Vec<String> = [
         "--actors",
         &actors.to_string(),
@@ -54,21 +53,7 @@ fn throughput(algo: AlgoId, actors: usize, seconds: f64, dir: &std::path::Path) 
     .iter()
     .map(|s| s.to_string())
     .collect();
-    let start = Instant::now();
-    let status = std::process::Command::new(exe)
-        .args(&args)
-        .arg("--metrics")
-        .arg(&metrics)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .status()
-        .context("cannot start a benchmark run")?;
-    if !status.success() {
-        anyhow::bail!("`launcher {}` failed ({status}) after {:.1} s", args.join(" "), start.elapsed().as_secs_f64());
-    }
-    let summary =
-        crate::experiment::summary_of(&metrics).with_context(|| format!("{}: no summary line", metrics.display()))?;
-    let _ = std::fs::remove_file(&metrics);
+    let summary = super::run_self(&args, &metrics)?;
     let wall = summary["wall_s"].as_f64().filter(|&w| w > 0.0).context("summary without wall_s")?;
     let steps = summary["env_steps"].as_f64().context("summary without env_steps")?;
     let updates = summary["updates"].as_f64().context("summary without updates")?;

@@ -662,24 +662,10 @@ fn weights_latency(dir: &Path, at: Where, capped: bool, rounds: usize, gap: Dura
     }
     s.check_alive()?;
     let reports = s.finish()?;
-    let mut worst = std::collections::BTreeMap::<u64, (usize, u64)>::new();
-    for r in &reports {
-        for pair in r["weights_latency_ns"].as_array().into_iter().flatten() {
-            let (Some(seq), Some(ns)) = (pair[0].as_u64(), pair[1].as_u64()) else { continue };
-            let e = worst.entry(seq).or_insert((0, 0));
-            *e = (e.0 + 1, e.1.max(ns));
-        }
-    }
-    // Only versions every actor acted with, the warm-up's first excluded.
-    let mut lat: Vec<f64> = worst
-        .iter()
-        .filter(|&(&s, &(n, _))| s > 1 && n == reports.len())
-        .map(|(_, &(_, ns))| ns as f64 / 1e3)
-        .collect();
+    let lat = crate::bench_transport::acted_with_latencies_us(&reports);
     if lat.is_empty() {
         bail!("no broadcast reached every actor");
     }
-    lat.sort_by(f64::total_cmp);
     let pick = |q: f64| lat[((lat.len() as f64 - 1.0) * q) as usize];
     Ok(Latency { p50: pick(0.5), p99: pick(0.99), n: lat.len() })
 }
