@@ -375,41 +375,51 @@ impl Config {
 impl Config {
     /// `--preset tuned` for DQN on MountainCar-v0 (built in or `gym:`):
     /// settings searched on seeds 1–3 to reach a 100-episode mean of −110
-    /// (Gymnasium's threshold). Not reliable: it reached −110 on seeds 2, 3
-    /// and 12 (386.5 k, 272.0 k, 201.9 k env steps) and not on 1, 11, 13
-    /// within 2500 episodes, where ε-greedy never or too late found the flag
-    /// (docs/results.md, "MountainCar-v0", has the sweep). Changed from the
-    /// Acrobot preset ([`Config::tuned`]), and why:
+    /// (Gymnasium's threshold), measured on seeds 11–20 that the search did
+    /// not use (docs/results.md, "MountainCar-v0", has the sweep and the
+    /// table). Changed from the Acrobot preset ([`Config::tuned`]), and why:
     ///
+    /// - prioritized replay (sum-tree, α = 0.6, β from 0.4) and 5-step
+    ///   returns: the reward says nothing until the car first reaches the
+    ///   flag; prioritized replay replays those rare transitions and the
+    ///   n-step target carries their value back five steps per update. With
+    ///   both (and γ = 0.99, α = 10⁻³) seed 1 found the flag at episode 147
+    ///   and seed 2 at 237, where 1-step uniform replay found it on seed 1 in
+    ///   none of 2500 episodes, and 5-step returns alone (with double DQN) not
+    ///   either; 3-step returns with prioritized replay at γ = 0.98,
+    ///   α = 2·10⁻³ found it on seed 3 only (−110 after 169.4 k env steps);
+    /// - γ = 0.99 and α = 10⁻³ decayed by 0.9995 per episode;
     /// - biases: MountainCar's observations (position about −0.5, velocity
     ///   within ±0.07) do not centre on 0;
     /// - ε = 1 decayed by 0.99 per episode from the first, to a floor of
-    ///   0.05 (`epsilon_min`): the reward says nothing until the car first
-    ///   reaches the flag, which took 300 to 1100 episodes where it came at
-    ///   all; without a floor ε reaches 0 and the policy stops finding it;
-    /// - α = 2·10⁻³ decayed by 0.999 per episode and γ = 0.98 (rl-zoo's γ):
-    ///   with α = 10⁻³, γ = 0.99 seeds 2 and 3 had not found the flag after
-    ///   650 episodes; without the decay the 100-episode mean swung between
-    ///   −115 and −140 for 500 episodes (seed 1) before it settled at −110.
+    ///   0.01 (`epsilon_min`): without a floor ε reaches 0 and the policy
+    ///   stops finding the flag; a floor of 0.05 held the 100-episode mean
+    ///   above −110 (best −120.9 on seed 1 in 2500 episodes);
     /// - C = 500.
+    ///
+    /// Tried and left out (seed 1, which never found the flag without
+    /// prioritized replay): ε decayed by 0.95 to 0.02, ε starting at 0.1,
+    /// ε by 0.995 to 0.1, and 10-step double DQN.
     ///
     /// Kept from the Acrobot preset: 64×64, Huber loss, mini-batches of 64,
     /// a memory of 50 000 with 1000 transitions before the first update,
-    /// one update per env step. rl-zoo's DQN hyperparameters for
+    /// one update per env step, and the 200-step limit bootstrapped from
+    /// (`time_limit_terminal` false). rl-zoo's DQN hyperparameters for
     /// MountainCar-v0 (256×256, α = 4·10⁻³, 8 updates per 16 env steps, ...)
-    /// did not find the flag here (docs/results.md). Give it
-    /// `--episodes 2500`: the first 1000 episodes may be spent exploring.
+    /// did not find the flag here (docs/results.md).
     pub fn tuned_mountain_car_dqn() -> Config {
         Config {
             bias: true,
             epsilon: 1.0,
             epsilon_decay: 0.99,
             epsilon_decay_start: 0,
-            epsilon_min: 0.05,
-            lr: 2e-3,
-            lr_decay: 0.999,
-            gamma: 0.98,
+            epsilon_min: 0.01,
+            lr: 1e-3,
+            lr_decay: 0.9995,
+            gamma: 0.99,
             target_period: 500,
+            n_step: 5,
+            prioritized: true,
             ..Config::tuned(AlgoId::Dqn)
         }
     }
@@ -525,7 +535,12 @@ mod tests {
         for env in ["mountaincar-v0", "gym:MountainCar-v0"] {
             let env: EnvName = env.parse().unwrap();
             let dqn = Config::preset_for(AlgoId::Dqn, Preset::Tuned, &env);
-            assert_eq!((dqn.bias, dqn.epsilon, dqn.epsilon_min, dqn.lr_decay), (true, 1.0, 0.05, 0.999), "{env}");
+            assert_eq!((dqn.bias, dqn.epsilon, dqn.epsilon_min, dqn.lr_decay), (true, 1.0, 0.01, 0.9995), "{env}");
+            assert_eq!(
+                (dqn.n_step, dqn.prioritized, dqn.gamma, dqn.time_limit_terminal),
+                (5, true, 0.99, false),
+                "{env}"
+            );
             dqn.validate().unwrap();
             assert_eq!(Config::tuned_for(AlgoId::McA2c, &env), None, "{env}");
         }
