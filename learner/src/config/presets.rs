@@ -378,7 +378,8 @@ impl Config {
     /// (Gymnasium's threshold), measured on seeds 11–20 that the search did
     /// not use (docs/results.md, "MountainCar-v0", has the sweep and the
     /// table): it reached −110 on 9 of them, a median of 137.4 k env steps
-    /// (seed 14 peaked at −110.48 in 2500 episodes). Changed from the Acrobot preset ([`Config::tuned`]), and why:
+    /// (seed 14 peaked at −110.48 in 2500 episodes), and on all of seeds
+    /// 21–30, a median of 167.8 k. Changed from the Acrobot preset ([`Config::tuned`]), and why:
     ///
     /// - prioritized replay (sum-tree, α = 0.6, β from 0.4) and 5-step
     ///   returns: the reward says nothing until the car first reaches the
