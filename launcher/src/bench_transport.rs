@@ -59,7 +59,7 @@ struct BenchLearner {
 }
 
 /// Removes a benchmark run's shared memory when dropped.
-struct SpaceGuard(RunSpace);
+pub(crate) struct SpaceGuard(pub(crate) RunSpace);
 
 impl Drop for SpaceGuard {
     fn drop(&mut self) {

@@ -316,16 +316,7 @@ struct Side {
     last_connections: Instant,
     _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
     /// Last, so that it goes after every port (fields drop in order).
-    _space: SpaceGuard,
-}
-
-/// Removes a row's shared memory when dropped.
-struct SpaceGuard(RunSpace);
-
-impl Drop for SpaceGuard {
-    fn drop(&mut self) {
-        self.0.remove_leftovers();
-    }
+    _space: crate::bench_transport::SpaceGuard,
 }
 
 impl Side {
@@ -370,7 +361,7 @@ impl Side {
             at,
             last_connections: Instant::now(),
             _node: node,
-            _space: SpaceGuard(space),
+            _space: crate::bench_transport::SpaceGuard(space),
         };
         side.spawn(mode)?;
         Ok(side)

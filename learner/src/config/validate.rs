@@ -1,0 +1,271 @@
+//! [`Config::validate`]: every key's range, and each key only with the agent,
+//! policy or environment that reads it.
+
+use super::{Config, ConfigError};
+use protocol::AlgoId;
+use rlcore::policy::PolicyKind;
+
+impl Config {
+    /// Check every value's range.
+    ///
+    /// # Errors
+    /// The first out-of-range value, by key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        fn check(ok: bool, key: &'static str, value: String, expected: &'static str) -> Result<(), ConfigError> {
+            if ok { Ok(()) } else { Err(ConfigError::Invalid { key, value, expected }) }
+        }
+        let unit = |x: f32| (0.0..=1.0).contains(&x);
+        self.validate_env()?;
+        check(self.episodes > 0, "episodes", self.episodes.to_string(), "at least 1")?;
+        check(self.ema_alpha > 0.0 && self.ema_alpha <= 1.0, "ema_alpha", self.ema_alpha.to_string(), "in (0, 1]")?;
+        check(self.reinit_below.is_finite(), "reinit_below", self.reinit_below.to_string(), "a finite number")?;
+        for (key, u) in [("until_ema", self.until_ema), ("until_mean100", self.until_mean100)] {
+            if let Some(u) = u {
+                check(u.is_finite(), key, u.to_string(), "a finite number")?;
+            }
+        }
+        check(
+            !self.hidden.is_empty() && !self.hidden.contains(&0) && self.hidden.iter().all(|&h| h <= 65_536),
+            "hidden",
+            format!("{:?}", self.hidden),
+            "one or more widths from 1 to 65536",
+        )?;
+        check((0.0..1.0).contains(&self.dropout), "dropout", self.dropout.to_string(), "in [0, 1)")?;
+        check(self.lr > 0.0 && self.lr.is_finite(), "lr", self.lr.to_string(), "a positive number")?;
+        check(self.lr_decay > 0.0 && self.lr_decay <= 1.0, "lr_decay", self.lr_decay.to_string(), "in (0, 1]")?;
+        check(unit(self.gamma), "gamma", self.gamma.to_string(), "in [0, 1]")?;
+        if let Some(n) = self.max_grad_norm {
+            check(n > 0.0 && n.is_finite(), "max_grad_norm", n.to_string(), "a positive number")?;
+        }
+        check(unit(self.epsilon), "epsilon", self.epsilon.to_string(), "in [0, 1]")?;
+        check(unit(self.epsilon_decay), "epsilon_decay", self.epsilon_decay.to_string(), "in [0, 1]")?;
+        check(
+            (0.0..=self.epsilon).contains(&self.epsilon_min),
+            "epsilon_min",
+            self.epsilon_min.to_string(),
+            "from 0 to epsilon",
+        )?;
+        check(self.tau > 0.0 && self.tau.is_finite(), "tau", self.tau.to_string(), "a positive number")?;
+        check(self.memory_size > 0, "memory_size", self.memory_size.to_string(), "at least 1")?;
+        check(
+            self.batch_size > 0 && self.batch_size <= self.memory_size,
+            "batch_size",
+            self.batch_size.to_string(),
+            "from 1 to memory_size",
+        )?;
+        check(self.target_period > 0, "target_period", self.target_period.to_string(), "at least 1")?;
+        check(
+            self.learning_starts <= self.memory_size,
+            "learning_starts",
+            self.learning_starts.to_string(),
+            "at most memory_size",
+        )?;
+        let ups = self.updates_per_step;
+        check(ups > 0.0 && ups <= 64.0, "updates_per_step", ups.to_string(), "in (0, 64]")?;
+        check(
+            ups == 1.0 || matches!(self.algo, AlgoId::Dqn | AlgoId::DqnSarsa),
+            "updates_per_step",
+            ups.to_string(),
+            "1 for this algorithm (only dqn and dqn-sarsa replay transitions)",
+        )?;
+        check((1..=255).contains(&self.n_step), "n_step", self.n_step.to_string(), "from 1 to 255")?;
+        check(unit(self.per_alpha), "per_alpha", self.per_alpha.to_string(), "in [0, 1]")?;
+        check(unit(self.per_beta), "per_beta", self.per_beta.to_string(), "in [0, 1]")?;
+        check(self.per_beta_steps > 0, "per_beta_steps", self.per_beta_steps.to_string(), "at least 1")?;
+        check(
+            self.per_eps > 0.0 && self.per_eps.is_finite(),
+            "per_eps",
+            self.per_eps.to_string(),
+            "a positive number",
+        )?;
+        check(self.value_coef >= 0.0 && self.value_coef.is_finite(), "value_coef", self.value_coef.to_string(), "≥ 0")?;
+        check((1..=4096).contains(&self.n_envs), "n_envs", self.n_envs.to_string(), "from 1 to 4096")?;
+        check((1..=65_536).contains(&self.n_steps), "n_steps", self.n_steps.to_string(), "from 1 to 65536")?;
+        check(
+            self.n_steps * self.n_envs <= 1 << 20,
+            "n_steps",
+            self.n_steps.to_string(),
+            "at most 1048576 / n_envs (a rollout of n_steps × n_envs steps is held in memory)",
+        )?;
+        check(self.ent_coef >= 0.0 && self.ent_coef.is_finite(), "ent_coef", self.ent_coef.to_string(), "≥ 0")?;
+        check(unit(self.gae_lambda), "gae_lambda", self.gae_lambda.to_string(), "in [0, 1]")?;
+        check(self.clip > 0.0 && self.clip.is_finite(), "clip", self.clip.to_string(), "a positive number")?;
+        check((1..=1000).contains(&self.epochs), "epochs", self.epochs.to_string(), "from 1 to 1000")?;
+        check(self.minibatch > 0, "minibatch", self.minibatch.to_string(), "at least 1")?;
+        for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
+            check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
+        }
+        // Actors that never hurt learning
+        check(self.pg_clip >= 0.0 && self.pg_clip.is_finite(), "pg_clip", self.pg_clip.to_string(), "≥ 0 (0: none)")?;
+        check(
+            (1..=1000).contains(&self.batch_episodes),
+            "batch_episodes",
+            self.batch_episodes.to_string(),
+            "from 1 to 1000",
+        )?;
+        self.validate_report_code_keys()?;
+        // The stronger DQN's final policy
+        check(
+            self.target_tau > 0.0 && self.target_tau <= 1.0,
+            "target_tau",
+            self.target_tau.to_string(),
+            "in (0, 1] (1: hard copies)",
+        )?;
+        check((0.0..1.0).contains(&self.policy_ema), "policy_ema", self.policy_ema.to_string(), "in [0, 1) (0: off)")?;
+        // QR-DQN
+        check(self.quantiles <= 256, "quantiles", self.quantiles.to_string(), "from 0 (off) to 256")?;
+        check(
+            self.quantiles == 0 || (self.algo == AlgoId::Dqn && !self.dueling),
+            "quantiles",
+            self.quantiles.to_string(),
+            "0 for this configuration (quantile heads are dqn's, and not with dueling heads)",
+        )?;
+        self.validate_exploration_keys()?;
+        self.validate_future_work_keys()
+    }
+
+    /// τ's decay and VDBE: their ranges, and each only with the behaviour
+    /// policy it schedules (a value agent's softmax, a value agent's ε-greedy).
+    fn validate_exploration_keys(&self) -> Result<(), ConfigError> {
+        let invalid = |key, value: String, expected| Err(ConfigError::Invalid { key, value, expected });
+        let value_agent = !self.algo.is_policy_gradient();
+        let d = self.tau_decay;
+        if !(d > 0.0 && d <= 1.0) {
+            return invalid("tau_decay", d.to_string(), "in (0, 1]");
+        }
+        if !(self.tau_min >= 0.0 && self.tau_min <= self.tau) {
+            return invalid("tau_min", self.tau_min.to_string(), "from 0 to tau");
+        }
+        if d < 1.0 && !(value_agent && self.policy == PolicyKind::Softmax) {
+            return invalid(
+                "tau_decay",
+                d.to_string(),
+                "1 (no decay): τ decays only for a value agent's softmax behaviour policy (q, sarsa, dqn, dqn-sarsa with policy = softmax)",
+            );
+        }
+        if let Some(sigma) = self.vdbe_sigma {
+            if !(sigma > 0.0 && sigma.is_finite()) {
+                return invalid("vdbe_sigma", sigma.to_string(), "a positive number");
+            }
+            if !(value_agent && self.policy == PolicyKind::EpsilonGreedy) {
+                return invalid(
+                    "vdbe_sigma",
+                    sigma.to_string(),
+                    "unset: VDBE adapts ε, so only a value agent's ε-greedy behaviour policy (q, sarsa, dqn, dqn-sarsa) has one",
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// TD(λ)-A2C's λ and the weight penalties (the report's future work).
+    fn validate_future_work_keys(&self) -> Result<(), ConfigError> {
+        if !(0.0..=1.0).contains(&self.lambda) {
+            return Err(ConfigError::Invalid { key: "lambda", value: self.lambda.to_string(), expected: "in [0, 1]" });
+        }
+        for (key, c) in [("l1", self.l1), ("l2", self.l2)] {
+            if let Some(c) = c
+                && !(c > 0.0 && c.is_finite())
+            {
+                return Err(ConfigError::Invalid {
+                    key,
+                    value: c.to_string(),
+                    expected: "a positive number (leave the key out for no penalty)",
+                });
+            }
+        }
+        if self.algo == AlgoId::TdLambdaA2c && self.shared_net {
+            return Err(ConfigError::Invalid {
+                key: "shared_net",
+                value: "true".into(),
+                expected: "false with td-lambda-a2c: its actor and critic carry a trace each, over a network each",
+            });
+        }
+        Ok(())
+    }
+
+    /// The keys of the report's code against the agent they change: each
+    /// does something only where its doc says.
+    fn validate_report_code_keys(&self) -> Result<(), ConfigError> {
+        let separate_critic = matches!(self.algo, AlgoId::McA2c | AlgoId::TdA2c) && !self.shared_net;
+        if let Some(n) = self.critic_layers {
+            if !separate_critic {
+                return Err(ConfigError::Invalid {
+                    key: "critic_layers",
+                    value: n.to_string(),
+                    expected: "unset: only mc-a2c and td-a2c without shared_net have a critic network of their own",
+                });
+            }
+            if !(1..=self.hidden.len()).contains(&n) {
+                return Err(ConfigError::Invalid {
+                    key: "critic_layers",
+                    value: n.to_string(),
+                    expected: "from 1 to the number of hidden layers",
+                });
+            }
+        }
+        let td = self.algo == AlgoId::TdA2c;
+        if self.discount_actor_loss && !td {
+            return Err(ConfigError::Invalid {
+                key: "discount_actor_loss",
+                value: "true".into(),
+                expected: "false: only td-a2c steps its actor once per step t",
+            });
+        }
+        if self.critic_full_gradient && !(td && separate_critic) {
+            return Err(ConfigError::Invalid {
+                key: "critic_full_gradient",
+                value: "true".into(),
+                expected: "false: only td-a2c with a critic network of its own (no shared_net) bootstraps its critic",
+            });
+        }
+        if self.critic_full_gradient && self.vtrace {
+            return Err(ConfigError::Invalid {
+                key: "critic_full_gradient",
+                value: "true".into(),
+                expected: "false with vtrace: V-trace's target is not differentiated through V(s') (report-code sets vtrace = false)",
+            });
+        }
+        if self.normalize_returns && !matches!(self.algo, AlgoId::Reinforce | AlgoId::McA2c) {
+            return Err(ConfigError::Invalid {
+                key: "normalize_returns",
+                value: "true".into(),
+                expected: "false: only reinforce and mc-a2c learn from episode returns",
+            });
+        }
+        Ok(())
+    }
+
+    /// The environment's sizes against `obs_dim`/`n_actions`: a built-in has
+    /// its own (the keys are refused), a `gym:` one's must fit the wire
+    /// (1 to [`protocol::OBS_MAX`] observations, 1 to [`protocol::ACTIONS_MAX`] actions).
+    fn validate_env(&self) -> Result<(), ConfigError> {
+        if self.env.is_gym() {
+            if let Some(d) = self.obs_dim
+                && !(1..=protocol::OBS_MAX).contains(&d)
+            {
+                return Err(ConfigError::ObsTooLarge { env: self.env.to_string(), obs_dim: d });
+            }
+            if let Some(n) = self.n_actions
+                && !(1..=protocol::ACTIONS_MAX).contains(&n)
+            {
+                return Err(ConfigError::Invalid {
+                    key: "n_actions",
+                    value: n.to_string(),
+                    expected: "from 1 to 256 discrete actions (protocol::ACTIONS_MAX)",
+                });
+            }
+        } else {
+            for (key, v) in [("obs_dim", self.obs_dim), ("n_actions", self.n_actions)] {
+                if let Some(v) = v {
+                    return Err(ConfigError::Invalid {
+                        key,
+                        value: v.to_string(),
+                        expected: "unset: a built-in environment has its own sizes (only the launcher sets this key, for gym: environments)",
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
