@@ -149,11 +149,11 @@ pub fn default_broadcast_every(algo: AlgoId) -> u64 {
 /// and end close together: REINFORCE, which has no critic and (tuned)
 /// standardised returns, reaches the goal with actors only with few
 /// episodes in flight (docs/performance.md, "REINFORCE" under "With two
-/// actors"). TD(λ)-A2C is fed whole episodes too (its traces need each
-/// environment's steps in order), so a step reaches the learner only when
-/// its episode ends: with 4 environments per actor its env steps to the goal
-/// were 2.3× one process's on seeds 1–6, with 1 about the same. MC-A2C keeps
-/// 4 (its trust region, `pg_clip`, bounds what those episodes do).
+/// actors"). TD(λ)-A2C keeps 1: when it was fed whole episodes, 4
+/// environments per actor took 2.3× one process's env steps on seeds 1–6;
+/// fed step by step with traces per environment (as now) 4 took 1.11× and
+/// 0.99× on seeds 181–190 and 171–180, within the noise of 1's. MC-A2C
+/// keeps 4 (its trust region, `pg_clip`, bounds what those episodes do).
 pub fn default_envs(algo: AlgoId) -> usize {
     match algo {
         AlgoId::Reinforce | AlgoId::TdLambdaA2c => 1,

@@ -282,12 +282,12 @@ fn lockstep_runs_repeat_exactly() {
 }
 
 /// Every algorithm of the single-process mode runs with actors, each fed as
-/// it must be: the Monte-Carlo agents one update per whole episode, SARSA
-/// and TD(0)-A2C one update per step.
+/// it must be: the Monte-Carlo agents one update per whole episode, SARSA,
+/// TD(0)-A2C and TD(λ)-A2C (traces per environment) one update per step.
 #[test]
 fn every_algorithm_runs_with_actors() {
     let dir = scratch("dist-algos");
-    for algo in ["q", "sarsa", "dqn-sarsa", "reinforce", "mc-a2c", "td-a2c"] {
+    for algo in ["q", "sarsa", "dqn-sarsa", "reinforce", "mc-a2c", "td-a2c", "td-lambda-a2c"] {
         let (episodes, summary, stderr) = launch(
             &dir,
             &format!("{algo}.jsonl"),
@@ -301,7 +301,7 @@ fn every_algorithm_runs_with_actors() {
             "reinforce" | "mc-a2c" => assert_eq!(updates, 12, "{algo}"),
             // One per step, except the (at most 8) steps still waiting for their a'.
             "sarsa" => assert!(updates <= steps && updates + 8 >= steps, "{algo}: {updates} updates, {steps} steps"),
-            "q" | "td-a2c" => assert_eq!(updates, steps, "{algo}"),
+            "q" | "td-a2c" | "td-lambda-a2c" => assert_eq!(updates, steps, "{algo}"),
             _ => assert!(updates > 0, "{algo}"),
         }
         assert!(episodes.iter().all(|e| e["actor"] == 0 || e["actor"] == 1), "{algo}");

@@ -109,7 +109,8 @@ pub fn td_target(reward: f32, gamma: f32, terminated: bool, next_value: f32) -> 
 /// environment itself.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Feed {
-    /// Each step on its own, in arrival order (Q-learning, DQN, TD(0)-A2C).
+    /// Each step on its own, in arrival order (Q-learning, DQN, TD(0)-A2C,
+    /// and TD(λ)-A2C, which keeps traces per environment).
     Steps,
     /// Each step once the same environment's next action is known, passed as
     /// [`Step::next_action`] (SARSA).

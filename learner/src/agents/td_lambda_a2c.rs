@@ -50,17 +50,29 @@
 //! thousands of steps lets the difference grow until a sampled action
 //! differs. A test pins the first steps to 1e-5 of TD(0)-A2C's parameters.
 //!
-//! # With actors
-//! Traces need each environment's steps in order: this agent is fed whole
-//! episodes ([`Feed::Episodes`]), each environment's steps in order, one
-//! update per step. A step an actor chose with older weights `μ` carries
+//! # With actors: a trace per environment
+//! A trace follows one environment's episode, step after step. With actors
+//! the steps of K × N environments arrive interleaved, so the agent keeps a
+//! trace pair per environment of the run ([`Step::stream`]) and learns each
+//! step as it arrives ([`Feed::Steps`]): the step moves its own
+//! environment's traces and, through them, the shared weights. (Until this
+//! was so, the agent was fed whole episodes when they ended, so every step
+//! was learned an episode late and actors played weights an episode old:
+//! 1.28× one process's env steps to the goal on seeds 181–190.) Only the
+//! stepped environment's traces are in `z_theta` and `z_w`; the others wait
+//! in `parked`, swapped in and out without a copy. A trace starts afresh when its environment's
+//! episode ends, and also when a step's `S` is not the environment's last
+//! `S'`: an episode began whose end this agent never saw (an actor
+//! restarted mid-episode). In one process there is one stream per
+//! environment and every step continues the last, so nothing changes there.
+//!
+//! A step an actor chose with older weights `μ` carries
 //! `ρ = min(ρ̄, π(A|S)/μ(A|S))` (V-trace's truncated weight,
 //! [`super::vtrace`]; 1 in one process and with `--vtrace false`), which
 //! enters the traces as in Degris et al. (2012)'s off-policy actor-critic,
 //! `z ← ρ (γλ z + ∇)`: with `λ = 0` that is TD(0)-A2C's V-trace step, `ρδ`
 //! (for the critic exactly so with MSE; with Huber TD(0)-A2C clips `ρδ`,
-//! this agent `δ`). Not measured beyond a run of 2 actors in `--lockstep`
-//! repeating exactly (docs/results.md's runs are one process).
+//! this agent `δ`).
 //!
 //! Dropout, `--l1`/`--l2` and the α decay apply as for the other agents
 //! ([`super::model::Model`]); `V(S')` is read without dropout, `V(S)` and
@@ -123,8 +135,9 @@ impl Core for ActorCritic {
     }
 
     /// `agent.ac.actor`, `agent.ac.critic`, `agent.rng` (as TD(0)-A2C's). The
-    /// traces are not stored: a checkpoint is taken between episodes, where
-    /// they are 0.
+    /// traces are not stored: in one process a checkpoint is taken between
+    /// episodes, where they are 0; with actors, a resumed learner starts
+    /// each environment's trace afresh at its next step.
     fn save(&self, s: &mut State) {
         self.actor.save(s, "agent.ac.actor");
         self.critic.save(s, "agent.ac.critic");
@@ -138,6 +151,23 @@ impl Core for ActorCritic {
     }
 }
 
+/// One environment's traces while another's are stepped, and where its
+/// episode stands.
+struct Stream {
+    z_theta: Vec<f32>,
+    z_w: Vec<f32>,
+    /// Inside an episode: its last step did not end it.
+    open: bool,
+    /// `S'` of its last step (the next step's `S` if the episode goes on).
+    next_obs: Vec<f32>,
+}
+
+impl Stream {
+    fn new(n_theta: usize, n_w: usize) -> Stream {
+        Stream { z_theta: vec![0.0; n_theta], z_w: vec![0.0; n_w], open: false, next_obs: Vec::new() }
+    }
+}
+
 /// The TD(λ)-A2C agent.
 pub struct TdLambdaA2c {
     core: ActorCritic,
@@ -148,10 +178,17 @@ pub struct TdLambdaA2c {
     loss: Loss,
     /// V-trace's truncation (`None`: `--vtrace false`).
     vtrace: Option<Truncation>,
-    /// `z^θ`, the actor's eligibility trace (the actor's parameter layout).
+    /// `z^θ`, the actor's eligibility trace (the actor's parameter layout),
+    /// of the environment `current`.
     z_theta: Vec<f32>,
-    /// `z^w`, the critic's eligibility trace (the critic's parameter layout).
+    /// `z^w`, the critic's eligibility trace (the critic's parameter layout),
+    /// of the environment `current`.
     z_w: Vec<f32>,
+    /// The stream whose traces are in `z_theta`, `z_w`.
+    current: usize,
+    /// Per stream: its traces while another stream's are stepped (for
+    /// `current`, spare buffers), where its episode stands, and its last `S'`.
+    parked: Vec<Stream>,
     /// Scratch: one step's `∇` of either network, then its `δ·z`.
     grad: Vec<f32>,
     /// Scratch: `∂ln π(A|S)/∂logits`.
@@ -187,6 +224,8 @@ impl TdLambdaA2c {
             vtrace: cfg.vtrace.then_some(Truncation { rho_bar: cfg.vtrace_rho_bar, c_bar: cfg.vtrace_c_bar }),
             z_theta: vec![0.0; n_theta],
             z_w: vec![0.0; n_w],
+            current: 0,
+            parked: vec![Stream::new(n_theta, n_w)],
             grad: vec![0.0; n_theta.max(n_w)],
             d_logits: vec![0.0; n_actions],
             delta: 0.0,
@@ -252,6 +291,52 @@ impl TdLambdaA2c {
         self.z_theta.fill(0.0);
         self.z_w.fill(0.0);
     }
+
+    /// Make `stream`'s traces the stepped ones (the first step of a stream
+    /// allocates its buffers; every later switch swaps, without a copy),
+    /// and clear them if this step does not continue its episode.
+    fn enter(&mut self, stream: usize, obs: &[f32]) {
+        if stream != self.current {
+            if stream >= self.parked.len() {
+                let (n_theta, n_w) = (self.z_theta.len(), self.z_w.len());
+                self.parked.resize_with(stream + 1, || Stream::new(n_theta, n_w));
+            }
+            let old = &mut self.parked[self.current];
+            std::mem::swap(&mut self.z_theta, &mut old.z_theta);
+            std::mem::swap(&mut self.z_w, &mut old.z_w);
+            let new = &mut self.parked[stream];
+            std::mem::swap(&mut self.z_theta, &mut new.z_theta);
+            std::mem::swap(&mut self.z_w, &mut new.z_w);
+            self.current = stream;
+        }
+        let s = &self.parked[stream];
+        let continues = s.open && s.next_obs.iter().map(|x| x.to_bits()).eq(obs.iter().map(|x| x.to_bits()));
+        if !continues {
+            self.clear_traces();
+        }
+    }
+
+    /// Note where the stepped environment's episode stands after step `t`;
+    /// its traces to 0 if `t` ended it.
+    fn leave(&mut self, t: &Step<'_>) {
+        let s = &mut self.parked[self.current];
+        s.open = !t.done();
+        s.next_obs.clear();
+        s.next_obs.extend_from_slice(t.next_obs);
+        if t.done() {
+            self.clear_traces();
+        }
+    }
+
+    /// Every stream's traces to 0 and its episode closed.
+    fn clear_all_traces(&mut self) {
+        self.clear_traces();
+        for s in &mut self.parked {
+            s.z_theta.fill(0.0);
+            s.z_w.fill(0.0);
+            s.open = false;
+        }
+    }
 }
 
 /// `ℓ'(e)`, the derivative of the critic's loss at the error `e = v̂(S) − y`.
@@ -272,27 +357,27 @@ impl Agent for TdLambdaA2c {
     }
 
     fn observe(&mut self, t: &Step<'_>) {
+        self.enter(t.stream, t.obs);
         let delta = self.trace(t);
         self.step(delta);
-        if t.done() {
-            self.clear_traces();
-        }
+        self.leave(t);
     }
 
+    /// The α decay. The traces are not touched: the episode's own last step
+    /// cleared its environment's (with actors, other environments are
+    /// mid-episode).
     fn end_episode(&mut self, episode: usize) {
-        self.clear_traces();
         self.core.end_episode(episode);
     }
 
     fn reinitialise(&mut self) {
-        self.clear_traces();
+        self.clear_all_traces();
         self.core.reinitialise();
     }
 
-    /// Whole episodes, each environment's steps in order: a trace follows
-    /// one environment.
+    /// Each step as it arrives: every environment has its own traces.
     fn feed(&self) -> Feed {
-        Feed::Episodes
+        Feed::Steps
     }
 }
 
@@ -507,7 +592,52 @@ mod tests {
         assert!(agent.z_theta.iter().any(|&z| z != 0.0));
         agent.observe(&Step { truncated: true, ..step(&s, 1, 9) });
         assert!(agent.z_theta.iter().chain(&agent.z_w).all(|&z| z == 0.0), "traces left after the episode");
-        assert_eq!(agent.feed(), Feed::Episodes);
+        assert_eq!(agent.feed(), Feed::Steps);
+    }
+
+    /// With actors every environment has its own traces: with α = 0 (the
+    /// weights stay put, so a trace depends on its own steps only), a
+    /// stream's traces after its two steps are the same, bit for bit, with
+    /// another stream's step in between as alone, and that other stream's
+    /// are those of its one step.
+    #[test]
+    fn each_environment_keeps_its_own_traces() {
+        let frozen = Config { lr: 0.0, dropout: 0.0, ..cfg(0.9) };
+        let s = states();
+        let other = [[0.1f32, 0.2, 0.3], [0.4, 0.5, 0.6]];
+        let other_step = Step { stream: 5, ..step(&other, 0, 9) };
+        let mut alone = TdLambdaA2c::new(&frozen, 3, 2).unwrap();
+        alone.observe(&step(&s, 0, 9));
+        alone.observe(&step(&s, 1, 9));
+        let mut mixed = TdLambdaA2c::new(&frozen, 3, 2).unwrap();
+        mixed.observe(&step(&s, 0, 9));
+        mixed.observe(&other_step);
+        let (theta5, w5) = (mixed.z_theta.clone(), mixed.z_w.clone());
+        mixed.observe(&step(&s, 1, 9));
+        assert_eq!(mixed.current, 0);
+        assert!(alone.z_theta.iter().any(|&z| z != 0.0));
+        assert_eq!(mixed.z_theta, alone.z_theta, "stream 0's z^θ moved by stream 5's step");
+        assert_eq!(mixed.z_w, alone.z_w, "stream 0's z^w moved by stream 5's step");
+        let mut one = TdLambdaA2c::new(&frozen, 3, 2).unwrap();
+        one.observe(&Step { stream: 0, ..other_step });
+        assert_eq!((theta5, w5), (one.z_theta.clone(), one.z_w.clone()), "stream 5 did not start afresh");
+        assert_eq!(mixed.parked[5].z_theta, one.z_theta, "stream 5's traces were not kept while parked");
+    }
+
+    /// A step whose `S` is not its stream's last `S'` begins an episode whose
+    /// start this agent did not see end the last one (an actor restarted):
+    /// its traces start afresh.
+    #[test]
+    fn a_step_that_does_not_continue_its_stream_starts_afresh() {
+        let frozen = Config { lr: 0.0, dropout: 0.0, ..cfg(0.9) };
+        let s = states();
+        let mut agent = TdLambdaA2c::new(&frozen, 3, 2).unwrap();
+        agent.observe(&step(&s, 0, 9));
+        agent.observe(&step(&s, 2, 9)); // S = s[2], but the last S' was s[1]
+        let mut fresh = TdLambdaA2c::new(&frozen, 3, 2).unwrap();
+        fresh.observe(&step(&s, 2, 9));
+        assert_eq!(agent.z_theta, fresh.z_theta);
+        assert_eq!(agent.z_w, fresh.z_w);
     }
 
     /// Keeps what a run reports of each episode but its wall time.
