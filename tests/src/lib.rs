@@ -13,8 +13,17 @@ fn target_profile_dir() -> PathBuf {
     exe.parent().and_then(Path::parent).expect("target/<profile> directory").to_path_buf()
 }
 
-/// Build the three binaries once (they are not dependencies of this crate,
-/// so `cargo test` alone would not), then return the path of `name`.
+/// Build the workspace's binaries once (they are not dependencies of this
+/// crate, so `cargo test` alone would not), then return the path of `name`.
+///
+/// The nested cargo must see what the top-level one saw, or it compiles
+/// much of the dependency tree again (about 2 min of CI): it runs without
+/// the package variables `cargo test` sets for a test (`CARGO_MANIFEST_DIR`,
+/// `CARGO_PKG_*`, …), since build scripts such as ring's declare
+/// `rerun-if-env-changed` on them and would run again (and all that depends
+/// on them be rebuilt) when they differ from the top-level build's; and it
+/// builds every binary of the workspace (`--workspace`), as cargo unifies
+/// the dependencies' features over the packages it builds.
 ///
 /// # Panics
 /// If the build fails.
@@ -24,7 +33,16 @@ pub fn bin(name: &str) -> PathBuf {
     BUILT.get_or_init(|| {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut cmd = Command::new(cargo);
-        cmd.args(["build", "--bins", "-p", "launcher", "-p", "learner", "-p", "actor"]);
+        cmd.args(["build", "--workspace", "--bins"]);
+        for (key, _) in std::env::vars_os() {
+            let key = key.to_string_lossy();
+            let set_for_the_test = key.starts_with("CARGO_PKG_")
+                || key.starts_with("CARGO_MANIFEST_")
+                || ["CARGO_CRATE_NAME", "CARGO_PRIMARY_PACKAGE", "CARGO_TARGET_TMPDIR", "OUT_DIR"].contains(&&*key);
+            if set_for_the_test {
+                cmd.env_remove(&*key);
+            }
+        }
         if dir.file_name().is_some_and(|p| p == "release") {
             cmd.arg("--release");
         }

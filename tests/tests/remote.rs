@@ -13,7 +13,6 @@ use integration_tests::{bin, read_metrics};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 /// Whether this machine lets the test make namespaces; `None` with the
@@ -38,19 +37,9 @@ fn namespaces_or_skip(test: &str) -> Option<()> {
 }
 
 /// The launcher, with the bridge built beside it (the shared helper builds
-/// the launcher, learner and actor only).
+/// every binary of the workspace).
 fn launcher() -> PathBuf {
-    static BRIDGE: OnceLock<()> = OnceLock::new();
-    let launcher = bin("launcher");
-    BRIDGE.get_or_init(|| {
-        let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-        cmd.args(["build", "--bins", "-p", "launcher", "-p", "learner", "-p", "actor", "-p", "bridge"]);
-        if launcher.parent().and_then(Path::file_name).is_some_and(|p| p == "release") {
-            cmd.arg("--release");
-        }
-        assert!(cmd.status().expect("cargo build").success(), "cargo build of the bridge failed");
-    });
-    launcher
+    bin("launcher")
 }
 
 /// A fresh directory under target/ (visible from every host's namespace).
