@@ -5,15 +5,18 @@ use super::{Config, ConfigError};
 use protocol::AlgoId;
 use rlcore::policy::PolicyKind;
 
+/// `Ok` if `ok`, else the error that names `key`, its `value` and what was
+/// `expected`: the one shape of every refusal here.
+fn check(ok: bool, key: &'static str, value: String, expected: &'static str) -> Result<(), ConfigError> {
+    if ok { Ok(()) } else { Err(ConfigError::Invalid { key, value, expected }) }
+}
+
 impl Config {
     /// Check every value's range.
     ///
     /// # Errors
     /// The first out-of-range value, by key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        fn check(ok: bool, key: &'static str, value: String, expected: &'static str) -> Result<(), ConfigError> {
-            if ok { Ok(()) } else { Err(ConfigError::Invalid { key, value, expected }) }
-        }
         let unit = |x: f32| (0.0..=1.0).contains(&x);
         self.validate_env()?;
         check(self.episodes > 0, "episodes", self.episodes.to_string(), "at least 1")?;
@@ -127,61 +130,47 @@ impl Config {
     /// τ's decay and VDBE: their ranges, and each only with the behaviour
     /// policy it schedules (a value agent's softmax, a value agent's ε-greedy).
     fn validate_exploration_keys(&self) -> Result<(), ConfigError> {
-        let invalid = |key, value: String, expected| Err(ConfigError::Invalid { key, value, expected });
         let value_agent = !self.algo.is_policy_gradient();
         let d = self.tau_decay;
-        if !(d > 0.0 && d <= 1.0) {
-            return invalid("tau_decay", d.to_string(), "in (0, 1]");
-        }
-        if !(self.tau_min >= 0.0 && self.tau_min <= self.tau) {
-            return invalid("tau_min", self.tau_min.to_string(), "from 0 to tau");
-        }
-        if d < 1.0 && !(value_agent && self.policy == PolicyKind::Softmax) {
-            return invalid(
-                "tau_decay",
-                d.to_string(),
-                "1 (no decay): τ decays only for a value agent's softmax behaviour policy (q, sarsa, dqn, dqn-sarsa with policy = softmax)",
-            );
-        }
+        check(d > 0.0 && d <= 1.0, "tau_decay", d.to_string(), "in (0, 1]")?;
+        check(self.tau_min >= 0.0 && self.tau_min <= self.tau, "tau_min", self.tau_min.to_string(), "from 0 to tau")?;
+        check(
+            d == 1.0 || (value_agent && self.policy == PolicyKind::Softmax),
+            "tau_decay",
+            d.to_string(),
+            "1 (no decay): τ decays only for a value agent's softmax behaviour policy (q, sarsa, dqn, dqn-sarsa with policy = softmax)",
+        )?;
         if let Some(sigma) = self.vdbe_sigma {
-            if !(sigma > 0.0 && sigma.is_finite()) {
-                return invalid("vdbe_sigma", sigma.to_string(), "a positive number");
-            }
-            if !(value_agent && self.policy == PolicyKind::EpsilonGreedy) {
-                return invalid(
-                    "vdbe_sigma",
-                    sigma.to_string(),
-                    "unset: VDBE adapts ε, so only a value agent's ε-greedy behaviour policy (q, sarsa, dqn, dqn-sarsa) has one",
-                );
-            }
+            check(sigma > 0.0 && sigma.is_finite(), "vdbe_sigma", sigma.to_string(), "a positive number")?;
+            check(
+                value_agent && self.policy == PolicyKind::EpsilonGreedy,
+                "vdbe_sigma",
+                sigma.to_string(),
+                "unset: VDBE adapts ε, so only a value agent's ε-greedy behaviour policy (q, sarsa, dqn, dqn-sarsa) has one",
+            )?;
         }
         Ok(())
     }
 
     /// TD(λ)-A2C's λ and the weight penalties (the report's future work).
     fn validate_future_work_keys(&self) -> Result<(), ConfigError> {
-        if !(0.0..=1.0).contains(&self.lambda) {
-            return Err(ConfigError::Invalid { key: "lambda", value: self.lambda.to_string(), expected: "in [0, 1]" });
-        }
+        check((0.0..=1.0).contains(&self.lambda), "lambda", self.lambda.to_string(), "in [0, 1]")?;
         for (key, c) in [("l1", self.l1), ("l2", self.l2)] {
-            if let Some(c) = c
-                && !(c > 0.0 && c.is_finite())
-            {
-                return Err(ConfigError::Invalid {
+            if let Some(c) = c {
+                check(
+                    c > 0.0 && c.is_finite(),
                     key,
-                    value: c.to_string(),
-                    expected: "a positive number (leave the key out for no penalty)",
-                });
+                    c.to_string(),
+                    "a positive number (leave the key out for no penalty)",
+                )?;
             }
         }
-        if self.algo == AlgoId::TdLambdaA2c && self.shared_net {
-            return Err(ConfigError::Invalid {
-                key: "shared_net",
-                value: "true".into(),
-                expected: "false with td-lambda-a2c: its actor and critic carry a trace each, over a network each",
-            });
-        }
-        Ok(())
+        check(
+            !(self.algo == AlgoId::TdLambdaA2c && self.shared_net),
+            "shared_net",
+            "true".into(),
+            "false with td-lambda-a2c: its actor and critic carry a trace each, over a network each",
+        )
     }
 
     /// The keys of the report's code against the agent they change: each
@@ -189,51 +178,44 @@ impl Config {
     fn validate_report_code_keys(&self) -> Result<(), ConfigError> {
         let separate_critic = matches!(self.algo, AlgoId::McA2c | AlgoId::TdA2c) && !self.shared_net;
         if let Some(n) = self.critic_layers {
-            if !separate_critic {
-                return Err(ConfigError::Invalid {
-                    key: "critic_layers",
-                    value: n.to_string(),
-                    expected: "unset: only mc-a2c and td-a2c without shared_net have a critic network of their own",
-                });
-            }
-            if !(1..=self.hidden.len()).contains(&n) {
-                return Err(ConfigError::Invalid {
-                    key: "critic_layers",
-                    value: n.to_string(),
-                    expected: "from 1 to the number of hidden layers",
-                });
-            }
+            check(
+                separate_critic,
+                "critic_layers",
+                n.to_string(),
+                "unset: only mc-a2c and td-a2c without shared_net have a critic network of their own",
+            )?;
+            check(
+                (1..=self.hidden.len()).contains(&n),
+                "critic_layers",
+                n.to_string(),
+                "from 1 to the number of hidden layers",
+            )?;
         }
         let td = self.algo == AlgoId::TdA2c;
-        if self.discount_actor_loss && !td {
-            return Err(ConfigError::Invalid {
-                key: "discount_actor_loss",
-                value: "true".into(),
-                expected: "false: only td-a2c steps its actor once per step t",
-            });
-        }
-        if self.critic_full_gradient && !(td && separate_critic) {
-            return Err(ConfigError::Invalid {
-                key: "critic_full_gradient",
-                value: "true".into(),
-                expected: "false: only td-a2c with a critic network of its own (no shared_net) bootstraps its critic",
-            });
-        }
-        if self.critic_full_gradient && self.vtrace {
-            return Err(ConfigError::Invalid {
-                key: "critic_full_gradient",
-                value: "true".into(),
-                expected: "false with vtrace: V-trace's target is not differentiated through V(s') (report-code sets vtrace = false)",
-            });
-        }
-        if self.normalize_returns && !matches!(self.algo, AlgoId::Reinforce | AlgoId::McA2c) {
-            return Err(ConfigError::Invalid {
-                key: "normalize_returns",
-                value: "true".into(),
-                expected: "false: only reinforce and mc-a2c learn from episode returns",
-            });
-        }
-        Ok(())
+        check(
+            !self.discount_actor_loss || td,
+            "discount_actor_loss",
+            "true".into(),
+            "false: only td-a2c steps its actor once per step t",
+        )?;
+        check(
+            !self.critic_full_gradient || (td && separate_critic),
+            "critic_full_gradient",
+            "true".into(),
+            "false: only td-a2c with a critic network of its own (no shared_net) bootstraps its critic",
+        )?;
+        check(
+            !(self.critic_full_gradient && self.vtrace),
+            "critic_full_gradient",
+            "true".into(),
+            "false with vtrace: V-trace's target is not differentiated through V(s') (report-code sets vtrace = false)",
+        )?;
+        check(
+            !self.normalize_returns || matches!(self.algo, AlgoId::Reinforce | AlgoId::McA2c),
+            "normalize_returns",
+            "true".into(),
+            "false: only reinforce and mc-a2c learn from episode returns",
+        )
     }
 
     /// The environment's sizes against `obs_dim`/`n_actions`: a built-in has
@@ -246,24 +228,22 @@ impl Config {
             {
                 return Err(ConfigError::ObsTooLarge { env: self.env.to_string(), obs_dim: d });
             }
-            if let Some(n) = self.n_actions
-                && !(1..=protocol::ACTIONS_MAX).contains(&n)
-            {
-                return Err(ConfigError::Invalid {
-                    key: "n_actions",
-                    value: n.to_string(),
-                    expected: "from 1 to 256 discrete actions (protocol::ACTIONS_MAX)",
-                });
+            if let Some(n) = self.n_actions {
+                check(
+                    (1..=protocol::ACTIONS_MAX).contains(&n),
+                    "n_actions",
+                    n.to_string(),
+                    "from 1 to 256 discrete actions (protocol::ACTIONS_MAX)",
+                )?;
             }
         } else {
             for (key, v) in [("obs_dim", self.obs_dim), ("n_actions", self.n_actions)] {
-                if let Some(v) = v {
-                    return Err(ConfigError::Invalid {
-                        key,
-                        value: v.to_string(),
-                        expected: "unset: a built-in environment has its own sizes (only the launcher sets this key, for gym: environments)",
-                    });
-                }
+                check(
+                    v.is_none(),
+                    key,
+                    v.unwrap_or_default().to_string(),
+                    "unset: a built-in environment has its own sizes (only the launcher sets this key, for gym: environments)",
+                )?;
             }
         }
         Ok(())
