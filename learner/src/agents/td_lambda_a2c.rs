@@ -55,16 +55,14 @@
 //! the steps of K × N environments arrive interleaved, so the agent keeps a
 //! trace pair per environment of the run ([`Step::stream`]) and learns each
 //! step as it arrives ([`Feed::Steps`]): the step moves its own
-//! environment's traces and, through them, the shared weights. (Until this
-//! was so, the agent was fed whole episodes when they ended, so every step
-//! was learned an episode late and actors played weights an episode old:
-//! 1.28× one process's env steps to the goal on seeds 181–190.) Only the
+//! environment's traces and, through them, the shared weights. Only the
 //! stepped environment's traces are in `z_theta` and `z_w`; the others wait
-//! in `parked`, swapped in and out without a copy. A trace starts afresh when its environment's
-//! episode ends, and also when a step's `S` is not the environment's last
-//! `S'`: an episode began whose end this agent never saw (an actor
-//! restarted mid-episode). In one process there is one stream per
-//! environment and every step continues the last, so nothing changes there.
+//! in `parked`, swapped in and out without a copy. A trace starts afresh
+//! when its environment's episode ends, and also when a step's `S` is not
+//! the environment's last `S'`: an episode began whose end this agent never
+//! saw (an actor restarted mid-episode). In one process there is one stream
+//! per environment and every step continues the last, so nothing changes
+//! there.
 //!
 //! A step an actor chose with older weights `μ` carries
 //! `ρ = min(ρ̄, π(A|S)/μ(A|S))` (V-trace's truncated weight,
@@ -294,7 +292,8 @@ impl TdLambdaA2c {
 
     /// Make `stream`'s traces the stepped ones (the first step of a stream
     /// allocates its buffers; every later switch swaps, without a copy),
-    /// and clear them if this step does not continue its episode.
+    /// and clear them if its episode was open and this step does not
+    /// continue it (a closed episode's traces are 0 already).
     fn enter(&mut self, stream: usize, obs: &[f32]) {
         if stream != self.current {
             if stream >= self.parked.len() {
@@ -310,8 +309,7 @@ impl TdLambdaA2c {
             self.current = stream;
         }
         let s = &self.parked[stream];
-        let continues = s.open && s.next_obs.iter().map(|x| x.to_bits()).eq(obs.iter().map(|x| x.to_bits()));
-        if !continues {
+        if s.open && !s.next_obs.iter().map(|x| x.to_bits()).eq(obs.iter().map(|x| x.to_bits())) {
             self.clear_traces();
         }
     }
