@@ -26,6 +26,7 @@ use crate::join::{JoinReply, JoinRequest};
 use crate::keys::Keys;
 use crate::link::Link;
 use crate::plain;
+use crate::realtime::{Pool, Raised, Realtime};
 use crate::{BridgeError, signals};
 use iceoryx2::port::update_connections::UpdateConnections;
 use protocol::ipc::RunSpace;
@@ -157,7 +158,12 @@ pub fn join(session: &zenoh::Session, opts: &AwayOptions) -> Result<Joined, Brid
 /// # Errors
 /// The run's services could not be made, zenoh failed, or the learner's host
 /// went silent.
-pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Result<(), BridgeError> {
+pub fn run(
+    session: &zenoh::Session,
+    joined: &Joined,
+    silence: Duration,
+    realtime: Option<Realtime>,
+) -> Result<(), BridgeError> {
     let space = RunSpace::for_run(&joined.run)?;
     let actors = usize::from(joined.spec.actors);
     let tag = RunTag::new(&joined.run, joined.spec.layout_hash);
@@ -224,6 +230,9 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
     let mut refresh_at = Instant::now();
     let mut stop_at: Option<Instant> = None;
     let mut newest_weights = 0u64;
+    // This loop and zenoh's receive threads carry the weights in; raised
+    // again at every refresh, for receive threads zenoh starts later.
+    let mut raised = realtime.map(|rt| rt.keep(Pool::Receive));
     let result = loop {
         if signals::requested() || stop_at.is_some_and(|t| Instant::now() >= t) {
             break Ok(());
@@ -234,6 +243,7 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
         if Instant::now() >= refresh_at {
             // Late subscribers (an actor restarting) get the latest values.
             refresh_at = Instant::now() + crate::home::RESEND;
+            raised.iter_mut().for_each(Raised::again);
             for p in &credit_pubs {
                 let _ = p.update_connections();
             }
@@ -249,7 +259,40 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
             Ok(None) => continue,
             Err(e) => break Err(BridgeError::Zenoh(format!("the link's subscriber ended: {e}"))),
         };
-        let bytes = sample.payload().to_bytes();
+        // Weights go from the received buffers (a set arrives in several:
+        // zenoh's fragments) straight into shared memory, without joining
+        // them first; everything else is small.
+        let payload = sample.payload();
+        let mut head = [0u8; WEIGHTS_HEAD];
+        let got = plain::prefix(payload.slices(), &mut head);
+        if let Ok(f) = frame::decode(&head[..got], tag)
+            && f.kind == Kind::Weights
+        {
+            heard = Instant::now();
+            let Some(h) = plain::read::<WeightsHeader>(f.body) else {
+                refusals.note_only("a weights frame shorter than its header");
+                continue;
+            };
+            if payload.len() - WEIGHTS_HEAD != n_params * size_of::<f32>() || h.sequence <= newest_weights {
+                if h.sequence > newest_weights {
+                    refusals.note_only("weights of another parameter count");
+                }
+                continue;
+            }
+            let mut s = weights_pub.loan_slice_uninit(n_params).map_err(port("loan a weights sample"))?;
+            *s.user_header_mut() = h;
+            plain::fill_from(s.payload_mut(), plain::skip_bytes(payload.slices(), WEIGHTS_HEAD));
+            // SAFETY: fill_from initialised all n_params values.
+            unsafe { s.assume_init() }.send().map_err(port("publish weights"))?;
+            newest_weights = h.sequence;
+            // An actor blocked on credit takes new weights when woken:
+            // wake it now, not when the next grant crosses the link.
+            for w in &credit_wakes {
+                w.notify().map_err(port("wake an actor"))?;
+            }
+            continue;
+        }
+        let bytes = payload.to_bytes();
         let f = match frame::decode(&bytes, tag) {
             Ok(f) => f,
             Err(e) => {
@@ -259,32 +302,6 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
         };
         heard = Instant::now();
         match f.kind {
-            Kind::Weights => {
-                let (Some(head), Some(params)) =
-                    (f.body.get(..size_of::<WeightsHeader>()), f.body.get(size_of::<WeightsHeader>()..))
-                else {
-                    refusals.note_only("a weights frame shorter than its header");
-                    continue;
-                };
-                let Some(h) = plain::read::<WeightsHeader>(head) else { continue };
-                if plain::count::<f32>(params) != Some(n_params) || h.sequence <= newest_weights {
-                    if h.sequence > newest_weights {
-                        refusals.note_only("weights of another parameter count");
-                    }
-                    continue;
-                }
-                let mut s = weights_pub.loan_slice_uninit(n_params).map_err(port("loan a weights sample"))?;
-                *s.user_header_mut() = h;
-                plain::fill(s.payload_mut(), params);
-                // SAFETY: fill initialised all n_params values.
-                unsafe { s.assume_init() }.send().map_err(port("publish weights"))?;
-                newest_weights = h.sequence;
-                // An actor blocked on credit takes new weights when woken:
-                // wake it now, not when the next grant crosses the link.
-                for w in &credit_wakes {
-                    w.notify().map_err(port("wake an actor"))?;
-                }
-            }
             Kind::Credit => {
                 let i = usize::from(f.index);
                 let (Some(k), Some(c)) = (i.checked_sub(first).filter(|k| *k < count), plain::read::<Credit>(f.body))
@@ -325,7 +342,7 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
                     outbox.acked[k].fetch_max(ack.seq, Ordering::SeqCst);
                 }
             }
-            Kind::Spec => {}
+            Kind::Spec | Kind::Weights => {}
             other => refusals.note_only(&format!("a {other:?} frame from the learner's host")),
         }
     };
@@ -334,6 +351,10 @@ pub fn run(session: &zenoh::Session, joined: &Joined, silence: Duration) -> Resu
     result?;
     up
 }
+
+/// A weights frame's bytes before the parameters: the frame's header and
+/// the weights' header.
+const WEIGHTS_HEAD: usize = frame::HEADER_LEN + size_of::<WeightsHeader>();
 
 /// A transitions frame holds the batches that arrived meanwhile, up to
 /// about this many bytes (under zenoh's 64 KiB batch, so a frame is not

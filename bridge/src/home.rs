@@ -21,19 +21,19 @@
 //! when a host (re)joins, so a host that lost a sample or restarted gets them.
 //!
 //! Two threads, each with its own iceoryx2 node (iceoryx2 ports stay on the
-//! thread that made them): the learner → link loop looks at the remote
-//! indices' credit and the latest-value services every [`POLL`] while the
-//! run is active (the weights have no event to wake it, and an iceoryx2
-//! wait set's timeout is rounded up to whole milliseconds, which alone cost
-//! a broadcast 0.5 ms on average), and after [`IDLE_AFTER`] without news
-//! sleeps in the wait set on the credit events; the link → learner loop
-//! blocks on the zenoh subscriber.
+//! thread that made them): the learner → link loop sleeps in an iceoryx2
+//! wait set on the weights' event (the learner notifies it after each set)
+//! and the remote indices' credit events (a grant, or a stop), so a set
+//! leaves for the link the moment it is published; control and status,
+//! which have no event, are looked at on every wake-up and at least every
+//! [`WAIT`]. The link → learner loop blocks on the zenoh subscriber.
 
 use crate::frame::{self, Kind, RunTag, Sequenced};
 use crate::join::{JoinReply, JoinRequest, Seats};
 use crate::keys::Keys;
 use crate::link::Link;
 use crate::plain::{self, Plain};
+use crate::realtime::{Pool, Raised, Realtime};
 use crate::{BridgeError, signals};
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
@@ -46,14 +46,10 @@ use zenoh::Wait;
 use zenoh::bytes::ZBytes;
 use zenoh::qos::CongestionControl;
 
-/// How often the learner → link loop looks at the weights, credit, status
-/// and control while the run is active (a sleep, not the wait set's timeout:
-/// that one has a resolution of 1 ms).
-pub const POLL: Duration = Duration::from_micros(100);
-
-/// After this long without anything to carry, the learner → link loop
-/// waits in the wait set instead (woken by a credit event, or after 1 ms).
-pub const IDLE_AFTER: Duration = Duration::from_millis(50);
+/// The longest the learner → link loop sleeps without an event: what
+/// control and status may wait (the wait set rounds a timeout up to whole
+/// milliseconds).
+pub const WAIT: Duration = Duration::from_millis(1);
 
 /// How often latest values are sent again.
 pub const RESEND: Duration = Duration::from_millis(200);
@@ -71,6 +67,8 @@ pub struct HomeOptions {
     pub link: Link,
     /// How long to wait for the learner's spec.
     pub spec_timeout: Duration,
+    /// `SCHED_FIFO` for the threads that send the weights ([`crate::realtime`]).
+    pub realtime: Option<Realtime>,
 }
 
 /// What the learner's bridge did, for its last log line and the benchmarks.
@@ -169,8 +167,16 @@ pub fn run(opts: &HomeOptions) -> Result<Arc<HomeCounters>, BridgeError> {
             })
             .map_err(|e| BridgeError::Usage(format!("cannot start a thread: {e}")))?
     };
-    let down =
-        learner_to_link(&space, &node, &session, &keys, tag, (opts.first, opts.count, actors), &rejoined, &counters);
+    let down = learner_to_link(
+        &space,
+        &node,
+        &session,
+        &keys,
+        tag,
+        (opts.first, opts.count, actors),
+        (&rejoined, opts.realtime),
+        &counters,
+    );
     signals::request();
     let up = up.join().unwrap_or_else(|_| Err(BridgeError::Usage("the link → learner thread panicked".into())));
     down?;
@@ -219,11 +225,12 @@ fn learner_to_link(
     keys: &Keys,
     tag: RunTag,
     (first, count, actors): (usize, usize, usize),
-    rejoined: &AtomicBool,
+    (rejoined, realtime): (&AtomicBool, Option<Realtime>),
     counters: &HomeCounters,
 ) -> Result<(), BridgeError> {
-    let weights =
-        space.weights(node, actors)?.samples.subscriber_builder().create().map_err(port("weights subscriber"))?;
+    let weights_flow = space.weights(node, actors)?;
+    let weights = weights_flow.samples.subscriber_builder().create().map_err(port("weights subscriber"))?;
+    let weights_event = weights_flow.published.listener_builder().create().map_err(port("weights listener"))?;
     let control =
         space.control(node, actors)?.samples.subscriber_builder().create().map_err(port("control subscriber"))?;
     let status = space.status(node)?.samples.subscriber_builder().create().map_err(port("status subscriber"))?;
@@ -240,6 +247,7 @@ fn learner_to_link(
         .map_err(port("waitset"))?;
     let _guards = listeners
         .iter()
+        .chain(std::iter::once(&weights_event))
         .map(|l| waitset.attach_notification(l))
         .collect::<Result<Vec<_>, _>>()
         .map_err(port("attach a credit listener"))?;
@@ -270,20 +278,15 @@ fn learner_to_link(
     let mut resend_at = Instant::now() + RESEND;
     let mut weights_sent_at = Instant::now();
     let mut stop_at: Option<Instant> = None;
-    let mut active_at = Instant::now();
-    precise_sleeps();
+    // zenoh starts its transmit thread with the first link: raised again at every resend.
+    let mut raised = realtime.map(|rt| rt.keep(Pool::Transmit));
     loop {
         if signals::requested() || stop_at.is_some_and(|t| Instant::now() >= t) {
             return Ok(());
         }
-        if active_at.elapsed() < IDLE_AFTER {
-            std::thread::sleep(POLL);
-        } else {
-            // Woken by a grant (or a stop) for a remote index, or after 1 ms.
-            let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, POLL);
-        }
-        let mut active = false;
-        for l in &listeners {
+        // Woken by new weights, a grant (or a stop) for a remote index, or after WAIT.
+        let _ = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, WAIT);
+        for l in listeners.iter().chain(std::iter::once(&weights_event)) {
             let _ = l.try_wait(|_| {});
         }
         for (k, sub) in credit_subs.iter().enumerate() {
@@ -292,7 +295,6 @@ fn learner_to_link(
                 latest = Some(*s.payload());
             }
             if let Some(c) = latest {
-                active = true;
                 let bytes =
                     ZBytes::from(frame::encode(Kind::Credit, (first + k) as u16, tag, &[plain::bytes_of(&[c])]));
                 put(&credit_pubs[k], bytes.clone())?;
@@ -301,7 +303,6 @@ fn learner_to_link(
         }
         while let Some(s) = control.receive().map_err(port("receive control"))? {
             let c: Control = *s.payload();
-            active = true;
             let bytes = ZBytes::from(frame::encode(Kind::Control, c.actor, tag, &[plain::bytes_of(&[c])]));
             put(&control_pub, bytes.clone())?;
             last_control = Some(bytes);
@@ -321,7 +322,6 @@ fn learner_to_link(
             }
         }
         if let Some((seq, bytes)) = newest {
-            active = true;
             put(&weights_pub, bytes.clone())?;
             counters.weights.fetch_add(1, Ordering::Relaxed);
             last_weights = Some((seq, bytes));
@@ -332,15 +332,12 @@ fn learner_to_link(
             latest_status = Some(*s.payload());
         }
         if let Some(st) = latest_status {
-            active = true;
             put(&status_pub, ZBytes::from(frame::encode(Kind::Status, 0, tag, &[plain::bytes_of(&[st])])))?;
-        }
-        if active {
-            active_at = Instant::now();
         }
         let joined = rejoined.swap(false, Ordering::SeqCst);
         if joined || Instant::now() >= resend_at {
             resend_at = Instant::now() + RESEND;
+            raised.iter_mut().for_each(Raised::again);
             for (k, c) in last_credit.iter().enumerate() {
                 if let Some(bytes) = c {
                     put(&credit_pubs[k], bytes.clone())?;
@@ -358,16 +355,6 @@ fn learner_to_link(
             // iceoryx2 hands history to a late subscriber on the next update.
             let _ = weights.update_connections();
         }
-    }
-}
-
-/// Let this thread's sleeps of [`POLL`] end within a microsecond of their
-/// time rather than Linux's default slack of 50 µs (half the poll again).
-fn precise_sleeps() {
-    // SAFETY: PR_SET_TIMERSLACK takes a value and touches no memory of ours.
-    let done = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
-    if done != 0 {
-        tracing::debug!("the timer slack stays at its default");
     }
 }
 

@@ -15,6 +15,7 @@
 //! - [`frame`], [`keys`]: what crosses the link, under which key expressions.
 //! - [`link`]: the zenoh session, mutual TLS always.
 //! - [`plain`]: messages as bytes.
+//! - [`realtime`]: `SCHED_FIFO` for the threads the weights cross (`--realtime`).
 //! - [`signals`]: stopping in order.
 //!
 //! `protocol/README.md` ("Actors on other hosts") describes it for users.
@@ -26,6 +27,7 @@ pub mod join;
 pub mod keys;
 pub mod link;
 pub mod plain;
+pub mod realtime;
 pub mod signals;
 
 /// Why a bridge could not run.

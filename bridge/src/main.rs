@@ -6,6 +6,7 @@
 
 use anyhow::Result;
 use bridge::link::{Link, Side};
+use bridge::realtime::Realtime;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -40,6 +41,9 @@ enum Command {
         /// Directory with ca.pem, cert.pem, key.pem (deploy/two-hosts.md).
         #[arg(long, value_name = "DIR")]
         tls: PathBuf,
+        /// Run the threads that send the weights under SCHED_FIFO at this priority (1-99; needs root, CAP_SYS_NICE or LimitRTPRIO): a set crosses sooner on busy cores.
+        #[arg(long, value_name = "PRIO")]
+        realtime: Option<u32>,
     },
     /// A remote host: connect, join, carry the run for this host's actors.
     Away {
@@ -61,6 +65,9 @@ enum Command {
         /// Seconds to keep trying to join, and of silence from the learner's host before giving up.
         #[arg(long, default_value_t = 30.0)]
         silence: f64,
+        /// Run the threads that receive the weights under SCHED_FIFO at this priority (1-99; needs root, CAP_SYS_NICE or LimitRTPRIO): a set reaches the actors sooner on busy cores.
+        #[arg(long, value_name = "PRIO")]
+        realtime: Option<u32>,
     },
 }
 
@@ -79,9 +86,11 @@ fn main() -> std::process::ExitCode {
 
 fn run(command: Command) -> Result<()> {
     match command {
-        Command::Home { run, first, count, listen, tls } => {
+        Command::Home { run, first, count, listen, tls, realtime } => {
             let link = Link::new(Side::Listen(listen), &tls)?;
-            let opts = bridge::home::HomeOptions { run, first, count, link, spec_timeout: Duration::from_secs(60) };
+            let realtime = realtime.map(Realtime::new).transpose()?;
+            let opts =
+                bridge::home::HomeOptions { run, first, count, link, spec_timeout: Duration::from_secs(60), realtime };
             let c = bridge::home::run(&opts)?;
             use std::sync::atomic::Ordering::Relaxed;
             tracing::info!(
@@ -95,8 +104,9 @@ fn run(command: Command) -> Result<()> {
             );
             Ok(())
         }
-        Command::Away { connect, tls, actors, run, host, silence } => {
+        Command::Away { connect, tls, actors, run, host, silence, realtime } => {
             let link = Link::new(Side::Connect(connect), &tls)?;
+            let realtime = realtime.map(Realtime::new).transpose()?;
             let Ok(silence) = Duration::try_from_secs_f64(silence) else {
                 anyhow::bail!("--silence must be a positive number of seconds");
             };
@@ -104,7 +114,7 @@ fn run(command: Command) -> Result<()> {
             let opts = bridge::away::AwayOptions { run, host, actors, link, silence };
             let session = bridge::away::connect(&opts)?;
             let joined = bridge::away::join(&session, &opts)?;
-            bridge::away::run(&session, &joined, silence)?;
+            bridge::away::run(&session, &joined, silence, realtime)?;
             tracing::info!(cpu_s = cpu_seconds(), "remote host's bridge done");
             Ok(())
         }

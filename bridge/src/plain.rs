@@ -63,10 +63,52 @@ pub fn count<T: Plain>(bytes: &[u8]) -> Option<usize> {
 /// Never for a caller that checked the length with [`count`]; a mismatched
 /// length is a programming error and asserts.
 pub fn fill<T: Plain>(dst: &mut [MaybeUninit<T>], src: &[u8]) {
-    assert_eq!(std::mem::size_of_val(dst), src.len(), "fill: the caller checks the length");
-    // SAFETY: the lengths match (asserted), the regions cannot overlap (one
-    // is a loaned sample, the other a received buffer), and T is Plain.
-    unsafe { std::ptr::copy_nonoverlapping(src.as_ptr(), dst.as_mut_ptr().cast::<u8>(), src.len()) }
+    fill_from(dst, [src]);
+}
+
+/// Fill `dst` with the bytes of `parts`, one after the other (together
+/// exactly `dst.len() * size_of::<T>()` bytes): a message that arrived in
+/// several buffers goes into shared memory without being joined first.
+///
+/// # Panics
+/// As [`fill`]: the caller checks the total length.
+pub fn fill_from<'a, T: Plain>(dst: &mut [MaybeUninit<T>], parts: impl IntoIterator<Item = &'a [u8]>) {
+    let total = std::mem::size_of_val(dst);
+    let out = dst.as_mut_ptr().cast::<u8>();
+    let mut at = 0;
+    for part in parts {
+        assert!(at + part.len() <= total, "fill: the caller checks the length");
+        // SAFETY: `at + part.len()` is within dst (asserted), the regions
+        // cannot overlap (one is a loaned sample, the other a received
+        // buffer), and T is Plain, so any bytes make valid values.
+        unsafe { std::ptr::copy_nonoverlapping(part.as_ptr(), out.add(at), part.len()) }
+        at += part.len();
+    }
+    assert_eq!(at, total, "fill: the caller checks the length");
+}
+
+/// The bytes of `parts` after the first `skip`, as slices of them.
+pub fn skip_bytes<'a>(parts: impl IntoIterator<Item = &'a [u8]>, mut skip: usize) -> impl Iterator<Item = &'a [u8]> {
+    parts.into_iter().filter_map(move |p| {
+        let rest = p.get(skip.min(p.len())..).unwrap_or_default();
+        skip = skip.saturating_sub(p.len());
+        (!rest.is_empty()).then_some(rest)
+    })
+}
+
+/// Copy the first bytes of `parts` into `dst`, as many as fit; returns how
+/// many were copied.
+pub fn prefix<'a>(parts: impl IntoIterator<Item = &'a [u8]>, dst: &mut [u8]) -> usize {
+    let mut at = 0;
+    for p in parts {
+        let n = p.len().min(dst.len() - at);
+        dst[at..at + n].copy_from_slice(&p[..n]);
+        at += n;
+        if at == dst.len() {
+            break;
+        }
+    }
+    at
 }
 
 #[cfg(test)]
@@ -96,5 +138,33 @@ mod tests {
         assert_eq!(out, batch);
         assert_eq!(read::<protocol::TransitionWord>(&bytes[80..88]), Some(batch[stride]));
         assert_eq!(read::<protocol::TransitionWord>(&bytes[1..8]), None);
+    }
+
+    #[test]
+    fn a_message_in_several_buffers_fills_as_if_joined() {
+        let values: Vec<f32> = (0..10).map(|i| i as f32 * 0.5 - 1.0).collect();
+        let bytes = bytes_of(&values);
+        // A 6-byte frame head, then the values cut at odd places.
+        let head = [9u8; 6];
+        let joined: Vec<u8> = head.iter().chain(bytes).copied().collect();
+        let parts: Vec<&[u8]> = vec![&joined[..4], &joined[4..7], &joined[7..7], &joined[7..30], &joined[30..]];
+        let mut out = vec![MaybeUninit::<f32>::uninit(); 10];
+        fill_from(&mut out, skip_bytes(parts.iter().copied(), 6));
+        // SAFETY: fill_from wrote every value (it asserts the length).
+        let out: Vec<f32> = out.into_iter().map(|v| unsafe { v.assume_init() }).collect();
+        assert_eq!(out, values);
+        let mut first = [0u8; 8];
+        assert_eq!(prefix(parts.iter().copied(), &mut first), 8);
+        assert_eq!(first[..], joined[..8]);
+        let mut all = [0u8; 64];
+        assert_eq!(prefix(parts.iter().copied(), &mut all), joined.len());
+        assert_eq!(skip_bytes(parts.iter().copied(), 100).count(), 0);
+    }
+
+    #[test]
+    #[should_panic(expected = "the caller checks the length")]
+    fn too_few_bytes_assert() {
+        let mut out = vec![MaybeUninit::<f32>::uninit(); 2];
+        fill_from(&mut out, [&[0u8; 4][..], &[0u8; 3][..]]);
     }
 }

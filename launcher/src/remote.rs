@@ -24,6 +24,7 @@ use crate::run::sibling;
 use crate::supervise::{self, Child, Plan};
 use anyhow::bail;
 use bridge::link::{Link, Side};
+use bridge::realtime::Realtime;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -39,6 +40,9 @@ pub struct RemoteArgs {
     /// Directory with the TLS credentials ca.pem, cert.pem, key.pem (deploy/two-hosts.md) [needs --listen].
     #[arg(long, value_name = "DIR")]
     pub tls: Option<PathBuf>,
+    /// Run the bridge's threads that send the weights under SCHED_FIFO at this priority (1-99; needs root, CAP_SYS_NICE or `ulimit -r`): a set reaches remote hosts sooner when the cores are busy [needs --listen].
+    #[arg(long, value_name = "PRIO")]
+    pub bridge_realtime: Option<u32>,
 }
 
 /// A checked `--remote-actors` / `--listen` / `--tls`.
@@ -48,6 +52,8 @@ pub struct Remote {
     pub count: usize,
     /// The link.
     pub link: Link,
+    /// The bridge's `--realtime`.
+    pub realtime: Option<Realtime>,
 }
 
 impl RemoteArgs {
@@ -56,12 +62,17 @@ impl RemoteArgs {
     /// # Errors
     /// One flag without the others, a non-TLS endpoint, or missing credentials.
     pub fn resolve(&self) -> anyhow::Result<Option<Remote>> {
+        if self.bridge_realtime.is_some() && self.listen.is_none() {
+            bail!("--bridge-realtime does nothing without --remote-actors and --listen (no bridge runs)");
+        }
         match (self.remote_actors, &self.listen, &self.tls) {
             (None, None, None) => Ok(None),
             (Some(0), ..) => bail!("--remote-actors must be at least 1"),
-            (Some(count), Some(listen), Some(tls)) => {
-                Ok(Some(Remote { count, link: Link::new(Side::Listen(listen.clone()), tls)? }))
-            }
+            (Some(count), Some(listen), Some(tls)) => Ok(Some(Remote {
+                count,
+                link: Link::new(Side::Listen(listen.clone()), tls)?,
+                realtime: self.bridge_realtime.map(Realtime::new).transpose()?,
+            })),
             (Some(_), None, _) => bail!("--remote-actors needs --listen tls/ADDR:PORT for the remote hosts to reach"),
             (Some(_), Some(_), None) => {
                 bail!("--listen needs --tls DIR: remote hosts join only with certificates (deploy/two-hosts.md)")
@@ -79,6 +90,9 @@ impl Remote {
         let mut args = vec!["home".to_string(), "--run".into(), id.into(), "--first".into(), first.to_string()];
         args.extend(["--count".into(), self.count.to_string(), "--listen".into(), listen.clone()]);
         args.extend(["--tls".into(), self.link.tls.display().to_string()]);
+        args.extend(
+            self.realtime.map(|rt| ["--realtime".to_string(), rt.priority().to_string()]).into_iter().flatten(),
+        );
         args.extend(verbose.map(str::to_string));
         Ok(Child { name: "bridge".into(), program: sibling("bridge")?, args })
     }
@@ -111,6 +125,9 @@ pub struct JoinArgs {
     /// Seconds to keep trying to join, and of silence from the learner's host before the bridge gives up (and is restarted).
     #[arg(long, default_value_t = 30.0)]
     pub silence: f64,
+    /// Run the bridge's threads that receive the weights under SCHED_FIFO at this priority (1-99; needs root, CAP_SYS_NICE or `ulimit -r`): a set reaches this host's actors sooner when its cores are busy.
+    #[arg(long, value_name = "PRIO")]
+    pub bridge_realtime: Option<u32>,
 }
 
 /// `launcher join`: see the module documentation.
@@ -129,6 +146,7 @@ pub fn join(args: &JoinArgs, verbose: u8) -> anyhow::Result<()> {
         bail!("--silence must be a positive number of seconds");
     };
     let link = Link::new(Side::Connect(args.connect.clone()), &args.tls)?;
+    args.bridge_realtime.map(Realtime::new).transpose()?;
     let (bridge_bin, actor_bin) = (sibling("bridge")?, sibling("actor")?);
     let host = args.host.clone().unwrap_or_else(bridge::keys::hostname);
     if !bridge::keys::valid_host(&host) {
@@ -192,6 +210,8 @@ fn plan(
     ]);
     bridge_args.extend(["--run".into(), joined.run.clone(), "--host".into(), opts.host.clone()]);
     bridge_args.extend(["--silence".into(), args.silence.to_string()]);
+    // Checked by join() before anything started.
+    bridge_args.extend(args.bridge_realtime.map(|p| ["--realtime".to_string(), p.to_string()]).into_iter().flatten());
     bridge_args.extend(verbose.map(str::to_string));
     let actors = (joined.first..joined.first + joined.count)
         .map(|i| {
@@ -235,5 +255,32 @@ mod tests {
         let f = Flags::try_parse_from(["launcher", "--remote-actors", "2"]).unwrap();
         assert_eq!((f.remote.remote_actors, f.dist.lockstep), (Some(2), None));
         assert!(Flags::try_parse_from(["launcher", "--lockstep", "--remote-actors", "1"]).is_err());
+    }
+
+    #[test]
+    fn bridge_realtime_without_a_bridge_or_out_of_range_is_an_error() {
+        let resolve = |args: &[&str]| {
+            let argv = std::iter::once("launcher").chain(args.iter().copied());
+            Flags::try_parse_from(argv).unwrap().remote.resolve().map(|r| r.map(|r| r.count))
+        };
+        let err = resolve(&["--bridge-realtime", "10"]).unwrap_err().to_string();
+        assert!(err.contains("--bridge-realtime does nothing without --remote-actors and --listen"), "{err}");
+        let dir = std::env::temp_dir().join(format!("rl-bridge-rt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in ["ca.pem", "cert.pem", "key.pem"] {
+            std::fs::write(dir.join(f), "").unwrap();
+        }
+        let tls = dir.display().to_string();
+        let with = |p: &'static str| {
+            resolve(&["--remote-actors", "1", "--listen", "tls/127.0.0.1:7447", "--tls", &tls, "--bridge-realtime", p])
+        };
+        let err = with("0").unwrap_err().to_string();
+        assert!(err.contains("1-99"), "{err}");
+        // Root may (as CI runs); anyone else is told what would allow it.
+        match with("10") {
+            Ok(count) => assert_eq!(count, Some(1)),
+            Err(e) => assert!(e.to_string().contains("LimitRTPRIO=10"), "{e}"),
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -1,6 +1,9 @@
 //! The learner's side of the weights flow: publish the current parameters
 //! with their header; the service keeps the latest for actors that join late.
+//! Each set is followed by a notification on the flow's event, which wakes a
+//! bridge that forwards weights to other hosts the moment there is a set.
 
+use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
@@ -10,6 +13,7 @@ use protocol::ipc::{IpcError, WeightsFlow};
 /// Publishes weights.
 pub struct WeightsPublisher {
     publisher: Publisher<ipc::Service, [f32], WeightsHeader>,
+    notifier: Notifier<ipc::Service>,
     published: u64,
 }
 
@@ -25,18 +29,22 @@ impl WeightsPublisher {
             .initial_max_slice_len(n_params)
             .create()
             .map_err(|e| IpcError::port("weights publisher")(&e))?;
-        Ok(WeightsPublisher { publisher, published: 0 })
+        let notifier =
+            flow.published.notifier_builder().create().map_err(|e| IpcError::port("weights notifier")(&e))?;
+        Ok(WeightsPublisher { publisher, notifier, published: 0 })
     }
 
-    /// Publish `params` (one copy into shared memory) with `header`.
+    /// Publish `params` (one copy into shared memory) with `header`, then
+    /// notify the flow's event.
     ///
     /// # Errors
-    /// Loaning or sending failed.
+    /// Loaning, sending or notifying failed.
     pub fn publish(&mut self, header: WeightsHeader, params: &[f32]) -> Result<(), IpcError> {
         let mut sample =
             self.publisher.loan_slice_uninit(params.len()).map_err(|e| IpcError::port("loan a weights sample")(&e))?;
         *sample.user_header_mut() = header;
         sample.write_from_slice(params).send().map_err(|e| IpcError::port("send weights")(&e))?;
+        self.notifier.notify().map_err(|e| IpcError::port("notify weights")(&e))?;
         self.published += 1;
         Ok(())
     }

@@ -146,6 +146,11 @@ impl RunSpace {
 pub struct WeightsFlow {
     /// The publish-subscribe service.
     pub samples: PortFactory<ipc::Service, [f32], WeightsHeader>,
+    /// The event a publisher notifies after each set, so a process that
+    /// forwards them (the learner's bridge) sleeps until there is one
+    /// rather than polling. Actors take weights between steps and do not
+    /// listen.
+    pub published: EventPortFactory<ipc::Service>,
 }
 
 impl RunSpace {
@@ -167,7 +172,15 @@ impl RunSpace {
                 .max_nodes(actors + 4)
                 .open_or_create()
         })?;
-        Ok(WeightsFlow { samples })
+        let published = open_with_retry("weights event", || {
+            node.service_builder(&samples_name)
+                .event()
+                .max_notifiers(2)
+                .max_listeners(2)
+                .max_nodes(actors + 4)
+                .open_or_create()
+        })?;
+        Ok(WeightsFlow { samples, published })
     }
 }
 

@@ -190,8 +190,11 @@ fn dqn_with_two_local_and_two_remote_actors_reaches_the_goal() {
     let mut hosts = Hosts::start(
         &dir,
         &[
-            ("learner-host", vec![learner_host("home", &l, port(1), 2, 2, goal)]),
-            ("remote-host", vec![remote_host("worker", &l, port(1), 2, "worker", "")]),
+            // Both bridges with --bridge-realtime (the tests run as root), so
+            // the weights' threads run under SCHED_FIFO; the other tests use
+            // the default scheduling.
+            ("learner-host", vec![learner_host("home", &l, port(1), 2, 2, &format!("{goal} --bridge-realtime 10"))]),
+            ("remote-host", vec![remote_host("worker", &l, port(1), 2, "worker", "-v --bridge-realtime 10")]),
         ],
         Duration::from_secs(280),
     );
@@ -204,6 +207,9 @@ fn dqn_with_two_local_and_two_remote_actors_reaches_the_goal() {
     assert_eq!(summary["distributed"]["transitions_rejected"], 0);
     assert_eq!(actors_of(&episodes), BTreeSet::from([0, 1, 2, 3]), "episodes from every actor, local and remote");
     assert!(hosts.log("worker").contains("joined run"), "{}", hosts.log("worker"));
+    for host in ["home", "worker"] {
+        assert!(hosts.log(host).contains("the weights' threads run under SCHED_FIFO"), "{}", hosts.log(host));
+    }
     for host in ["learner-host", "remote-host"] {
         assert_eq!(hosts.shm_left(host).trim(), "", "{host}'s /dev/shm is not empty");
     }

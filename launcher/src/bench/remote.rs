@@ -68,6 +68,9 @@ const ALONE_SHAPE: (usize, usize) = (16, 256);
 /// the transport row "DQN weights, publish → acted with").
 const WEIGHTS_SHAPE: (usize, usize) = (4, 64);
 
+/// The bridges' `--realtime` in the rows that use it.
+const REALTIME: u32 = 10;
+
 /// Credit granted ahead of consumption in the ingest rows.
 const INGEST_SLACK: u64 = 2048;
 
@@ -233,12 +236,20 @@ fn inside(dir: &Path, quick: bool) -> Vec<Row> {
     let bytes = bridge::frame::HEADER_LEN + size_of::<WeightsHeader>() + 4 * n_params;
     let floor_us = bytes as f64 * 8.0 / CAPPED_BPS * 1e6;
     let mut local_p50 = f64::NAN;
-    for (at, capped) in [(Where::Local, false), (Where::Remote, false), (Where::Remote, true)] {
-        let what = match (at, capped) {
-            (Where::Local, _) => "weights publish → acted with, local",
-            (Where::Remote, false) => "weights publish → acted with, remote",
-            (Where::Remote, true) => "  … remote, loopback capped to 1 Gbit/s",
-        };
+    let cases = [
+        (Where::Local, false, None, "weights publish → acted with, local"),
+        (Where::Remote, false, None, "weights publish → acted with, remote"),
+        (Where::Remote, false, Some(REALTIME), "  … remote, bridges at --realtime 10"),
+        (Where::Remote, true, None, "  … remote, loopback capped to 1 Gbit/s"),
+        (Where::Remote, true, Some(REALTIME), "  … capped, bridges at --realtime 10"),
+    ];
+    for (at, capped, realtime, what) in cases {
+        if let Some(p) = realtime
+            && let Err(e) = bridge::realtime::Realtime::new(p)
+        {
+            rows.push(row(what, "skipped", e.to_string()));
+            continue;
+        }
         // Far apart enough that a set is acted with before the next one
         // supersedes it, even with a loaded machine or the capped link.
         let gap = Duration::from_millis(20);
@@ -249,7 +260,7 @@ fn inside(dir: &Path, quick: bool) -> Vec<Row> {
                 ip(&["link", "set", "lo", "mtu", "1500"])?;
                 tc(TBF)?;
             }
-            let m = weights_latency(dir, at, capped, rounds, gap);
+            let m = weights_latency(dir, (at, realtime), capped, rounds, gap);
             if capped {
                 tc(&["qdisc", "del", "dev", "lo", "root"])?;
                 ip(&["link", "set", "lo", "mtu", "65536"])?;
@@ -313,6 +324,8 @@ struct Side {
     /// Local actors, or the learner's bridge then the remote host's `unshare`.
     children: Vec<Child>,
     at: Where,
+    /// The bridges' `--realtime`.
+    realtime: Option<u32>,
     last_connections: Instant,
     _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
     /// Last, so that it goes after every port (fields drop in order).
@@ -323,7 +336,13 @@ impl Side {
     /// Ports for [`ACTORS`] actors of `envs` Acrobot envs publishing batches
     /// of `batch`, the spec published, then the row's processes started;
     /// the actors act as `mode` (`actor bench --mode`).
-    fn start(dir: &Path, name: &str, at: Where, (envs, batch): (usize, usize), mode: &str) -> Result<Side> {
+    fn start(
+        dir: &Path,
+        name: &str,
+        (at, realtime): (Where, Option<u32>),
+        (envs, batch): (usize, usize),
+        mode: &str,
+    ) -> Result<Side> {
         let run = format!("rb{}-{name}", std::process::id());
         let space = RunSpace::for_run(&run)?;
         let node = space.node("learner")?;
@@ -359,6 +378,7 @@ impl Side {
             layout_hash: net.layout_hash(),
             children: Vec::new(),
             at,
+            realtime,
             last_connections: Instant::now(),
             _node: node,
             _space: crate::bench_transport::SpaceGuard(space),
@@ -389,10 +409,12 @@ impl Side {
             Where::Remote => {
                 let bridge = crate::run::sibling("bridge")?;
                 let listen = format!("tls/127.0.0.1:{PORT}");
+                let realtime = self.realtime.map(|p| format!("--realtime {p}")).unwrap_or_default();
                 let home = Command::new(&bridge)
                     .args(["home", "--run", &run, "--first", "0", "--count", &ACTORS.to_string()])
                     .args(["--listen", &listen, "--tls"])
                     .arg(self.dir.join("learner"))
+                    .args(realtime.split_whitespace())
                     .args(["-v"])
                     .stdin(Stdio::null())
                     .stdout(Stdio::null())
@@ -405,7 +427,7 @@ impl Side {
                 let mut script = format!(
                     "mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp || exit 1\n\
                      cd '{}' || exit 1\n\
-                     '{b}' away -v --connect tls/127.0.0.1:{PORT} --tls worker --actors {ACTORS} --run {run} --host worker --silence 20 2> {run}-away.log &\n\
+                     '{b}' away -v --connect tls/127.0.0.1:{PORT} --tls worker --actors {ACTORS} --run {run} --host worker --silence 20 {realtime} 2> {run}-away.log &\n\
                      echo $! > {run}-away.pid\n",
                     self.dir.display()
                 );
@@ -578,7 +600,7 @@ fn ingest(dir: &Path, at: Where, mode: &str, shape: (usize, usize), window: Dura
         Where::Local => format!("{mode}-local"),
         Where::Remote => format!("{mode}-remote"),
     };
-    let mut s = Side::start(dir, &name, at, shape, mode)?;
+    let mut s = Side::start(dir, &name, (at, None), shape, mode)?;
     s.publish(1)?;
     s.wait_for_every_actor(INGEST_SLACK)?;
     let warm = Instant::now() + Duration::from_millis(300);
@@ -629,13 +651,21 @@ struct Latency {
 /// apart (the transport row's are 5 ms apart; over the link a set can then
 /// be superseded before both remote actors act with it, and only the
 /// quicker ones would count).
-fn weights_latency(dir: &Path, at: Where, capped: bool, rounds: usize, gap: Duration) -> Result<Latency> {
-    let name = match (at, capped) {
-        (Where::Local, _) => "weights-local",
-        (Where::Remote, false) => "weights-remote",
-        (Where::Remote, true) => "weights-capped",
+fn weights_latency(
+    dir: &Path,
+    (at, realtime): (Where, Option<u32>),
+    capped: bool,
+    rounds: usize,
+    gap: Duration,
+) -> Result<Latency> {
+    let name = match (at, capped, realtime.is_some()) {
+        (Where::Local, ..) => "weights-local",
+        (Where::Remote, false, false) => "weights-remote",
+        (Where::Remote, false, true) => "weights-rt",
+        (Where::Remote, true, false) => "weights-capped",
+        (Where::Remote, true, true) => "capped-rt",
     };
-    let mut s = Side::start(dir, name, at, WEIGHTS_SHAPE, "behaviour")?;
+    let mut s = Side::start(dir, name, (at, realtime), WEIGHTS_SHAPE, "behaviour")?;
     s.publish(1)?;
     s.wait_for_every_actor(1024)?;
     let warm = Instant::now() + Duration::from_millis(300);
