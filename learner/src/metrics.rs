@@ -278,7 +278,8 @@ pub struct DistributedStats {
     pub lag_avg: f64,
     /// Maximum lag.
     pub lag_max: u64,
-    /// Episodes left out of the metrics because some of their steps were rejected.
+    /// Episodes left out of the metrics because some of their steps were
+    /// rejected, or their end never came (their actor restarted in the middle).
     pub episodes_broken: u64,
     /// Transitions each actor could run ahead of the learner.
     pub max_ahead: u64,

@@ -14,6 +14,13 @@
 //! window, whatever their interleaving. With `n = 1` a step passes through
 //! unchanged.
 //!
+//! A step whose `s` is not its stream's last `s'` (an actor restarted in the
+//! middle of an episode, so the episode's end never came) does not join the
+//! steps in the window: they are emitted first, each with its return up to
+//! that last `s'` and bootstrapped from it (as at a time limit), and the
+//! step starts the window afresh. In one process every step continues the
+//! last, so this never happens there.
+//!
 //! Windows are fixed arrays, reused: only a stream's first step allocates.
 
 use crate::agents::Step;
@@ -45,6 +52,10 @@ struct Window {
     rewards: Vec<f32>,
     head: usize,
     len: usize,
+    /// The last step's `s'` (what the next step's `s` must be), when the
+    /// window holds steps pushed since it was made or restored.
+    last_next: Vec<f32>,
+    last_known: bool,
 }
 
 /// The windows of every stream seen.
@@ -54,12 +65,14 @@ pub struct NStepWindows {
     gamma: f32,
     obs_dim: usize,
     windows: Vec<Window>,
+    /// A window's last `s'` while its steps are flushed to it.
+    scratch: Vec<f32>,
 }
 
 impl NStepWindows {
     /// Windows of `n` steps (1 to 255) discounted by `gamma`.
     pub fn new(n: usize, gamma: f32, obs_dim: usize) -> Self {
-        NStepWindows { n: n.clamp(1, 255), gamma, obs_dim, windows: Vec::new() }
+        NStepWindows { n: n.clamp(1, 255), gamma, obs_dim, windows: Vec::new(), scratch: vec![0.0; obs_dim] }
     }
 
     /// `n`.
@@ -84,6 +97,8 @@ impl NStepWindows {
             rewards: vec![0.0; n],
             head: 0,
             len: 0,
+            last_next: vec![0.0; d],
+            last_known: false,
         });
         self.windows.len() - 1
     }
@@ -105,35 +120,24 @@ impl NStepWindows {
         }
         let wi = self.window(t.stream);
         let w = &mut self.windows[wi];
+        if w.len > 0 && w.last_known && w.last_next[..] != t.obs[..d] {
+            // The episode's end never came: what is held ends at the last s' seen.
+            self.scratch.copy_from_slice(&w.last_next);
+            emit_while(w, (n, d, gamma), (&self.scratch, false), |len| len > 0, &mut emit);
+            w.head = 0;
+        }
         let slot = (w.head + w.len) % n;
         w.obs[slot * d..(slot + 1) * d].copy_from_slice(&t.obs[..d]);
         w.actions[slot] = t.action as u8;
         w.rewards[slot] = t.reward;
         w.len += 1;
         let done = t.done();
-        while w.len == n || (done && w.len > 0) {
-            let k = w.len;
-            let mut ret = 0.0f32;
-            let mut g = 1.0f32;
-            for i in 0..k {
-                ret += g * w.rewards[(w.head + i) % n];
-                g *= gamma;
-            }
-            let h = w.head;
-            emit(&NStepTransition {
-                obs: &w.obs[h * d..(h + 1) * d],
-                action: w.actions[h],
-                ret,
-                next_obs: t.next_obs,
-                terminated: t.terminated,
-                steps: k as u8,
-            });
-            w.head = (w.head + 1) % n;
-            w.len -= 1;
-        }
+        emit_while(w, (n, d, gamma), (t.next_obs, t.terminated), |len| len == n || (done && len > 0), &mut emit);
         if done {
             w.head = 0;
         }
+        w.last_next.copy_from_slice(&t.next_obs[..d]);
+        w.last_known = !done;
     }
 
     /// Store every non-empty window under `key` (checkpoints), oldest step first.
@@ -186,6 +190,37 @@ impl NStepWindows {
             (w.head, w.len) = (0, len);
         }
         Ok(())
+    }
+}
+
+/// Emit `w`'s oldest step while `more(len)`, each with its discounted return
+/// over the steps held and `(s', terminated)` as its end.
+fn emit_while(
+    w: &mut Window,
+    (n, d, gamma): (usize, usize, f32),
+    (next_obs, terminated): (&[f32], bool),
+    more: impl Fn(usize) -> bool,
+    emit: &mut impl FnMut(&NStepTransition<'_>),
+) {
+    while more(w.len) {
+        let k = w.len;
+        let mut ret = 0.0f32;
+        let mut g = 1.0f32;
+        for i in 0..k {
+            ret += g * w.rewards[(w.head + i) % n];
+            g *= gamma;
+        }
+        let h = w.head;
+        emit(&NStepTransition {
+            obs: &w.obs[h * d..(h + 1) * d],
+            action: w.actions[h],
+            ret,
+            next_obs,
+            terminated,
+            steps: k as u8,
+        });
+        w.head = (w.head + 1) % n;
+        w.len -= 1;
     }
 }
 
@@ -282,6 +317,29 @@ mod tests {
         // The next episode of the same stream starts afresh: no reward of the last one leaks in.
         let out = feed(&mut w, &[step(0, 10.0, 7.0, true, false)]);
         assert_eq!(out, vec![Out { obs: 10.0, action: 1, ret: 7.0, next_obs: 11.0, terminated: true, steps: 1 }]);
+    }
+
+    #[test]
+    fn a_step_that_does_not_continue_its_stream_flushes_the_window_to_the_last_s_prime() {
+        let g = 0.5f32;
+        let mut w = NStepWindows::new(3, g, 1);
+        // Stream 4 steps 0 → 1 → 2 (rewards 1, 2); its actor restarts, and the
+        // stream's next step starts at 50 (reward 7): the episode's end never came.
+        let out = feed(&mut w, &[step(4, 0.0, 1.0, false, false), step(4, 1.0, 2.0, false, false)]);
+        assert!(out.is_empty(), "two of three steps wait");
+        let out = feed(&mut w, &[step(4, 50.0, 7.0, false, false)]);
+        let want = [(0.0, 1.0 + g * 2.0, 2.0, 2), (1.0, 2.0, 2.0, 1)];
+        assert_eq!(out.len(), 2, "{out:?}");
+        for (o, (s, ret, next, k)) in out.iter().zip(want) {
+            assert_eq!((o.obs, o.next_obs, o.steps, o.terminated), (s, next, k, false), "{o:?}");
+            assert!(close(o.ret, ret), "{o:?} vs {ret}");
+        }
+        assert_eq!(w.pending(), 1, "the new episode's first step waits alone");
+        // Its own window goes on: 50 → 51 → 52, then the 3-step return of 50.
+        let out = feed(&mut w, &[step(4, 51.0, 1.0, false, false), step(4, 52.0, 1.0, false, false)]);
+        assert_eq!(out.len(), 1);
+        assert_eq!((out[0].obs, out[0].next_obs, out[0].steps), (50.0, 53.0, 3));
+        assert!(close(out[0].ret, 7.0 + g + g * g));
     }
 
     #[test]

@@ -13,6 +13,12 @@
 //! The episode metrics of a run with actors come from here, in the order
 //! the learner consumed the steps, which is what makes `--lockstep` runs
 //! reproducible.
+//!
+//! An episode whose end never comes — its actor restarted in the middle of
+//! it, so the environment's next step starts at another state than the
+//! last step's `s'` — is dropped at that step: what is held back of it is
+//! forgotten (never joined to the next episode, whose first step it is), it
+//! is not reported, and it counts among [`EpisodeStreams::broken_episodes`].
 
 use crate::agents::{Feed, Step};
 use protocol::{TransitionRef, TransitionWord, stride_words};
@@ -43,6 +49,9 @@ struct Stream {
     pending: Vec<TransitionWord>,
     /// The episode so far ([`Feed::Episodes`]), its transitions' words.
     episode: Vec<TransitionWord>,
+    /// An episode is under way: its last step's `s'` is in `last_next`.
+    open: bool,
+    last_next: Vec<f32>,
 }
 
 /// Every environment of a run, followed separately.
@@ -109,6 +118,16 @@ impl EpisodeStreams {
         }
         let (feed, stride) = (self.feed, self.stride);
         let s = &mut self.streams[i];
+        if s.open && !s.broken && s.last_next[..] != *t.obs {
+            // The open episode's end never came (its actor restarted): drop it.
+            s.pending.clear();
+            s.episode.clear();
+            (s.ret, s.length) = (0.0, 0);
+            self.broken_episodes += 1;
+        }
+        s.open = !t.done();
+        s.last_next.clear();
+        s.last_next.extend_from_slice(t.next_obs);
         s.ret += f64::from(t.reward);
         s.length += 1;
         match feed {
@@ -171,7 +190,8 @@ impl EpisodeStreams {
         }
     }
 
-    /// Episodes not reported because some of their steps were rejected.
+    /// Episodes not reported because some of their steps were rejected, or
+    /// their end never came (their actor restarted in the middle of them).
     pub fn broken_episodes(&self) -> u64 {
         self.broken_episodes
     }
@@ -212,7 +232,9 @@ mod tests {
         let (mut learned, mut finished) = (Vec::new(), Vec::new());
         for mut y in interleaved() {
             // Tag each learned step by its reward-free identity: (env via obs[0], action, a').
+            // Each env stays at its state (s' = s), so its steps continue each other.
             y.obs[0] = f32::from(y.header.env);
+            y.next_obs[0] = y.obs[0];
             finished
                 .extend(push(&mut streams, &y, |s| learned.push((s.obs[0] as u16, s.action as u32, s.next_action))));
         }
@@ -249,6 +271,40 @@ mod tests {
             assert_eq!(seen, [expected], "μ = {mu}");
         }
         assert_eq!(streams.without_behaviour(), 3);
+    }
+
+    /// An actor restarts in the middle of an episode: the environment's next
+    /// step starts elsewhere. The unfinished episode is neither joined to the
+    /// new one (for each feed) nor reported; the new one is, whole.
+    #[test]
+    fn an_episode_whose_end_never_came_is_dropped_not_joined_to_the_next() {
+        for feed in [Feed::Steps, Feed::StepsWithNextAction, Feed::Episodes] {
+            let mut streams = EpisodeStreams::new(feed, 1, 1, 6);
+            let at = |s: f32, action: u32, flags: u8| {
+                let mut y = t(0, 0, action, flags);
+                y.obs[0] = s;
+                y.next_obs[0] = s + 1.0;
+                y
+            };
+            let mut learned: Vec<(f32, Option<usize>)> = Vec::new();
+            for y in [at(0.0, 1, 0), at(1.0, 2, 0)] {
+                assert!(push(&mut streams, &y, |s| learned.push((s.obs[0], s.next_action))).is_none());
+            }
+            // The restarted actor's first step: from 10, not from 2.
+            let mut finished = Vec::new();
+            for y in [at(10.0, 0, 0), at(11.0, 1, TERMINATED)] {
+                finished.extend(push(&mut streams, &y, |s| learned.push((s.obs[0], s.next_action))));
+            }
+            let want: &[(f32, Option<usize>)] = match feed {
+                Feed::Steps => &[(0.0, None), (1.0, None), (10.0, None), (11.0, None)],
+                // 1's a' is unknown (its next step never came): it is not learned with 10's action.
+                Feed::StepsWithNextAction => &[(0.0, Some(2)), (10.0, Some(1)), (11.0, None)],
+                Feed::Episodes => &[(10.0, None), (11.0, None)],
+            };
+            assert_eq!(learned, want, "{feed:?}");
+            assert_eq!(finished.iter().map(|f| (f.length, f.ret)).collect::<Vec<_>>(), [(2, -2.0)], "{feed:?}");
+            assert_eq!(streams.broken_episodes(), 1, "{feed:?}");
+        }
     }
 
     #[test]

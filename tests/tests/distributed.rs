@@ -401,6 +401,11 @@ fn a_killed_actor_is_restarted_and_the_run_reaches_its_goal() {
     assert!(stderr.contains("1 actor restarts"), "{stderr}");
     let replayed = episodes[killed_at + 20..].iter().filter(|e| e["actor"] == 0).count();
     assert!(replayed > 10, "the restarted actor 0 played {replayed} episodes");
+    // The episode actor 0 was in the middle of is dropped, not joined to the
+    // restarted actor's first one: no reported episode is longer than
+    // Acrobot's limit of 500 steps.
+    let longest = episodes.iter().filter_map(|e| e["length"].as_u64()).max();
+    assert!(longest.is_some_and(|l| l <= 500), "longest episode {longest:?}");
 }
 
 /// The learner killed with SIGKILL mid-run: the launcher restarts it from
