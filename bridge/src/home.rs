@@ -250,7 +250,7 @@ fn learner_to_link(
         .chain(std::iter::once(&weights_event))
         .map(|l| waitset.attach_notification(l))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(port("attach a credit listener"))?;
+        .map_err(port("attach a listener"))?;
 
     let declare = |key: String, cc: CongestionControl| {
         session
