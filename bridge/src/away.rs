@@ -265,10 +265,20 @@ pub fn run(
         let payload = sample.payload();
         let mut head = [0u8; WEIGHTS_HEAD];
         let got = plain::prefix(payload.slices(), &mut head);
-        if let Ok(f) = frame::decode(&head[..got], tag)
-            && f.kind == Kind::Weights
-        {
-            heard = Instant::now();
+        // The frame's header is in its first bytes, whatever its kind.
+        let f = match frame::decode(&head[..got], tag) {
+            Ok(f) => f,
+            Err(e) => {
+                let e = match e {
+                    frame::FrameError::NotAFrame(_) => frame::FrameError::NotAFrame(payload.len()),
+                    other => other,
+                };
+                refusals.note_only(&e.to_string());
+                continue;
+            }
+        };
+        heard = Instant::now();
+        if f.kind == Kind::Weights {
             let Some(h) = plain::read::<WeightsHeader>(f.body) else {
                 refusals.note_only("a weights frame shorter than its header");
                 continue;
@@ -292,19 +302,13 @@ pub fn run(
             }
             continue;
         }
+        let (kind, index) = (f.kind, f.index);
         let bytes = payload.to_bytes();
-        let f = match frame::decode(&bytes, tag) {
-            Ok(f) => f,
-            Err(e) => {
-                refusals.note_only(&e.to_string());
-                continue;
-            }
-        };
-        heard = Instant::now();
-        match f.kind {
+        let body = bytes.get(frame::HEADER_LEN..).unwrap_or_default();
+        match kind {
             Kind::Credit => {
-                let i = usize::from(f.index);
-                let (Some(k), Some(c)) = (i.checked_sub(first).filter(|k| *k < count), plain::read::<Credit>(f.body))
+                let i = usize::from(index);
+                let (Some(k), Some(c)) = (i.checked_sub(first).filter(|k| *k < count), plain::read::<Credit>(body))
                 else {
                     continue; // another host's index (every host hears every credit key it subscribed to)
                 };
@@ -312,7 +316,7 @@ pub fn run(
                 credit_wakes[k].notify().map_err(port("wake an actor"))?;
             }
             Kind::Control => {
-                let Some(c) = plain::read::<Control>(f.body) else {
+                let Some(c) = plain::read::<Control>(body) else {
                     refusals.note_only("a malformed control frame");
                     continue;
                 };
@@ -329,14 +333,13 @@ pub fn run(
                 }
             }
             Kind::Status => {
-                if let Some(s) = plain::read::<Status>(f.body) {
+                if let Some(s) = plain::read::<Status>(body) {
                     let _ = status_pub.send_copy(s);
                 }
             }
             Kind::Ack => {
-                let i = usize::from(f.index);
-                if let (Some(k), Some((ack, _))) =
-                    (i.checked_sub(first).filter(|k| *k < count), Sequenced::split(f.body))
+                let i = usize::from(index);
+                if let (Some(k), Some((ack, _))) = (i.checked_sub(first).filter(|k| *k < count), Sequenced::split(body))
                     && ack.epoch == outbox.epoch
                 {
                     outbox.acked[k].fetch_max(ack.seq, Ordering::SeqCst);

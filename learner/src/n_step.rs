@@ -23,7 +23,7 @@
 //!
 //! Windows are fixed arrays, reused: only a stream's first step allocates.
 
-use crate::agents::Step;
+use crate::agents::{Step, continues};
 use rlcore::state::{State, StateError};
 
 /// A transition ready for the replay memory.
@@ -52,10 +52,9 @@ struct Window {
     rewards: Vec<f32>,
     head: usize,
     len: usize,
-    /// The last step's `s'` (what the next step's `s` must be), when the
-    /// window holds steps pushed since it was made or restored.
+    /// The last step's `s'` (what the next step's `s` must be); empty until
+    /// a step is pushed into a window made or restored.
     last_next: Vec<f32>,
-    last_known: bool,
 }
 
 /// The windows of every stream seen.
@@ -65,14 +64,12 @@ pub struct NStepWindows {
     gamma: f32,
     obs_dim: usize,
     windows: Vec<Window>,
-    /// A window's last `s'` while its steps are flushed to it.
-    scratch: Vec<f32>,
 }
 
 impl NStepWindows {
     /// Windows of `n` steps (1 to 255) discounted by `gamma`.
     pub fn new(n: usize, gamma: f32, obs_dim: usize) -> Self {
-        NStepWindows { n: n.clamp(1, 255), gamma, obs_dim, windows: Vec::new(), scratch: vec![0.0; obs_dim] }
+        NStepWindows { n: n.clamp(1, 255), gamma, obs_dim, windows: Vec::new() }
     }
 
     /// `n`.
@@ -97,8 +94,7 @@ impl NStepWindows {
             rewards: vec![0.0; n],
             head: 0,
             len: 0,
-            last_next: vec![0.0; d],
-            last_known: false,
+            last_next: Vec::with_capacity(d),
         });
         self.windows.len() - 1
     }
@@ -120,10 +116,11 @@ impl NStepWindows {
         }
         let wi = self.window(t.stream);
         let w = &mut self.windows[wi];
-        if w.len > 0 && w.last_known && w.last_next[..] != t.obs[..d] {
+        if w.len > 0 && !w.last_next.is_empty() && !continues(&w.last_next, &t.obs[..d]) {
             // The episode's end never came: what is held ends at the last s' seen.
-            self.scratch.copy_from_slice(&w.last_next);
-            emit_while(w, (n, d, gamma), (&self.scratch, false), |len| len > 0, &mut emit);
+            let last = std::mem::take(&mut w.last_next);
+            emit_while(w, (n, d, gamma), (&last, false), |len| len > 0, &mut emit);
+            w.last_next = last;
             w.head = 0;
         }
         let slot = (w.head + w.len) % n;
@@ -136,8 +133,8 @@ impl NStepWindows {
         if done {
             w.head = 0;
         }
-        w.last_next.copy_from_slice(&t.next_obs[..d]);
-        w.last_known = !done;
+        w.last_next.clear();
+        w.last_next.extend_from_slice(&t.next_obs[..d]);
     }
 
     /// Store every non-empty window under `key` (checkpoints), oldest step first.

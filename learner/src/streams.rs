@@ -20,7 +20,7 @@
 //! forgotten (never joined to the next episode, whose first step it is), it
 //! is not reported, and it counts among [`EpisodeStreams::broken_episodes`].
 
-use crate::agents::{Feed, Step};
+use crate::agents::{Feed, Step, continues};
 use protocol::{TransitionRef, TransitionWord, stride_words};
 
 /// An episode that ended, as the learner saw it.
@@ -49,8 +49,8 @@ struct Stream {
     pending: Vec<TransitionWord>,
     /// The episode so far ([`Feed::Episodes`]), its transitions' words.
     episode: Vec<TransitionWord>,
-    /// An episode is under way: its last step's `s'` is in `last_next`.
-    open: bool,
+    /// The last step's `s'` while an episode is under way; empty between
+    /// episodes.
     last_next: Vec<f32>,
 }
 
@@ -118,16 +118,17 @@ impl EpisodeStreams {
         }
         let (feed, stride) = (self.feed, self.stride);
         let s = &mut self.streams[i];
-        if s.open && !s.broken && s.last_next[..] != *t.obs {
+        if !s.last_next.is_empty() && !s.broken && !continues(&s.last_next, t.obs) {
             // The open episode's end never came (its actor restarted): drop it.
             s.pending.clear();
             s.episode.clear();
             (s.ret, s.length) = (0.0, 0);
             self.broken_episodes += 1;
         }
-        s.open = !t.done();
         s.last_next.clear();
-        s.last_next.extend_from_slice(t.next_obs);
+        if !t.done() {
+            s.last_next.extend_from_slice(t.next_obs);
+        }
         s.ret += f64::from(t.reward);
         s.length += 1;
         match feed {

@@ -96,6 +96,15 @@ impl Step<'_> {
     }
 }
 
+/// A step from `obs` continues the one that ended in `last_next`: the two
+/// states are the same bit for bit (an actor sends a step's `s'` as the next
+/// step's `s` unchanged). Where they differ, an actor restarted in the
+/// middle of an episode, whose end never comes; [`crate::streams`],
+/// [`crate::n_step`] and TD(λ)-A2C's traces all use this one test.
+pub fn continues(last_next: &[f32], obs: &[f32]) -> bool {
+    last_next.len() == obs.len() && last_next.iter().zip(obs).all(|(a, b)| a.to_bits() == b.to_bits())
+}
+
 /// The one-step TD target `r + γ · v(s')`, with `v(s') = 0` when `s'` is
 /// terminal. A truncated step is not terminal: it bootstraps like any other.
 /// Every bootstrapping agent (Q-learning, SARSA, DQN, TD(0)-A2C, and MC-A2C's

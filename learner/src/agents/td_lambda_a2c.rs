@@ -309,7 +309,7 @@ impl TdLambdaA2c {
             self.current = stream;
         }
         let s = &self.parked[stream];
-        if s.open && !s.next_obs.iter().map(|x| x.to_bits()).eq(obs.iter().map(|x| x.to_bits())) {
+        if s.open && !super::continues(&s.next_obs, obs) {
             self.clear_traces();
         }
     }
