@@ -57,7 +57,11 @@ impl Actor {
         rng: Rng,
         choosing: Choosing,
     ) -> Result<Actor, ActorBuildError> {
-        let net = Mlp::new(&spec.sizes, spec.bias, 0.0)?;
+        let activation = match spec.activation {
+            protocol::spec::Activation::Relu => rlcore::nn::Activation::Relu,
+            protocol::spec::Activation::Tanh => rlcore::nn::Activation::Tanh,
+        };
+        let net = Mlp::new(&spec.sizes, spec.bias, 0.0)?.with_activation(activation);
         let weights = WeightsClient::new(flow, net.layout_hash(), net.n_params(), spec.algo.code())?;
         Ok(Actor {
             net,
@@ -145,8 +149,29 @@ pub enum ActorBuildError {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use protocol::spec::{Head, NetworkShape};
+    use protocol::spec::{Activation, Head, NetworkShape};
     use protocol::{AlgoId, RunSpec};
+
+    #[test]
+    fn the_network_takes_the_specs_activation() {
+        let space = protocol::ipc::RunSpace::for_run(&format!("t{}-actor-tanh", std::process::id())).unwrap();
+        {
+            let node = space.node("actor-0").unwrap();
+            let flow = space.weights(&node, 2).unwrap();
+            for (wire, nn) in
+                [(Activation::Relu, rlcore::nn::Activation::Relu), (Activation::Tanh, rlcore::nn::Activation::Tanh)]
+            {
+                let shape = NetworkShape { sizes: &[2, 4, 3], bias: true, head: Head::Logits, activation: wire };
+                let spec =
+                    RunSpec::new("acrobot-v1", AlgoId::A2c, BehaviourPolicy::Softmax, shape, (1, 1), 1, 0).unwrap();
+                let actor =
+                    Actor::new(&spec.validate().unwrap(), &flow, 1, rlcore::rng::seeded(1), Choosing::Behaviour)
+                        .unwrap();
+                assert_eq!(actor.net().activation(), nn);
+            }
+        }
+        space.remove_leftovers();
+    }
 
     /// An actor on a real weights flow, with weights published by hand.
     fn with_actor(policy: BehaviourPolicy, choosing: Choosing, check: impl FnOnce(&mut Actor, &mut dyn FnMut(f32))) {
@@ -154,7 +179,7 @@ mod tests {
             protocol::ipc::RunSpace::for_run(&format!("t{}-actor-{}", std::process::id(), policy as u8)).unwrap();
         {
             let node = space.node("actor-0").unwrap();
-            let shape = NetworkShape { sizes: &[2, 3], bias: true, head: Head::QValues };
+            let shape = NetworkShape { sizes: &[2, 3], bias: true, head: Head::QValues, activation: Activation::Relu };
             let spec = RunSpec::new("acrobot-v1", AlgoId::Dqn, policy, shape, (1, 2), 1, 0).unwrap();
             let valid = spec.validate().unwrap();
             let flow = space.weights(&node, 1).unwrap();

@@ -176,7 +176,12 @@ impl BenchLearner {
             .map_err(|e| IpcError::port("control publisher")(&e))?;
         let episodes = space.episodes(&node, actors)?;
         // What the actors build: DQN's network of Table 1, ε-greedy.
-        let shape = NetworkShape { sizes: net.sizes(), bias: net.has_bias(), head: Head::QValues };
+        let shape = NetworkShape {
+            sizes: net.sizes(),
+            bias: net.has_bias(),
+            head: Head::QValues,
+            activation: protocol::spec::Activation::Relu,
+        };
         let spec =
             RunSpec::new(env.name, AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (actors, envs), batch, 1)?;
         let spec = SpecPublisher::publish(&space.spec(&node, actors)?, spec)?;

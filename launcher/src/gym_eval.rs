@@ -212,6 +212,7 @@ mod tests {
             bias: false,
             n_actions: 2,
             params: vec![1.0, 0.0, 0.0, 1.0],
+            activation: rlcore::nn::Activation::Relu,
         };
         let net = p.network().unwrap();
         (p, net)

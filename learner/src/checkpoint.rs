@@ -7,7 +7,7 @@
 //!
 //! ```text
 //! <dir>/ckpt-<episode, 9 digits>.rlck:
-//!     magic "RLCKPT03" (8 bytes), length u64 LE, CRC32 u32 LE of the body,
+//!     magic "RLCKPT04" (8 bytes), length u64 LE, CRC32 u32 LE of the body,
 //!     body = bincode 2 (standard, fixed-width integers) of Checkpoint
 //! ```
 //!
@@ -31,8 +31,10 @@ use std::path::{Path, PathBuf};
 /// Version 02: the best evaluation mean replaced the weights sequence.
 /// Version 03: the configuration's environment is its name (a built-in's
 /// or `gym:<Id>`), with the `obs_dim` and `n_actions` of a `gym:` one.
-/// (An older checkpoint is refused as not a checkpoint of this program.)
-pub const MAGIC: [u8; 8] = *b"RLCKPT03";
+/// Version 04: the configuration has gained keys since 03 (the hidden layers'
+/// activation the last of them); bincode is positional, so any new key is a
+/// new version. An older checkpoint is refused, naming both versions.
+pub const MAGIC: [u8; 8] = *b"RLCKPT04";
 
 /// The largest checkpoint body (bincode's limit too).
 const MAX_BODY: usize = 1 << 30;
@@ -168,6 +170,11 @@ impl CheckpointDir {
         let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })?;
         let body = match FRAME.decode(&bytes) {
             Ok(frame) => frame.body,
+            Err(FrameError::BadMagic) if bytes.len() >= 8 && bytes[..6] == MAGIC[..6] => {
+                let theirs = String::from_utf8_lossy(&bytes[6..8]);
+                let ours = String::from_utf8_lossy(&MAGIC[6..8]);
+                return Err(bad(&format!("checkpoint format {theirs}, this program reads format {ours} only")));
+            }
             Err(FrameError::BadMagic) => return Err(bad("not a checkpoint (wrong magic bytes)")),
             Err(FrameError::Truncated) => return Err(bad("truncated checkpoint")),
             Err(FrameError::TooLong) => return Err(bad("damaged checkpoint (impossible length)")),
@@ -305,6 +312,12 @@ mod tests {
         assert!(CheckpointDir::read(&path).unwrap_err().to_string().contains("truncated checkpoint"));
         std::fs::write(&path, b"RLPOLICY").unwrap();
         assert!(CheckpointDir::read(&path).unwrap_err().to_string().contains("wrong magic"));
+        // An older format (its body no longer fits this Config) is named by version.
+        let mut old = bytes.clone();
+        old[6..8].copy_from_slice(b"03");
+        std::fs::write(&path, &old).unwrap();
+        let e = CheckpointDir::read(&path).unwrap_err().to_string();
+        assert!(e.contains("checkpoint format 03, this program reads format 04 only"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,6 +1,7 @@
 //! `learner export`: a saved policy as a `safetensors` file, for PyTorch.
 //!
-//! Tensor names follow an `nn.Sequential` of `Linear` and `ReLU` layers, so
+//! Tensor names follow an `nn.Sequential` of `Linear` and `ReLU` layers (or
+//! `Tanh`, as `__metadata__`'s `activation` says), so
 //! `model.load_state_dict(safetensors.torch.load_file(path))` fills
 //!
 //! ```python
@@ -15,7 +16,8 @@
 //! | `{2l}.bias` | `[out_l]` | its biases, when the network has them |
 //!
 //! All `F32`, row-major (PyTorch's layout; this project stores `W` column-major,
-//! so the export transposes). `__metadata__` holds `algo`, `env`, `n_actions`.
+//! so the export transposes). `__metadata__` holds `algo`, `env`, `n_actions`
+//! and `activation` (`relu` or `tanh`).
 //!
 //! The file: an 8-byte little-endian header length `N`, `N` bytes of JSON
 //! (padded with spaces to a multiple of 8), then the tensors' bytes, each at
@@ -60,7 +62,12 @@ pub fn to_safetensors(policy: &SavedPolicy) -> Result<Vec<u8>, NnError> {
     }
     header.insert(
         "__metadata__".into(),
-        json!({"algo": policy.algo, "env": policy.env, "n_actions": policy.n_actions.to_string()}),
+        json!({
+            "algo": policy.algo,
+            "env": policy.env,
+            "n_actions": policy.n_actions.to_string(),
+            "activation": policy.activation.name(),
+        }),
     );
     let mut text = Value::Object(header).to_string().into_bytes();
     while !text.len().is_multiple_of(8) {
@@ -88,6 +95,7 @@ mod tests {
             bias: true,
             n_actions: 1,
             params: (0..net.n_params()).map(|i| i as f32).collect(),
+            activation: rlcore::nn::Activation::Tanh,
         };
         let bytes = to_safetensors(&policy).unwrap();
         let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
@@ -114,6 +122,7 @@ mod tests {
         assert_eq!(tensor("2.weight").0, [1, 3]);
         assert_eq!(tensor("2.bias").1, [(net.n_params() - 1) as f32]);
         assert_eq!(header["__metadata__"]["env"], "acrobot-v1");
+        assert_eq!(header["__metadata__"]["activation"], "tanh");
         assert_eq!(data.len(), net.n_params() * 4);
     }
 }

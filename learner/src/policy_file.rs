@@ -17,36 +17,36 @@ use protocol::AlgoId;
 use protocol::framed::{FrameError, FrameFormat, LengthField, write_atomic};
 use rlcore::env::EnvError;
 use rlcore::env::EnvId;
-use rlcore::nn::{Mlp, Mode, NnError, Workspace, argmax};
+use rlcore::nn::{Activation, Mlp, Mode, NnError, Workspace, argmax};
 use rlcore::rng::{Rng, derive_seed, seeded};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The first bytes of a policy file.
 pub const MAGIC: [u8; 8] = *b"RLPOLICY";
-/// The version this code writes and reads.
-pub const VERSION: u16 = 1;
+/// The version this code writes: 2 since the body ends with the hidden
+/// layers' activation. Version 1 files (ReLU networks, the body without that
+/// field) are still read.
+pub const VERSION: u16 = 2;
 
 /// The largest policy body (bincode's limit too).
 const MAX_BODY: usize = 256 << 20;
 
-/// A policy file is one frame: [`MAGIC`] and [`VERSION`], length u32, CRC32, body.
-const FRAME: FrameFormat = FrameFormat {
-    magic: &[
-        MAGIC[0],
-        MAGIC[1],
-        MAGIC[2],
-        MAGIC[3],
-        MAGIC[4],
-        MAGIC[5],
-        MAGIC[6],
-        MAGIC[7],
-        VERSION as u8,
-        (VERSION >> 8) as u8,
-    ],
-    length: LengthField::U32,
-    max_body: MAX_BODY,
-};
+/// [`MAGIC`] then a version, u16 LE.
+const fn magic(version: u16) -> [u8; 10] {
+    let m = MAGIC;
+    let v = version.to_le_bytes();
+    [m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], v[0], v[1]]
+}
+
+/// A policy file is one frame: [`MAGIC`] and its version, length u32, CRC32, body.
+const fn frame(magic: &'static [u8; 10]) -> FrameFormat {
+    FrameFormat { magic, length: LengthField::U32, max_body: MAX_BODY }
+}
+const MAGIC_V1: [u8; 10] = magic(1);
+const MAGIC_V2: [u8; 10] = magic(VERSION);
+const FRAME: FrameFormat = frame(&MAGIC_V2);
+const FRAME_V1: FrameFormat = frame(&MAGIC_V1);
 
 /// A network's shape and parameters, and what it was trained for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -63,6 +63,19 @@ pub struct SavedPolicy {
     pub n_actions: u32,
     /// The parameters in `rlcore::nn`'s layout.
     pub params: Vec<f32>,
+    /// The hidden layers' nonlinearity (version 2; a version 1 file's is ReLU).
+    pub activation: Activation,
+}
+
+/// A version 1 body: [`SavedPolicy`] before it carried the activation.
+#[derive(Deserialize)]
+struct SavedPolicyV1 {
+    algo: String,
+    env: String,
+    layer_sizes: Vec<u32>,
+    bias: bool,
+    n_actions: u32,
+    params: Vec<f32>,
 }
 
 /// Why a policy file cannot be written or used.
@@ -103,6 +116,7 @@ impl SavedPolicy {
             bias: net.has_bias(),
             n_actions: n_actions as u32,
             params: params.to_vec(),
+            activation: net.activation(),
         }
     }
 
@@ -133,18 +147,30 @@ impl SavedPolicy {
         let Some(version) = bytes.get(8..10).map(|v| u16::from_le_bytes([v[0], v[1]])) else {
             return Err(invalid("truncated policy file"));
         };
-        if version != VERSION {
-            return Err(invalid(&format!("policy file version {version}, this program reads version {VERSION}")));
-        }
-        let body = match FRAME.decode(&bytes) {
+        let format = match version {
+            1 => FRAME_V1,
+            VERSION => FRAME,
+            _ => {
+                return Err(invalid(&format!(
+                    "policy file version {version}, this program reads versions 1 and {VERSION}"
+                )));
+            }
+        };
+        let body = match format.decode(&bytes) {
             Ok(frame) => frame.body,
             Err(FrameError::BadMagic) => return Err(invalid("not a policy file (wrong magic bytes)")),
             Err(FrameError::Truncated) => return Err(invalid("truncated policy file")),
             Err(FrameError::TooLong) => return Err(invalid("damaged policy file (impossible length)")),
             Err(FrameError::Crc) => return Err(invalid("damaged policy file (CRC mismatch)")),
         };
-        let (policy, _): (SavedPolicy, usize) =
-            bincode::serde::decode_from_slice(body, config()).map_err(|_| invalid("damaged policy file"))?;
+        let damaged = |_| invalid("damaged policy file");
+        let policy = if version == 1 {
+            let (v1, _): (SavedPolicyV1, usize) = bincode::serde::decode_from_slice(body, config()).map_err(damaged)?;
+            let SavedPolicyV1 { algo, env, layer_sizes, bias, n_actions, params } = v1;
+            SavedPolicy { algo, env, layer_sizes, bias, n_actions, params, activation: Activation::Relu }
+        } else {
+            bincode::serde::decode_from_slice(body, config()).map_err(damaged)?.0
+        };
         let net = policy.network().map_err(|e| invalid(&format!("invalid network: {e}")))?;
         if net.n_params() != policy.params.len() || policy.n_actions as usize > net.output_dim() {
             return Err(invalid("parameters do not fit the network"));
@@ -161,7 +187,7 @@ impl SavedPolicy {
     /// The shape is invalid.
     pub fn network(&self) -> Result<Mlp, NnError> {
         let sizes: Vec<usize> = self.layer_sizes.iter().map(|&s| s as usize).collect();
-        Mlp::new(&sizes, self.bias, 0.0)
+        Ok(Mlp::new(&sizes, self.bias, 0.0)?.with_activation(self.activation))
     }
 
     /// Returns of `episodes` episodes of `env` played greedily with `net`
@@ -229,8 +255,8 @@ mod tests {
         assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("wrong magic"));
         std::fs::write(&path, b"RLPOLI").unwrap();
         assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("truncated policy file"));
-        std::fs::write(&path, b"RLPOLICY\x02\x00").unwrap();
-        assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("policy file version 2"));
+        std::fs::write(&path, b"RLPOLICY\x03\x00").unwrap();
+        assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("policy file version 3"));
         std::fs::remove_file(&path).unwrap();
     }
 
@@ -263,6 +289,34 @@ mod tests {
         ]
         .concat();
         assert_eq!(std::fs::read(&path).unwrap(), expected);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A version 1 file (written as the code before activations wrote it: the
+    /// body without the trailing field) loads as a ReLU network; a tanh
+    /// policy keeps its activation through a save.
+    #[test]
+    fn version_1_files_load_as_relu_and_tanh_survives_a_save() {
+        let mut cfg = Config::defaults(AlgoId::Reinforce);
+        (cfg.hidden, cfg.activation) = (vec![4], Activation::Tanh);
+        let agent = crate::agents::make(&cfg, 6, 3).unwrap();
+        let saved = SavedPolicy::of(agent.as_ref(), AlgoId::Reinforce, "acrobot-v1", 3);
+        assert_eq!(saved.activation, Activation::Tanh);
+        let dir = std::env::temp_dir().join(format!("policy-v1-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        saved.save(&dir.join("tanh.rlp")).unwrap();
+        let back = SavedPolicy::load(&dir.join("tanh.rlp")).unwrap();
+        assert_eq!(back.network().unwrap().activation(), Activation::Tanh);
+        let full = bincode::serde::encode_to_vec(&saved, config()).unwrap();
+        let body = &full[..full.len() - 4]; // the activation: a u32 variant index
+        let v1 = [&MAGIC[..], &[1, 0], &(body.len() as u32).to_le_bytes(), &crc32fast::hash(body).to_le_bytes(), body]
+            .concat();
+        std::fs::write(dir.join("v1.rlp"), v1).unwrap();
+        let old = SavedPolicy::load(&dir.join("v1.rlp")).unwrap();
+        assert_eq!(
+            (old.activation, &old.params, &old.layer_sizes),
+            (Activation::Relu, &saved.params, &saved.layer_sizes)
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

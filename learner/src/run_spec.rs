@@ -11,7 +11,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use protocol::RunSpec;
 use protocol::ipc::{IpcError, RunSpace, SpecFlow};
-use protocol::spec::{BehaviourPolicy, Head, NetworkShape, SpecError};
+use protocol::spec::{Activation, BehaviourPolicy, Head, NetworkShape, SpecError};
 use rlcore::nn::Mlp;
 use rlcore::policy::PolicyKind;
 use std::time::Duration;
@@ -43,7 +43,11 @@ pub fn build(cfg: &Config, opts: &LearnerOptions, net: &Mlp, n_actions: usize) -
         };
         (policy, Head::QValues)
     };
-    let shape = NetworkShape { sizes: net.sizes(), bias: net.has_bias(), head };
+    let activation = match net.activation() {
+        rlcore::nn::Activation::Relu => Activation::Relu,
+        rlcore::nn::Activation::Tanh => Activation::Tanh,
+    };
+    let shape = NetworkShape { sizes: net.sizes(), bias: net.has_bias(), head, activation };
     RunSpec::new(cfg.env.as_str(), cfg.algo, policy, shape, (opts.actors, opts.envs), actor_batch(opts), cfg.seed)
 }
 

@@ -10,9 +10,9 @@
 //! a receiver checks before building anything from it.
 //!
 //! ```
-//! use protocol::spec::{BehaviourPolicy, Head, NetworkShape, RunSpec};
+//! use protocol::spec::{Activation, BehaviourPolicy, Head, NetworkShape, RunSpec};
 //! use protocol::AlgoId;
-//! let shape = NetworkShape { sizes: &[6, 256, 256, 3], bias: false, head: Head::QValues };
+//! let shape = NetworkShape { sizes: &[6, 256, 256, 3], bias: false, head: Head::QValues, activation: Activation::Relu };
 //! let spec = RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape,
 //!     (2, 4), 16, 1).unwrap();
 //! let ok = spec.validate().unwrap();
@@ -37,9 +37,22 @@ pub const ENV_NAME_LEN: usize = 64;
 /// Layer sizes a spec can hold (input, hidden..., output).
 pub const MAX_SIZES: usize = 16;
 
-/// The one activation scheme there is: ReLU after every hidden layer, the
-/// output layer linear (wire code 1).
-pub const RELU_LINEAR_OUTPUT: u8 = 1;
+/// The nonlinearity after every hidden layer of the behaviour network; the
+/// output layer is always linear.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Activation {
+    /// ReLU (code 1; the only one before codes were added, so version 2
+    /// peers of any age agree on it).
+    Relu = 1,
+    /// tanh (code 2; a peer that knows only ReLU refuses the spec by name).
+    Tanh = 2,
+}
+
+impl Activation {
+    fn from_code(code: u8) -> Option<Activation> {
+        [Activation::Relu, Activation::Tanh].into_iter().find(|a| *a as u8 == code)
+    }
+}
 
 /// The behaviour policy an actor applies to the network's outputs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -88,6 +101,8 @@ pub struct NetworkShape<'a> {
     pub bias: bool,
     /// What the outputs are.
     pub head: Head,
+    /// The hidden layers' nonlinearity.
+    pub activation: Activation,
 }
 
 /// The run spec, 176 bytes, `#[repr(C)]`, alignment 8.
@@ -97,7 +112,7 @@ pub struct NetworkShape<'a> {
 /// | 0 | 4 | `version: u32` ([`SPEC_VERSION`]) |
 /// | 4 | 1 | `algo: u8` ([`AlgoId`] code) |
 /// | 5 | 1 | `policy: u8` ([`BehaviourPolicy`] code) |
-/// | 6 | 1 | `activation: u8` ([`RELU_LINEAR_OUTPUT`]) |
+/// | 6 | 1 | `activation: u8` ([`Activation`] code) |
 /// | 7 | 1 | `bias: u8` (0 or 1) |
 /// | 8 | 64 | `env: [u8; 64]` (NUL-padded UTF-8) |
 /// | 72 | 4 | `obs_dim: u32` |
@@ -121,7 +136,7 @@ pub struct RunSpec {
     pub algo: u8,
     /// The behaviour policy ([`BehaviourPolicy`] code).
     pub policy: u8,
-    /// The activation scheme ([`RELU_LINEAR_OUTPUT`]).
+    /// The hidden layers' nonlinearity ([`Activation`] code).
     pub activation: u8,
     /// 1 if every layer has biases, else 0.
     pub bias: u8,
@@ -233,6 +248,8 @@ pub struct ValidSpec<'a> {
     pub policy: BehaviourPolicy,
     /// What the outputs are.
     pub head: Head,
+    /// The hidden layers' nonlinearity.
+    pub activation: Activation,
     /// Layer sizes, input first.
     pub sizes: Vec<usize>,
     /// Whether the layers have biases.
@@ -296,7 +313,7 @@ impl RunSpec {
             version: SPEC_VERSION,
             algo: algo.code(),
             policy: policy as u8,
-            activation: RELU_LINEAR_OUTPUT,
+            activation: shape.activation as u8,
             bias: u8::from(shape.bias),
             head: shape.head as u8,
             seed,
@@ -348,9 +365,7 @@ impl RunSpec {
         let algo = AlgoId::from_code(self.algo).ok_or(code("algo", self.algo))?;
         let policy = BehaviourPolicy::from_code(self.policy).ok_or(code("policy", self.policy))?;
         let head = Head::from_code(self.head).ok_or(code("head", self.head))?;
-        if self.activation != RELU_LINEAR_OUTPUT {
-            return Err(code("activation", self.activation));
-        }
+        let activation = Activation::from_code(self.activation).ok_or(code("activation", self.activation))?;
         if self.bias > 1 {
             return Err(code("bias", self.bias));
         }
@@ -405,6 +420,7 @@ impl RunSpec {
             algo,
             policy,
             head,
+            activation,
             sizes,
             bias,
             obs_dim,
@@ -423,7 +439,8 @@ mod tests {
     use std::mem::{align_of, offset_of, size_of};
 
     fn dqn() -> RunSpec {
-        let shape = NetworkShape { sizes: &[6, 256, 256, 3], bias: false, head: Head::QValues };
+        let shape =
+            NetworkShape { sizes: &[6, 256, 256, 3], bias: false, head: Head::QValues, activation: Activation::Relu };
         RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (2, 4), 16, 7).unwrap()
     }
 
@@ -471,9 +488,11 @@ mod tests {
 
     #[test]
     fn the_value_head_is_one_more_output() {
-        let shape = NetworkShape { sizes: &[6, 32, 4], bias: true, head: Head::LogitsAndValue };
+        let shape =
+            NetworkShape { sizes: &[6, 32, 4], bias: true, head: Head::LogitsAndValue, activation: Activation::Tanh };
         let spec = RunSpec::new("acrobot-v1", AlgoId::TdA2c, BehaviourPolicy::Softmax, shape, (1, 1), 1, 0).unwrap();
         assert_eq!(spec.n_actions, 3);
+        assert_eq!((spec.activation, spec.validate().unwrap().activation), (2, Activation::Tanh));
         assert_eq!(spec.n_params, 6 * 32 + 32 + 32 * 4 + 4);
     }
 
@@ -496,10 +515,11 @@ mod tests {
     fn damaged_specs_are_refused_with_the_reason() {
         let good = dqn();
         type Damage = (fn(&mut RunSpec), &'static str);
-        let damage: [Damage; 9] = [
+        let damage: [Damage; 10] = [
             (|s| s.version = 1, "version"),
             (|s| s.algo = 99, "algo"),
             (|s| s.policy = 0, "policy"),
+            (|s| s.activation = 3, "unknown activation code 3"),
             (|s| s.env = [b'x'; ENV_NAME_LEN], "name"),
             (|s| s.env[0] = 0, "name"),
             (|s| s.sizes[1] = 0, "layer sizes"),
@@ -520,7 +540,12 @@ mod tests {
 
     #[test]
     fn new_refuses_what_does_not_fit() {
-        let shape = |sizes: &'static [usize]| NetworkShape { sizes, bias: false, head: Head::QValues };
+        let shape = |sizes: &'static [usize]| NetworkShape {
+            sizes,
+            bias: false,
+            head: Head::QValues,
+            activation: Activation::Relu,
+        };
         let new = |env: &str, s: NetworkShape<'_>| {
             RunSpec::new(env, AlgoId::Q, BehaviourPolicy::EpsilonGreedy, s, (1, 1), 1, 0)
         };

@@ -11,7 +11,12 @@ use protocol::{AlgoId, RunSpec};
 use std::time::{Duration, Instant};
 
 fn spec() -> RunSpec {
-    let shape = NetworkShape { sizes: &[6, 64, 64, 3], bias: false, head: Head::QValues };
+    let shape = NetworkShape {
+        sizes: &[6, 64, 64, 3],
+        bias: false,
+        head: Head::QValues,
+        activation: protocol::spec::Activation::Relu,
+    };
     RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (2, 4), 16, 9).unwrap()
 }
 

@@ -310,7 +310,7 @@ class Actor:
             envset = envs_mod.EnvSet(gym_name, k, spec.obs_dim, spec.n_actions, seed, self.index)
         except envs_mod.EnvError as e:
             raise ActorError(str(e)) from None
-        mlp = Mlp(spec.sizes, spec.bias)
+        mlp = Mlp(spec.sizes, spec.bias, spec.activation)
         self.open_services(spec)
         log.info(
             "actor %d: run %s, env %s (Gymnasium %s) x%d, algo %s, batch %d",

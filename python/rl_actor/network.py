@@ -3,21 +3,27 @@
 The flat parameter buffer is laid out as ``protocol/README.md`` ("The
 behaviour network") says: per layer, the ``out × in`` matrix ``W``
 column-major (so ``p[off:off+in*out].reshape(in, out)`` gives ``Wᵀ`` and
-``y = x @ Wᵀ``), then the ``out`` biases if the spec has them. ReLU after
-every layer but the last; the output is linear.
+``y = x @ Wᵀ``), then the ``out`` biases if the spec has them. The spec's
+activation (ReLU, code 1, or tanh, code 2) after every layer but the last;
+the output is linear.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .spec import ACTIVATION_RELU, ACTIVATION_TANH
+
 
 class Mlp:
     """A batched forward pass over views into one parameter vector."""
 
-    def __init__(self, sizes: tuple[int, ...] | list[int], bias: bool):
+    def __init__(self, sizes: tuple[int, ...] | list[int], bias: bool, activation: int = ACTIVATION_RELU):
+        if activation not in (ACTIVATION_RELU, ACTIVATION_TANH):
+            raise ValueError(f"unknown activation code {activation}")
         self.sizes = tuple(int(s) for s in sizes)
         self.bias = bias
+        self.tanh = activation == ACTIVATION_TANH
         self.n_params = sum(i * o + (o if bias else 0) for i, o in zip(self.sizes, self.sizes[1:]))
         self.params = np.zeros(self.n_params, dtype=np.float32)
         self._layers: list[tuple[np.ndarray, np.ndarray | None]] = []
@@ -46,5 +52,8 @@ class Mlp:
             if b is not None:
                 y += b
             if n < last:
-                np.maximum(y, 0.0, out=y)
+                if self.tanh:
+                    np.tanh(y, out=y)
+                else:
+                    np.maximum(y, 0.0, out=y)
         return y

@@ -21,7 +21,7 @@ MAX_SIZES = 16
 ALGOS = {1: "q", 2: "sarsa", 3: "dqn", 4: "dqn-sarsa", 5: "reinforce", 6: "mc-a2c", 7: "td-a2c", 8: "a2c", 9: "ppo", 10: "td-lambda-a2c"}
 POLICY_EPSILON_GREEDY = 1
 POLICY_SOFTMAX = 2
-ACTIVATION_RELU = 1
+ACTIVATION_RELU, ACTIVATION_TANH = 1, 2
 HEAD_Q, HEAD_LOGITS, HEAD_LOGITS_V = 1, 2, 3
 
 
@@ -81,6 +81,7 @@ class RunSpec:
 
     algo: int
     policy: int
+    activation: int
     bias: bool
     env: str
     obs_dim: int
@@ -107,7 +108,7 @@ class RunSpec:
             raise SpecError(f"run spec names unknown algorithm code {raw.algo}")
         if raw.policy not in (POLICY_EPSILON_GREEDY, POLICY_SOFTMAX):
             raise SpecError(f"run spec names unknown policy code {raw.policy}")
-        if raw.activation != ACTIVATION_RELU:
+        if raw.activation not in (ACTIVATION_RELU, ACTIVATION_TANH):
             raise SpecError(f"run spec names unknown activation code {raw.activation}")
         if raw.bias not in (0, 1):
             raise SpecError(f"run spec bias flag {raw.bias} (must be 0 or 1)")
@@ -148,6 +149,7 @@ class RunSpec:
         return RunSpec(
             algo=raw.algo,
             policy=raw.policy,
+            activation=raw.activation,
             bias=bias,
             env=env,
             obs_dim=raw.obs_dim,

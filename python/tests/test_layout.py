@@ -127,6 +127,7 @@ class SpecDecodeTest(unittest.TestCase):
     def test_good_spec(self):
         spec = s.RunSpec.decode(good_spec())
         self.assertEqual((spec.env, spec.sizes, spec.algo_name, spec.envs_per_actor), ("acrobot-v1", (6, 256, 256, 3), "dqn", 4))
+        self.assertEqual((spec.activation, s.RunSpec.decode(good_spec(activation=2)).activation), (1, 2))
 
     def test_faults_are_named(self):
         for over, words in [
@@ -138,6 +139,7 @@ class SpecDecodeTest(unittest.TestCase):
             (dict(batch=0), "batch is 0"),
             (dict(n_sizes=1), "n_sizes 1"),
             (dict(head=3), "needs 4"),
+            (dict(activation=3), "activation code 3"),
         ]:
             with self.assertRaises(s.SpecError) as cm:
                 s.RunSpec.decode(good_spec(**over))

@@ -24,6 +24,16 @@ class NetworkTest(unittest.TestCase):
         self.assertEqual(y.dtype, np.float32)
         np.testing.assert_allclose(y, [[4.75], [0.25]])
 
+    def test_tanh_hidden_layers_by_hand(self):
+        # The network above with tanh (code 2): row 0, h = tanh([4.5, -4]); y = tanh 4.5 - tanh(-4) + 0.25.
+        p = np.array([1, 2, 3, 4, 0.5, -10, 1, -1, 0.25], dtype=np.float32)
+        net = Mlp([2, 2, 1], bias=True, activation=2)
+        net.load(p)
+        y = net.forward(np.array([[1.0, 1.0]], dtype=np.float32))
+        np.testing.assert_allclose(y, [[math.tanh(4.5) - math.tanh(-4.0) + 0.25]], rtol=1e-6)
+        with self.assertRaises(ValueError):
+            Mlp([2, 2, 1], bias=True, activation=3)
+
     def test_forward_without_bias_output_is_linear(self):
         net = Mlp([1, 1, 1], bias=False)
         net.load(np.array([2.0, -3.0], dtype=np.float32))

@@ -1,9 +1,9 @@
 //! Backpropagation checked against central finite differences, for every
-//! layer kind (linear with and without bias, ReLU, dropout in training mode)
-//! and both losses.
+//! layer kind (linear with and without bias, ReLU, tanh, dropout in training
+//! mode) and both losses.
 
 use rand::Rng as _;
-use rlcore::nn::{Init, Mlp, Mode, Workspace, huber, mse, policy_gradient};
+use rlcore::nn::{Activation, Init, Mlp, Mode, Workspace, huber, mse, policy_gradient};
 use rlcore::rng::{Rng, seeded};
 
 /// `L = Σ c_i · y_i` over the outputs, computed in f64.
@@ -15,7 +15,11 @@ fn loss(net: &Mlp, params: &[f32], x: &[f32], batch: usize, c: &[f32], mask_rng:
 }
 
 fn check(sizes: &[usize], bias: bool, dropout: f32, batch: usize, seed: u64) {
-    let net = Mlp::new(sizes, bias, dropout).unwrap();
+    check_with(Activation::Relu, sizes, bias, dropout, batch, seed);
+}
+
+fn check_with(activation: Activation, sizes: &[usize], bias: bool, dropout: f32, batch: usize, seed: u64) {
+    let net = Mlp::new(sizes, bias, dropout).unwrap().with_activation(activation);
     let mut rng = seeded(seed);
     let mut params = vec![0.0f32; net.n_params()];
     net.init_params(&mut params, Init::XavierNormal, &mut rng);
@@ -49,7 +53,7 @@ fn check(sizes: &[usize], bias: bool, dropout: f32, batch: usize, seed: u64) {
         let err = (numeric - analytic).abs() / numeric.abs().max(analytic.abs()).max(1.0);
         assert!(
             err < 2e-3,
-            "sizes {sizes:?} bias {bias} dropout {dropout}: param {i}: analytic {analytic} numeric {numeric}"
+            "{activation:?} sizes {sizes:?} bias {bias} dropout {dropout}: param {i}: analytic {analytic} numeric {numeric}"
         );
     }
 }
@@ -73,6 +77,13 @@ fn relu_hidden_layers_with_bias_and_without() {
 #[test]
 fn dropout_in_training_mode() {
     check(&[5, 9, 9, 2], true, 0.4, 6, 5);
+}
+
+#[test]
+fn tanh_hidden_layers_with_dropout_and_without() {
+    check_with(Activation::Tanh, &[6, 8, 7, 3], true, 0.0, 4, 7);
+    check_with(Activation::Tanh, &[6, 8, 7, 3], false, 0.0, 1, 8);
+    check_with(Activation::Tanh, &[5, 9, 9, 2], true, 0.4, 6, 9);
 }
 
 #[test]

@@ -83,3 +83,48 @@ fn tuned_mc_a2c_reaches_475_on_the_built_in_cartpole_in_one_process() {
     assert_eq!(line["env"], "gym:CartPole-v1");
     assert!(line["mean"].as_f64().unwrap() >= 475.0 && line["max"].as_f64().unwrap() <= 500.0, "{line}");
 }
+
+/// The tuned batched A2C on CartPole has tanh hidden layers (SB3's default;
+/// with ReLU it stalls below 300 on some seeds). Measured on this machine:
+/// seed 1 reaches 475 after 119 005 env steps in about 1 s (SB3's A2C with
+/// rl-zoo's settings: 138 680). The saved policy keeps its activation: played
+/// by `launcher eval` it scores as it trained (measured: 500 in each of 10
+/// greedy episodes of seed 5), and its PyTorch export names `tanh`.
+#[test]
+fn tuned_a2c_with_tanh_reaches_475_and_its_saved_policy_plays_as_tanh() {
+    let dir = scratch("cartpole-a2c-tanh");
+    let save = dir.join("a2c.rlp");
+    let save_s = save.display().to_string();
+    let args = [
+        "--actors",
+        "0",
+        "--env",
+        "cartpole-v1",
+        "--algo",
+        "a2c",
+        "--preset",
+        "tuned",
+        "--seed",
+        "1",
+        "--until-mean100",
+        "475",
+        "--episodes",
+        "1500",
+        "--save",
+        &save_s,
+    ];
+    let (_, summary, stderr) = launch(&dir, "a.jsonl", &args);
+    assert_eq!(summary["stopped"].as_str(), Some("until-mean100"), "{summary}\n{stderr}");
+    let steps = summary["env_steps"].as_u64().unwrap();
+    assert!(steps <= 200_000, "goal after {steps} env steps: {summary}\n{stderr}");
+    let line = eval(&save, &["--episodes", "10", "--seed", "5"], None);
+    assert!(line["mean"].as_f64().unwrap() >= 475.0, "{line}");
+    let exported = dir.join("a2c.safetensors");
+    let out = Command::new(bin("learner")).args(["export", "--policy"]).arg(&save).arg("--out").arg(&exported).output();
+    let out = out.unwrap();
+    assert!(out.status.success(), "export: {}", String::from_utf8_lossy(&out.stderr));
+    let bytes = std::fs::read(&exported).unwrap();
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+    assert_eq!(header["__metadata__"]["activation"], "tanh");
+}

@@ -361,7 +361,12 @@ impl Side {
             .create()
             .map_err(|e| IpcError::port("control publisher")(&e))?;
         let episodes = space.episodes(&node, ACTORS)?;
-        let shape = NetworkShape { sizes: net.sizes(), bias: net.has_bias(), head: Head::QValues };
+        let shape = NetworkShape {
+            sizes: net.sizes(),
+            bias: net.has_bias(),
+            head: Head::QValues,
+            activation: protocol::spec::Activation::Relu,
+        };
         let spec =
             RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (ACTORS, envs), batch, 1)?;
         let spec = SpecPublisher::publish(&space.spec(&node, ACTORS)?, spec)?;

@@ -24,13 +24,13 @@ pub struct Model {
 }
 
 impl Model {
-    /// A network of `sizes` configured by `cfg` (biases, dropout, init, Adam),
+    /// A network of `sizes` configured by `cfg` (biases, activation, dropout, init, Adam),
     /// initialised from `init_rng`.
     ///
     /// # Errors
     /// Invalid sizes or dropout.
     pub fn new(sizes: &[usize], cfg: &Config, init_rng: &mut Rng) -> Result<Model, NnError> {
-        let net = Mlp::new(sizes, cfg.bias, cfg.dropout)?;
+        let net = Mlp::new(sizes, cfg.bias, cfg.dropout)?.with_activation(cfg.activation);
         let n = net.n_params();
         let mut params = vec![0.0; n];
         net.init_params(&mut params, cfg.init, init_rng);

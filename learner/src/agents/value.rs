@@ -76,7 +76,8 @@ impl QFunction {
         };
         let model = Model::new(&cfg.layer_sizes(obs_dim, outputs), cfg, init_rng)?;
         let folded = if cfg.dueling || quantiles > 0 {
-            let net = Mlp::new(&cfg.layer_sizes(obs_dim, n_actions), cfg.bias, cfg.dropout)?;
+            let net =
+                Mlp::new(&cfg.layer_sizes(obs_dim, n_actions), cfg.bias, cfg.dropout)?.with_activation(cfg.activation);
             Some(Folded { params: vec![0.0; net.n_params()], net, ws: Workspace::default() })
         } else {
             None

@@ -41,7 +41,7 @@ pub use presets::Preset;
 use crate::env_name::EnvName;
 use protocol::AlgoId;
 use rlcore::env::EnvId;
-use rlcore::nn::Init;
+use rlcore::nn::{Activation, Init};
 use rlcore::policy::PolicyKind;
 use serde::{Deserialize, Serialize};
 /// Which regression loss the value targets use.
@@ -109,6 +109,10 @@ pub struct Config {
     pub dropout: f32,
     /// Weight initialisation.
     pub init: Init,
+    /// The nonlinearity after every hidden layer of every network (ReLU, as
+    /// the report's; tanh, as Stable-Baselines3's actor-critic policies).
+    #[serde(default)]
+    pub activation: Activation,
 
     // --- Learning rule ---
     /// Adam's learning rate α.
@@ -395,6 +399,7 @@ impl Config {
             bias,
             dropout,
             init,
+            activation,
             lr,
             lr_decay,
             gamma,

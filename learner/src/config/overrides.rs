@@ -5,7 +5,7 @@
 use super::{Config, ConfigError, Loss, Preset};
 use crate::env_name::EnvName;
 use protocol::AlgoId;
-use rlcore::nn::Init;
+use rlcore::nn::{Activation, Init};
 use rlcore::policy::PolicyKind;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -62,6 +62,9 @@ pub struct Overrides {
     /// Weight init: xavier-normal or kaiming-normal [default: xavier-normal].
     #[arg(long)]
     pub init: Option<Init>,
+    /// Nonlinearity after every hidden layer: relu or tanh (SB3's for its actor-critic policies) [default: relu].
+    #[arg(long)]
+    pub activation: Option<Activation>,
     /// Adam learning rate α [default: 1e-4 value agents, 1e-3 policy agents].
     #[arg(long)]
     pub lr: Option<f32>,

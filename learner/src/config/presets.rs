@@ -6,7 +6,7 @@ use super::{Config, Loss};
 use crate::env_name::EnvName;
 use protocol::AlgoId;
 use rlcore::env::EnvId;
-use rlcore::nn::Init;
+use rlcore::nn::{Activation, Init};
 use rlcore::policy::PolicyKind;
 use serde::{Deserialize, Serialize};
 
@@ -69,6 +69,7 @@ impl Config {
             bias: false,
             dropout: 0.0,
             init: Init::XavierNormal,
+            activation: Activation::Relu,
             lr: 1e-4,
             lr_decay: 1.0,
             gamma: 0.99,
@@ -293,7 +294,9 @@ impl Config {
     /// take 170 s) and seed 1 peaked at a mean of 456 in 3000 episodes.
     ///
     /// **A2C and PPO**: rl-baselines3-zoo's CartPole-v1 entries (hyperparams/
-    /// a2c.yml, ppo.yml): A2C on 8 environments; PPO on 8 with rollouts of
+    /// a2c.yml, ppo.yml): A2C on 8 environments, with tanh hidden layers (SB3's
+    /// default for actor-critic policies: with ReLU, ours and SB3's A2C alike
+    /// stalled at a 100-episode mean of 138–294 on some seeds); PPO on 8 with rollouts of
     /// 32 steps, minibatches of 256, 20 epochs, GAE λ = 0.8, γ = 0.98 and
     /// α = 10⁻³ (rl-zoo anneals α and ε linearly to 0 over its budget; they
     /// stay constant here).
@@ -320,7 +323,7 @@ impl Config {
             }),
             AlgoId::McA2c => Some(Config { hidden: vec![64], lr: 1.5e-2, ..Config::tuned(algo) }),
             AlgoId::Reinforce => Some(Config { batch_episodes: 1, ..Config::tuned(algo) }),
-            AlgoId::A2c => Some(Config { n_envs: 8, ..Config::tuned(algo) }),
+            AlgoId::A2c => Some(Config { n_envs: 8, activation: Activation::Tanh, ..Config::tuned(algo) }),
             AlgoId::Ppo => Some(Config {
                 n_envs: 8,
                 n_steps: 32,

@@ -1,5 +1,64 @@
-//! Activation functions: ReLU (in place, with its backward pass), softmax with a
-//! temperature, log-softmax and argmax over one vector of action values.
+//! Activation functions: the hidden layers' [`Activation`] (ReLU or tanh, in
+//! place, with their backward passes), softmax with a temperature,
+//! log-softmax and argmax over one vector of action values.
+
+use serde::{Deserialize, Serialize};
+
+/// The nonlinearity after every hidden layer (the output layer is linear).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Activation {
+    /// `max(x, 0)`: the report's, and every preset's but where one says otherwise.
+    #[default]
+    Relu,
+    /// `tanh(x)`: Stable-Baselines3's default for its actor-critic policies.
+    Tanh,
+}
+
+impl Activation {
+    /// Its name on the command line and in a TOML file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Activation::Relu => "relu",
+            Activation::Tanh => "tanh",
+        }
+    }
+
+    /// Apply it to a hidden layer's outputs in place.
+    pub(crate) fn forward(self, x: &mut [f32]) {
+        match self {
+            Activation::Relu => relu_forward(x),
+            Activation::Tanh => x.iter_mut().for_each(|v| *v = v.tanh()),
+        }
+    }
+
+    /// `dy ← dy · f'(z)` for a hidden layer whose output after dropout is `x`
+    /// (`x = mask · f(z)`, with `dy` already multiplied by the mask).
+    pub(crate) fn backward(self, x: &[f32], mask: &[f32], dy: &mut [f32]) {
+        match self {
+            // relu(z) > 0 exactly where x > 0 (or the mask, already applied, zeroed dy).
+            Activation::Relu => relu_backward(x, dy),
+            // tanh'(z) = 1 − tanh(z)², with tanh(z) = x / mask where the mask kept the unit.
+            Activation::Tanh => {
+                for ((d, &v), &m) in dy.iter_mut().zip(x).zip(mask) {
+                    let t = if m == 0.0 { 0.0 } else { v / m };
+                    *d *= 1.0 - t * t;
+                }
+            }
+        }
+    }
+}
+
+impl std::str::FromStr for Activation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "relu" => Ok(Activation::Relu),
+            "tanh" => Ok(Activation::Tanh),
+            _ => Err(format!("unknown activation '{s}' (expected relu or tanh)")),
+        }
+    }
+}
 
 /// `x ← max(x, 0)` in place.
 pub fn relu_forward(x: &mut [f32]) {

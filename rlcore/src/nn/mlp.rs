@@ -1,7 +1,7 @@
 //! The multilayer perceptron: layer sizes, the flat-buffer layout, and the
 //! forward and backward passes over a batch.
 
-use super::{Init, NnError, activation, dropout, linear};
+use super::{Activation, Init, NnError, dropout, linear};
 use crate::rng::Rng;
 
 /// Where one linear layer's parameters sit in the flat buffer.
@@ -26,10 +26,11 @@ pub enum Mode<'r> {
     Train(&'r mut Rng),
 }
 
-/// A stack of linear layers with ReLU (and dropout) between them.
+/// A stack of linear layers with an [`Activation`] (and dropout) between them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mlp {
     sizes: Vec<usize>,
+    activation: Activation,
     dropout: f32,
     layers: Vec<Layer>,
     n_params: usize,
@@ -51,7 +52,8 @@ pub struct Workspace {
 
 impl Mlp {
     /// A network with these sizes (`[input, hidden..., output]`), with or
-    /// without biases, and dropout probability `dropout` after each hidden layer.
+    /// without biases, ReLU and then dropout probability `dropout` after each
+    /// hidden layer ([`Mlp::with_activation`] for another nonlinearity).
     ///
     /// # Errors
     /// [`NnError`] for fewer than two sizes, a zero size, or dropout outside [0, 1).
@@ -75,7 +77,21 @@ impl Mlp {
             });
             layers.push(Layer { fan_in, fan_out, weight, bias: b });
         }
-        Ok(Mlp { sizes: sizes.to_vec(), dropout, layers, n_params: off })
+        Ok(Mlp { sizes: sizes.to_vec(), activation: Activation::Relu, dropout, layers, n_params: off })
+    }
+
+    /// The same network with `activation` after its hidden layers. The layout,
+    /// and so [`Mlp::layout_hash`], does not change: a receiver of the
+    /// parameters learns the activation from wherever it learns the sizes.
+    #[must_use]
+    pub fn with_activation(mut self, activation: Activation) -> Self {
+        self.activation = activation;
+        self
+    }
+
+    /// The hidden layers' nonlinearity.
+    pub fn activation(&self) -> Activation {
+        self.activation
     }
 
     /// Total number of parameters (the flat buffer's length).
@@ -165,7 +181,7 @@ impl Mlp {
             let y = &mut after[0][..layer.fan_out * batch];
             linear::forward(layer, params, x, y, batch);
             if l < last {
-                activation::relu_forward(y);
+                self.activation.forward(y);
                 if let (Mode::Train(rng), true) = (&mut mode, self.dropout > 0.0) {
                     dropout::forward_train(self.dropout, y, &mut ws.masks[l][..y.len()], rng);
                 } else {
@@ -195,9 +211,10 @@ impl Mlp {
             } else {
                 let n = layer.fan_in * batch;
                 linear::backward(layer, params, x, cur, grads, Some(&mut next[..n]), batch);
-                // x = dropout(relu(z)): mask, then the ReLU's derivative.
-                dropout::backward(&ws.masks[l - 1][..n], &mut next[..n]);
-                activation::relu_backward(&x[..n], &mut next[..n]);
+                // x = dropout(f(z)): mask, then the activation's derivative.
+                let mask = &ws.masks[l - 1][..n];
+                dropout::backward(mask, &mut next[..n]);
+                self.activation.backward(&x[..n], mask, &mut next[..n]);
                 std::mem::swap(cur, next);
             }
         }
@@ -262,6 +279,19 @@ mod tests {
         // x = [0, 2]: z = [-2, 1]; relu → [0, 1]; y = 1.5.
         let y = net.forward(&params, &[2.0, 1.0, 0.0, 2.0], 2, &mut ws, Mode::Eval);
         assert_eq!(y, &[1.5, 1.5]);
+    }
+
+    #[test]
+    fn tanh_forward_matches_a_hand_computation() {
+        // The network above with tanh: x = [2, 1] gives z = [1, 0], tanh → [tanh 1, 0],
+        // y = tanh 1 + 0.5; x = [0, 2] gives z = [-2, 1], y = tanh(-2) + tanh 1 + 0.5.
+        let net = Mlp::new(&[2, 2, 1], true, 0.0).unwrap().with_activation(Activation::Tanh);
+        let params = [1.0, 0.5, -1.0, 2.0, 0.0, -3.0, 1.0, 1.0, 0.5];
+        let mut ws = Workspace::default();
+        let y = net.forward(&params, &[2.0, 1.0, 0.0, 2.0], 2, &mut ws, Mode::Eval).to_vec();
+        let t1 = 1.0f32.tanh();
+        assert_eq!(y, [t1 + 0.5, (-2.0f32).tanh() + t1 + 0.5]);
+        assert_eq!(net.layout_hash(), Mlp::new(&[2, 2, 1], true, 0.0).unwrap().layout_hash());
     }
 
     #[test]

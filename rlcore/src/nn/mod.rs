@@ -22,8 +22,9 @@
 //!
 //! A batch of `B` inputs is `B` contiguous vectors (`x[b·n0 + i]`); outputs are
 //! `B` contiguous vectors of `nL`.
-//! Hidden layers apply ReLU, then dropout in training mode; the output layer is
-//! linear. [`Workspace`] holds the activations a backward pass needs and grows
+//! Hidden layers apply their [`Activation`] (ReLU unless
+//! [`Mlp::with_activation`] says tanh), then dropout in training mode; the
+//! output layer is linear. [`Workspace`] holds the activations a backward pass needs and grows
 //! only when a larger batch than ever before arrives, so forward and backward
 //! allocate nothing once warmed up.
 //!
@@ -50,7 +51,7 @@ mod loss;
 mod mlp;
 mod regularisation;
 
-pub use activation::{argmax, log_softmax, relu_backward, relu_forward, softmax};
+pub use activation::{Activation, argmax, log_softmax, relu_backward, relu_forward, softmax};
 pub use adam::{Adam, AdamConfig, clip_grad_norm};
 pub use init::Init;
 pub use loss::{huber, mse, policy_gradient};
