@@ -13,9 +13,9 @@ fn steps_to_goal(summary: &serde_json::Value) -> Option<u64> {
 }
 
 /// A2C with SB3's defaults (4 environments, 5-step rollouts) and PPO with
-/// rl-zoo's Acrobot settings (16 environments, 256-step rollouts, 4 epochs)
-/// reach the goal on seed 1 in one process. Measured: A2C 31.7 k env steps,
-/// PPO 127 k; the budgets are 60 k and 200 k (in wall time, well under a
+/// rl-zoo's Acrobot settings (16 environments, 256-step rollouts, 4 epochs,
+/// tanh) reach the goal on seed 1 in one process. Measured: A2C 31.7 k env
+/// steps, PPO 93.2 k (127 k with ReLU); the budgets are 60 k and 200 k (in wall time, well under a
 /// second and about 2 s on this machine kind); a second run of the seed
 /// writes the same metrics file.
 #[test]
@@ -51,8 +51,8 @@ fn a2c_and_ppo_reach_acrobots_goal_in_one_process() {
 /// Two actors of 4 environments each, in lockstep: every rollout holds the
 /// 8 environments' steps (V-trace-corrected for the weights they were played
 /// with); two runs of one seed at the same time write the same metrics file,
-/// wall times aside, and reach the goal. Measured on seed 2: A2C 37.3 k env
-/// steps, PPO 61.1 k.
+/// wall times aside, and reach the goal. Measured on seed 2: A2C 29.2 k env
+/// steps, PPO 59.6 k (with ReLU hidden layers 37.3 k and 61.1 k).
 #[test]
 fn a2c_and_ppo_with_two_actors_in_lockstep_repeat_exactly_and_reach_the_goal() {
     let dir = scratch("batched-lockstep");

@@ -134,7 +134,11 @@ impl Config {
         // Stable-Baselines3's defaults for A2C and PPO (its MlpPolicy: two
         // networks of 64×64, one loss `L_π + vf_coef·L_V − ent_coef·H`,
         // gradients clipped to a norm of 0.5), on 4 environments (the
-        // actors' `--envs` default). SB3's A2C steps RMSprop; Adam here.
+        // actors' `--envs` default). SB3's A2C steps RMSprop; Adam here. SB3's
+        // hidden layers are tanh, these ReLU, as every Table 1 network
+        // (measured with these settings on seeds 211–220, tanh changes
+        // nothing: A2C 54.4 k env steps against 52.3 k, PPO 93.1 k against
+        // 101.1 k); `--preset tuned` takes tanh, where it halves A2C's.
         let batched = Config {
             hidden: vec![64, 64],
             bias: true,
@@ -200,7 +204,10 @@ impl Config {
     /// - A2C and PPO: rl-baselines3-zoo's Acrobot-v1 entries (hyperparams/
     ///   a2c.yml, ppo.yml): 16 environments; PPO with rollouts of 256 steps,
     ///   GAE λ = 0.94 and 4 epochs. (rl-zoo also normalises observations,
-    ///   which this project does not.)
+    ///   which this project does not.) Both with tanh hidden layers, SB3's
+    ///   default: on seeds 211–220 in one process that took A2C from a
+    ///   median of 87.4 k env steps to 43.2 k and PPO from 103.2 k to 68.9 k
+    ///   (and PPO on CartPole from 88.3 k to 67.4 k).
     pub fn tuned(algo: AlgoId) -> Config {
         let base = Config::defaults(algo);
         let value_agent = Config {
@@ -228,8 +235,10 @@ impl Config {
             AlgoId::Reinforce => Config { hidden: vec![64], lr: 5e-3, batch_episodes: 4, ..base },
             AlgoId::McA2c => Config { hidden: vec![128], lr: 1e-2, ..base },
             AlgoId::TdA2c => Config { hidden: vec![64], ..base },
-            AlgoId::A2c => Config { n_envs: 16, ..base },
-            AlgoId::Ppo => Config { n_envs: 16, n_steps: 256, gae_lambda: 0.94, epochs: 4, ..base },
+            AlgoId::A2c => Config { n_envs: 16, activation: Activation::Tanh, ..base },
+            AlgoId::Ppo => {
+                Config { n_envs: 16, n_steps: 256, gae_lambda: 0.94, epochs: 4, activation: Activation::Tanh, ..base }
+            }
             // TD(λ)-A2C: TD(0)-A2C's (not tuned for λ).
             AlgoId::TdLambdaA2c => Config { hidden: vec![64], ..base },
         }
@@ -294,9 +303,9 @@ impl Config {
     /// take 170 s) and seed 1 peaked at a mean of 456 in 3000 episodes.
     ///
     /// **A2C and PPO**: rl-baselines3-zoo's CartPole-v1 entries (hyperparams/
-    /// a2c.yml, ppo.yml): A2C on 8 environments, with tanh hidden layers (SB3's
-    /// default for actor-critic policies: with ReLU, ours and SB3's A2C alike
-    /// stalled at a 100-episode mean of 138–294 on some seeds); PPO on 8 with rollouts of
+    /// a2c.yml, ppo.yml), with the Acrobot preset's tanh hidden layers (with
+    /// ReLU, ours and SB3's A2C alike stalled at a 100-episode mean of
+    /// 138–294 on some seeds): A2C on 8 environments; PPO on 8 with rollouts of
     /// 32 steps, minibatches of 256, 20 epochs, GAE λ = 0.8, γ = 0.98 and
     /// α = 10⁻³ (rl-zoo anneals α and ε linearly to 0 over its budget; they
     /// stay constant here).
@@ -323,7 +332,7 @@ impl Config {
             }),
             AlgoId::McA2c => Some(Config { hidden: vec![64], lr: 1.5e-2, ..Config::tuned(algo) }),
             AlgoId::Reinforce => Some(Config { batch_episodes: 1, ..Config::tuned(algo) }),
-            AlgoId::A2c => Some(Config { n_envs: 8, activation: Activation::Tanh, ..Config::tuned(algo) }),
+            AlgoId::A2c => Some(Config { n_envs: 8, ..Config::tuned(algo) }),
             AlgoId::Ppo => Some(Config {
                 n_envs: 8,
                 n_steps: 32,

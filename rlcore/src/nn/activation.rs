@@ -28,7 +28,7 @@ impl Activation {
     pub(crate) fn forward(self, x: &mut [f32]) {
         match self {
             Activation::Relu => relu_forward(x),
-            Activation::Tanh => x.iter_mut().for_each(|v| *v = v.tanh()),
+            Activation::Tanh => x.iter_mut().for_each(|v| *v = tanh(*v)),
         }
     }
 
@@ -47,6 +47,28 @@ impl Activation {
             }
         }
     }
+}
+
+/// tanh as a rational function of odd degree 13 over even degree 6 on
+/// [−7.9, 7.9], its value at ±7.9 outside (Eigen's `generic_fast_tanh_float`): within
+/// 4·10⁻⁷ (3 ulps near ±1) of `f64::tanh`, and, unlike `f32::tanh`, written as arithmetic the
+/// compiler vectorises (`f32::tanh` is a libm call per element, which made
+/// a 64×64 network's step 4× slower than with ReLU).
+#[inline]
+pub fn tanh(x: f32) -> f32 {
+    const A: [f32; 7] =
+        [4.893_524_6e-3, 6.372_619_3e-4, 1.485_722_4e-5, 5.122_297e-8, -8.604_672e-11, 2.000_188e-13, -2.760_768_5e-16];
+    const B: [f32; 4] = [4.893_525_2e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
+    // Plain products and sums: `mul_add` is a libm call without the `fma`
+    // target feature, which the portable build does not assume.
+    let x = x.clamp(-7.905_311, 7.905_311);
+    let x2 = x * x;
+    let mut p = A[6];
+    for a in A[..6].iter().rev() {
+        p = p * x2 + a;
+    }
+    let q = ((B[3] * x2 + B[2]) * x2 + B[1]) * x2 + B[0];
+    p * x / q
 }
 
 impl std::str::FromStr for Activation {
@@ -128,6 +150,19 @@ mod tests {
         // Large logits do not overflow.
         softmax(&[1000.0, 0.0, 0.0], 1.0, &mut p);
         assert!((p[0] - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_fast_tanh_is_within_4e_7_of_libm_and_saturates() {
+        let mut worst = 0.0f64;
+        for i in -100_000..=100_000 {
+            let x = i as f32 * 1e-4; // [−10, 10]
+            worst = worst.max((f64::from(tanh(x)) - f64::from(x).tanh()).abs());
+        }
+        assert!(worst < 4e-7, "{worst}");
+        assert_eq!((tanh(0.0), tanh(30.0), tanh(-30.0)), (0.0, tanh(8.0), -tanh(8.0)));
+        assert!(1.0 - tanh(30.0) < 4e-7 && tanh(-1e-3) < 0.0);
+        assert!(tanh(f32::NAN).is_nan());
     }
 
     #[test]

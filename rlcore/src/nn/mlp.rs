@@ -289,8 +289,10 @@ mod tests {
         let params = [1.0, 0.5, -1.0, 2.0, 0.0, -3.0, 1.0, 1.0, 0.5];
         let mut ws = Workspace::default();
         let y = net.forward(&params, &[2.0, 1.0, 0.0, 2.0], 2, &mut ws, Mode::Eval).to_vec();
-        let t1 = 1.0f32.tanh();
-        assert_eq!(y, [t1 + 0.5, (-2.0f32).tanh() + t1 + 0.5]);
+        let t1 = 1.0f64.tanh();
+        for (got, want) in y.iter().zip([t1 + 0.5, (-2.0f64).tanh() + t1 + 0.5]) {
+            assert!((f64::from(*got) - want).abs() < 1e-6, "{got} {want}");
+        }
         assert_eq!(net.layout_hash(), Mlp::new(&[2, 2, 1], true, 0.0).unwrap().layout_hash());
     }
 
