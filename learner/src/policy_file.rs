@@ -4,7 +4,7 @@
 //! with its shape, so that it can be rebuilt and run without the config.
 //!
 //! ```text
-//! magic "RLPOLICY" (8 bytes), version u16 LE (= 1), length u32 LE, CRC32 u32 LE of the body,
+//! magic "RLPOLICY" (8 bytes), version u16 LE (= 2; version 1, without the activation, is still read), length u32 LE, CRC32 u32 LE of the body,
 //! body = bincode 2 (standard, fixed-width integers) of SavedPolicy
 //! ```
 //!

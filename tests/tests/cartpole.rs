@@ -24,6 +24,18 @@ fn eval(weights: &Path, args: &[&str], python: Option<&Path>) -> serde_json::Val
     serde_json::from_slice(&out.stdout).expect("one JSON line")
 }
 
+/// `launcher` arguments: `algo` with `--preset tuned` on the built-in
+/// `cartpole-v1` in one process, seed 1, until a 100-episode mean of 475 or
+/// `episodes`.
+fn tuned_to_475<'a>(algo: &'a str, episodes: &'a str) -> [&'a str; 14] {
+    #[rustfmt::skip]
+    let args = [
+        "--actors", "0", "--env", "cartpole-v1", "--preset", "tuned", "--seed", "1",
+        "--algo", algo, "--until-mean100", "475", "--episodes", episodes,
+    ];
+    args
+}
+
 /// Measured on this machine: seed 1 reaches 475 at episode 205 after
 /// 54 000 env steps, in about 0.1 s; SB3's fastest agent (PPO with rl-zoo's
 /// settings) needs about 66 k. The budget is 600 episodes; the goal must
@@ -33,22 +45,7 @@ fn tuned_mc_a2c_reaches_475_on_the_built_in_cartpole_in_one_process() {
     let dir = scratch("cartpole-mc-a2c");
     let save = dir.join("cartpole.rlp");
     let save_s = save.display().to_string();
-    let args = [
-        "--actors",
-        "0",
-        "--env",
-        "cartpole-v1",
-        "--algo",
-        "mc-a2c",
-        "--preset",
-        "tuned",
-        "--seed",
-        "1",
-        "--until-mean100",
-        "475",
-        "--episodes",
-        "600",
-    ];
+    let args = tuned_to_475("mc-a2c", "600");
     let with_save: Vec<&str> = args.iter().copied().chain(["--save", &save_s]).collect();
     let (episodes, summary, stderr) = launch(&dir, "a.jsonl", &with_save);
     assert_eq!((summary["env"].as_str(), summary["stopped"].as_str()), (Some("cartpole-v1"), Some("until-mean100")));
@@ -95,24 +92,7 @@ fn tuned_a2c_with_tanh_reaches_475_and_its_saved_policy_plays_as_tanh() {
     let dir = scratch("cartpole-a2c-tanh");
     let save = dir.join("a2c.rlp");
     let save_s = save.display().to_string();
-    let args = [
-        "--actors",
-        "0",
-        "--env",
-        "cartpole-v1",
-        "--algo",
-        "a2c",
-        "--preset",
-        "tuned",
-        "--seed",
-        "1",
-        "--until-mean100",
-        "475",
-        "--episodes",
-        "1500",
-        "--save",
-        &save_s,
-    ];
+    let args: Vec<&str> = tuned_to_475("a2c", "1500").into_iter().chain(["--save", &save_s]).collect();
     let (_, summary, stderr) = launch(&dir, "a.jsonl", &args);
     assert_eq!(summary["stopped"].as_str(), Some("until-mean100"), "{summary}\n{stderr}");
     let steps = summary["env_steps"].as_u64().unwrap();
