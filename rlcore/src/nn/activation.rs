@@ -58,7 +58,7 @@ impl Activation {
 pub fn tanh(x: f32) -> f32 {
     const A: [f32; 7] =
         [4.893_524_6e-3, 6.372_619_3e-4, 1.485_722_4e-5, 5.122_297e-8, -8.604_672e-11, 2.000_188e-13, -2.760_768_5e-16];
-    const B: [f32; 4] = [4.893_525_2e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
+    const B: [f32; 4] = [4.893_525e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
     // Plain products and sums: `mul_add` is a libm call without the `fma`
     // target feature, which the portable build does not assume.
     let x = x.clamp(-7.905_311, 7.905_311);
