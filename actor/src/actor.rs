@@ -42,18 +42,24 @@ pub struct Actor {
     scratch: Vec<f32>,
     actions: Vec<usize>,
     probs: Vec<f32>,
+    /// Per environment, the power of the broadcast ε it acts with (the
+    /// spec's ε ladder; all 1 without one).
+    eps_exponent: Vec<f32>,
+    /// Per environment, the broadcast ε `eps_of` to that power.
+    eps: Vec<f32>,
+    eps_of: f32,
 }
 
 impl Actor {
-    /// An actor for `k` environments of the run `spec` describes, taking
-    /// weights from `flow`, drawing its choices from `rng`.
+    /// An actor for environments `0..k` of actor `index` of the run `spec`
+    /// describes, taking weights from `flow`, drawing its choices from `rng`.
     ///
     /// # Errors
     /// The spec's network cannot be built, or iceoryx2 refused the weights port.
     pub fn new(
         spec: &ValidSpec<'_>,
         flow: &WeightsFlow,
-        k: usize,
+        (index, k): (usize, usize),
         rng: Rng,
         choosing: Choosing,
     ) -> Result<Actor, ActorBuildError> {
@@ -74,6 +80,9 @@ impl Actor {
             scratch: vec![0.0; spec.n_actions],
             actions: vec![0; k],
             probs: vec![0.0; k],
+            eps_exponent: (0..k).map(|e| spec.stream_epsilon_exponent(index, e)).collect(),
+            eps: vec![0.0; k],
+            eps_of: f32::NAN,
         })
     }
 
@@ -118,12 +127,18 @@ impl Actor {
             }
             Choosing::Behaviour => {
                 let header = self.weights.header().copied().unwrap_or_default();
+                if header.epsilon.to_bits() != self.eps_of.to_bits() {
+                    self.eps_of = header.epsilon;
+                    for (eps, &x) in self.eps.iter_mut().zip(&self.eps_exponent) {
+                        *eps = if x == 1.0 { header.epsilon } else { header.epsilon.powf(x) };
+                    }
+                }
                 let outputs = self.net.output_dim();
                 let out = self.net.forward(self.weights.params(), obs, k, &mut self.ws, Mode::Eval);
                 for e in 0..k {
                     let values = &out[e * outputs..e * outputs + n];
                     (self.actions[e], self.probs[e]) = match self.policy {
-                        BehaviourPolicy::EpsilonGreedy => epsilon_greedy(values, header.epsilon, &mut self.rng),
+                        BehaviourPolicy::EpsilonGreedy => epsilon_greedy(values, self.eps[e], &mut self.rng),
                         BehaviourPolicy::Softmax => {
                             softmax_sample(values, header.tau, &mut self.scratch, &mut self.rng)
                         }
@@ -165,7 +180,7 @@ mod tests {
                 let spec =
                     RunSpec::new("acrobot-v1", AlgoId::A2c, BehaviourPolicy::Softmax, shape, (1, 1), 1, 0).unwrap();
                 let actor =
-                    Actor::new(&spec.validate().unwrap(), &flow, 1, rlcore::rng::seeded(1), Choosing::Behaviour)
+                    Actor::new(&spec.validate().unwrap(), &flow, (0, 1), rlcore::rng::seeded(1), Choosing::Behaviour)
                         .unwrap();
                 assert_eq!(actor.net().activation(), nn);
             }
@@ -175,16 +190,30 @@ mod tests {
 
     /// An actor on a real weights flow, with weights published by hand.
     fn with_actor(policy: BehaviourPolicy, choosing: Choosing, check: impl FnOnce(&mut Actor, &mut dyn FnMut(f32))) {
+        with_ladder_actor(policy, choosing, 0.0, check);
+    }
+
+    /// [`with_actor`] in a run whose spec has an ε ladder of α `ladder`
+    /// (one actor, two environments: exponents 1 and 1 + α).
+    fn with_ladder_actor(
+        policy: BehaviourPolicy,
+        choosing: Choosing,
+        ladder: f32,
+        check: impl FnOnce(&mut Actor, &mut dyn FnMut(f32)),
+    ) {
         let space =
-            protocol::ipc::RunSpace::for_run(&format!("t{}-actor-{}", std::process::id(), policy as u8)).unwrap();
+            protocol::ipc::RunSpace::for_run(&format!("t{}-actor-{}-{ladder}", std::process::id(), policy as u8))
+                .unwrap();
         {
             let node = space.node("actor-0").unwrap();
             let shape = NetworkShape { sizes: &[2, 3], bias: true, head: Head::QValues, activation: Activation::Relu };
-            let spec = RunSpec::new("acrobot-v1", AlgoId::Dqn, policy, shape, (1, 2), 1, 0).unwrap();
+            let spec = RunSpec::new("acrobot-v1", AlgoId::Dqn, policy, shape, (1, 2), 1, 0)
+                .and_then(|s| s.with_epsilon_ladder(ladder))
+                .unwrap();
             let valid = spec.validate().unwrap();
             let flow = space.weights(&node, 1).unwrap();
             let publisher = flow.samples.publisher_builder().initial_max_slice_len(9).create().unwrap();
-            let mut actor = Actor::new(&valid, &flow, 2, rlcore::rng::seeded(1), choosing).unwrap();
+            let mut actor = Actor::new(&valid, &flow, (0, 2), rlcore::rng::seeded(1), choosing).unwrap();
             // W = 0 except W[2][0] = 1 (output 2 copies input 0); biases 0, 0.5, 0.
             let params = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
             let mut sequence = 0;
@@ -225,6 +254,30 @@ mod tests {
             for &p in p {
                 assert!((p - (1.0 - 0.3 + 0.1)).abs() < 1e-6 || (p - 0.1).abs() < 1e-6, "{p}");
             }
+        });
+    }
+
+    #[test]
+    fn with_a_ladder_each_environment_acts_with_its_power_of_epsilon() {
+        with_ladder_actor(BehaviourPolicy::EpsilonGreedy, Choosing::Behaviour, 1.0, |actor, publish| {
+            publish(0.5);
+            actor.update().unwrap();
+            // Env 0 acts with ε = 0.5, env 1 with 0.5² = 0.25 (3 actions): the
+            // probability of the greedy action is 1 − ε + ε/3, of another ε/3.
+            let allowed = |eps: f32| [1.0 - eps + eps / 3.0, eps / 3.0];
+            let mut explored = [0; 2];
+            for _ in 0..4000 {
+                let (a, p) = actor.select_actions(&[5.0, 0.0, -5.0, 0.0]);
+                let greedy = [2, 1];
+                for e in 0..2 {
+                    let want = allowed([0.5, 0.25][e]);
+                    let i = usize::from(a[e] != greedy[e]);
+                    assert!((p[e] - want[i]).abs() < 1e-6, "env {e}: action {} p {}", a[e], p[e]);
+                    explored[e] += i;
+                }
+            }
+            // Non-greedy actions: 2/3 of ε's draws, 1333 and 667 of 4000 expected.
+            assert!((1200..1470).contains(&explored[0]) && (560..780).contains(&explored[1]), "{explored:?}");
         });
     }
 

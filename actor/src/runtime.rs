@@ -297,7 +297,7 @@ impl Session {
     pub fn actor(&self, choosing: Choosing) -> Result<Actor, ActorError> {
         let valid = self.spec.validate().map_err(|why| ActorError::BadSpec { run: self.run.clone(), why })?;
         let rng = seeded(derive_seed(self.seed, "actor-policy", u64::from(self.index)));
-        Ok(Actor::new(&valid, &self.weights, self.envs, rng, choosing)?)
+        Ok(Actor::new(&valid, &self.weights, (usize::from(self.index), self.envs), rng, choosing)?)
     }
 }
 

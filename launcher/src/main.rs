@@ -168,6 +168,7 @@ const ACTOR_FLAGS: &[(&str, &str)] = &[
     ("python_actors", "--python-actors"),
     ("python", "--python"),
     ("gym_module", "--gym-module"),
+    ("epsilon_ladder", "--epsilon-ladder"),
     ("vtrace", "--vtrace"),
     ("vtrace_rho_bar", "--vtrace-rho-bar"),
     ("vtrace_c_bar", "--vtrace-c-bar"),

@@ -48,7 +48,8 @@ pub fn build(cfg: &Config, opts: &LearnerOptions, net: &Mlp, n_actions: usize) -
         rlcore::nn::Activation::Tanh => Activation::Tanh,
     };
     let shape = NetworkShape { sizes: net.sizes(), bias: net.has_bias(), head, activation };
-    RunSpec::new(cfg.env.as_str(), cfg.algo, policy, shape, (opts.actors, opts.envs), actor_batch(opts), cfg.seed)
+    RunSpec::new(cfg.env.as_str(), cfg.algo, policy, shape, (opts.actors, opts.envs), actor_batch(opts), cfg.seed)?
+        .with_epsilon_ladder(cfg.epsilon_ladder)
 }
 
 /// The spec's publisher: sends the spec once, then keeps it reachable for

@@ -28,14 +28,20 @@ use iceoryx2::prelude::ZeroCopySend;
 /// the transitions a run carries: 2 since transitions became a header and
 /// `obs_dim` values each (`[TransitionWord]`, up to [`OBS_MAX`](crate::OBS_MAX)
 /// observations and [`ACTIONS_MAX`](crate::ACTIONS_MAX) actions), so that a
-/// peer built for version 1's fixed 80-byte `Transition` is refused by name.
-pub const SPEC_VERSION: u32 = 2;
+/// peer built for version 1's fixed 80-byte `Transition` is refused by name;
+/// 3 since the last of 16 layer sizes became `epsilon_ladder` (the size
+/// stays 176 bytes, so a version 2 peer still opens the service and is
+/// refused by name, not by iceoryx2's type check).
+pub const SPEC_VERSION: u32 = 3;
 
 /// Bytes of the NUL-padded environment name (at most 63 bytes of UTF-8).
 pub const ENV_NAME_LEN: usize = 64;
 
-/// Layer sizes a spec can hold (input, hidden..., output).
-pub const MAX_SIZES: usize = 16;
+/// Layer sizes a spec can hold (input, up to 13 hidden, output).
+pub const MAX_SIZES: usize = 15;
+
+/// The largest `epsilon_ladder` α a spec may carry (Ape-X used 7).
+pub const LADDER_MAX: f32 = 100.0;
 
 /// The nonlinearity after every hidden layer of the behaviour network; the
 /// output layer is always linear.
@@ -121,7 +127,8 @@ pub struct NetworkShape<'a> {
 /// | 81 | 1 | `head: u8` ([`Head`] code) |
 /// | 82 | 2 | `actors: u16` |
 /// | 84 | 4 | `envs_per_actor: u32` |
-/// | 88 | 64 | `sizes: [u32; 16]` (the first `n_sizes` used, the rest 0) |
+/// | 88 | 60 | `sizes: [u32; 15]` (the first `n_sizes` used, the rest 0) |
+/// | 148 | 4 | `epsilon_ladder: f32` (α of the ε ladder; 0 = every stream acts with the broadcast ε) |
 /// | 152 | 4 | `batch: u32` |
 /// | 156 | 4 | `n_params: u32` |
 /// | 160 | 8 | `seed: u64` |
@@ -156,6 +163,11 @@ pub struct RunSpec {
     pub envs_per_actor: u32,
     /// Layer sizes, input (= `obs_dim`) first, output last.
     pub sizes: [u32; MAX_SIZES],
+    /// α of Ape-X's ε ladder (Horgan et al., 2018): environment stream `i`
+    /// of the run's `N = actors × envs_per_actor` (`i = actor ·
+    /// envs_per_actor + env`) acts with `ε^(1 + α·i/(N − 1))`, ε the
+    /// broadcast one ([`RunSpec::stream_epsilon_exponent`]). 0: all with ε.
+    pub epsilon_ladder: f32,
     /// Transitions per published batch the learner wants.
     pub batch: u32,
     /// Parameters of the network (the weights' payload length).
@@ -182,6 +194,7 @@ impl Default for RunSpec {
             actors: 0,
             envs_per_actor: 0,
             sizes: [0; MAX_SIZES],
+            epsilon_ladder: 0.0,
             batch: 0,
             n_params: 0,
             seed: 0,
@@ -191,7 +204,7 @@ impl Default for RunSpec {
 }
 
 /// Why a spec was refused (by [`RunSpec::new`] or [`RunSpec::validate`]).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SpecError {
     /// Another layout version.
     #[error("run spec version {0}, this build reads version {SPEC_VERSION}")]
@@ -217,6 +230,10 @@ pub enum SpecError {
         /// Outputs the head needs.
         outputs: u64,
     },
+    /// An ε ladder that is negative, not finite, above [`LADDER_MAX`], or
+    /// given with a policy that has no ε.
+    #[error("epsilon_ladder {0} is not in [0, 100], or is given with a softmax policy (which has no ε)")]
+    Ladder(f32),
     /// A count that must be at least 1 (or fit its field) does not.
     #[error("{what} is {value}, out of range")]
     Range {
@@ -254,6 +271,8 @@ pub struct ValidSpec<'a> {
     pub sizes: Vec<usize>,
     /// Whether the layers have biases.
     pub bias: bool,
+    /// α of the ε ladder (0: none).
+    pub epsilon_ladder: f32,
     /// Observation values per step.
     pub obs_dim: usize,
     /// Actions.
@@ -366,6 +385,10 @@ impl RunSpec {
         let policy = BehaviourPolicy::from_code(self.policy).ok_or(code("policy", self.policy))?;
         let head = Head::from_code(self.head).ok_or(code("head", self.head))?;
         let activation = Activation::from_code(self.activation).ok_or(code("activation", self.activation))?;
+        let ladder = self.epsilon_ladder;
+        if !(0.0..=LADDER_MAX).contains(&ladder) || (ladder > 0.0 && policy != BehaviourPolicy::EpsilonGreedy) {
+            return Err(SpecError::Ladder(ladder));
+        }
         if self.bias > 1 {
             return Err(code("bias", self.bias));
         }
@@ -423,6 +446,7 @@ impl RunSpec {
             activation,
             sizes,
             bias,
+            epsilon_ladder: self.epsilon_ladder,
             obs_dim,
             n_actions,
             actors: usize::from(self.actors),
@@ -430,6 +454,33 @@ impl RunSpec {
             batch: self.batch as usize,
             seed: self.seed,
         })
+    }
+}
+
+impl RunSpec {
+    /// The same spec with the ε ladder's α set.
+    ///
+    /// # Errors
+    /// [`SpecError::Ladder`]: α out of range, or the policy has no ε.
+    pub fn with_epsilon_ladder(mut self, alpha: f32) -> Result<RunSpec, SpecError> {
+        self.epsilon_ladder = alpha;
+        self.validate()?;
+        Ok(self)
+    }
+}
+
+impl ValidSpec<'_> {
+    /// The exponent `1 + α·i/(N − 1)` of environment `env` of actor `actor`
+    /// (`i = actor · envs_per_actor + env`, `N` the run's streams): the
+    /// stream acts with `ε` to this power. 1 without a ladder or with one
+    /// stream.
+    pub fn stream_epsilon_exponent(&self, actor: usize, env: usize) -> f32 {
+        let n = self.actors * self.envs_per_actor;
+        if self.epsilon_ladder == 0.0 || n < 2 {
+            return 1.0;
+        }
+        let i = (actor * self.envs_per_actor + env) as f32;
+        1.0 + self.epsilon_ladder * i / (n - 1) as f32
     }
 }
 
@@ -463,12 +514,13 @@ mod tests {
                 offset_of!(RunSpec, actors),
                 offset_of!(RunSpec, envs_per_actor),
                 offset_of!(RunSpec, sizes),
+                offset_of!(RunSpec, epsilon_ladder),
                 offset_of!(RunSpec, batch),
                 offset_of!(RunSpec, n_params),
                 offset_of!(RunSpec, seed),
                 offset_of!(RunSpec, layout_hash),
             ],
-            [0, 4, 5, 6, 7, 8, 72, 76, 80, 81, 82, 84, 88, 152, 156, 160, 168]
+            [0, 4, 5, 6, 7, 8, 72, 76, 80, 81, 82, 84, 88, 148, 152, 156, 160, 168]
         );
     }
 
@@ -515,11 +567,14 @@ mod tests {
     fn damaged_specs_are_refused_with_the_reason() {
         let good = dqn();
         type Damage = (fn(&mut RunSpec), &'static str);
-        let damage: [Damage; 10] = [
+        let damage: [Damage; 13] = [
             (|s| s.version = 1, "version"),
             (|s| s.algo = 99, "algo"),
             (|s| s.policy = 0, "policy"),
             (|s| s.activation = 3, "unknown activation code 3"),
+            (|s| s.epsilon_ladder = -1.0, "epsilon_ladder -1"),
+            (|s| s.epsilon_ladder = f32::NAN, "epsilon_ladder NaN"),
+            (|s| (s.epsilon_ladder, s.policy) = (3.0, BehaviourPolicy::Softmax as u8), "softmax"),
             (|s| s.env = [b'x'; ENV_NAME_LEN], "name"),
             (|s| s.env[0] = 0, "name"),
             (|s| s.sizes[1] = 0, "layer sizes"),
@@ -539,6 +594,24 @@ mod tests {
     }
 
     #[test]
+    fn the_ladder_spreads_the_exponent_over_every_stream_of_the_run() {
+        // 2 actors × 4 envs: stream i = actor·4 + env of N = 8, exponent 1 + 7·i/7.
+        let spec = dqn().with_epsilon_ladder(7.0).unwrap();
+        let v = spec.validate().unwrap();
+        assert_eq!(v.epsilon_ladder, 7.0);
+        assert_eq!(
+            [(0, 0), (0, 3), (1, 0), (1, 3)].map(|(a, e)| v.stream_epsilon_exponent(a, e)),
+            [1.0, 4.0, 5.0, 8.0]
+        );
+        // Without a ladder, or with one stream, every stream acts with ε itself.
+        assert_eq!(dqn().validate().unwrap().stream_epsilon_exponent(1, 3), 1.0);
+        let shape = NetworkShape { sizes: &[6, 3], bias: false, head: Head::QValues, activation: Activation::Relu };
+        let one = RunSpec::new("e", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (1, 1), 1, 0).unwrap();
+        assert_eq!(one.with_epsilon_ladder(7.0).unwrap().validate().unwrap().stream_epsilon_exponent(0, 0), 1.0);
+        assert!(matches!(dqn().with_epsilon_ladder(101.0), Err(SpecError::Ladder(_))));
+    }
+
+    #[test]
     fn new_refuses_what_does_not_fit() {
         let shape = |sizes: &'static [usize]| NetworkShape {
             sizes,
@@ -553,7 +626,8 @@ mod tests {
         assert_eq!(new(&"a".repeat(64), shape(&[6, 3])), Err(SpecError::EnvName));
         assert!(new(&"a".repeat(63), shape(&[6, 3])).is_ok());
         assert!(matches!(new("e", shape(&[6])), Err(SpecError::Sizes { .. })));
-        assert!(matches!(new("e", shape(&[1; 17])), Err(SpecError::Sizes { .. })));
+        assert!(matches!(new("e", shape(&[1; 16])), Err(SpecError::Sizes { .. })));
+        assert!(new("e", shape(&[1; 15])).is_ok());
         // Observations and actions as large as a transition carries, no larger.
         assert!(new("e", shape(&[1024, 256])).is_ok());
         assert!(new("e", shape(&[1025, 3])).unwrap_err().to_string().contains("obs_dim is 1025, out of range"));

@@ -311,6 +311,9 @@ class Actor:
         except envs_mod.EnvError as e:
             raise ActorError(str(e)) from None
         mlp = Mlp(spec.sizes, spec.bias, spec.activation)
+        # The ε ladder: environment e acts with the broadcast ε to exponents[e].
+        exponents = np.array(spec.epsilon_exponents(self.index), dtype=np.float32)
+        eps_of, eps = None, np.zeros(k, dtype=np.float32)
         self.open_services(spec)
         log.info(
             "actor %d: run %s, env %s (Gymnasium %s) x%d, algo %s, batch %d",
@@ -373,7 +376,10 @@ class Actor:
             else:
                 x = mlp.forward(obs)[:, :n_actions]
                 if eps_greedy:
-                    actions, probs = epsilon_greedy(x, self.header.epsilon, rng)
+                    if self.header.epsilon != eps_of:
+                        eps_of = self.header.epsilon
+                        eps = np.power(np.float32(eps_of), exponents, dtype=np.float32)
+                    actions, probs = epsilon_greedy(x, eps, rng)
                 else:
                     actions, probs = softmax(x, self.header.tau, rng)
             try:

@@ -18,15 +18,15 @@ from __future__ import annotations
 import numpy as np
 
 
-def epsilon_greedy(x: np.ndarray, epsilon: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """ε-greedy over rows of ``x`` (shape ``(K, n)``)."""
+def epsilon_greedy(x: np.ndarray, epsilon, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """ε-greedy over rows of ``x`` (shape ``(K, n)``): ``epsilon`` one value, or one per row."""
     k, n = x.shape
     greedy = x.argmax(axis=1)  # the first maximum: the lowest index among ties
     explore = rng.random(k) < epsilon
     random_actions = rng.integers(0, n, size=k)
     actions = np.where(explore, random_actions, greedy)
-    eps = np.float32(epsilon)
-    other = eps / n  # float32 arithmetic throughout
+    eps = np.asarray(epsilon, dtype=np.float32)
+    other = eps / np.float32(n)  # float32 arithmetic throughout
     prob = np.where(actions == greedy, np.float32(1.0) - eps + other, other)
     return actions.astype(np.uint32), prob
 

@@ -11,12 +11,16 @@ from __future__ import annotations
 import ctypes
 from dataclasses import dataclass
 
-VERSION = 2
+import numpy as np
+
+VERSION = 3
 #: The most observation values a run's transitions may carry (``protocol::OBS_MAX``).
 OBS_MAX = 1024
 #: The most actions a run may have (``protocol::ACTIONS_MAX``).
 ACTIONS_MAX = 256
-MAX_SIZES = 16
+MAX_SIZES = 15
+#: The largest ε-ladder α a spec may carry (``protocol::spec::LADDER_MAX``).
+LADDER_MAX = 100.0
 
 ALGOS = {1: "q", 2: "sarsa", 3: "dqn", 4: "dqn-sarsa", 5: "reinforce", 6: "mc-a2c", 7: "td-a2c", 8: "a2c", 9: "ppo", 10: "td-lambda-a2c"}
 POLICY_EPSILON_GREEDY = 1
@@ -46,6 +50,7 @@ class RawRunSpec(ctypes.Structure):
         ("actors", ctypes.c_uint16),
         ("envs_per_actor", ctypes.c_uint32),
         ("sizes", ctypes.c_uint32 * MAX_SIZES),
+        ("epsilon_ladder", ctypes.c_float),
         ("batch", ctypes.c_uint32),
         ("n_params", ctypes.c_uint32),
         ("seed", ctypes.c_uint64),
@@ -82,6 +87,7 @@ class RunSpec:
     algo: int
     policy: int
     activation: int
+    epsilon_ladder: float
     bias: bool
     env: str
     obs_dim: int
@@ -99,6 +105,17 @@ class RunSpec:
     def algo_name(self) -> str:
         return ALGOS[self.algo]
 
+    def epsilon_exponents(self, actor: int) -> "list[float]":
+        """Per environment of actor ``actor``, the power of the broadcast ε it acts with: Ape-X's ladder
+        ``1 + α·i/(N − 1)`` over the run's ``N = actors × envs_per_actor`` streams (``i = actor·envs_per_actor
+        + env``), as ``RunSpec::stream_epsilon_exponent``; all 1 without a ladder or with one stream."""
+        k, n = self.envs_per_actor, self.actors * self.envs_per_actor
+        if self.epsilon_ladder == 0.0 or n < 2:
+            return [1.0] * k
+        # float32, as the Rust actor computes it
+        a, d = np.float32(self.epsilon_ladder), np.float32(n - 1)
+        return [float(np.float32(1.0) + a * np.float32(actor * k + e) / d) for e in range(k)]
+
     @staticmethod
     def decode(raw: RawRunSpec) -> "RunSpec":
         """Check ``raw`` as ``RunSpec::validate`` does; raise :class:`SpecError` naming the fault."""
@@ -110,6 +127,9 @@ class RunSpec:
             raise SpecError(f"run spec names unknown policy code {raw.policy}")
         if raw.activation not in (ACTIVATION_RELU, ACTIVATION_TANH):
             raise SpecError(f"run spec names unknown activation code {raw.activation}")
+        ladder = float(raw.epsilon_ladder)
+        if not 0.0 <= ladder <= LADDER_MAX or (ladder > 0.0 and raw.policy != POLICY_EPSILON_GREEDY):
+            raise SpecError(f"run spec epsilon_ladder {ladder} is not in [0, {LADDER_MAX:g}], or is given with a softmax policy")
         if raw.bias not in (0, 1):
             raise SpecError(f"run spec bias flag {raw.bias} (must be 0 or 1)")
         if raw.head not in (HEAD_Q, HEAD_LOGITS, HEAD_LOGITS_V):
@@ -150,6 +170,7 @@ class RunSpec:
             algo=raw.algo,
             policy=raw.policy,
             activation=raw.activation,
+            epsilon_ladder=ladder,
             bias=bias,
             env=env,
             obs_dim=raw.obs_dim,

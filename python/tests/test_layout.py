@@ -28,7 +28,7 @@ class LayoutTest(unittest.TestCase):
 
     def test_runspec_offsets(self):
         want = dict(version=0, algo=4, policy=5, activation=6, bias=7, env=8, obs_dim=72, n_actions=76, n_sizes=80,
-                    head=81, actors=82, envs_per_actor=84, sizes=88, batch=152, n_params=156, seed=160, layout_hash=168)
+                    head=81, actors=82, envs_per_actor=84, sizes=88, epsilon_ladder=148, batch=152, n_params=156, seed=160, layout_hash=168)
         self.assertEqual(offsets(s.RawRunSpec), want)
 
     def test_transition_offsets_for_every_observation_size(self):
@@ -108,7 +108,7 @@ def _fnv(data: bytes) -> int:
 
 def good_spec(**over):
     raw = s.RawRunSpec()
-    raw.version = 2
+    raw.version = 3
     raw.algo, raw.policy, raw.activation, raw.bias = 3, 1, 1, 0
     name = b"acrobot-v1"
     raw.env[: len(name)] = list(name)
@@ -129,6 +129,13 @@ class SpecDecodeTest(unittest.TestCase):
         self.assertEqual((spec.env, spec.sizes, spec.algo_name, spec.envs_per_actor), ("acrobot-v1", (6, 256, 256, 3), "dqn", 4))
         self.assertEqual((spec.activation, s.RunSpec.decode(good_spec(activation=2)).activation), (1, 2))
 
+    def test_the_ladder_gives_each_stream_its_exponent(self):
+        # 2 actors x 4 envs, alpha 7: stream i = actor*4 + env of 8, exponent 1 + 7*i/7 (as the Rust test).
+        spec = s.RunSpec.decode(good_spec(epsilon_ladder=7.0))
+        self.assertEqual(spec.epsilon_exponents(0), [1.0, 2.0, 3.0, 4.0])
+        self.assertEqual(spec.epsilon_exponents(1), [5.0, 6.0, 7.0, 8.0])
+        self.assertEqual(s.RunSpec.decode(good_spec()).epsilon_exponents(1), [1.0] * 4)
+
     def test_faults_are_named(self):
         for over, words in [
             (dict(version=1), "version 1"),
@@ -140,6 +147,9 @@ class SpecDecodeTest(unittest.TestCase):
             (dict(n_sizes=1), "n_sizes 1"),
             (dict(head=3), "needs 4"),
             (dict(activation=3), "activation code 3"),
+            (dict(version=2), "version 2"),
+            (dict(epsilon_ladder=-1.0), "epsilon_ladder -1.0"),
+            (dict(epsilon_ladder=3.0, policy=2), "softmax"),
         ]:
             with self.assertRaises(s.SpecError) as cm:
                 s.RunSpec.decode(good_spec(**over))

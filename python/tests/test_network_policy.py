@@ -60,6 +60,20 @@ class PolicyTest(unittest.TestCase):
             self.assertAlmostEqual(float(p[0]), want, places=6)
         np.testing.assert_allclose(counts / 3000, [0.1, 0.8, 0.1], atol=0.03)
 
+    def test_epsilon_greedy_with_one_epsilon_per_row(self):
+        # The ε ladder: row 0 explores with ε = 0.5, row 1 never (ε = 0).
+        rng = np.random.default_rng(3)
+        x = np.array([[1.0, 3.0, 0.0], [1.0, 3.0, 0.0]], dtype=np.float32)
+        eps = np.array([0.5, 0.0], dtype=np.float32)
+        off = 0
+        for _ in range(3000):
+            a, p = epsilon_greedy(x, eps, rng)
+            self.assertEqual((int(a[1]), float(p[1])), (1, 1.0))
+            want = 1 - 0.5 + 0.5 / 3 if a[0] == 1 else 0.5 / 3
+            self.assertAlmostEqual(float(p[0]), want, places=6)
+            off += a[0] != 1
+        self.assertAlmostEqual(off / 3000, 1 / 3, delta=0.03)
+
     def test_softmax_probabilities_by_hand(self):
         x = np.array([[0.0, math.log(2.0), math.log(5.0)]], dtype=np.float64)
         np.testing.assert_allclose(softmax_probs(x, 1.0), [[1 / 8, 2 / 8, 5 / 8]])

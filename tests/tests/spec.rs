@@ -59,7 +59,7 @@ fn wait_bounded(child: &mut Child, within: Duration) -> std::process::ExitStatus
 
 #[test]
 fn a_foreign_peer_reads_the_spec_by_the_readmes_offsets() {
-    let cases: [(&str, &[&str]); 2] = [("dqn", &[]), ("td-a2c", &["--shared-net"])];
+    let cases: [(&str, &[&str]); 2] = [("dqn", &["--epsilon-ladder", "3"]), ("td-a2c", &["--shared-net"])];
     for (algo, extra) in cases {
         let run = format!("t{}-spec-{algo}", std::process::id());
         let mut learner = Command::new(bin("learner"))
@@ -104,7 +104,7 @@ fn a_foreign_peer_reads_the_spec_by_the_readmes_offsets() {
         assert!(status.success(), "{algo}: the learner failed");
 
         // Decoded by the README's table only.
-        assert_eq!(u32_at(&b, 0), 2, "{algo}: spec version");
+        assert_eq!(u32_at(&b, 0), 3, "{algo}: spec version");
         assert_eq!(b[4], algo.parse::<AlgoId>().unwrap().code(), "{algo}");
         let env_len = b[8..72].iter().position(|&c| c == 0).expect("a NUL-terminated name");
         assert_eq!(&b[8..8 + env_len], b"acrobot-v1");
@@ -112,7 +112,9 @@ fn a_foreign_peer_reads_the_spec_by_the_readmes_offsets() {
         assert_eq!((obs_dim, n_actions), (6, 3));
         let n_sizes = usize::from(b[80]);
         let sizes: Vec<u64> = (0..n_sizes).map(|i| u64::from(u32_at(&b, 88 + 4 * i))).collect();
-        assert!((n_sizes..16).all(|i| u32_at(&b, 88 + 4 * i) == 0), "{algo}: unused sizes are 0");
+        assert!((n_sizes..15).all(|i| u32_at(&b, 88 + 4 * i) == 0), "{algo}: unused sizes are 0");
+        let ladder = f32::from_le_bytes(b[148..152].try_into().unwrap());
+        assert_eq!(ladder, if algo == "dqn" { 3.0 } else { 0.0 }, "{algo}: the ε ladder's α");
         assert_eq!(u16::from_le_bytes([b[82], b[83]]), 3, "{algo}: actors");
         assert_eq!(u32_at(&b, 84), 5, "{algo}: environments per actor = the learner's --envs");
         assert_eq!(u64_at(&b, 160), 42, "{algo}: seed");
@@ -121,7 +123,7 @@ fn a_foreign_peer_reads_the_spec_by_the_readmes_offsets() {
 
         // The learner's network: Table 1's layer sizes and its weights.
         let mut cfg = Config::defaults(algo.parse().unwrap());
-        cfg.shared_net = !extra.is_empty();
+        cfg.shared_net = extra.contains(&"--shared-net");
         let head_outputs = if cfg.shared_net { 4 } else { 3 };
         let table1: Vec<u64> = cfg.layer_sizes(6, head_outputs).into_iter().map(|s| s as u64).collect();
         assert_eq!(sizes, table1, "{algo}: layer sizes");

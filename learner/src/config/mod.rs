@@ -138,6 +138,13 @@ pub struct Config {
     /// The floor ε decays to (0: none, Table 1).
     #[serde(default)]
     pub epsilon_min: f32,
+    /// α of Ape-X's ε ladder with actors (Horgan et al., 2018): environment
+    /// stream `i` of the run's `N` acts with `ε^(1 + α·i/(N − 1))`, so one
+    /// stream keeps the schedule's ε and the others explore less (Ape-X: 7
+    /// over fixed ε = 0.4). 0: every stream acts with ε. The run spec carries
+    /// it to the actors, which apply it; one process has one stream.
+    #[serde(default)]
+    pub epsilon_ladder: f32,
     /// Softmax temperature τ.
     pub tau: f32,
 
@@ -409,6 +416,7 @@ impl Config {
             epsilon_decay,
             epsilon_decay_start,
             epsilon_min,
+            epsilon_ladder,
             tau,
             memory_size,
             batch_size,

@@ -95,6 +95,9 @@ pub struct Overrides {
     /// The floor ε decays to [default: 0].
     #[arg(long)]
     pub epsilon_min: Option<f32>,
+    /// With actors, Ape-X's ε ladder: stream i of the run's N environments acts with ε^(1 + α·i/(N−1)), α from 0 to 100 [default: 0, every stream with ε].
+    #[arg(long, value_name = "ALPHA")]
+    pub epsilon_ladder: Option<f32>,
     /// Softmax temperature τ [default: 1].
     #[arg(long)]
     pub tau: Option<f32>,
@@ -253,7 +256,7 @@ impl Overrides {
         let epsilon_greedy = !pg && cfg.policy == PolicyKind::EpsilonGreedy;
         let per = cfg.prioritized;
         let separate_critic = critic && !cfg.shared_net;
-        let checks: [(bool, bool, &'static str, &'static str); 55] = [
+        let checks: [(bool, bool, &'static str, &'static str); 56] = [
             (self.memory_size.is_some(), dqn, "memory-size", "only the DQNs have a replay memory"),
             (self.batch_size.is_some(), dqn, "batch-size", "only the DQNs learn from mini-batches"),
             (self.target_period.is_some(), dqn, "target-period", "only the DQNs have a target network"),
@@ -327,6 +330,7 @@ impl Overrides {
                 "the behaviour policy is not ε-greedy",
             ),
             (self.epsilon_min.is_some(), epsilon_greedy, "epsilon-min", "the behaviour policy is not ε-greedy"),
+            (self.epsilon_ladder.is_some(), epsilon_greedy, "epsilon-ladder", "the behaviour policy is not ε-greedy"),
             (self.tau.is_some(), !epsilon_greedy, "tau", "the behaviour policy is ε-greedy, not softmax"),
             (
                 self.loss.is_some(),

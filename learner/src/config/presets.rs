@@ -80,6 +80,7 @@ impl Config {
             epsilon_decay: 0.995,
             epsilon_decay_start: 400,
             epsilon_min: 0.0,
+            epsilon_ladder: 0.0,
             tau: 1.0,
             memory_size: 10_000,
             batch_size: 32,

@@ -48,6 +48,12 @@ impl Config {
             self.epsilon_min.to_string(),
             "from 0 to epsilon",
         )?;
+        check(
+            (0.0..=protocol::spec::LADDER_MAX).contains(&self.epsilon_ladder),
+            "epsilon_ladder",
+            self.epsilon_ladder.to_string(),
+            "from 0 to 100",
+        )?;
         check(self.tau > 0.0 && self.tau.is_finite(), "tau", self.tau.to_string(), "a positive number")?;
         check(self.memory_size > 0, "memory_size", self.memory_size.to_string(), "at least 1")?;
         check(
