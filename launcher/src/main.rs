@@ -237,6 +237,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         );
     }
     if cli.actors > 0 || remote.is_some() {
+        cli.dist.check().map_err(anyhow::Error::msg)?;
         if cli.dist.envs == Some(0) {
             bail!("--envs must be at least 1");
         }

@@ -145,13 +145,15 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         all_actors.to_string(),
         "--envs".into(),
         dist.envs(cfg.algo).to_string(),
-        "--broadcast-every".into(),
-        dist.broadcast_every(cfg.algo).to_string(),
-        "--max-ahead".into(),
-        dist.max_ahead(cfg.algo).to_string(),
         "--config".into(),
         config_path.display().to_string(),
     ];
+    // Without lockstep the pacing is the launcher's defaults (or the user's
+    // flags); with it, the rounds pace the run and the learner refuses these.
+    if dist.lockstep.is_none() {
+        learner_args.extend(["--broadcast-every".into(), dist.broadcast_every(cfg.algo).to_string()]);
+        learner_args.extend(["--max-ahead".into(), dist.max_ahead(cfg.algo).to_string()]);
+    }
     if let Some(m) = flags.metrics {
         learner_args.extend(["--metrics".into(), m.display().to_string()]);
     }

@@ -209,10 +209,10 @@ pub struct RunArgs {
     /// Environments each actor steps as a batch (actors take it from the run spec and must match it) [default: 1 for reinforce and td-lambda-a2c, 4 for the others].
     #[arg(long)]
     pub envs: Option<usize>,
-    /// Learner updates between weight broadcasts to the actors (ignored with --lockstep) [default: 25 for dqn and dqn-sarsa, 1 for reinforce, 4 for the others].
+    /// Learner updates between weight broadcasts to the actors (not with --lockstep, which broadcasts after every round) [default: 25 for dqn and dqn-sarsa, 1 for reinforce, 4 for the others].
     #[arg(long)]
     pub broadcast_every: Option<u64>,
-    /// Transitions an actor may run ahead of what the learner consumed; it then waits, blocked [default: 32 for dqn and dqn-sarsa, 8 for the others].
+    /// Transitions an actor may run ahead of what the learner consumed; it then waits, blocked (not with --lockstep, whose rounds pace the actors) [default: 32 for dqn and dqn-sarsa, 8 for the others].
     #[arg(long)]
     pub max_ahead: Option<u64>,
     /// Deterministic rounds: every actor plays S steps per environment with the same weights, the learner consumes the round in actor order, then publishes new weights.
@@ -221,6 +221,26 @@ pub struct RunArgs {
 }
 
 impl RunArgs {
+    /// Refuse pacing flags that `--lockstep` makes meaningless: its rounds
+    /// decide when weights go out and how far actors run.
+    ///
+    /// # Errors
+    /// `--broadcast-every` or `--max-ahead` given with `--lockstep`, named.
+    pub fn check(&self) -> Result<(), String> {
+        let Some(s) = self.lockstep else { return Ok(()) };
+        for (flag, given) in
+            [("--broadcast-every", self.broadcast_every.is_some()), ("--max-ahead", self.max_ahead.is_some())]
+        {
+            if given {
+                return Err(format!(
+                    "{flag} does nothing with --lockstep {s}: every round of {s} steps per environment ends with \
+                     a broadcast, and the actors wait for it"
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// `--envs`, or its default for `algo`.
     pub fn envs(&self, algo: AlgoId) -> usize {
         self.envs.unwrap_or_else(|| default_envs(algo))

@@ -163,6 +163,12 @@ const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
         "only a learner of a run (--run ID) has actors to keep in step",
     ),
     (
+        "epsilon_ladder",
+        "--epsilon-ladder",
+        &[Mode::Offline, Mode::OneProcess],
+        "only actors act, and only they have environment streams to give each its own ε",
+    ),
+    (
         "vtrace",
         "--vtrace",
         &[Mode::Offline, Mode::OneProcess],
@@ -290,6 +296,7 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         Some(run) => {
             let idle = std::time::Duration::try_from_secs_f64(cli.idle_timeout)
                 .map_err(|_| anyhow::anyhow!("--idle-timeout must be a positive number of seconds"))?;
+            cli.dist.check().map_err(anyhow::Error::msg)?;
             let opts = cli.dist.options(run, cli.actors, cfg.algo, idle);
             learner::distributed::run_with(&cfg, &opts, &mut progress, &outputs, checkpointing.as_ref(), resumed)?;
         }

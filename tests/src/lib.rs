@@ -116,6 +116,18 @@ pub fn launch(dir: &Path, name: &str, args: &[&str]) -> (Vec<serde_json::Value>,
     (lines, summary, stderr)
 }
 
+/// Run `program` (`launcher` or `learner`) with `args` and `--episodes 1`,
+/// and check that it refuses them with an error containing `expected`.
+///
+/// # Panics
+/// If it succeeds, or its error does not say `expected`.
+pub fn assert_refused(program: &str, args: &[&str], expected: &str) {
+    let out = Command::new(bin(program)).args(args).args(["--episodes", "1"]).output().expect("run");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{program} {args:?} succeeded");
+    assert!(stderr.contains(expected), "{program} {args:?}: {stderr}");
+}
+
 /// A finished run's metrics file: its lines before the summary, and the
 /// summary.
 ///

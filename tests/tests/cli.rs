@@ -283,3 +283,47 @@ fn the_exploration_schedules_repeat_exactly_and_are_refused_where_unused() {
         assert!(stderr.contains(message), "{args:?}: expected '{message}' in: {stderr}");
     }
 }
+
+/// Flags of a run with actors that a mode makes meaningless are refused,
+/// naming the flag: the pacing flags with `--lockstep` (its rounds pace the
+/// run), and the ε ladder in one process, for a softmax agent, or out of
+/// range.
+#[test]
+fn pacing_and_ladder_flags_are_refused_where_they_do_nothing() {
+    let cases: &[(&str, &[&str], &str)] = &[
+        (
+            "launcher",
+            &["--algo", "dqn", "--actors", "2", "--lockstep", "4", "--broadcast-every", "5"],
+            "--broadcast-every does nothing with --lockstep 4",
+        ),
+        (
+            "launcher",
+            &["--algo", "dqn", "--actors", "2", "--lockstep", "--max-ahead", "8"],
+            "--max-ahead does nothing with --lockstep 16",
+        ),
+        (
+            "learner",
+            &["--algo", "dqn", "--run", "x", "--actors", "1", "--lockstep", "4", "--max-ahead", "8"],
+            "--max-ahead does nothing with --lockstep 4",
+        ),
+        (
+            "launcher",
+            &["--algo", "dqn", "--actors", "0", "--epsilon-ladder", "3"],
+            "--epsilon-ladder does nothing with --actors 0",
+        ),
+        (
+            "learner",
+            &["--algo", "dqn", "--epsilon-ladder", "3"],
+            "--epsilon-ladder does nothing in a single-process run",
+        ),
+        (
+            "launcher",
+            &["--algo", "reinforce", "--actors", "2", "--epsilon-ladder", "3"],
+            "--epsilon-ladder does nothing with --algo reinforce",
+        ),
+        ("launcher", &["--algo", "dqn", "--actors", "2", "--epsilon-ladder", "101"], "invalid epsilon_ladder = 101"),
+    ];
+    for (program, args, expected) in cases {
+        integration_tests::assert_refused(program, args, expected);
+    }
+}

@@ -2,7 +2,7 @@
 //! with the correction and does not without it; and the flags are refused
 //! where they do nothing.
 
-use integration_tests::{bin, launch, scratch};
+use integration_tests::{assert_refused, bin, launch, scratch};
 use std::process::Command;
 
 /// MC-A2C (`--preset tuned`) with 2 actors in `--lockstep 500`: each actor
@@ -91,9 +91,6 @@ fn vtrace_flags_are_refused_where_they_do_nothing() {
         ("launcher", &["--algo", "mc-a2c", "--actors", "2", "--vtrace-rho-bar", "0"], "invalid vtrace_rho_bar = 0"),
     ];
     for (program, args, expected) in cases {
-        let out = Command::new(bin(program)).args(*args).args(["--episodes", "1"]).output().unwrap();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{program} {args:?} succeeded");
-        assert!(stderr.contains(expected), "{program} {args:?}: {stderr}");
+        assert_refused(program, args, expected);
     }
 }
