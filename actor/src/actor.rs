@@ -47,6 +47,7 @@ pub struct Actor {
     eps_exponent: Vec<f32>,
     /// Per environment, the broadcast ε `eps_of` to that power.
     eps: Vec<f32>,
+    /// The broadcast ε that `eps` was computed from (NaN before the first).
     eps_of: f32,
 }
 

@@ -1,0 +1,83 @@
+"""Env steps to the goal with actors against one process, over many seeds, with the uncertainty of the ratio.
+
+For each seed, `launcher --actors 0 ARGS --seed S` (one process, deterministic) and, per `--mode`,
+`launcher MODE ARGS --seed S`, each stopping at a 100-episode mean of --goal; then, per mode, the median env
+steps to the goal over the seeds divided by one process's median, that ratio on each block of ten seeds, and a
+95 % interval from a paired bootstrap over the seeds (2000 resamples of the seed set, both sides resampled
+together). A seed that misses the goal counts as slower than any that reached it.
+
+The point of the interval: one process is one draw per seed, so a ratio over ten seeds moves by ±10-20 % between
+modes that run the same algorithm (measured with `--actors 1 --envs 1 --lockstep 1`, which plays exactly one
+process's loop with other random streams: 0.78-1.01 over four blocks of ten seeds). A goal such as "within 1.05x"
+needs the interval, not one block.
+
+Usage (from the repository root, after `cargo build --release`):
+    python3 scripts/actors_vs_one.py --seeds 221-260 --mode "--actors 2" --mode "--actors 1 --envs 1 --lockstep 1" \
+        -- --algo dqn --preset tuned --episodes 1500
+Each mode may be given more than once (asynchronous runs differ); --runs N repeats every mode N times.
+"""
+
+import argparse
+import json
+import os
+import random
+import shlex
+import statistics
+import subprocess
+import tempfile
+
+LAUNCHER = os.path.join(os.path.dirname(__file__), "..", "target", "release", "launcher")
+
+
+def seeds_of(text):
+    """`221-260` or `1,2,3`."""
+    if "-" in text:
+        a, b = text.split("-", 1)
+        return list(range(int(a), int(b) + 1))
+    return [int(s) for s in text.split(",")]
+
+
+def steps_to_goal(launcher, mode, args, seed, goal):
+    """Env steps when the run's 100-episode mean first reached `goal`, or None."""
+    with tempfile.TemporaryDirectory() as d:
+        metrics = os.path.join(d, "m.jsonl")
+        cmd = [launcher, *mode, *args, "--seed", str(seed), "--until-mean100", f"{goal:g}", "--metrics", metrics, "-q"]
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=1800)
+        with open(metrics) as f:
+            summary = json.loads(f.read().splitlines()[-1])["summary"]
+        reached = summary["mean100_reached"].get(f"{goal:g}")
+        return reached["env_steps"] if reached else None
+
+
+def median_steps(steps, seeds):
+    return statistics.median(steps[s] if steps[s] is not None else float("inf") for s in seeds)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--seeds", type=seeds_of, default=seeds_of("221-260"), help="e.g. 221-260 (default) or 1,2,3")
+    p.add_argument("--mode", action="append", required=True, help='launcher flags of a mode, e.g. "--actors 2"')
+    p.add_argument("--runs", type=int, default=1, help="runs of every mode (default 1)")
+    p.add_argument("--goal", type=float, default=-100.0, help="the 100-episode mean to reach (default -100)")
+    p.add_argument("--launcher", default=LAUNCHER)
+    p.add_argument("args", nargs="*", help="flags for every run (after --), e.g. --algo dqn --preset tuned")
+    a = p.parse_args()
+    one = {s: steps_to_goal(a.launcher, ["--actors", "0"], a.args, s, a.goal) for s in a.seeds}
+    m1 = median_steps(one, a.seeds)
+    print(f"one process: {sum(v is not None for v in one.values())}/{len(a.seeds)} seeds, median {m1 / 1000:.1f} k")
+    rng = random.Random(0)
+    resamples = [[rng.choice(a.seeds) for _ in a.seeds] for _ in range(2000)]
+    blocks = [a.seeds[i : i + 10] for i in range(0, len(a.seeds), 10)]
+    for mode in a.mode:
+        for run in range(a.runs):
+            steps = {s: steps_to_goal(a.launcher, shlex.split(mode), a.args, s, a.goal) for s in a.seeds}
+            ratios = sorted(median_steps(steps, r) / median_steps(one, r) for r in resamples)
+            print(
+                f"{mode} (run {run + 1}): {sum(v is not None for v in steps.values())}/{len(a.seeds)} seeds, "
+                f"ratio {median_steps(steps, a.seeds) / m1:.3f} (95 % interval {ratios[50]:.2f}-{ratios[1949]:.2f}); "
+                f"per block of ten seeds {', '.join(f'{median_steps(steps, b) / median_steps(one, b):.2f}' for b in blocks)}"
+            )
+
+
+if __name__ == "__main__":
+    main()
