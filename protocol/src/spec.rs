@@ -166,7 +166,7 @@ pub struct RunSpec {
     /// α of Ape-X's ε ladder (Horgan et al., 2018): environment stream `i`
     /// of the run's `N = actors × envs_per_actor` (`i = actor ·
     /// envs_per_actor + env`) acts with `ε^(1 + α·i/(N − 1))`, ε the
-    /// broadcast one ([`RunSpec::stream_epsilon_exponent`]). 0: all with ε.
+    /// broadcast one ([`ValidSpec::stream_epsilon_exponent`]). 0: all with ε.
     pub epsilon_ladder: f32,
     /// Transitions per published batch the learner wants.
     pub batch: u32,
