@@ -190,6 +190,7 @@ fn network_rows(budget: Duration, peak: f64) -> Result<Vec<Row>> {
                     next_action: None,
                     stream: 0,
                     behaviour_prob: None,
+                    cut: false,
                 });
             }
         };

@@ -14,16 +14,16 @@
 //! window, whatever their interleaving. With `n = 1` a step passes through
 //! unchanged.
 //!
-//! A step whose `s` is not its stream's last `s'` (an actor restarted in the
-//! middle of an episode, so the episode's end never came) does not join the
-//! steps in the window: they are emitted first, each with its return up to
-//! that last `s'` and bootstrapped from it (as at a time limit), and the
-//! step starts the window afresh. In one process every step continues the
-//! last, so this never happens there.
+//! A step that cuts its stream ([`Step::cut`]: its `s` is not the stream's
+//! last `s'`, because an actor restarted in the middle of an episode whose
+//! end never came) does not join the steps in the window: they are emitted
+//! first, each with its return up to that last `s'` and bootstrapped from it
+//! (as at a time limit), and the step starts the window afresh. In one
+//! process no step cuts its stream.
 //!
 //! Windows are fixed arrays, reused: only a stream's first step allocates.
 
-use crate::agents::{Step, continues};
+use crate::agents::Step;
 use rlcore::state::{State, StateError};
 
 /// A transition ready for the replay memory.
@@ -116,10 +116,16 @@ impl NStepWindows {
         }
         let wi = self.window(t.stream);
         let w = &mut self.windows[wi];
-        if w.len > 0 && !w.last_next.is_empty() && !continues(&w.last_next, &t.obs[..d]) {
-            // The episode's end never came: what is held ends at the last s' seen.
+        if t.cut && w.len > 0 {
+            // The episode's end never came: what is held ends at the last s'
+            // seen (unknown only for a window restored from a checkpoint,
+            // whose steps then have no s' to bootstrap from, and are dropped).
             let last = std::mem::take(&mut w.last_next);
-            emit_while(w, (n, d, gamma), (&last, false), |len| len > 0, &mut emit);
+            if last.is_empty() {
+                w.len = 0;
+            } else {
+                emit_while(w, (n, d, gamma), (&last, false), |len| len > 0, &mut emit);
+            }
             w.last_next = last;
             w.head = 0;
         }
@@ -237,15 +243,20 @@ mod tests {
     }
 
     /// `(s, s', stream, r, terminated, truncated)`.
-    type Raw = ([f32; 1], [f32; 1], usize, f32, bool, bool);
+    type Raw = ([f32; 1], [f32; 1], usize, f32, bool, bool, bool);
 
     fn step(stream: usize, s: f32, r: f32, terminated: bool, truncated: bool) -> Raw {
-        ([s], [s + 1.0], stream, r, terminated, truncated)
+        ([s], [s + 1.0], stream, r, terminated, truncated, false)
+    }
+
+    /// A step that cuts its stream ([`Step::cut`]).
+    fn cutting(raw: Raw) -> Raw {
+        (raw.0, raw.1, raw.2, raw.3, raw.4, raw.5, true)
     }
 
     fn feed(w: &mut NStepWindows, steps: &[Raw]) -> Vec<Out> {
         let mut out = Vec::new();
-        for (obs, next, stream, r, terminated, truncated) in steps {
+        for (obs, next, stream, r, terminated, truncated, cut) in steps {
             let t = Step {
                 obs,
                 action: obs[0] as usize % 3,
@@ -256,6 +267,7 @@ mod tests {
                 next_action: None,
                 stream: *stream,
                 behaviour_prob: None,
+                cut: *cut,
             };
             w.push(&t, |x| {
                 out.push(Out {
@@ -317,14 +329,14 @@ mod tests {
     }
 
     #[test]
-    fn a_step_that_does_not_continue_its_stream_flushes_the_window_to_the_last_s_prime() {
+    fn a_step_that_cuts_its_stream_flushes_the_window_to_the_last_s_prime() {
         let g = 0.5f32;
         let mut w = NStepWindows::new(3, g, 1);
         // Stream 4 steps 0 → 1 → 2 (rewards 1, 2); its actor restarts, and the
         // stream's next step starts at 50 (reward 7): the episode's end never came.
         let out = feed(&mut w, &[step(4, 0.0, 1.0, false, false), step(4, 1.0, 2.0, false, false)]);
         assert!(out.is_empty(), "two of three steps wait");
-        let out = feed(&mut w, &[step(4, 50.0, 7.0, false, false)]);
+        let out = feed(&mut w, &[cutting(step(4, 50.0, 7.0, false, false))]);
         let want = [(0.0, 1.0 + g * 2.0, 2.0, 2), (1.0, 2.0, 2.0, 1)];
         assert_eq!(out.len(), 2, "{out:?}");
         for (o, (s, ret, next, k)) in out.iter().zip(want) {

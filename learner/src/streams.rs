@@ -20,7 +20,7 @@
 //! forgotten (never joined to the next episode, whose first step it is), it
 //! is not reported, and it counts among [`EpisodeStreams::broken_episodes`].
 
-use crate::agents::{Feed, Step, continues};
+use crate::agents::{Feed, Step};
 use protocol::{TransitionRef, TransitionWord, stride_words};
 
 /// An episode that ended, as the learner saw it.
@@ -52,6 +52,17 @@ struct Stream {
     /// The last step's `s'` while an episode is under way; empty between
     /// episodes.
     last_next: Vec<f32>,
+    /// The stream was cut ([`Step::cut`]) and the agent has not yet been
+    /// given a step of it since.
+    cut: bool,
+}
+
+/// A step from `obs` continues the one that ended in `last_next`: the two
+/// states are the same bit for bit (an actor sends a step's `s'` as the next
+/// step's `s` unchanged). Where they differ, an actor restarted in the
+/// middle of an episode, whose end never comes.
+fn continues(last_next: &[f32], obs: &[f32]) -> bool {
+    last_next.len() == obs.len() && last_next.iter().zip(obs).all(|(a, b)| a.to_bits() == b.to_bits())
 }
 
 /// Every environment of a run, followed separately.
@@ -65,8 +76,8 @@ pub struct EpisodeStreams {
     without_behaviour: u64,
 }
 
-/// The agent's view of a wire transition.
-pub fn step<'a>(t: &TransitionRef<'a>, next_action: Option<usize>, stream: usize) -> Step<'a> {
+/// The agent's view of a wire transition (`cut`: [`Step::cut`]).
+pub fn step<'a>(t: &TransitionRef<'a>, next_action: Option<usize>, stream: usize, cut: bool) -> Step<'a> {
     Step {
         obs: t.obs,
         action: t.action as usize,
@@ -77,6 +88,7 @@ pub fn step<'a>(t: &TransitionRef<'a>, next_action: Option<usize>, stream: usize
         next_action,
         stream,
         behaviour_prob: behaviour_prob(t.behaviour_prob),
+        cut,
     }
 }
 
@@ -118,12 +130,17 @@ impl EpisodeStreams {
         }
         let (feed, stride) = (self.feed, self.stride);
         let s = &mut self.streams[i];
-        if !s.last_next.is_empty() && !s.broken && !continues(&s.last_next, t.obs) {
-            // The open episode's end never came (its actor restarted): drop it.
-            s.pending.clear();
-            s.episode.clear();
-            (s.ret, s.length) = (0.0, 0);
-            self.broken_episodes += 1;
+        if !s.last_next.is_empty() && !continues(&s.last_next, t.obs) {
+            // The open episode's end never came (its actor restarted): tell
+            // the agent with the next step it learns of this stream, and drop
+            // the episode (a broken one is dropped, and counted, at its end).
+            s.cut = true;
+            if !s.broken {
+                s.pending.clear();
+                s.episode.clear();
+                (s.ret, s.length) = (0.0, 0);
+                self.broken_episodes += 1;
+            }
         }
         s.last_next.clear();
         if !t.done() {
@@ -132,14 +149,19 @@ impl EpisodeStreams {
         s.ret += f64::from(t.reward);
         s.length += 1;
         match feed {
-            Feed::Steps => learn(&step(t, None, i)),
+            Feed::Steps => learn(&step(t, None, i, std::mem::take(&mut s.cut))),
             Feed::StepsWithNextAction => {
                 if !s.pending.is_empty() {
-                    learn(&step(&TransitionRef::new(&s.pending), Some(t.action as usize), i));
+                    learn(&step(
+                        &TransitionRef::new(&s.pending),
+                        Some(t.action as usize),
+                        i,
+                        std::mem::take(&mut s.cut),
+                    ));
                     s.pending.clear();
                 }
                 if t.done() {
-                    learn(&step(t, None, i));
+                    learn(&step(t, None, i, std::mem::take(&mut s.cut)));
                 } else {
                     s.pending.extend_from_slice(t.words());
                 }
@@ -149,7 +171,7 @@ impl EpisodeStreams {
                 if t.done() {
                     if !s.broken {
                         for prev in s.episode.chunks_exact(stride) {
-                            learn(&step(&TransitionRef::new(prev), None, i));
+                            learn(&step(&TransitionRef::new(prev), None, i, false));
                         }
                     }
                     s.episode.clear();
@@ -181,11 +203,13 @@ impl EpisodeStreams {
     }
 
     /// A step of environment `(actor, env)` was rejected: forget what is held
-    /// back of its episode, and do not report that episode.
+    /// back of its episode, do not report that episode, and cut the stream
+    /// (the next step learned of it does not follow the last one).
     pub fn reject(&mut self, actor: u16, env: u16) {
         let i = usize::from(actor) * self.envs + usize::from(env);
         if let Some(s) = self.streams.get_mut(i) {
             s.broken = true;
+            s.cut = true;
             s.pending.clear();
             s.episode.clear();
         }
@@ -276,7 +300,8 @@ mod tests {
 
     /// An actor restarts in the middle of an episode: the environment's next
     /// step starts elsewhere. The unfinished episode is neither joined to the
-    /// new one (for each feed) nor reported; the new one is, whole.
+    /// new one (for each feed) nor reported; the new one is, whole; and the
+    /// first step learned of it, only that one, says it cuts the stream.
     #[test]
     fn an_episode_whose_end_never_came_is_dropped_not_joined_to_the_next() {
         for feed in [Feed::Steps, Feed::StepsWithNextAction, Feed::Episodes] {
@@ -287,25 +312,42 @@ mod tests {
                 y.next_obs[0] = s + 1.0;
                 y
             };
-            let mut learned: Vec<(f32, Option<usize>)> = Vec::new();
+            let mut learned: Vec<(f32, Option<usize>, bool)> = Vec::new();
             for y in [at(0.0, 1, 0), at(1.0, 2, 0)] {
-                assert!(push(&mut streams, &y, |s| learned.push((s.obs[0], s.next_action))).is_none());
+                assert!(push(&mut streams, &y, |s| learned.push((s.obs[0], s.next_action, s.cut))).is_none());
             }
             // The restarted actor's first step: from 10, not from 2.
             let mut finished = Vec::new();
             for y in [at(10.0, 0, 0), at(11.0, 1, TERMINATED)] {
-                finished.extend(push(&mut streams, &y, |s| learned.push((s.obs[0], s.next_action))));
+                finished.extend(push(&mut streams, &y, |s| learned.push((s.obs[0], s.next_action, s.cut))));
             }
-            let want: &[(f32, Option<usize>)] = match feed {
-                Feed::Steps => &[(0.0, None), (1.0, None), (10.0, None), (11.0, None)],
+            let want: &[(f32, Option<usize>, bool)] = match feed {
+                Feed::Steps => &[(0.0, None, false), (1.0, None, false), (10.0, None, true), (11.0, None, false)],
                 // 1's a' is unknown (its next step never came): it is not learned with 10's action.
-                Feed::StepsWithNextAction => &[(0.0, Some(2)), (10.0, Some(1)), (11.0, None)],
-                Feed::Episodes => &[(10.0, None), (11.0, None)],
+                Feed::StepsWithNextAction => &[(0.0, Some(2), false), (10.0, Some(1), true), (11.0, None, false)],
+                // A whole episode has nothing before it to cut.
+                Feed::Episodes => &[(10.0, None, false), (11.0, None, false)],
             };
             assert_eq!(learned, want, "{feed:?}");
             assert_eq!(finished.iter().map(|f| (f.length, f.ret)).collect::<Vec<_>>(), [(2, -2.0)], "{feed:?}");
             assert_eq!(streams.broken_episodes(), 1, "{feed:?}");
         }
+    }
+
+    /// The step after a rejected one does not follow the last step learned
+    /// of its environment: it cuts the stream, for that environment only.
+    #[test]
+    fn a_rejected_step_cuts_its_stream() {
+        let mut streams = EpisodeStreams::new(Feed::Steps, 1, 2, 6);
+        let mut cuts = Vec::new();
+        for env in [0, 1] {
+            push(&mut streams, &t(0, env, 0, 0), |s| cuts.push(s.cut));
+        }
+        streams.reject(0, 0);
+        for env in [1, 0, 0] {
+            push(&mut streams, &t(0, env, 0, 0), |s| cuts.push(s.cut));
+        }
+        assert_eq!(cuts, [false, false, false, true, false]);
     }
 
     #[test]

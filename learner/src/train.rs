@@ -97,6 +97,7 @@ pub fn run_with(
                 next_action: None,
                 stream: 0,
                 behaviour_prob: None,
+                cut: false,
             });
             if out.done() {
                 break;
@@ -163,6 +164,7 @@ fn run_batched(
                 next_action: None,
                 stream: i,
                 behaviour_prob: None,
+                cut: false,
             });
             if out.done() {
                 let end = EpisodeEnd { ret: *ret, length: *length, played_by: None };

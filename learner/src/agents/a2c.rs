@@ -252,6 +252,7 @@ mod tests {
                     next_action: None,
                     stream: env,
                     behaviour_prob: None,
+                    cut: false,
                 });
             }
             assert_eq!(agent.stats().updates, (round + 1) / 4);

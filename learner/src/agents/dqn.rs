@@ -382,6 +382,7 @@ mod tests {
                 next_action: None,
                 stream: 0,
                 behaviour_prob: None,
+                cut: false,
             });
         }
         // (s0, −1 − 0.9·2, s2, k 2), (s1, −2 − 0.9·3, s3 terminal, k 2), (s2, −3, s3 terminal, k 1).
@@ -428,6 +429,7 @@ mod tests {
             next_action: None,
             stream: 0,
             behaviour_prob: None,
+            cut: false,
         };
         for i in 0..6 {
             d.observe(&step(i));

@@ -172,6 +172,7 @@ mod tests {
                 next_action: None,
                 stream: 0,
                 behaviour_prob: None,
+                cut: false,
             });
             assert_eq!(agent.core.stats().updates, 1);
             assert!(agent.episode.is_empty());
@@ -202,6 +203,7 @@ mod tests {
                     next_action: None,
                     stream: 0,
                     behaviour_prob: None,
+                    cut: false,
                 });
             }
             let mean = agent.returns.iter().sum::<f32>() / 3.0;

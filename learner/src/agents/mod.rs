@@ -87,6 +87,13 @@ pub struct Step<'a> {
     /// chose it (the wire's `behaviour_prob`); `None` in one process, where
     /// the agent's own policy chose it.
     pub behaviour_prob: Option<f32>,
+    /// The step's `s` is not the last `s'` its stream gave: the episode
+    /// before it was cut off and its end will never come (its actor
+    /// restarted mid-episode). State an agent keeps per stream (an n-step
+    /// window, eligibility traces) ends there and starts afresh with this
+    /// step. Set by [`crate::streams::EpisodeStreams`], which alone compares
+    /// the states; always false in one process.
+    pub cut: bool,
 }
 
 impl Step<'_> {
@@ -94,15 +101,6 @@ impl Step<'_> {
     pub fn done(&self) -> bool {
         self.terminated || self.truncated
     }
-}
-
-/// A step from `obs` continues the one that ended in `last_next`: the two
-/// states are the same bit for bit (an actor sends a step's `s'` as the next
-/// step's `s` unchanged). Where they differ, an actor restarted in the
-/// middle of an episode, whose end never comes; [`crate::streams`],
-/// [`crate::n_step`] and TD(λ)-A2C's traces all use this one test.
-pub fn continues(last_next: &[f32], obs: &[f32]) -> bool {
-    last_next.len() == obs.len() && last_next.iter().zip(obs).all(|(a, b)| a.to_bits() == b.to_bits())
 }
 
 /// The one-step TD target `r + γ · v(s')`, with `v(s') = 0` when `s'` is
@@ -324,6 +322,7 @@ mod tests {
                     next_action: None,
                     stream: 0,
                     behaviour_prob: None,
+                    cut: false,
                 });
             }
             agent.end_episode(1);

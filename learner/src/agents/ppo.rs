@@ -363,6 +363,7 @@ mod tests {
                 next_action: None,
                 stream: 0,
                 behaviour_prob: None,
+                cut: false,
             });
         }
         assert_eq!(agent.stats().updates, 2 * 2);
@@ -403,6 +404,7 @@ mod tests {
                 next_action: None,
                 stream: i % 2,
                 behaviour_prob: None,
+                cut: false,
             });
         }
         assert_eq!(agent.stats().updates, 3 * 3, "3 epochs of minibatches 4, 4, 2");

@@ -307,6 +307,7 @@ mod tests {
             next_action: None,
             stream,
             behaviour_prob: None,
+            cut: false,
         }
     }
 

@@ -147,6 +147,7 @@ mod tests {
             next_action: None,
             stream: 0,
             behaviour_prob: None,
+            cut: false,
         };
         let v_next = agent.core.value(&next);
         assert!(v_next.abs() > 1e-6, "the check needs V(s') ≠ 0");
@@ -180,6 +181,7 @@ mod tests {
                 next_action: None,
                 stream: 0,
                 behaviour_prob: None,
+                cut: false,
             };
             for _ in 0..3 {
                 agent.observe(&step(false));

@@ -58,11 +58,11 @@
 //! environment's traces and, through them, the shared weights. Only the
 //! stepped environment's traces are in `z_theta` and `z_w`; the others wait
 //! in `parked`, swapped in and out without a copy. A trace starts afresh
-//! when its environment's episode ends, and also when a step's `S` is not
-//! the environment's last `S'`: an episode began whose end this agent never
-//! saw (an actor restarted mid-episode). In one process there is one stream
-//! per environment and every step continues the last, so nothing changes
-//! there.
+//! when its environment's episode ends, and also when a step cuts its
+//! stream ([`Step::cut`]: its `S` is not the environment's last `S'`, so an
+//! episode began whose end this agent never saw, as when an actor restarts
+//! mid-episode). In one process there is one stream per environment and no
+//! step cuts it, so nothing changes there.
 //!
 //! A step an actor chose with older weights `μ` carries
 //! `ρ = min(ρ̄, π(A|S)/μ(A|S))` (V-trace's truncated weight,
@@ -149,20 +149,15 @@ impl Core for ActorCritic {
     }
 }
 
-/// One environment's traces while another's are stepped, and where its
-/// episode stands.
+/// One environment's traces while another's are stepped.
 struct Stream {
     z_theta: Vec<f32>,
     z_w: Vec<f32>,
-    /// Inside an episode: its last step did not end it.
-    open: bool,
-    /// `S'` of its last step (the next step's `S` if the episode goes on).
-    next_obs: Vec<f32>,
 }
 
 impl Stream {
     fn new(n_theta: usize, n_w: usize) -> Stream {
-        Stream { z_theta: vec![0.0; n_theta], z_w: vec![0.0; n_w], open: false, next_obs: Vec::new() }
+        Stream { z_theta: vec![0.0; n_theta], z_w: vec![0.0; n_w] }
     }
 }
 
@@ -292,9 +287,9 @@ impl TdLambdaA2c {
 
     /// Make `stream`'s traces the stepped ones (the first step of a stream
     /// allocates its buffers; every later switch swaps, without a copy),
-    /// and clear them if its episode was open and this step does not
-    /// continue it (a closed episode's traces are 0 already).
-    fn enter(&mut self, stream: usize, obs: &[f32]) {
+    /// and clear them if this step cuts the stream ([`Step::cut`]; a closed
+    /// episode's traces are 0 already).
+    fn enter(&mut self, stream: usize, cut: bool) {
         if stream != self.current {
             if stream >= self.parked.len() {
                 let (n_theta, n_w) = (self.z_theta.len(), self.z_w.len());
@@ -308,31 +303,24 @@ impl TdLambdaA2c {
             std::mem::swap(&mut self.z_w, &mut new.z_w);
             self.current = stream;
         }
-        let s = &self.parked[stream];
-        if s.open && !super::continues(&s.next_obs, obs) {
+        if cut {
             self.clear_traces();
         }
     }
 
-    /// Note where the stepped environment's episode stands after step `t`;
-    /// its traces to 0 if `t` ended it.
+    /// The stepped environment's traces to 0 if step `t` ended its episode.
     fn leave(&mut self, t: &Step<'_>) {
-        let s = &mut self.parked[self.current];
-        s.open = !t.done();
-        s.next_obs.clear();
-        s.next_obs.extend_from_slice(t.next_obs);
         if t.done() {
             self.clear_traces();
         }
     }
 
-    /// Every stream's traces to 0 and its episode closed.
+    /// Every stream's traces to 0.
     fn clear_all_traces(&mut self) {
         self.clear_traces();
         for s in &mut self.parked {
             s.z_theta.fill(0.0);
             s.z_w.fill(0.0);
-            s.open = false;
         }
     }
 }
@@ -355,7 +343,7 @@ impl Agent for TdLambdaA2c {
     }
 
     fn observe(&mut self, t: &Step<'_>) {
-        self.enter(t.stream, t.obs);
+        self.enter(t.stream, t.cut);
         let delta = self.trace(t);
         self.step(delta);
         self.leave(t);
@@ -405,6 +393,7 @@ mod tests {
             next_action: None,
             stream: 0,
             behaviour_prob: None,
+            cut: false,
         }
     }
 
@@ -631,7 +620,7 @@ mod tests {
         let s = states();
         let mut agent = TdLambdaA2c::new(&frozen, 3, 2).unwrap();
         agent.observe(&step(&s, 0, 9));
-        agent.observe(&step(&s, 2, 9)); // S = s[2], but the last S' was s[1]
+        agent.observe(&Step { cut: true, ..step(&s, 2, 9) }); // S = s[2], but the last S' was s[1]
         let mut fresh = TdLambdaA2c::new(&frozen, 3, 2).unwrap();
         fresh.observe(&step(&s, 2, 9));
         assert_eq!(agent.z_theta, fresh.z_theta);

@@ -110,6 +110,7 @@ mod tests {
                 next_action: None,
                 stream: 0,
                 behaviour_prob: None,
+                cut: false,
             });
             let mut s = State::default();
             agent.save(&mut s, false);

@@ -192,6 +192,7 @@ mod tests {
                             next_action: None,
                             stream: 0,
                             behaviour_prob: None,
+                            cut: false,
                         };
                         plain.observe(&step);
                         fed.observe(&Step { behaviour_prob: Some(mu), ..step });
@@ -234,6 +235,7 @@ mod tests {
             next_action: None,
             stream: 0,
             behaviour_prob: None,
+            cut: false,
         };
         plain.observe(&step);
         fed.observe(&Step { behaviour_prob: Some((2.0 * mu).min(1.0)), ..step });

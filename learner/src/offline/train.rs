@@ -1,14 +1,20 @@
 //! Offline DQN: the replay memory filled with every accepted transition of
 //! the recordings, then a fixed number of mini-batch updates, a greedy
 //! evaluation and the saved policy.
+//!
+//! The transitions reach the agent as a run's would, through
+//! [`EpisodeStreams`]: each environment of each actor is its own stream, so
+//! `--n-step` windows never mix environments, and a step that does not
+//! continue its environment's last one cuts its stream ([`crate::agents::Step::cut`]).
 
 use super::{FileReport, OfflineError, load};
 use crate::agents::Agent;
+use crate::agents::Feed;
 use crate::agents::dqn::Dqn;
 use crate::config::Config;
 use crate::policy_file::SavedPolicy;
 use crate::progress::ProgressBar;
-use crate::streams::step;
+use crate::streams::EpisodeStreams;
 use protocol::AlgoId;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -68,8 +74,11 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     let mut cfg = cfg.clone();
     cfg.memory_size = cfg.memory_size.max(loaded.len());
     let mut dqn = Dqn::new(&cfg, obs_dim, n_actions)?;
+    let (actors, envs) =
+        loaded.transitions().fold((1, 1), |(a, e), t| (a.max(usize::from(t.actor) + 1), e.max(usize::from(t.env) + 1)));
+    let mut streams = EpisodeStreams::new(Feed::Steps, actors, envs, obs_dim);
     for t in loaded.transitions() {
-        dqn.remember(&step(&t, None, 0));
+        streams.push(&t, |s| dqn.remember(s));
     }
     let asked = opts.updates.unwrap_or(loaded.len() as u64);
     let start = Instant::now();

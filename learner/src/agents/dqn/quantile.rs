@@ -228,6 +228,7 @@ mod tests {
                 next_action: None,
                 stream: 0,
                 behaviour_prob: None,
+                cut: false,
             });
         }
         assert!(d.core.q.model.updates() > 0);
