@@ -242,7 +242,7 @@ mod tests {
         steps: u8,
     }
 
-    /// `(s, s', stream, r, terminated, truncated)`.
+    /// `(s, s', stream, r, terminated, truncated, cut)`.
     type Raw = ([f32; 1], [f32; 1], usize, f32, bool, bool, bool);
 
     fn step(stream: usize, s: f32, r: f32, terminated: bool, truncated: bool) -> Raw {

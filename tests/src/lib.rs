@@ -116,16 +116,18 @@ pub fn launch(dir: &Path, name: &str, args: &[&str]) -> (Vec<serde_json::Value>,
     (lines, summary, stderr)
 }
 
-/// Run `program` (`launcher` or `learner`) with `args` and `--episodes 1`,
-/// and check that it refuses them with an error containing `expected`.
+/// Run `program` (`launcher` or `learner`) with `args` and check that it
+/// refuses them: a failing exit that is not a panic, and an error that says
+/// `expected`.
 ///
 /// # Panics
-/// If it succeeds, or its error does not say `expected`.
+/// If it succeeds, panics, or its error does not say `expected`.
 pub fn assert_refused(program: &str, args: &[&str], expected: &str) {
-    let out = Command::new(bin(program)).args(args).args(["--episodes", "1"]).output().expect("run");
+    let out = Command::new(bin(program)).args(args).output().expect("run");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{program} {args:?} succeeded");
-    assert!(stderr.contains(expected), "{program} {args:?}: {stderr}");
+    assert_ne!(out.status.code(), Some(101), "{program} {args:?} panicked: {stderr}");
+    assert!(stderr.contains(expected), "{program} {args:?}: expected '{expected}' in: {stderr}");
 }
 
 /// A finished run's metrics file: its lines before the summary, and the

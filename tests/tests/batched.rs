@@ -4,7 +4,7 @@
 //! actors in lockstep, where two runs of one seed write the same metrics
 //! file; their flags are refused where they do nothing.
 
-use integration_tests::{bin, launch, metrics_without_wall_time, scratch};
+use integration_tests::{assert_refused, bin, launch, metrics_without_wall_time, scratch};
 use std::process::Command;
 
 /// Env steps when the summary's 100-episode mean first reached −100.
@@ -105,12 +105,7 @@ fn a2c_and_ppo_with_two_actors_in_lockstep_repeat_exactly_and_reach_the_goal() {
 /// A batched agent's flag given where it does nothing is an error naming it.
 #[test]
 fn the_batched_flags_are_refused_where_they_do_nothing() {
-    let refused = |args: &[&str], flag: &str| {
-        let out = Command::new(bin("learner")).args(args).output().unwrap();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} was accepted");
-        assert!(stderr.contains(&format!("{flag} does nothing")), "{args:?}: {stderr}");
-    };
+    let refused = |args: &[&str], flag: &str| assert_refused("learner", args, &format!("{flag} does nothing"));
     refused(&["--algo", "a2c", "--gae-lambda", "0.9"], "--gae-lambda");
     refused(&["--algo", "a2c", "--epochs", "3"], "--epochs");
     refused(&["--algo", "td-a2c", "--n-steps", "5"], "--n-steps");
@@ -118,13 +113,7 @@ fn the_batched_flags_are_refused_where_they_do_nothing() {
     refused(&["--algo", "ppo", "--loss", "huber"], "--loss");
     refused(&["--run", "x", "--algo", "ppo", "--n-envs", "8"], "--n-envs");
     // The launcher refuses it too with actors: the learner sets n_envs = actors × envs.
-    let out = Command::new(bin("launcher")).args(["--actors", "2", "--algo", "a2c", "--n-envs", "8"]).output().unwrap();
-    assert!(!out.status.success(), "launcher --actors 2 --n-envs 8 was accepted");
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("--n-envs does nothing"),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_refused("launcher", &["--actors", "2", "--algo", "a2c", "--n-envs", "8"], "--n-envs does nothing");
     let out = Command::new(bin("learner"))
         .args(["--algo", "ppo", "--n-envs", "2", "--n-steps", "8", "--minibatch", "4", "--episodes", "2", "-q"])
         .output()

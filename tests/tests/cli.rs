@@ -1,7 +1,7 @@
 //! The binaries as a user runs them: training in one process, the metrics
 //! file and its reproducibility, configuration errors, the environment driver.
 
-use integration_tests::{bin, metrics_without_wall_time, scratch};
+use integration_tests::{assert_refused, bin, metrics_without_wall_time, scratch};
 use std::io::Write;
 use std::process::{Command, Stdio};
 
@@ -68,12 +68,12 @@ fn the_report_code_preset_runs_and_its_flags_are_refused_where_unused() {
         assert!(out.status.success(), "{algo}: {}", String::from_utf8_lossy(&out.stderr));
     }
     for (algo, flag) in [("mc-a2c", "--discount-actor-loss"), ("dqn", "--critic-full-gradient")] {
-        let out = launcher().args(["--algo", algo, flag, "true", "--episodes", "1"]).output().unwrap();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{algo} {flag} succeeded");
         let key = flag.trim_start_matches("--").replace('-', "_");
-        assert!(stderr.contains(&format!("invalid {key} = true")), "{stderr}");
-        assert_ne!(out.status.code(), Some(101), "{algo} {flag} panicked: {stderr}");
+        assert_refused(
+            "launcher",
+            &["--algo", algo, flag, "true", "--episodes", "1"],
+            &format!("invalid {key} = true"),
+        );
     }
 }
 
@@ -95,11 +95,7 @@ fn bad_configuration_is_a_clear_error() {
         (vec!["--algo".into(), "dqn".into(), "--until-mean100".into(), "NaN".into()], "invalid until_mean100"),
     ];
     for (args, message) in cases {
-        let out = launcher().args(&args).output().unwrap();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} succeeded");
-        assert_ne!(out.status.code(), Some(101), "{args:?} panicked: {stderr}");
-        assert!(stderr.contains(message), "{args:?}: expected '{message}' in: {stderr}");
+        assert_refused("launcher", &args.iter().map(String::as_str).collect::<Vec<_>>(), message);
     }
 }
 
@@ -276,11 +272,7 @@ fn the_exploration_schedules_repeat_exactly_and_are_refused_where_unused() {
         (&["--algo", "q", "--vdbe-sigma", "0"][..], "invalid vdbe_sigma = 0: expected a positive number"),
         (&["--algo", "q", "--vdbe-sigma", "1", "--epsilon-decay", "0.9"][..], "--epsilon-decay does nothing"),
     ] {
-        let out = launcher().args(args).args(["--episodes", "1"]).output().unwrap();
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} succeeded");
-        assert_ne!(out.status.code(), Some(101), "{args:?} panicked: {stderr}");
-        assert!(stderr.contains(message), "{args:?}: expected '{message}' in: {stderr}");
+        assert_refused("launcher", &[args, &["--episodes", "1"][..]].concat(), message);
     }
 }
 
@@ -324,6 +316,6 @@ fn pacing_and_ladder_flags_are_refused_where_they_do_nothing() {
         ("launcher", &["--algo", "dqn", "--actors", "2", "--epsilon-ladder", "101"], "invalid epsilon_ladder = 101"),
     ];
     for (program, args, expected) in cases {
-        integration_tests::assert_refused(program, args, expected);
+        assert_refused(program, &[args, &["--episodes", "1"][..]].concat(), expected);
     }
 }

@@ -91,6 +91,6 @@ fn vtrace_flags_are_refused_where_they_do_nothing() {
         ("launcher", &["--algo", "mc-a2c", "--actors", "2", "--vtrace-rho-bar", "0"], "invalid vtrace_rho_bar = 0"),
     ];
     for (program, args, expected) in cases {
-        assert_refused(program, args, expected);
+        assert_refused(program, &[args, &["--episodes", "1"][..]].concat(), expected);
     }
 }
