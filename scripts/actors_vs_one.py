@@ -14,7 +14,8 @@ needs the interval, not one block.
 Usage (from the repository root, after `cargo build --release`):
     python3 scripts/actors_vs_one.py --seeds 221-260 --mode "--actors 2" --mode "--actors 1 --envs 1 --lockstep 1" \
         -- --algo dqn --preset tuned --episodes 1500
-Each mode may be given more than once (asynchronous runs differ); --runs N repeats every mode N times.
+Each mode may be given more than once (asynchronous runs differ); --runs N repeats every mode N times; --out FILE
+keeps every run's env steps per seed (a JSON line per run) for pooling runs later.
 """
 
 import argparse
@@ -38,7 +39,8 @@ def seeds_of(text):
 
 
 def steps_to_goal(launcher, mode, args, seed, goal):
-    """Env steps when the run's 100-episode mean first reached `goal`, or None."""
+    """Env steps and the learner's wall seconds when the run's 100-episode mean first reached `goal`, or
+    (None, None)."""
     with tempfile.TemporaryDirectory() as d:
         metrics = os.path.join(d, "m.jsonl")
         cmd = [launcher, *mode, *args, "--seed", str(seed), "--until-mean100", f"{goal:g}", "--metrics", metrics, "-q"]
@@ -46,7 +48,38 @@ def steps_to_goal(launcher, mode, args, seed, goal):
         with open(metrics) as f:
             summary = json.loads(f.read().splitlines()[-1])["summary"]
         reached = summary["mean100_reached"].get(f"{goal:g}")
-        return reached["env_steps"] if reached else None
+        return (reached["env_steps"], reached["wall_s"]) if reached else (None, None)
+
+
+def earlier_one_process(path, seeds, args, goal):
+    """One process's env steps per seed from the `--actors 0` line of an earlier `--out` file, run with the same
+    flags and goal."""
+    with open(path) as f:
+        runs = [json.loads(line) for line in f if line.strip()]
+    line = next((r for r in runs if r["mode"] == "--actors 0"), None)
+    if line is None:
+        raise SystemExit(f"{path}: no one-process line (mode --actors 0)")
+    if (line.get("args"), line.get("goal")) != (args, goal):
+        raise SystemExit(f"{path}: one process ran {line.get('args')} to {line.get('goal')}, not {args} to {goal}")
+    one, seconds = line["steps"], line.get("seconds", {})
+    missing = [s for s in seeds if str(s) not in one]
+    if missing:
+        raise SystemExit(f"{path}: no one-process run of seeds {missing[:5]}{'...' if len(missing) > 5 else ''}")
+    return {s: one[str(s)] for s in seeds}, {s: seconds.get(str(s)) for s in seeds}
+
+
+def runs_of(launcher, mode, args, seeds, goal):
+    """Env steps and seconds to the goal per seed, of one run of every seed in `mode`."""
+    runs = {s: steps_to_goal(launcher, mode, args, s, goal) for s in seeds}
+    return {s: r[0] for s, r in runs.items()}, {s: r[1] for s, r in runs.items()}
+
+
+def seconds_of(seconds, seeds):
+    """The median wall seconds to the goal as a clause for the report line (a seed that missed counts as slowest);
+    empty where no time was kept (an earlier --out file without them)."""
+    if all(seconds.get(s) is None for s in seeds):
+        return ""
+    return f"; median {statistics.median(seconds[s] if seconds[s] is not None else float('inf') for s in seeds):.2f} s to the goal"
 
 
 def median_steps(steps, seeds):
@@ -60,22 +93,36 @@ def main():
     p.add_argument("--runs", type=int, default=1, help="runs of every mode (default 1)")
     p.add_argument("--goal", type=float, default=-100.0, help="the 100-episode mean to reach (default -100)")
     p.add_argument("--launcher", default=LAUNCHER)
+    p.add_argument("--one", metavar="FILE", help="take one process's env steps from an earlier --out FILE instead of "
+                   "running it again (it is deterministic; every seed must be there)")
+    p.add_argument("--out", metavar="FILE", help="also write every run's env steps per seed, a JSON line per run")
     p.add_argument("args", nargs="*", help="flags for every run (after --), e.g. --algo dqn --preset tuned")
     a = p.parse_args()
-    one = {s: steps_to_goal(a.launcher, ["--actors", "0"], a.args, s, a.goal) for s in a.seeds}
+    if a.one:
+        one, one_s = earlier_one_process(a.one, a.seeds, a.args, a.goal)
+    else:
+        one, one_s = runs_of(a.launcher, ["--actors", "0"], a.args, a.seeds, a.goal)
     m1 = median_steps(one, a.seeds)
-    print(f"one process: {sum(v is not None for v in one.values())}/{len(a.seeds)} seeds, median {m1 / 1000:.1f} k")
+    out = open(a.out, "w") if a.out else None
+    if out:
+        print(json.dumps({"mode": "--actors 0", "run": 1, "args": a.args, "goal": a.goal, "steps": one,
+                          "seconds": one_s}), file=out, flush=True)
+    print(f"one process: {sum(v is not None for v in one.values())}/{len(a.seeds)} seeds, median {m1 / 1000:.1f} k"
+          f"{seconds_of(one_s, a.seeds)}")
     rng = random.Random(0)
     resamples = [[rng.choice(a.seeds) for _ in a.seeds] for _ in range(2000)]
     blocks = [a.seeds[i : i + 10] for i in range(0, len(a.seeds), 10)]
     for mode in a.mode:
         for run in range(a.runs):
-            steps = {s: steps_to_goal(a.launcher, shlex.split(mode), a.args, s, a.goal) for s in a.seeds}
+            steps, secs = runs_of(a.launcher, shlex.split(mode), a.args, a.seeds, a.goal)
+            if out:
+                print(json.dumps({"mode": mode, "run": run + 1, "steps": steps, "seconds": secs}), file=out, flush=True)
             ratios = sorted(median_steps(steps, r) / median_steps(one, r) for r in resamples)
             print(
                 f"{mode} (run {run + 1}): {sum(v is not None for v in steps.values())}/{len(a.seeds)} seeds, "
                 f"ratio {median_steps(steps, a.seeds) / m1:.3f} (95 % interval {ratios[50]:.2f}-{ratios[1949]:.2f}); "
                 f"per block of ten seeds {', '.join(f'{median_steps(steps, b) / median_steps(one, b):.2f}' for b in blocks)}"
+                f"{seconds_of(secs, a.seeds)}"
             )
 
 
