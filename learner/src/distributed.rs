@@ -143,8 +143,20 @@ pub fn default_broadcast_every(algo: AlgoId) -> u64 {
     }
 }
 
-/// The default of `--envs` for `algo`: 1 for REINFORCE and TD(λ)-A2C, 4 for
-/// the others. A Monte-Carlo agent learns once per episode, and the
+/// The default of `--envs` for `algo`: 8 for DQN and DQN-SARSA, 1 for
+/// REINFORCE and TD(λ)-A2C, 4 for the others.
+///
+/// DQN's cost with actors is the policy lag counted in each environment
+/// stream's own steps: the mean lag of about 44 updates is shared by
+/// actors × envs streams, so one actor with one environment (every step 44
+/// updates stale) took 1.24–1.39× one process's env steps to the goal, and
+/// 2 actors × 4 environments 1.08× and 1.11× (seeds 261–360, two runs).
+/// With 8 environments each (16 streams) 1.00× and 1.04× on the same seeds,
+/// the least wall time of the variants tried there (`--max-ahead 8`, the
+/// other way to cut the lag, 1.02–1.03× with more waiting on credit;
+/// docs/performance.md, "DQN").
+///
+/// A Monte-Carlo agent learns once per episode, and the
 /// episodes in flight (actors × envs) are played by about the same weights
 /// and end close together: REINFORCE, which has no critic and (tuned)
 /// standardised returns, reaches the goal with actors only with few
@@ -156,6 +168,7 @@ pub fn default_broadcast_every(algo: AlgoId) -> u64 {
 /// keeps 4 (its trust region, `pg_clip`, bounds what those episodes do).
 pub fn default_envs(algo: AlgoId) -> usize {
     match algo {
+        AlgoId::Dqn | AlgoId::DqnSarsa => 8,
         AlgoId::Reinforce | AlgoId::TdLambdaA2c => 1,
         _ => 4,
     }
@@ -499,13 +512,14 @@ mod tests {
         dist: crate::cli::RunArgs,
     }
 
-    /// REINFORCE steps one environment per actor unless `--envs` says
-    /// otherwise; the other agents four.
+    /// REINFORCE and TD(λ)-A2C step one environment per actor unless
+    /// `--envs` says otherwise, DQN eight, the other agents four.
     #[test]
     fn the_default_envs_follow_the_agent_and_a_given_envs_wins() {
         let flags = |args: &[&str]| Flags::parse_from(std::iter::once("t").chain(args.iter().copied())).dist;
         let none = flags(&[]);
-        assert_eq!((none.envs(AlgoId::Reinforce), none.envs(AlgoId::McA2c), none.envs(AlgoId::Dqn)), (1, 4, 4));
+        assert_eq!((none.envs(AlgoId::Reinforce), none.envs(AlgoId::McA2c), none.envs(AlgoId::Dqn)), (1, 4, 8));
+        assert_eq!(none.envs(AlgoId::DqnSarsa), 8);
         assert_eq!(none.envs(AlgoId::TdLambdaA2c), 1);
         assert_eq!(default_broadcast_every(AlgoId::Reinforce), 1);
         assert_eq!(default_broadcast_every(AlgoId::McA2c), 4);
