@@ -20,6 +20,7 @@ keeps every run's env steps per seed (a JSON line per run) for pooling runs late
 
 import argparse
 import json
+import math
 import os
 import random
 import shlex
@@ -79,11 +80,27 @@ def seconds_of(seconds, seeds):
     empty where no time was kept (an earlier --out file without them)."""
     if all(seconds.get(s) is None for s in seeds):
         return ""
-    return f"; median {statistics.median(seconds[s] if seconds[s] is not None else float('inf') for s in seeds):.2f} s to the goal"
+    median = statistics.median(seconds[s] if seconds[s] is not None else math.inf for s in seeds)
+    return f"; median {median:.2f} s to the goal" if math.isfinite(median) else "; fewer than half reached the goal"
+
+
+def ratio(a, b):
+    """a / b for medians that may be infinite (fewer than half the seeds reached the goal): inf when only a is,
+    0 when only b is, NaN when both are."""
+    if math.isfinite(a) and math.isfinite(b):
+        return a / b
+    if math.isfinite(b):
+        return math.inf
+    return 0.0 if math.isfinite(a) else math.nan
+
+
+def shown(x, fmt):
+    """x formatted, or a dash where it is not a number (a median of seeds fewer than half of which reached)."""
+    return format(x, fmt) if math.isfinite(x) else "—"
 
 
 def median_steps(steps, seeds):
-    return statistics.median(steps[s] if steps[s] is not None else float("inf") for s in seeds)
+    return statistics.median(steps[s] if steps[s] is not None else math.inf for s in seeds)
 
 
 def main():
@@ -107,7 +124,8 @@ def main():
     if out:
         print(json.dumps({"mode": "--actors 0", "run": 1, "args": a.args, "goal": a.goal, "steps": one,
                           "seconds": one_s}), file=out, flush=True)
-    print(f"one process: {sum(v is not None for v in one.values())}/{len(a.seeds)} seeds, median {m1 / 1000:.1f} k"
+    median = f"median {m1 / 1000:.1f} k" if math.isfinite(m1) else "no median (fewer than half reached)"
+    print(f"one process: {sum(v is not None for v in one.values())}/{len(a.seeds)} seeds, {median}"
           f"{seconds_of(one_s, a.seeds)}")
     rng = random.Random(0)
     resamples = [[rng.choice(a.seeds) for _ in a.seeds] for _ in range(2000)]
@@ -117,11 +135,16 @@ def main():
             steps, secs = runs_of(a.launcher, shlex.split(mode), a.args, a.seeds, a.goal)
             if out:
                 print(json.dumps({"mode": mode, "run": run + 1, "steps": steps, "seconds": secs}), file=out, flush=True)
-            ratios = sorted(median_steps(steps, r) / median_steps(one, r) for r in resamples)
+            ratios = sorted(x for x in (ratio(median_steps(steps, r), median_steps(one, r)) for r in resamples)
+                            if not math.isnan(x))
+            point = ratio(median_steps(steps, a.seeds), m1)
+            finite = ratios and math.isfinite(point) and point > 0
+            lo, hi = (ratios[len(ratios) * 25 // 1000], ratios[len(ratios) * 975 // 1000 - 1]) if finite else (math.nan,) * 2
             print(
                 f"{mode} (run {run + 1}): {sum(v is not None for v in steps.values())}/{len(a.seeds)} seeds, "
-                f"ratio {median_steps(steps, a.seeds) / m1:.3f} (95 % interval {ratios[50]:.2f}-{ratios[1949]:.2f}); "
-                f"per block of ten seeds {', '.join(f'{median_steps(steps, b) / median_steps(one, b):.2f}' for b in blocks)}"
+                f"ratio {shown(point, '.3f')} "
+                f"({f'95 % interval {lo:.2f}-{hi:.2f}' if finite else 'no interval'}); per block of ten seeds "
+                f"{', '.join(shown(ratio(median_steps(steps, b), median_steps(one, b)), '.2f') for b in blocks)}"
                 f"{seconds_of(secs, a.seeds)}"
             )
 
