@@ -15,7 +15,8 @@ Usage (from the repository root, after `cargo build --release`):
     python3 scripts/actors_vs_one.py --seeds 221-260 --mode "--actors 2" --mode "--actors 1 --envs 1 --lockstep 1" \
         -- --algo dqn --preset tuned --episodes 1500
 Each mode may be given more than once (asynchronous runs differ); --runs N repeats every mode N times; --out FILE
-keeps every run's env steps per seed (a JSON line per run) for pooling runs later.
+keeps every run's env steps and seconds per seed (a JSON line per run) for pooling runs later, and --one FILE takes
+one process's runs from such a file instead of running them again.
 """
 
 import argparse
