@@ -263,12 +263,7 @@ impl BenchLearner {
         }
         let before = self.inbox.received();
         self.inbox.drain(64, |_| {})?;
-        for i in 0..self.actors.len() {
-            let target = self.inbox.consumed(i) + slack;
-            if target >= self.grants.granted(i) + slack / 2 {
-                self.grants.grant(i, target, 0, self.inbox.consumed(i))?;
-            }
-        }
+        self.grants.top_up_all(&self.inbox, slack)?;
         Ok(self.inbox.received() - before)
     }
 

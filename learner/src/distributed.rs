@@ -441,12 +441,7 @@ pub fn run_with(
             while run.session.stopped().is_none() {
                 let taken = inbox.drain(DRAIN_BATCHES, |a| run.consume(a))?;
                 run.failed()?;
-                for i in 0..opts.actors {
-                    let target = inbox.consumed(i) + slack;
-                    if target >= grants.granted(i) + slack / 2 {
-                        grants.grant(i, target, 0, inbox.consumed(i))?;
-                    }
-                }
+                grants.top_up_all(&inbox, slack)?;
                 if run.session.stopped().is_none() {
                     idle(&inbox, taken > 0)?;
                 }

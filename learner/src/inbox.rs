@@ -139,6 +139,11 @@ impl TransitionInbox {
         Ok(taken)
     }
 
+    /// Environments per actor.
+    pub fn envs(&self) -> usize {
+        self.envs
+    }
+
     /// Transitions taken from actor `actor`, valid or not.
     pub fn consumed(&self, actor: usize) -> u64 {
         self.consumed.get(actor).copied().unwrap_or(0)

@@ -308,6 +308,43 @@ fn every_algorithm_runs_with_actors() {
     }
 }
 
+/// An actor that steps more environments than its credit spans (16, with
+/// `--max-ahead 8`: 4 batches of 4 per step) is never left waiting for a
+/// grant: four asynchronous A2C runs play all their 400 episodes. Before
+/// the learner granted whenever less than a step was left, 8 of 12 such runs
+/// stalled for good, after 56 to 396 episodes; each of these takes about a
+/// second, and `--max-seconds` bounds a stalled one.
+#[test]
+fn an_actor_with_more_environments_than_credit_never_stalls() {
+    let dir = scratch("dist-credit-stall");
+    for seed in ["461", "462", "471", "472"] {
+        let (episodes, summary, stderr) = launch(
+            &dir,
+            &format!("a2c-{seed}.jsonl"),
+            &[
+                "--actors",
+                "1",
+                "--envs",
+                "16",
+                "--max-ahead",
+                "8",
+                "--algo",
+                "a2c",
+                "--preset",
+                "tuned",
+                "--seed",
+                seed,
+                "--episodes",
+                "400",
+                "--max-seconds",
+                "30",
+            ],
+        );
+        assert_eq!(summary["stopped"], "episodes", "seed {seed} stalled: {summary}\n{stderr}");
+        assert_eq!(episodes.len(), 400, "seed {seed}");
+    }
+}
+
 /// Nobody spins: a learner that no transitions reach, and an actor held
 /// back by a slow learner (8 updates of a 512×512 network per transition),
 /// each use under 5 % of a core while they wait.
