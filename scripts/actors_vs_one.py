@@ -29,15 +29,9 @@ import statistics
 import subprocess
 import tempfile
 
+from seedlist import seeds_of
+
 LAUNCHER = os.path.join(os.path.dirname(__file__), "..", "target", "release", "launcher")
-
-
-def seeds_of(text):
-    """`221-260` or `1,2,3`."""
-    if "-" in text:
-        a, b = text.split("-", 1)
-        return list(range(int(a), int(b) + 1))
-    return [int(s) for s in text.split(",")]
 
 
 def steps_to_goal(launcher, mode, args, seed, goal):
@@ -106,7 +100,7 @@ def median_steps(steps, seeds):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--seeds", type=seeds_of, default=seeds_of("221-260"), help="e.g. 221-260 (default) or 1,2,3")
+    p.add_argument("--seeds", type=seeds_of, default=seeds_of("221-260"), help="e.g. 221-260 (default), 1,2,3 or 1-3,7")
     p.add_argument("--mode", action="append", required=True, help='launcher flags of a mode, e.g. "--actors 2"')
     p.add_argument("--runs", type=int, default=1, help="runs of every mode (default 1)")
     p.add_argument("--goal", type=float, default=-100.0, help="the 100-episode mean to reach (default -100)")
@@ -120,8 +114,17 @@ def main():
         one, one_s = earlier_one_process(a.one, a.seeds, a.args, a.goal)
     else:
         one, one_s = runs_of(a.launcher, ["--actors", "0"], a.args, a.seeds, a.goal)
+    if a.out:
+        with open(a.out, "w") as out:
+            report(a, one, one_s, out)
+    else:
+        report(a, one, one_s, None)
+
+
+def report(a, one, one_s, out):
+    """Runs every mode and prints its ratio to one process's env steps (`one`), writing every run to `out` (an
+    open file, or None)."""
     m1 = median_steps(one, a.seeds)
-    out = open(a.out, "w") if a.out else None
     if out:
         print(json.dumps({"mode": "--actors 0", "run": 1, "args": a.args, "goal": a.goal, "steps": one,
                           "seconds": one_s}), file=out, flush=True)

@@ -24,15 +24,9 @@ import statistics
 import subprocess
 import tempfile
 
+from seedlist import seeds_of
+
 LAUNCHER = os.path.join(os.path.dirname(__file__), "..", "target", "release", "launcher")
-
-
-def seeds_of(text):
-    out = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        out.extend(range(int(lo), int(hi or lo) + 1))
-    return out
 
 
 def train(flags, seed, episodes, metrics, save=None):
