@@ -206,7 +206,7 @@ pub fn refuse_gym_in_process(cfg: &Config, in_process: bool, outputs: &Outputs) 
 /// them on) and the `learner`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RunArgs {
-    /// Environments each actor steps as a batch (actors take it from the run spec and must match it) [default: 8 for dqn and dqn-sarsa, 1 for reinforce and td-lambda-a2c, 4 for the others].
+    /// Environments each actor steps as a batch (actors take it from the run spec and must match it); a2c and ppo learn from rollouts of actors × envs environments, so this sets their size too (one a2c actor learns in about half the env steps with 16 as with 4: docs/performance.md) [default: 8 for dqn and dqn-sarsa, 1 for reinforce and td-lambda-a2c, 4 for the others].
     #[arg(long)]
     pub envs: Option<usize>,
     /// Learner updates between weight broadcasts to the actors (not with --lockstep, which broadcasts after every round) [default: 25 for dqn and dqn-sarsa, 1 for reinforce, 4 for the others].
