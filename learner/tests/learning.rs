@@ -7,15 +7,21 @@
 //! | agent | config | seed | goal | measured | budget |
 //! |---|---|---|---|---|---|
 //! | DQN | Table 1 | 1 | EMA ≥ −100 | episode 463 | 520 |
-//! | TD(0)-A2C | Table 1, hidden 128×128 | 1 | EMA ≥ −100 | episode 111 | 200 |
+//! | TD(0)-A2C | `--preset tuned` | 1 | EMA ≥ −100 | episode 88 (82 on the portable path) | 200 |
 //! | semi-gradient SARSA | Table 1 | 1 | 100-episode mean − random's ≥ 150 | +370 at 400 | 400 |
 //!
-//! TD(0)-A2C uses Table 1's alternative width (128): with 512 units and
-//! α = 1e-3 its policy collapses to a deterministic one on this seed (see the
-//! README's results).
+//! A fixed seed's outcome depends on the CPU's floating point (the SIMD
+//! kernels are chosen at run time), so each agent here is one that learns on
+//! nearly every seed, and the budgets leave room for another draw. TD(0)-A2C
+//! is the tuned preset's: Table 1's (512 units, or its alternative width of
+//! 128) collapses to a deterministic policy on most seeds — at 128×128 it
+//! reached the goal within 200 episodes on 2 of seeds 1–8 with AVX2 and 4
+//! with `RLCORE_SIMD=none`, and seed 1, which this test used to run, on an
+//! earlier machine but on neither path here — while the tuned preset
+//! reached it on all 8 seeds on both paths, by episode 124 at the latest.
 
 use learner::agents::AgentStats;
-use learner::config::{Config, Overrides};
+use learner::config::{Config, Overrides, Preset};
 use learner::metrics::{EpisodeRecord, StopReason, Summary};
 use learner::train::{self, Observer};
 use protocol::AlgoId;
@@ -61,7 +67,7 @@ fn dqn_reaches_an_ema_of_minus_100() {
 fn td_a2c_reaches_an_ema_of_minus_100() {
     let (s, _) = train(Overrides {
         algo: Some(AlgoId::TdA2c),
-        hidden: Some(vec![128, 128]),
+        preset: Some(Preset::Tuned),
         seed: Some(1),
         episodes: Some(200),
         until_ema: Some(-100.0),
