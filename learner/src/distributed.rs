@@ -437,11 +437,11 @@ pub fn run_with(
 
     match round {
         None => {
-            let slack = opts.max_ahead.max(opts.envs as u64);
             while run.session.stopped().is_none() {
                 let taken = inbox.drain(DRAIN_BATCHES, |a| run.consume(a))?;
                 run.failed()?;
-                grants.top_up_all(&inbox, slack)?;
+                // `top_up_to` raises the slack to one step of every environment.
+                grants.top_up_all(&inbox, opts.max_ahead)?;
                 if run.session.stopped().is_none() {
                     idle(&inbox, taken > 0)?;
                 }
