@@ -36,6 +36,8 @@ import statistics
 import sys
 import time
 
+from seedlist import seeds_of
+
 ENV_ID = "Acrobot-v1"
 GOAL = -100.0
 WINDOW = 100
@@ -84,25 +86,13 @@ ZOO = {
 
 
 def parse_seeds(text):
-    """`1,2,3` or `1-3` (or a mix) to a list of ints."""
-    seeds = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        lo, sep, hi = part.partition("-")
-        try:
-            if sep:
-                a, b = int(lo), int(hi)
-                if b < a:
-                    raise ValueError
-                seeds.extend(range(a, b + 1))
-            else:
-                seeds.append(int(part))
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"bad seed or range {part!r} (want e.g. 1,2,3 or 1-3)")
+    """`1,2,3` or `1-3` (or a mix) to a list of ints (scripts/seedlist.py), for argparse."""
+    try:
+        seeds = seeds_of(text)
+    except ValueError:
+        seeds = []
     if not seeds:
-        raise argparse.ArgumentTypeError("no seeds given")
+        raise argparse.ArgumentTypeError(f"bad seeds {text!r} (want e.g. 1,2,3 or 1-3)")
     return seeds
 
 
@@ -127,7 +117,7 @@ def positive_int(text):
 def run(algo, seed, budget, stop_at_goal, eval_episodes, env_id=ENV_ID, goal_return=GOAL, zoo=None):
     """Train one seed; return its row of figures. `env_id`, `goal_return` and
     `zoo` (one entry of a table like ZOO) default to Acrobot-v1's;
-    scripts/cartpole_vs_sb3.py passes CartPole-v1's."""
+    scripts/vs_sb3.py passes CartPole-v1's."""
     from stable_baselines3 import A2C, DQN, PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env

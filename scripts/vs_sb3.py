@@ -1,32 +1,37 @@
-"""CartPole-v1 end to end: ours beside Stable-Baselines3, in one run.
+"""Ours beside Stable-Baselines3 end to end, in one run: CartPole-v1 or Acrobot-v1.
 
 For seeds 1, 2, 3 (--seeds) it measures the env steps and wall seconds until
-the mean return of the last 100 training episodes first reaches 475
-(Gymnasium's reward threshold for CartPole-v1) for
-- Stable-Baselines3's PPO, DQN and A2C with rl-baselines3-zoo's CartPole-v1
-  hyperparameters (below), one PyTorch thread, stopped at the goal by a
+the mean return of the last 100 training episodes first reaches the goal
+(CartPole-v1: 475, Gymnasium's reward threshold; Acrobot-v1: -100, the
+project's goal) for
+- Stable-Baselines3's agents (--sb3) with rl-baselines3-zoo's hyperparameters
+  for that environment (CartPole-v1's below, Acrobot-v1's in
+  scripts/sb3_peers.py), one PyTorch thread, stopped at the goal by a
   callback (scripts/sb3_peers.py's `run`, which this script shares);
-- ours: `target/release/launcher --preset tuned --until-mean100 475` with the
-  built-in `cartpole-v1` in one process (`--actors 0`), and with
-  `--env gym:CartPole-v1 --actors 2` (two Python actors stepping Gymnasium,
-  the interpreter from --python, else $RL_PYTHON, else this one).
+- ours (--ours): `target/release/launcher --preset tuned --until-mean100 GOAL`
+  in one process (`--actors 0`) and with actors: for CartPole-v1 two Python
+  actors stepping Gymnasium (`--env gym:CartPole-v1 --actors 2`, the
+  interpreter from --python, else $RL_PYTHON, else this one); for Acrobot-v1
+  one and two of our own actors (`--actors 1`, `--actors 2`).
 
 Then it prints a table: per agent and mode, the seeds that reached the goal,
 the median env steps and wall seconds (a seed that missed counts as slower
 than any that reached), and the ratios to the fastest SB3 agent (lowest
 median wall seconds among those that reached on most seeds). Our wall
-seconds are the whole command's (process start to exit, the Python actors'
+seconds are the whole command's (process start to exit, the actors'
 start-up included); SB3's are from the start of `learn` to the goal, model
 construction excluded, so the comparison favours SB3.
 
 Optional and never run in CI: it needs Stable-Baselines3 and Gymnasium (they
-pull PyTorch, a few GB) and, for the Python actors, our `rl_actor` package.
-From the repository root, after `cargo build --release`:
-    python3 -m venv /work/sb3env
-    /work/sb3env/bin/pip install stable-baselines3 gymnasium -e python/
-    nice -n 10 /work/sb3env/bin/python scripts/cartpole_vs_sb3.py --json target/cartpole_vs_sb3.json
-SB3's DQN trains 128 mini-batches per 256 env steps on a 256x256 network,
-about a minute per seed here; the rest take seconds.
+pull PyTorch, a few GB) and, for CartPole's Python actors, our `rl_actor`
+package. From the repository root, after `cargo build --release`:
+    python3 -m venv target/sb3
+    target/sb3/bin/pip install stable-baselines3 gymnasium -e python/
+    target/sb3/bin/python scripts/vs_sb3.py --env cartpole-v1 --json target/vs_sb3_cartpole.json
+    target/sb3/bin/python scripts/vs_sb3.py --env acrobot-v1 --sb3 a2c,ppo --ours a2c,ppo
+SB3's DQN on CartPole trains 128 mini-batches per 256 env steps on a 256x256
+network, about a minute per seed here; on Acrobot about 2 CPU minutes per
+seed; the rest take seconds.
 """
 
 import argparse
@@ -41,8 +46,6 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import sb3_peers  # noqa: E402  (the shared SB3 runner)
 
-ENV_ID = "CartPole-v1"
-GOAL = 475.0
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 LAUNCHER = os.path.join(ROOT, "target", "release", "launcher")
 
@@ -62,7 +65,7 @@ def linear(initial):
 # Keys as in scripts/sb3_peers.py: `n_envs`, `normalize` and `n_timesteps`
 # (rl-zoo's budget, which also sets the length of PPO's linear schedules and
 # DQN's exploration) are rl-zoo's own; the rest goes to the SB3 algorithm.
-ZOO = {
+CARTPOLE_ZOO = {
     "ppo": {
         "n_envs": 8,
         "normalize": False,
@@ -108,13 +111,43 @@ ZOO = {
 }
 
 
-def ours(launcher, algo, mode, seed, episodes, python):
+# Per environment: Gymnasium's id, the goal, rl-zoo's settings for SB3, and
+# our modes (label -> the launcher's flags). A mode of Python actors needs
+# `rl_actor` in the --python interpreter.
+ENVS = {
+    "cartpole-v1": {
+        "id": "CartPole-v1",
+        "goal": 475.0,
+        "zoo": CARTPOLE_ZOO,
+        "modes": {
+            "1 process": ["--actors", "0", "--env", "cartpole-v1"],
+            "2 Python actors": ["--actors", "2", "--env", "gym:CartPole-v1"],
+        },
+    },
+    "acrobot-v1": {
+        "id": sb3_peers.ENV_ID,
+        "goal": sb3_peers.GOAL,
+        "zoo": sb3_peers.ZOO,
+        "modes": {
+            "1 process": ["--actors", "0", "--env", "acrobot-v1"],
+            "1 actor": ["--actors", "1", "--env", "acrobot-v1"],
+            "2 actors": ["--actors", "2", "--env", "acrobot-v1"],
+        },
+    },
+}
+
+
+def python_modes(modes):
+    return [m for m, flags in modes.items() if any(f.startswith("gym:") for f in flags)]
+
+
+def ours(launcher, env, algo, mode, seed, episodes, python):
     """One run of our launcher; its row of figures."""
-    env = {"1 process": ["--actors", "0", "--env", "cartpole-v1"],
-           "2 Python actors": ["--actors", "2", "--env", "gym:CartPole-v1"]}[mode]
+    goal = env["goal"]
+    flags = env["modes"][mode]
     with tempfile.TemporaryDirectory() as d:
         metrics = os.path.join(d, "m.jsonl")
-        cmd = [launcher, *env, "--algo", algo, "--preset", "tuned", "--until-mean100", f"{GOAL:g}",
+        cmd = [launcher, *flags, "--algo", algo, "--preset", "tuned", "--until-mean100", f"{goal:g}",
                "--seed", str(seed), "--episodes", str(episodes), "--metrics", metrics, "-q"]
         child_env = dict(os.environ, RL_PYTHON=python) if python else None
         start = time.perf_counter()
@@ -135,9 +168,10 @@ def ours(launcher, algo, mode, seed, episodes, python):
     }
 
 
-def sb3(algo, seed, eval_episodes):
-    zoo = ZOO[algo]
-    r = sb3_peers.run(algo, seed, zoo["n_timesteps"], True, eval_episodes, env_id=ENV_ID, goal_return=GOAL, zoo=zoo)
+def sb3(env, algo, seed, eval_episodes):
+    zoo = env["zoo"][algo]
+    r = sb3_peers.run(algo, seed, zoo["n_timesteps"], True, eval_episodes, env_id=env["id"], goal_return=env["goal"],
+                      zoo=zoo)
     return {
         "agent": f"SB3 {algo.upper()}",
         "mode": f"{zoo['n_envs']} env{'s' if zoo['n_envs'] > 1 else ''}, 1 torch thread",
@@ -206,6 +240,7 @@ def python_with_rl_actor(python):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--env", choices=list(ENVS), default="cartpole-v1", help="the environment (default cartpole-v1)")
     p.add_argument("--seeds", type=sb3_peers.parse_seeds, default=[1, 2, 3], help="e.g. 1,2,3 or 1-3 (default 1-3)")
     p.add_argument("--sb3", type=sb3_peers.parse_algos, default=["ppo", "a2c", "dqn"],
                    help="SB3 agents, comma list of ppo,a2c,dqn (default: all)")
@@ -216,28 +251,32 @@ def main():
     p.add_argument("--episodes", type=int, default=3000, help="our episode budget per run (default 3000)")
     p.add_argument("--python", default=os.environ.get("RL_PYTHON") or sys.executable,
                    help="interpreter of the Python actors (default $RL_PYTHON, else this one)")
-    p.add_argument("--no-python-actors", action="store_true", help="skip the gym:CartPole-v1 --actors 2 runs")
+    p.add_argument("--no-python-actors", action="store_true", help="skip the modes of Python actors (CartPole-v1's)")
     p.add_argument("--eval-episodes", type=int, default=0,
                    help="greedy evaluation episodes after each SB3 run (default 0: none; it does not change the goal figures)")
     p.add_argument("--json", metavar="PATH", help="also write the rows, versions and command to PATH")
     a = p.parse_args()
+    env = ENVS[a.env]
+    if a.no_python_actors and not python_modes(env["modes"]):
+        p.error(f"--no-python-actors: {a.env} has no mode of Python actors")
 
     if not os.path.exists(a.launcher):
         sys.exit(f"{a.launcher} is missing: run cargo build --release first")
     try:
         import torch
     except ImportError as e:
-        sys.exit(f"cartpole_vs_sb3.py needs stable-baselines3 and gymnasium ({e}); see its docstring")
+        sys.exit(f"vs_sb3.py needs stable-baselines3 and gymnasium ({e}); see its docstring")
     torch.set_num_threads(1)
     info = sb3_peers.versions()
+    modes = [m for m in env["modes"] if not (a.no_python_actors and m in python_modes(env["modes"]))]
     python = None
-    if not a.no_python_actors:
+    if python_modes({m: env["modes"][m] for m in modes}):
         python, why = python_with_rl_actor(a.python)
         if python is None:
             sys.exit(f"{a.python} cannot import rl_actor and gymnasium ({why}); pass --python, or --no-python-actors")
     load_start = os.getloadavg()[0]
     print(
-        f"CartPole-v1 to a 100-episode mean of {GOAL:g}, seeds {a.seeds}; Stable-Baselines3 {info['stable_baselines3']}, "
+        f"{env['id']} to a 100-episode mean of {env['goal']:g}, seeds {a.seeds}; Stable-Baselines3 {info['stable_baselines3']}, "
         f"Gymnasium {info['gymnasium']}, PyTorch {info['torch']} ({info['torch_threads']} thread), Python {info['python']}; "
         f"load average {load_start:.2f} on {os.cpu_count()} CPUs",
         flush=True,
@@ -253,19 +292,18 @@ def main():
               + (f"not reached (best 100-episode mean {best})" if got is None else f"{got} env steps, {r['goal_wall_s']:.2f} s"),
               flush=True)
 
-    modes = ["1 process"] + ([] if a.no_python_actors else ["2 Python actors"])
     for algo in [x.strip() for x in a.ours.split(",") if x.strip()]:
         for mode in modes:
             for seed in a.seeds:
-                show(ours(a.launcher, algo, mode, seed, a.episodes, python))
+                show(ours(a.launcher, env, algo, mode, seed, a.episodes, python))
     for algo in a.sb3:
         for seed in a.seeds:
-            show(sb3(algo, seed, a.eval_episodes))
+            show(sb3(env, algo, seed, a.eval_episodes))
 
     print()
     print(table(rows))
     if a.json:
-        sb3_peers.write_json(a.json, "scripts/cartpole_vs_sb3.py", GOAL, info, load_start, rows)
+        sb3_peers.write_json(a.json, "scripts/vs_sb3.py", env["goal"], info, load_start, rows)
 
 if __name__ == "__main__":
     main()
