@@ -301,7 +301,12 @@ impl Session {
     }
 }
 
-/// The learner's spec: subscribe and wait (on a 20 ms timer) for the sample.
+/// How often a starting actor looks for the spec and the first weights
+/// (the learner refreshes its connections every 10 ms while an actor has
+/// sent nothing, so that a run starts within milliseconds).
+const JOIN_POLL: Duration = Duration::from_millis(5);
+
+/// The learner's spec: subscribe and wait (on a [`JOIN_POLL`] timer) for the sample.
 fn wait_for_spec(space: &RunSpace, node: &Node<ipc::Service>, opts: &ActorOptions) -> Result<RunSpec, ActorError> {
     let no_spec = || ActorError::NoSpec { run: opts.run.clone(), waited: opts.spec_timeout };
     let deadline = Instant::now() + opts.spec_timeout;
@@ -317,7 +322,7 @@ fn wait_for_spec(space: &RunSpace, node: &Node<ipc::Service>, opts: &ActorOption
         if Instant::now() >= deadline {
             return Err(no_spec());
         }
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(JOIN_POLL);
     }
 }
 
@@ -391,7 +396,7 @@ pub fn play(
         if Instant::now() >= deadline {
             return Err(ActorError::NoWeights(first_weights_timeout));
         }
-        session.credit.wait(Duration::from_millis(20))?;
+        session.credit.wait(JOIN_POLL)?;
     }
     tracing::info!(actor = session.index, envs = session.envs, "first weights received; stepping");
 

@@ -56,6 +56,23 @@ const STATUS_EVERY: Duration = Duration::from_millis(500);
 /// How often the learner reports its [`Load`] to the observer.
 pub const LOAD_EVERY: Duration = Duration::from_secs(5);
 
+/// How often the learner refreshes its publishers' connections once every
+/// actor has sent something. A new subscriber gets the run spec, the latest
+/// weights and its grant only then (iceoryx2 hands a publisher's history to
+/// a subscriber on the publisher's next send or connection update), and an
+/// actor needs two such rounds to start: the spec, then the weights of the
+/// network the spec describes.
+const CONNECTIONS_EVERY: Duration = Duration::from_millis(200);
+
+/// The same, and the longest idle wait, while some actor has sent nothing
+/// yet: a starting run's actors then begin stepping within milliseconds
+/// rather than after two [`CONNECTIONS_EVERY`] (measured: one A2C actor's
+/// first step came about 450 ms after the learner's first weights).
+const JOINING_EVERY: Duration = Duration::from_millis(10);
+
+/// The longest idle wait of a running learner (an arrival wakes it sooner).
+const IDLE_WAIT: Duration = Duration::from_millis(50);
+
 /// The policy lag of one actor's episodes, in updates (weights versions
 /// behind the learner when the learner took the episode's last step).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -410,7 +427,7 @@ pub fn run_with(
         } else if last_arrival.elapsed() >= opts.idle_timeout {
             Err(DistributedError::Idle(opts.idle_timeout))
         } else {
-            inbox.wait(Duration::from_millis(50))?;
+            inbox.wait(if inbox.joining() { JOINING_EVERY } else { IDLE_WAIT })?;
             Ok(())
         }
     };
@@ -426,7 +443,8 @@ pub fn run_with(
                 run.session.observer().load(&load, false).map_err(TrainError::from)?;
                 last_load = (Instant::now(), (load.wall_s, load.busy_s));
             }
-            if last_connections.elapsed() >= Duration::from_millis(200) {
+            let every = if inbox.joining() { JOINING_EVERY } else { CONNECTIONS_EVERY };
+            if last_connections.elapsed() >= every {
                 run.weights.update_connections()?;
                 spec.update_connections()?;
                 grants.update_connections()?;

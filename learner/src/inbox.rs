@@ -149,6 +149,11 @@ impl TransitionInbox {
         self.consumed.get(actor).copied().unwrap_or(0)
     }
 
+    /// Whether some actor has not sent anything yet (the run is starting).
+    pub fn joining(&self) -> bool {
+        self.consumed.contains(&0)
+    }
+
     /// Transitions received from every actor, valid or not.
     pub fn received(&self) -> u64 {
         self.consumed.iter().sum()
