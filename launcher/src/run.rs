@@ -144,7 +144,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         "--actors".into(),
         all_actors.to_string(),
         "--envs".into(),
-        dist.envs(cfg.algo).to_string(),
+        dist.envs(cfg.algo, cfg.n_envs, all_actors).to_string(),
         "--config".into(),
         config_path.display().to_string(),
     ];
@@ -224,7 +224,10 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         k if k == flags.actors => format!("{k} Python actors"),
         k => format!("{} actors ({} Rust, {k} Python)", flags.actors, flags.actors - k),
     };
-    eprintln!("launcher: run {id}: learner and {kinds} ({} environments each, {mode})", dist.envs(cfg.algo));
+    eprintln!(
+        "launcher: run {id}: learner and {kinds} ({} environments each, {mode})",
+        dist.envs(cfg.algo, cfg.n_envs, all_actors)
+    );
     if let Some(r) = &flags.remote {
         eprintln!(
             "launcher: run {id}: waiting for {} remote actors (indices {}..{all_actors}) at {:?}",

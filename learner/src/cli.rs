@@ -206,7 +206,7 @@ pub fn refuse_gym_in_process(cfg: &Config, in_process: bool, outputs: &Outputs) 
 /// them on) and the `learner`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RunArgs {
-    /// Environments each actor steps as a batch (actors take it from the run spec and must match it); a2c and ppo learn from rollouts of actors × envs environments, so this sets their size too (one a2c actor learns in about half the env steps with 16 as with 4: docs/performance.md) [default: 8 for dqn and dqn-sarsa, 1 for reinforce and td-lambda-a2c, 4 for the others].
+    /// Environments each actor steps as a batch (actors take it from the run spec and must match it); a2c and ppo learn from rollouts of actors × envs environments, so this sets their size too [default: 8 for dqn and dqn-sarsa, 1 for reinforce and td-lambda-a2c, for a2c one process's --n-envs shared out between the actors (tuned: 16, so 8 each for 2 actors; a rollout the size of one process's needs the fewest env steps: docs/performance.md), 4 for the others].
     #[arg(long)]
     pub envs: Option<usize>,
     /// Learner updates between weight broadcasts to the actors (not with --lockstep, which broadcasts after every round) [default: 25 for dqn and dqn-sarsa, 1 for reinforce, 4 for the others].
@@ -241,9 +241,10 @@ impl RunArgs {
         Ok(())
     }
 
-    /// `--envs`, or its default for `algo`.
-    pub fn envs(&self, algo: AlgoId) -> usize {
-        self.envs.unwrap_or_else(|| default_envs(algo))
+    /// `--envs`, or its default for `algo` with `actors` actors, where one
+    /// process would step `n_envs` environments ([`default_envs`]).
+    pub fn envs(&self, algo: AlgoId, n_envs: usize, actors: usize) -> usize {
+        self.envs.unwrap_or_else(|| default_envs(algo, n_envs, actors))
     }
 
     /// `--max-ahead`, or its default for `algo`.
@@ -256,12 +257,14 @@ impl RunArgs {
         self.broadcast_every.unwrap_or_else(|| default_broadcast_every(algo)).max(1)
     }
 
-    /// The learner's options for run `run` of `algo` with `actors` actors.
-    pub fn options(&self, run: &str, actors: usize, algo: AlgoId, idle_timeout: Duration) -> LearnerOptions {
+    /// The learner's options for run `run` of `cfg` (as configured, before
+    /// a rollout takes the actors' environments) with `actors` actors.
+    pub fn options(&self, run: &str, actors: usize, cfg: &Config, idle_timeout: Duration) -> LearnerOptions {
+        let algo = cfg.algo;
         LearnerOptions {
             run: run.to_string(),
             actors,
-            envs: self.envs(algo),
+            envs: self.envs(algo, cfg.n_envs, actors),
             broadcast_every: self.broadcast_every(algo),
             max_ahead: self.max_ahead(algo),
             lockstep: self.lockstep.map(|s| s.max(1)),

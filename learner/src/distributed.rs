@@ -160,8 +160,23 @@ pub fn default_broadcast_every(algo: AlgoId) -> u64 {
     }
 }
 
-/// The default of `--envs` for `algo`: 8 for DQN and DQN-SARSA, 1 for
-/// REINFORCE and TD(λ)-A2C, 4 for the others.
+/// The default of `--envs` for `algo` in a run of `actors` actors whose
+/// configuration steps `n_envs` environments in one process: 8 for DQN and
+/// DQN-SARSA, 1 for REINFORCE and TD(λ)-A2C, `n_envs / actors` (rounded
+/// down, at least 1) for A2C, 4 for the others.
+///
+/// A2C learns once per rollout of every environment of the run, so the
+/// rollout's size is part of the algorithm: with actors it holds
+/// `actors × envs` environments, and A2C's cost with actors was mostly that
+/// its rollout was not one process's. With the tuned 16 in one process, two
+/// actors of 4 took 1.31× and 1.14× one process's env steps to the goal,
+/// two of 8 (the rollout of one process) 1.09× and 0.96× (seeds 501–600,
+/// 621–720), and lockstep rounds of two actors of 8, which play one
+/// process's loop, 1.04×; one process with 8 took 1.17×. So actors share
+/// one process's environments out between them, as Sample Factory and
+/// RLlib size a train batch. PPO keeps 4 per actor: it learns from
+/// rollouts of 4 environments in fewer env steps than from 16, in one
+/// process as with actors (docs/performance.md, "Batched actor-critics").
 ///
 /// DQN's cost with actors is the policy lag counted in each environment
 /// stream's own steps: the mean lag of about 44 updates is shared by
@@ -183,10 +198,11 @@ pub fn default_broadcast_every(algo: AlgoId) -> u64 {
 /// fed step by step with traces per environment (as now) 4 took 1.11× and
 /// 0.99× on seeds 181–190 and 171–180, within the noise of 1's. MC-A2C
 /// keeps 4 (its trust region, `pg_clip`, bounds what those episodes do).
-pub fn default_envs(algo: AlgoId) -> usize {
+pub fn default_envs(algo: AlgoId, n_envs: usize, actors: usize) -> usize {
     match algo {
         AlgoId::Dqn | AlgoId::DqnSarsa => 8,
         AlgoId::Reinforce | AlgoId::TdLambdaA2c => 1,
+        AlgoId::A2c => (n_envs / actors.max(1)).max(1),
         _ => 4,
     }
 }
@@ -526,18 +542,29 @@ mod tests {
     }
 
     /// REINFORCE and TD(λ)-A2C step one environment per actor unless
-    /// `--envs` says otherwise, DQN eight, the other agents four.
+    /// `--envs` says otherwise, DQN eight, A2C its share of one process's
+    /// environments, the other agents four.
     #[test]
     fn the_default_envs_follow_the_agent_and_a_given_envs_wins() {
         let flags = |args: &[&str]| Flags::parse_from(std::iter::once("t").chain(args.iter().copied())).dist;
         let none = flags(&[]);
-        assert_eq!((none.envs(AlgoId::Reinforce), none.envs(AlgoId::McA2c), none.envs(AlgoId::Dqn)), (1, 4, 8));
-        assert_eq!(none.envs(AlgoId::DqnSarsa), 8);
-        assert_eq!(none.envs(AlgoId::TdLambdaA2c), 1);
+        let envs = |algo, n_envs, actors| none.envs(algo, n_envs, actors);
+        assert_eq!((envs(AlgoId::Reinforce, 16, 2), envs(AlgoId::McA2c, 16, 2), envs(AlgoId::Dqn, 16, 2)), (1, 4, 8));
+        assert_eq!(
+            (envs(AlgoId::DqnSarsa, 4, 2), envs(AlgoId::TdLambdaA2c, 4, 2), envs(AlgoId::Ppo, 16, 2)),
+            (8, 1, 4)
+        );
+        // A2C: one process's 16 shared by 1, 2, 3 and 4 actors; never none.
+        let a2c: Vec<usize> = [1, 2, 3, 4].iter().map(|&k| envs(AlgoId::A2c, 16, k)).collect();
+        assert_eq!(a2c, [16, 8, 5, 4]);
+        assert_eq!((envs(AlgoId::A2c, 4, 8), envs(AlgoId::A2c, 8, 0)), (1, 8));
         assert_eq!(default_broadcast_every(AlgoId::Reinforce), 1);
         assert_eq!(default_broadcast_every(AlgoId::McA2c), 4);
-        assert_eq!(none.options("r", 2, AlgoId::Reinforce, Duration::from_secs(1)).envs, 1);
+        let tuned = |algo| crate::config::Config::tuned(algo);
+        assert_eq!(tuned(AlgoId::A2c).n_envs, 16);
+        assert_eq!(none.options("r", 2, &tuned(AlgoId::A2c), Duration::from_secs(1)).envs, 8);
+        assert_eq!(none.options("r", 2, &tuned(AlgoId::Reinforce), Duration::from_secs(1)).envs, 1);
         let given = flags(&["--envs", "3"]);
-        assert_eq!((given.envs(AlgoId::Reinforce), given.envs(AlgoId::TdA2c)), (3, 3));
+        assert_eq!((given.envs(AlgoId::Reinforce, 16, 2), given.envs(AlgoId::A2c, 16, 2)), (3, 3));
     }
 }

@@ -284,21 +284,30 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     }
     let outputs = args.outputs().map_err(anyhow::Error::msg)?;
     let mut cfg = args.resolve()?;
-    if cli.run.is_some() && cfg.algo.is_batched() {
+    // A learner of a run: its options follow the configuration as given
+    // (A2C's default --envs shares the configured environments out).
+    let opts = match &cli.run {
+        Some(run) => {
+            let idle = std::time::Duration::try_from_secs_f64(cli.idle_timeout)
+                .map_err(|_| anyhow::anyhow!("--idle-timeout must be a positive number of seconds"))?;
+            cli.dist.check().map_err(anyhow::Error::msg)?;
+            Some(cli.dist.options(run, cli.actors, &cfg, idle))
+        }
+        None => None,
+    };
+    if let Some(o) = &opts
+        && cfg.algo.is_batched()
+    {
         // With actors a rollout holds every actor's environments.
-        cfg.n_envs = cli.actors.max(1) * cli.dist.envs(cfg.algo).max(1);
+        cfg.n_envs = o.actors.max(1) * o.envs.max(1);
         cfg.validate()?;
     }
     learner::cli::refuse_gym_in_process(&cfg, mode == Mode::OneProcess, &outputs).map_err(anyhow::Error::msg)?;
     let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
     let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;
-    match &cli.run {
-        Some(run) => {
-            let idle = std::time::Duration::try_from_secs_f64(cli.idle_timeout)
-                .map_err(|_| anyhow::anyhow!("--idle-timeout must be a positive number of seconds"))?;
-            cli.dist.check().map_err(anyhow::Error::msg)?;
-            let opts = cli.dist.options(run, cli.actors, cfg.algo, idle);
-            learner::distributed::run_with(&cfg, &opts, &mut progress, &outputs, checkpointing.as_ref(), resumed)?;
+    match &opts {
+        Some(opts) => {
+            learner::distributed::run_with(&cfg, opts, &mut progress, &outputs, checkpointing.as_ref(), resumed)?;
         }
         None => {
             learner::train::run_with(&cfg, &mut progress, &outputs, checkpointing.as_ref(), resumed)?;

@@ -48,11 +48,14 @@ fn a2c_and_ppo_reach_acrobots_goal_in_one_process() {
     }
 }
 
-/// Two actors of 4 environments each, in lockstep: every rollout holds the
-/// 8 environments' steps (V-trace-corrected for the weights they were played
+/// Two actors in lockstep, with their default environments (A2C: the tuned
+/// 16 shared out, 8 each; PPO: 4 each): every rollout holds all the actors'
+/// environments' steps (V-trace-corrected for the weights they were played
 /// with); two runs of one seed at the same time write the same metrics file,
-/// wall times aside, and reach the goal. Measured on seed 2: A2C 29.2 k env
-/// steps, PPO 59.6 k (with ReLU hidden layers 37.3 k and 61.1 k).
+/// wall times aside, and reach the goal. Measured on seed 2 on a 2-core AMD
+/// EPYC with AVX2: A2C 28.5 k env steps, PPO 61.8 k (on an AVX-512 Xeon,
+/// with 4 environments per A2C actor: 29.2 k and 59.6 k; with ReLU hidden
+/// layers 37.3 k and 61.1 k).
 #[test]
 fn a2c_and_ppo_with_two_actors_in_lockstep_repeat_exactly_and_reach_the_goal() {
     let dir = scratch("batched-lockstep");
