@@ -186,7 +186,10 @@ fn dqn_with_two_local_and_two_remote_actors_reaches_the_goal() {
     let l = launcher();
     let dir = workdir("goal");
     certificates(&dir, "ca", &["learner", "worker"]);
-    let goal = "--episodes 1500 --until-ema -100 --max-seconds 200";
+    // The 100-episode mean, not the EMA: the EMA starts at the first return, and with
+    // 32 environments the first episode to end is often a remote one that started
+    // late, played by trained weights (seen: a run stopped at episode 1, return -90).
+    let goal = "--episodes 1500 --until-mean100 -100 --max-seconds 200";
     let mut hosts = Hosts::start(
         &dir,
         &[
@@ -202,7 +205,7 @@ fn dqn_with_two_local_and_two_remote_actors_reaches_the_goal() {
     assert_eq!(hosts.rc("home"), "0", "learner's host: {}", hosts.log("home"));
     assert_eq!(hosts.rc("worker"), "0", "remote host: {}", hosts.log("worker"));
     let (episodes, summary) = read_metrics(&dir.join("home.jsonl"));
-    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
+    assert!(!summary["mean100_reached"]["-100"].is_null(), "mean100 -100 not reached: {summary}");
     assert_eq!(summary["distributed"]["actors"], 4);
     assert_eq!(summary["distributed"]["transitions_rejected"], 0);
     assert_eq!(actors_of(&episodes), BTreeSet::from([0, 1, 2, 3]), "episodes from every actor, local and remote");
@@ -313,7 +316,10 @@ fn the_remote_bridge_killed_mid_run_comes_back_and_the_run_reaches_its_goal() {
     let l = launcher();
     let dir = workdir("killed");
     certificates(&dir, "ca", &["learner", "worker"]);
-    let goal = "--episodes 1500 --until-ema -100 --max-seconds 200";
+    // The 100-episode mean, not the EMA: the EMA starts at the first return, and with
+    // 32 environments the first episode to end is often a remote one that started
+    // late, played by trained weights (seen: a run stopped at episode 1, return -90).
+    let goal = "--episodes 1500 --until-mean100 -100 --max-seconds 200";
     let mut hosts = Hosts::start(
         &dir,
         &[
@@ -342,7 +348,7 @@ fn the_remote_bridge_killed_mid_run_comes_back_and_the_run_reaches_its_goal() {
     assert_eq!(hosts.rc("worker"), "0", "remote host: {}", hosts.log("worker"));
     assert!(hosts.log("worker").contains("restarting it and its actors"), "{}", hosts.log("worker"));
     let (episodes, summary) = read_metrics(&metrics);
-    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
+    assert!(!summary["mean100_reached"]["-100"].is_null(), "mean100 -100 not reached: {summary}");
     let after = actors_of(&episodes[killed_at..]);
     assert!(after.contains(&2) && after.contains(&3), "the remote actors' episodes did not resume: {after:?}");
     for host in ["learner-host", "remote-host"] {
