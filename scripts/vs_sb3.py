@@ -268,9 +268,10 @@ def main():
         sys.exit(f"vs_sb3.py needs stable-baselines3 and gymnasium ({e}); see its docstring")
     torch.set_num_threads(1)
     info = sb3_peers.versions()
-    modes = [m for m in env["modes"] if not (a.no_python_actors and m in python_modes(env["modes"]))]
+    with_python = python_modes(env["modes"])
+    modes = [m for m in env["modes"] if not (a.no_python_actors and m in with_python)]
     python = None
-    if python_modes({m: env["modes"][m] for m in modes}):
+    if any(m in with_python for m in modes):
         python, why = python_with_rl_actor(a.python)
         if python is None:
             sys.exit(f"{a.python} cannot import rl_actor and gymnasium ({why}); pass --python, or --no-python-actors")

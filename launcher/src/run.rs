@@ -138,13 +138,14 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
 
     let dist = flags.dist;
     let all_actors = flags.actors + flags.remote.as_ref().map_or(0, |r| r.count);
+    let envs = dist.envs(cfg.algo, cfg.n_envs, all_actors);
     let mut learner_args = vec![
         "--run".to_string(),
         id.clone(),
         "--actors".into(),
         all_actors.to_string(),
         "--envs".into(),
-        dist.envs(cfg.algo, cfg.n_envs, all_actors).to_string(),
+        envs.to_string(),
         "--config".into(),
         config_path.display().to_string(),
     ];
@@ -224,10 +225,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         k if k == flags.actors => format!("{k} Python actors"),
         k => format!("{} actors ({} Rust, {k} Python)", flags.actors, flags.actors - k),
     };
-    eprintln!(
-        "launcher: run {id}: learner and {kinds} ({} environments each, {mode})",
-        dist.envs(cfg.algo, cfg.n_envs, all_actors)
-    );
+    eprintln!("launcher: run {id}: learner and {kinds} ({envs} environments each, {mode})");
     if let Some(r) = &flags.remote {
         eprintln!(
             "launcher: run {id}: waiting for {} remote actors (indices {}..{all_actors}) at {:?}",
