@@ -7,6 +7,14 @@
 //! - **EMA**: `ema ← (1 − α)·ema + α·G` with `α = ema_alpha` (0.05 by
 //!   default, a time constant of about 20 episodes), starting at the first
 //!   return. The report's figures and its `--until-ema` stopping rule use it.
+//!   It counts as having reached a threshold (a milestone, `--until-ema`)
+//!   only once it has averaged its time constant, `⌈1/α⌉` episodes (20 by
+//!   default; at most 100): before that it is a few returns, and with many
+//!   environments the first episodes to end are the short ones, so a lucky
+//!   first return would otherwise stop a run at once. In one process the
+//!   first return is a random policy's (Acrobot −500, CartPole about 20),
+//!   from which the EMA takes longer than 20 episodes to climb to a goal,
+//!   so runs there stop where they did before this rule.
 //! - **mean100**: the mean return of the last 100 episodes (of all so far
 //!   before the 100th), the figure Gymnasium and Stable-Baselines3 report. It
 //!   counts as having reached a threshold only once it spans 100 episodes.
@@ -138,8 +146,9 @@ impl ReturnTracker {
         if full {
             self.best_mean100 = self.best_mean100.max(mean100);
         }
+        let settled = self.ema_settled();
         for (i, &t) in self.thresholds.iter().enumerate() {
-            if ema >= t && self.ema_reached[i].is_none() {
+            if settled && ema >= t && self.ema_reached[i].is_none() {
                 self.ema_reached[i] = Some(at);
             }
             if full && mean100 >= t && self.mean100_reached[i].is_none() {
@@ -152,6 +161,19 @@ impl ReturnTracker {
     /// The current EMA (`-inf` before any episode).
     pub fn ema(&self) -> f64 {
         self.ema.unwrap_or(f64::NEG_INFINITY)
+    }
+
+    /// Episodes the EMA must average before it counts as reaching a
+    /// threshold: its time constant `⌈1/α⌉`, at most the 100 the window
+    /// holds (which is what counts them, so checkpoints keep their format).
+    pub fn ema_warmup(&self) -> usize {
+        // 1/0.05 is 20 up to rounding: the ε keeps ⌈·⌉ from making it 21.
+        ((1.0 / self.alpha - 1e-9).ceil().max(1.0) as usize).min(100)
+    }
+
+    /// Has the EMA averaged [`Self::ema_warmup`] episodes?
+    pub fn ema_settled(&self) -> bool {
+        self.window.len() >= self.ema_warmup()
     }
 
     /// The current EMA and mean of the last (up to) 100 returns (`-inf` and
@@ -428,6 +450,26 @@ mod tests {
     }
 
     #[test]
+    fn a_lucky_first_return_is_no_milestone_until_the_ema_has_averaged_its_time_constant() {
+        let mut t = ReturnTracker::new(0.05);
+        assert_eq!(t.ema_warmup(), 20);
+        // The first episode to end is a short one: the EMA is −63 at once, but it is one return.
+        t.record(-63.0, at(1));
+        assert!(t.ema() >= -75.0 && !t.ema_settled());
+        for i in 2..=19 {
+            t.record(-90.0, at(i));
+        }
+        assert!(t.ema_reached().iter().all(Option::is_none), "not before 20 episodes");
+        t.record(-90.0, at(20));
+        assert!(t.ema_settled());
+        assert_eq!((t.ema_reached()[0], t.ema_reached()[1]), (Some(at(20)), None));
+        // The time constant is ⌈1/α⌉, bounded by the window that counts it.
+        assert_eq!(ReturnTracker::new(1.0).ema_warmup(), 1);
+        assert_eq!(ReturnTracker::new(0.3).ema_warmup(), 4);
+        assert_eq!(ReturnTracker::new(0.001).ema_warmup(), 100);
+    }
+
+    #[test]
     fn cartpole_milestones_are_its_goals_and_survive_a_checkpoint() {
         let cartpole: EnvName = "cartpole-v1".parse().unwrap();
         assert_eq!(thresholds(&cartpole), [475.0, 195.0]);
@@ -447,7 +489,8 @@ mod tests {
         assert_eq!(t.mean100_reached()[0], Some(at(188)));
         let s = Summary::new("mc-a2c", "cartpole-v1", 1, 200, 2000, 200, 0, StopReason::Episodes, &t, 0.0);
         assert_eq!(s.mean100_reached.keys().collect::<Vec<_>>(), ["195", "475"]);
-        assert_eq!((s.mean100_reached["475"], s.ema_reached["195"]), (Some(at(188)), Some(at(1))));
+        // The EMA (α = 0.05) was 300 from the first return, but counts from its 20th.
+        assert_eq!((s.mean100_reached["475"], s.ema_reached["195"]), (Some(at(188)), Some(at(20))));
         // A checkpoint keeps the milestones; the session puts the thresholds back.
         let bytes = bincode::serde::encode_to_vec(&t, bincode::config::standard()).unwrap();
         let (mut back, _): (ReturnTracker, _) =

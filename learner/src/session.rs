@@ -13,7 +13,7 @@
 //! lag ← learner's updates − weights version the episode was played with   (actors only)
 //! ema, mean100 ← tracker.record(return);  observer.episode(record)        (metrics file, progress)
 //! re-initialise if, reinit_after episodes after the last initialisation, ema < reinit_below
-//! stop if ema ≥ until_ema, mean100 ≥ until_mean100, episode = episodes,
+//! stop if ema ≥ until_ema (after ⌈1/α⌉ episodes), mean100 ≥ until_mean100 (after 100), episode = episodes,
 //!      the clock ≥ max_seconds, or SIGINT/SIGTERM
 //! every eval_every episodes: eval_episodes greedy episodes → observer.eval; the best kept as FILE.best
 //! checkpoint every checkpoint_every updates (unless stopping: the end writes one)
@@ -407,7 +407,9 @@ impl<'a> Session<'a> {
 /// The report's rules applied after every episode: re-initialise when,
 /// `reinit_after` episodes after the last (re-)initialisation, the EMA is
 /// still below `reinit_below` (checked once per initialisation), and stop
-/// when the EMA reaches `until_ema` or the 100-episode mean `until_mean100`.
+/// when the EMA reaches `until_ema` (once it has averaged its time
+/// constant: [`ReturnTracker::ema_settled`]) or the 100-episode mean
+/// `until_mean100` (once it spans 100 episodes).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Rules {
     reinit_after: usize,
@@ -453,7 +455,7 @@ impl Rules {
     /// Which goal the returns so far reached, if any: `until_ema`, then
     /// `until_mean100`.
     pub fn reached_goal(&self, tracker: &ReturnTracker) -> Option<StopReason> {
-        if self.until_ema.is_some_and(|u| tracker.ema() >= u) {
+        if self.until_ema.is_some_and(|u| tracker.ema_settled() && tracker.ema() >= u) {
             Some(StopReason::UntilEma)
         } else if self.until_mean100.is_some_and(|u| tracker.full_mean100().is_some_and(|m| m >= u)) {
             Some(StopReason::UntilMean100)
@@ -470,6 +472,25 @@ mod tests {
     #[test]
     fn the_best_policy_sits_beside_the_saved_one() {
         assert_eq!(best_path(Path::new("runs/dqn.rlp")), PathBuf::from("runs/dqn.rlp.best"));
+    }
+
+    #[test]
+    fn until_ema_waits_for_the_ema_to_average_its_time_constant() {
+        let mut cfg = Config::defaults(protocol::AlgoId::Dqn);
+        cfg.until_ema = Some(-100.0);
+        let rules = Rules::new(&cfg);
+        let mut tracker = ReturnTracker::new(cfg.ema_alpha);
+        let at = |episode| Milestone { episode, env_steps: 0, wall_s: 0.0 };
+        let mut stopped_at = None;
+        for episode in 1..=30 {
+            // One lucky short episode first, as the first to end of many environments is.
+            tracker.record(if episode == 1 { -70.0 } else { -95.0 }, at(episode));
+            if let Some(why) = rules.reached_goal(&tracker) {
+                stopped_at = Some((episode, why));
+                break;
+            }
+        }
+        assert_eq!(stopped_at, Some((20, StopReason::UntilEma)));
     }
 
     #[test]

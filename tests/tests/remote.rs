@@ -186,9 +186,10 @@ fn dqn_with_two_local_and_two_remote_actors_reaches_the_goal() {
     let l = launcher();
     let dir = workdir("goal");
     certificates(&dir, "ca", &["learner", "worker"]);
-    // The 100-episode mean, not the EMA: the EMA starts at the first return, and with
-    // 32 environments the first episode to end is often a remote one that started
-    // late, played by trained weights (seen: a run stopped at episode 1, return -90).
+    // The 100-episode mean, the benchmark's goal: with 32 environments the first
+    // episodes to end are often remote ones that started late, played by trained
+    // weights (seen, before the EMA's warm-up: a run stopped at episode 1, return -90);
+    // 100 episodes average that out where the EMA's 20 may not.
     let goal = "--episodes 1500 --until-mean100 -100 --max-seconds 200";
     let mut hosts = Hosts::start(
         &dir,
@@ -316,9 +317,10 @@ fn the_remote_bridge_killed_mid_run_comes_back_and_the_run_reaches_its_goal() {
     let l = launcher();
     let dir = workdir("killed");
     certificates(&dir, "ca", &["learner", "worker"]);
-    // The 100-episode mean, not the EMA: the EMA starts at the first return, and with
-    // 32 environments the first episode to end is often a remote one that started
-    // late, played by trained weights (seen: a run stopped at episode 1, return -90).
+    // The 100-episode mean, the benchmark's goal: with 32 environments the first
+    // episodes to end are often remote ones that started late, played by trained
+    // weights (seen, before the EMA's warm-up: a run stopped at episode 1, return -90);
+    // 100 episodes average that out where the EMA's 20 may not.
     let goal = "--episodes 1500 --until-mean100 -100 --max-seconds 200";
     let mut hosts = Hosts::start(
         &dir,

@@ -92,7 +92,8 @@ pub struct Config {
     #[serde(default)]
     pub until_mean100: Option<f64>,
     /// Smoothing factor α of the EMA of returns: `ema ← (1−α)·ema + α·G`,
-    /// starting at the first return.
+    /// starting at the first return; its milestones and `until_ema` count
+    /// from its ⌈1/α⌉-th episode (`metrics::ReturnTracker::ema_settled`).
     pub ema_alpha: f64,
     /// Re-initialise the weights when, this many episodes after the last
     /// (re-)initialisation, the EMA is still below `reinit_below`.

@@ -35,7 +35,7 @@ pub struct Overrides {
     /// Number of training episodes [default: 1000].
     #[arg(long)]
     pub episodes: Option<usize>,
-    /// Stop once the EMA of returns reaches this (e.g. -75).
+    /// Stop once the EMA of returns reaches this (e.g. -75), counted from the ⌈1/α⌉-th episode (20 by default).
     #[arg(long, allow_hyphen_values = true)]
     pub until_ema: Option<f64>,
     /// Stop once the mean return of the last 100 episodes reaches this (e.g. -100).
