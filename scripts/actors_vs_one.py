@@ -16,7 +16,11 @@ Usage (from the repository root, after `cargo build --release`):
         -- --algo dqn --preset tuned --episodes 1500
 Each mode may be given more than once (asynchronous runs differ); --runs N repeats every mode N times; --out FILE
 keeps every run's env steps and seconds per seed (a JSON line per run) for pooling runs later, and --one FILE takes
-one process's runs from such a file instead of running them again.
+one process's runs from such a file instead of running them again. With two modes or more, the first run of each
+later mode is also set against the first mode's, seed by seed (the ratio of their medians with a paired interval,
+and on how many seeds the later mode was faster): "--vtrace false" against "--actors 2", say. --from FILE prints
+the report of an earlier --out file again, running nothing:
+    python3 scripts/actors_vs_one.py --from target/ppo.jsonl
 """
 
 import argparse
@@ -98,59 +102,112 @@ def median_steps(steps, seeds):
     return statistics.median(steps[s] if steps[s] is not None else math.inf for s in seeds)
 
 
+def interval(point, ratios):
+    """The 95 % interval of sorted bootstrap `ratios` as report text, where the point ratio is a number."""
+    ratios = sorted(x for x in ratios if not math.isnan(x))
+    if not (ratios and math.isfinite(point) and point > 0):
+        return "no interval"
+    return f"95 % interval {ratios[len(ratios) * 25 // 1000]:.2f}-{ratios[len(ratios) * 975 // 1000 - 1]:.2f}"
+
+
+def recorded(path):
+    """An earlier --out file as (the args, goal and seeds of its runs, one process's steps and seconds, and the
+    other runs as (mode, steps, seconds) in their order), seeds as numbers."""
+    per_seed = lambda d: {int(k): v for k, v in (d or {}).items()}
+    try:
+        with open(path) as f:
+            lines = [json.loads(line) for line in f if line.strip()]
+        if not lines:
+            raise ValueError("it is empty")
+        one = lines[0]
+        if one.get("mode") != "--actors 0":
+            raise ValueError("its first line is not one process's run")
+        seeds = sorted(per_seed(one["steps"]))
+        runs = [(r["mode"], per_seed(r["steps"]), per_seed(r.get("seconds"))) for r in lines[1:]]
+    except (OSError, ValueError, KeyError, IndexError, TypeError, AttributeError) as e:
+        raise SystemExit(f"{path}: not an --out file of this script ({e})")
+    for mode, steps, _ in runs:
+        if sorted(steps) != seeds:
+            raise SystemExit(f"{path}: the run of {mode!r} has other seeds than one process's")
+    return one["args"], one["goal"], seeds, per_seed(one["steps"]), per_seed(one.get("seconds")), runs
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=seeds_of, default=seeds_of("221-260"), help="e.g. 221-260 (default), 1,2,3 or 1-3,7")
-    p.add_argument("--mode", action="append", required=True, help='launcher flags of a mode, e.g. "--actors 2"')
+    p.add_argument("--mode", action="append", help='launcher flags of a mode, e.g. "--actors 2" (one at least)')
     p.add_argument("--runs", type=int, default=1, help="runs of every mode (default 1)")
     p.add_argument("--goal", type=float, default=-100.0, help="the 100-episode mean to reach (default -100)")
     p.add_argument("--launcher", default=LAUNCHER)
     p.add_argument("--one", metavar="FILE", help="take one process's env steps from an earlier --out FILE instead of "
                    "running it again (it is deterministic; every seed must be there)")
     p.add_argument("--out", metavar="FILE", help="also write every run's env steps per seed, a JSON line per run")
+    p.add_argument("--from", dest="recorded", metavar="FILE", help="report an earlier --out FILE again; runs nothing, "
+                   "so it takes no other option")
     p.add_argument("args", nargs="*", help="flags for every run (after --), e.g. --algo dqn --preset tuned")
     a = p.parse_args()
+    if a.recorded:
+        given = [f for f, v in (("--seeds", a.seeds != p.get_default("seeds")), ("--mode", a.mode),
+                                ("--runs", a.runs != 1), ("--goal", a.goal != -100.0), ("--launcher", a.launcher != LAUNCHER),
+                                ("--one", a.one), ("--out", a.out), ("launcher flags", a.args)) if v]
+        if given:
+            p.error(f"--from reports a recorded file and runs nothing: {', '.join(given)} would do nothing")
+        args, goal, seeds, one, one_s, runs = recorded(a.recorded)
+        print(f"{a.recorded}: {' '.join(args)}, to a 100-episode mean of {goal:g}, {len(seeds)} seeds "
+              f"({seeds[0]}-{seeds[-1]})")
+        report(seeds, one, one_s, iter(runs), None)
+        return
+    if not a.mode:
+        p.error("give a mode at least (--mode \"--actors 2\"), or --from FILE")
     if a.one:
         one, one_s = earlier_one_process(a.one, a.seeds, a.args, a.goal)
     else:
         one, one_s = runs_of(a.launcher, ["--actors", "0"], a.args, a.seeds, a.goal)
+    runs = ((mode, *runs_of(a.launcher, shlex.split(mode), a.args, a.seeds, a.goal)) for mode in a.mode
+            for _ in range(a.runs))
     if a.out:
         with open(a.out, "w") as out:
-            report(a, one, one_s, out)
+            print(json.dumps({"mode": "--actors 0", "run": 1, "args": a.args, "goal": a.goal, "steps": one,
+                              "seconds": one_s}), file=out, flush=True)
+            report(a.seeds, one, one_s, runs, out)
     else:
-        report(a, one, one_s, None)
+        report(a.seeds, one, one_s, runs, None)
 
 
-def report(a, one, one_s, out):
-    """Runs every mode and prints its ratio to one process's env steps (`one`), writing every run to `out` (an
-    open file, or None)."""
-    m1 = median_steps(one, a.seeds)
-    if out:
-        print(json.dumps({"mode": "--actors 0", "run": 1, "args": a.args, "goal": a.goal, "steps": one,
-                          "seconds": one_s}), file=out, flush=True)
+def report(seeds, one, one_s, runs, out):
+    """Prints one process's line, then each of `runs` ((mode, steps, seconds) per seed, run as the iterator is
+    drawn) against one process's env steps (`one`), writing each to `out` (an open file, or None) as it ends; then
+    the first run of every later mode against the first mode's, seed by seed."""
+    m1 = median_steps(one, seeds)
     median = f"median {m1 / 1000:.1f} k" if math.isfinite(m1) else "no median (fewer than half reached)"
-    print(f"one process: {sum(v is not None for v in one.values())}/{len(a.seeds)} seeds, {median}"
-          f"{seconds_of(one_s, a.seeds)}")
+    print(f"one process: {sum(v is not None for v in one.values())}/{len(seeds)} seeds, {median}"
+          f"{seconds_of(one_s, seeds)}")
     rng = random.Random(0)
-    resamples = [[rng.choice(a.seeds) for _ in a.seeds] for _ in range(2000)]
-    blocks = [a.seeds[i : i + 10] for i in range(0, len(a.seeds), 10)]
-    for mode in a.mode:
-        for run in range(a.runs):
-            steps, secs = runs_of(a.launcher, shlex.split(mode), a.args, a.seeds, a.goal)
-            if out:
-                print(json.dumps({"mode": mode, "run": run + 1, "steps": steps, "seconds": secs}), file=out, flush=True)
-            ratios = sorted(x for x in (ratio(median_steps(steps, r), median_steps(one, r)) for r in resamples)
-                            if not math.isnan(x))
-            point = ratio(median_steps(steps, a.seeds), m1)
-            finite = ratios and math.isfinite(point) and point > 0
-            lo, hi = (ratios[len(ratios) * 25 // 1000], ratios[len(ratios) * 975 // 1000 - 1]) if finite else (math.nan,) * 2
-            print(
-                f"{mode} (run {run + 1}): {sum(v is not None for v in steps.values())}/{len(a.seeds)} seeds, "
-                f"ratio {shown(point, '.3f')} "
-                f"({f'95 % interval {lo:.2f}-{hi:.2f}' if finite else 'no interval'}); per block of ten seeds "
-                f"{', '.join(shown(ratio(median_steps(steps, b), median_steps(one, b)), '.2f') for b in blocks)}"
-                f"{seconds_of(secs, a.seeds)}"
-            )
+    resamples = [[rng.choice(seeds) for _ in seeds] for _ in range(2000)]
+    blocks = [seeds[i : i + 10] for i in range(0, len(seeds), 10)]
+    firsts, count = {}, {}
+    for mode, steps, secs in runs:
+        count[mode] = count.get(mode, 0) + 1
+        firsts.setdefault(mode, steps)
+        if out:
+            print(json.dumps({"mode": mode, "run": count[mode], "steps": steps, "seconds": secs}), file=out, flush=True)
+        point = ratio(median_steps(steps, seeds), m1)
+        ratios = (ratio(median_steps(steps, r), median_steps(one, r)) for r in resamples)
+        print(
+            f"{mode} (run {count[mode]}): {sum(v is not None for v in steps.values())}/{len(seeds)} seeds, "
+            f"ratio {shown(point, '.3f')} ({interval(point, ratios)}); per block of ten seeds "
+            f"{', '.join(shown(ratio(median_steps(steps, b), median_steps(one, b)), '.2f') for b in blocks)}"
+            f"{seconds_of(secs, seeds)}"
+        )
+    modes = list(firsts)
+    for mode in modes[1:]:
+        later, first = firsts[mode], firsts[modes[0]]
+        point = ratio(median_steps(later, seeds), median_steps(first, seeds))
+        ratios = (ratio(median_steps(later, r), median_steps(first, r)) for r in resamples)
+        inf = lambda x: math.inf if x is None else x
+        faster = sum(inf(later[s]) < inf(first[s]) for s in seeds)
+        print(f"{mode} against {modes[0]} (first runs, seed by seed): ratio {shown(point, '.3f')} "
+              f"({interval(point, ratios)}); fewer env steps on {faster} of {len(seeds)} seeds")
 
 
 if __name__ == "__main__":
