@@ -173,7 +173,7 @@ pub struct Overrides {
     /// Standardise the advantages of each a2c batch or ppo minibatch (true/false) [default: false for a2c, true for ppo].
     #[arg(long)]
     pub normalize_advantage: Option<bool>,
-    /// Correct the policy agents' updates for policy lag with V-trace (true/false); runs with actors only [default: true].
+    /// Correct the policy agents' updates for policy lag with V-trace (true/false); runs with actors only [default: true]. REINFORCE's actors need it; ppo, lagging a few updates, reached the goal in about a tenth fewer env steps without it on 100 seeds (a2c too, within the noise; docs/performance.md).
     #[arg(long)]
     pub vtrace: Option<bool>,
     /// V-trace's ρ̄, the truncation of the importance weights π/μ [default: 1].
