@@ -52,20 +52,15 @@ def steps_to_goal(launcher, mode, args, seed, goal):
 
 
 def earlier_one_process(path, seeds, args, goal):
-    """One process's env steps per seed from the `--actors 0` line of an earlier `--out` file, run with the same
+    """One process's env steps and seconds per seed from an earlier `--out` file (`recorded`), run with the same
     flags and goal."""
-    with open(path) as f:
-        runs = [json.loads(line) for line in f if line.strip()]
-    line = next((r for r in runs if r["mode"] == "--actors 0"), None)
-    if line is None:
-        raise SystemExit(f"{path}: no one-process line (mode --actors 0)")
-    if (line.get("args"), line.get("goal")) != (args, goal):
-        raise SystemExit(f"{path}: one process ran {line.get('args')} to {line.get('goal')}, not {args} to {goal}")
-    one, seconds = line["steps"], line.get("seconds", {})
-    missing = [s for s in seeds if str(s) not in one]
+    rec_args, rec_goal, _, one, seconds, _ = recorded(path)
+    if (rec_args, rec_goal) != (args, goal):
+        raise SystemExit(f"{path}: one process ran {rec_args} to {rec_goal}, not {args} to {goal}")
+    missing = [s for s in seeds if s not in one]
     if missing:
         raise SystemExit(f"{path}: no one-process run of seeds {missing[:5]}{'...' if len(missing) > 5 else ''}")
-    return {s: one[str(s)] for s in seeds}, {s: seconds.get(str(s)) for s in seeds}
+    return {s: one[s] for s in seeds}, {s: seconds.get(s) for s in seeds}
 
 
 def runs_of(launcher, mode, args, seeds, goal):

@@ -178,6 +178,13 @@ fn port(offset: u16) -> u16 {
     17_000 + offset
 }
 
+/// The two goal tests' stop: the 100-episode mean, the benchmark's goal. With
+/// 32 environments the first episodes to end are often remote ones that
+/// started late, played by trained weights (seen, before the EMA's warm-up: a
+/// run stopped at episode 1, return -90); 100 episodes average that out where
+/// the EMA's 20 may not.
+const GOAL: &str = "--episodes 1500 --until-mean100 -100 --max-seconds 200";
+
 #[test]
 fn dqn_with_two_local_and_two_remote_actors_reaches_the_goal() {
     if namespaces_or_skip("dqn_with_two_local_and_two_remote_actors_reaches_the_goal").is_none() {
@@ -186,18 +193,13 @@ fn dqn_with_two_local_and_two_remote_actors_reaches_the_goal() {
     let l = launcher();
     let dir = workdir("goal");
     certificates(&dir, "ca", &["learner", "worker"]);
-    // The 100-episode mean, the benchmark's goal: with 32 environments the first
-    // episodes to end are often remote ones that started late, played by trained
-    // weights (seen, before the EMA's warm-up: a run stopped at episode 1, return -90);
-    // 100 episodes average that out where the EMA's 20 may not.
-    let goal = "--episodes 1500 --until-mean100 -100 --max-seconds 200";
     let mut hosts = Hosts::start(
         &dir,
         &[
             // Both bridges with --bridge-realtime (the tests run as root), so
             // the weights' threads run under SCHED_FIFO; the other tests use
             // the default scheduling.
-            ("learner-host", vec![learner_host("home", &l, port(1), 2, 2, &format!("{goal} --bridge-realtime 10"))]),
+            ("learner-host", vec![learner_host("home", &l, port(1), 2, 2, &format!("{GOAL} --bridge-realtime 10"))]),
             ("remote-host", vec![remote_host("worker", &l, port(1), 2, "worker", "-v --bridge-realtime 10")]),
         ],
         Duration::from_secs(280),
@@ -317,15 +319,10 @@ fn the_remote_bridge_killed_mid_run_comes_back_and_the_run_reaches_its_goal() {
     let l = launcher();
     let dir = workdir("killed");
     certificates(&dir, "ca", &["learner", "worker"]);
-    // The 100-episode mean, the benchmark's goal: with 32 environments the first
-    // episodes to end are often remote ones that started late, played by trained
-    // weights (seen, before the EMA's warm-up: a run stopped at episode 1, return -90);
-    // 100 episodes average that out where the EMA's 20 may not.
-    let goal = "--episodes 1500 --until-mean100 -100 --max-seconds 200";
     let mut hosts = Hosts::start(
         &dir,
         &[
-            ("learner-host", vec![learner_host("home", &l, port(4), 2, 2, goal)]),
+            ("learner-host", vec![learner_host("home", &l, port(4), 2, 2, GOAL)]),
             ("remote-host", vec![remote_host("worker", &l, port(4), 2, "worker", "--restart-backoff 0.5")]),
         ],
         Duration::from_secs(280),
