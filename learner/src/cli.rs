@@ -10,6 +10,20 @@ use protocol::AlgoId;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+/// `cmd`, its subcommands' and theirs, with every flag that takes a value
+/// also taking one that starts with a minus: `--lr -1` then reaches the
+/// flag's own check and its message ("invalid lr = -1: expected a positive
+/// number", "invalid digit found in string") instead of clap's "unexpected
+/// argument '-1' found". Flags without a value (`-v`, `--quiet`) are
+/// unchanged.
+pub fn negative_values(cmd: clap::Command) -> clap::Command {
+    cmd.mut_args(|a| {
+        let takes_value = a.get_action().takes_values() && !a.is_positional();
+        if takes_value { a.allow_negative_numbers(true) } else { a }
+    })
+    .mut_subcommands(negative_values)
+}
+
 /// Greedy episodes per periodic evaluation when `--eval-episodes` is not given.
 pub const DEFAULT_EVAL_EPISODES: u64 = 10;
 

@@ -97,6 +97,12 @@ fn bad_configuration_is_a_clear_error() {
     for (args, message) in cases {
         assert_refused("launcher", &args.iter().map(String::as_str).collect::<Vec<_>>(), message);
     }
+    // A negative value reaches its flag's own check, in both binaries and in
+    // a subcommand, rather than being taken for an unknown flag.
+    assert_refused("launcher", &["--algo", "dqn", "--lr", "-1"], "invalid lr = -1: expected a positive number");
+    assert_refused("learner", &["--algo", "dqn", "--gamma", "-0.1"], "invalid gamma = -0.1: expected in [0, 1]");
+    assert_refused("launcher", &["--algo", "dqn", "--episodes", "-3"], "invalid value '-3' for '--episodes");
+    assert_refused("launcher", &["eval", "--weights", "x", "--episodes", "-1"], "invalid value '-1' for '--episodes");
 }
 
 /// `launcher env` answers one JSON line per request, agrees with Gymnasium on
