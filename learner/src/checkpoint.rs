@@ -69,12 +69,12 @@ pub struct Checkpoint {
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
     /// Reading or writing failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file or directory.
         path: PathBuf,
         /// The error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The checkpoint is of another run.
     #[error(
@@ -91,12 +91,12 @@ pub enum CheckpointError {
         ours: String,
     },
     /// The agent's state does not fit.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     State {
         /// The file.
         path: PathBuf,
         /// What does not fit.
-        source: rlcore::state::StateError,
+        cause: rlcore::state::StateError,
     },
 }
 
@@ -117,7 +117,7 @@ impl CheckpointDir {
     /// # Errors
     /// The directory cannot be created.
     pub fn new(dir: &Path, keep: usize) -> Result<Self, CheckpointError> {
-        std::fs::create_dir_all(dir).map_err(|source| CheckpointError::Io { path: dir.to_path_buf(), source })?;
+        std::fs::create_dir_all(dir).map_err(|cause| CheckpointError::Io { path: dir.to_path_buf(), cause })?;
         Ok(CheckpointDir { dir: dir.to_path_buf(), keep: keep.max(1) })
     }
 
@@ -144,7 +144,7 @@ impl CheckpointDir {
     /// Writing failed (the previous checkpoints are untouched).
     pub fn save(&self, c: &Checkpoint) -> Result<PathBuf, CheckpointError> {
         let path = self.dir.join(format!("ckpt-{:09}.rlck", c.episode));
-        let io = |source| CheckpointError::Io { path: path.clone(), source };
+        let io = |cause| CheckpointError::Io { path: path.clone(), cause };
         let mut bytes = Vec::new();
         let start = FRAME.begin(&mut bytes);
         bincode::serde::encode_into_std_write(c, &mut bytes, config())
@@ -165,9 +165,9 @@ impl CheckpointDir {
     pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
         let bad = |why: &str| CheckpointError::Io {
             path: path.to_path_buf(),
-            source: std::io::Error::new(std::io::ErrorKind::InvalidData, why.to_string()),
+            cause: std::io::Error::new(std::io::ErrorKind::InvalidData, why.to_string()),
         };
-        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })?;
+        let bytes = std::fs::read(path).map_err(|cause| CheckpointError::Io { path: path.to_path_buf(), cause })?;
         let body = match FRAME.decode(&bytes) {
             Ok(frame) => frame.body,
             Err(FrameError::BadMagic) if bytes.len() >= 8 && bytes[..6] == MAGIC[..6] => {

@@ -82,12 +82,12 @@ struct SavedPolicyV1 {
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyFileError {
     /// Reading or writing failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// Not a policy file, an unknown version, or damaged.
     #[error("{path}: {why}")]
@@ -125,7 +125,7 @@ impl SavedPolicy {
     /// # Errors
     /// The file cannot be written.
     pub fn save(&self, path: &Path) -> Result<(), PolicyFileError> {
-        let io = |source| PolicyFileError::Io { path: path.to_path_buf(), source };
+        let io = |cause| PolicyFileError::Io { path: path.to_path_buf(), cause };
         let mut bytes = Vec::new();
         let start = FRAME.begin(&mut bytes);
         bincode::serde::encode_into_std_write(self, &mut bytes, config())
@@ -140,7 +140,7 @@ impl SavedPolicy {
     /// It cannot be read, is not a policy file, or is damaged.
     pub fn load(path: &Path) -> Result<Self, PolicyFileError> {
         let invalid = |why: &str| PolicyFileError::Invalid { path: path.to_path_buf(), why: why.to_string() };
-        let bytes = std::fs::read(path).map_err(|source| PolicyFileError::Io { path: path.to_path_buf(), source })?;
+        let bytes = std::fs::read(path).map_err(|cause| PolicyFileError::Io { path: path.to_path_buf(), cause })?;
         if bytes[..bytes.len().min(8)] != MAGIC[..bytes.len().min(8)] {
             return Err(invalid("not a policy file (wrong magic bytes)"));
         }

@@ -123,12 +123,12 @@ impl RecordingHeader {
 #[derive(Debug, thiserror::Error)]
 pub enum RecordingError {
     /// Reading or writing failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The file does not start with `RLTDAT`.
     #[error("{path}: not a transitions recording (wrong magic bytes)")]
@@ -256,7 +256,7 @@ impl RecordingWriter {
     /// # Errors
     /// The file cannot be created or written.
     pub fn create(path: &Path, header: &RecordingHeader) -> Result<Self, RecordingError> {
-        let io = |source| RecordingError::Io { path: path.to_path_buf(), source };
+        let io = |cause| RecordingError::Io { path: path.to_path_buf(), cause };
         let body = bincode::serde::encode_to_vec(header, config())
             .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string())))?;
         let mut head = Vec::with_capacity(HEADER.prefix_len() + body.len());
@@ -277,7 +277,7 @@ impl RecordingWriter {
     /// # Errors
     /// Writing failed, or `batch` is not a whole number of transitions.
     pub fn append(&mut self, batch: &[TransitionWord]) -> Result<(), RecordingError> {
-        let io = |source| RecordingError::Io { path: self.path.clone(), source };
+        let io = |cause| RecordingError::Io { path: self.path.clone(), cause };
         if !batch.len().is_multiple_of(self.stride) {
             let why =
                 format!("a batch of {} words is not a whole number of {}-word transitions", batch.len(), self.stride);
@@ -305,7 +305,7 @@ impl RecordingWriter {
     /// # Errors
     /// `fsync` failed.
     pub fn sync(&self) -> Result<(), RecordingError> {
-        self.file.sync_data().map_err(|source| RecordingError::Io { path: self.path.clone(), source })
+        self.file.sync_data().map_err(|cause| RecordingError::Io { path: self.path.clone(), cause })
     }
 }
 
@@ -325,7 +325,7 @@ impl RecordingReader {
     /// It cannot be read, is not a recording, has an unknown version, or a
     /// truncated or corrupt header.
     pub fn open(path: &Path) -> Result<Self, RecordingError> {
-        let data = std::fs::read(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
+        let data = std::fs::read(path).map_err(|cause| RecordingError::Io { path: path.to_path_buf(), cause })?;
         Self::from_bytes(path, data)
     }
 

@@ -105,6 +105,31 @@ fn bad_configuration_is_a_clear_error() {
     assert_refused("launcher", &["eval", "--weights", "x", "--episodes", "-1"], "invalid value '-1' for '--episodes");
 }
 
+/// A missing file is named once, with its cause once: the errors that carry
+/// an I/O error say it in their message and do not repeat it as a source.
+#[test]
+fn a_missing_file_is_named_with_its_cause_once() {
+    let dir = scratch("missing");
+    let gone = dir.join("gone");
+    let cases: [(&str, Vec<String>); 3] = [
+        ("launcher", vec!["eval".into(), "--weights".into(), gone.join("p.rlp").display().to_string()]),
+        (
+            "learner",
+            vec!["--from-recording".into(), gone.join("r.tdat").display().to_string(), "--algo".into(), "dqn".into()],
+        ),
+        (
+            "launcher",
+            vec!["--algo".into(), "dqn".into(), "--resume".into(), "--checkpoint-dir".into(), "/proc/gone".into()],
+        ),
+    ];
+    for (program, args) in cases {
+        let out = Command::new(bin(program)).args(&args).output().expect("run");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{program} {args:?}: {stderr}");
+        assert_eq!(stderr.matches("No such file or directory").count(), 1, "{program} {args:?}: {stderr}");
+    }
+}
+
 /// `launcher env` answers one JSON line per request, agrees with Gymnasium on
 /// a recorded step, and survives bad requests.
 #[test]
