@@ -38,22 +38,22 @@ use std::time::{Duration, Instant};
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
     /// The network could not be built.
-    #[error("cannot build the network: {0}")]
+    #[error("cannot build the network")]
     Network(#[from] NnError),
     /// The environment refused a step (a bug: agents only emit valid actions).
-    #[error("environment error: {0}")]
+    #[error("environment error")]
     Env(#[from] EnvError),
     /// Reporting failed (e.g. the metrics file could not be written).
-    #[error("cannot write metrics: {0}")]
+    #[error("cannot write metrics")]
     Report(#[from] std::io::Error),
     /// A checkpoint could not be written.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
     /// A checkpoint does not fit this run.
-    #[error("cannot resume: {0}")]
+    #[error("cannot resume")]
     Resume(#[from] StateError),
     /// The policy (`--save`) could not be written.
-    #[error("cannot save the policy: {0}")]
+    #[error("cannot save the policy")]
     Save(#[from] PolicyFileError),
     /// The environment cannot be stepped here (a `gym:` one in this process),
     /// or its sizes are unknown.

@@ -109,25 +109,28 @@ fn bad_configuration_is_a_clear_error() {
 /// an I/O error say it in their message and do not repeat it as a source.
 #[test]
 fn a_missing_file_is_named_with_its_cause_once() {
-    let dir = scratch("missing");
-    let gone = dir.join("gone");
-    let cases: [(&str, Vec<String>); 3] = [
-        ("launcher", vec!["eval".into(), "--weights".into(), gone.join("p.rlp").display().to_string()]),
-        (
-            "learner",
-            vec!["--from-recording".into(), gone.join("r.tdat").display().to_string(), "--algo".into(), "dqn".into()],
-        ),
-        (
-            "launcher",
-            vec!["--algo".into(), "dqn".into(), "--resume".into(), "--checkpoint-dir".into(), "/proc/gone".into()],
-        ),
+    let gone = scratch("missing").join("gone");
+    let (policy, recording) = (gone.join("p.rlp"), gone.join("r.tdat"));
+    let (policy, recording) = (policy.to_str().unwrap(), recording.to_str().unwrap());
+    let cases: [(&str, &[&str]); 4] = [
+        ("launcher", &["eval", "--weights", policy]),
+        ("learner", &["--from-recording", recording, "--algo", "dqn"]),
+        ("launcher", &["--algo", "dqn", "--resume", "--checkpoint-dir", "/proc/gone"]),
+        // Found only once the run has trained: wrapped in the run's own error.
+        ("launcher", &["--algo", "dqn", "--episodes", "1", "-q", "--save", "/proc/p.rlp"]),
     ];
     for (program, args) in cases {
-        let out = Command::new(bin(program)).args(&args).output().expect("run");
+        let out = Command::new(bin(program)).args(args).output().expect("run");
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{program} {args:?}: {stderr}");
         assert_eq!(stderr.matches("No such file or directory").count(), 1, "{program} {args:?}: {stderr}");
     }
+    let out =
+        launcher().args(["--algo", "dqn", "--episodes", "1", "-q", "--metrics", "/dev/full"]).output().expect("run");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.starts_with("launcher: cannot write metrics: No space left on device"), "{stderr}");
+    assert_eq!(stderr.matches("No space left on device").count(), 1, "{stderr}");
 }
 
 /// `launcher env` answers one JSON line per request, agrees with Gymnasium on

@@ -115,10 +115,10 @@ pub enum OfflineError {
     #[error("--algo {0} cannot learn from recordings: offline learning needs an off-policy agent (dqn or dqn-sarsa)")]
     NotOffPolicy(AlgoId),
     /// The network cannot be built.
-    #[error("cannot build the network: {0}")]
+    #[error("cannot build the network")]
     Network(#[from] NnError),
     /// Evaluation failed.
-    #[error("evaluation: {0}")]
+    #[error("evaluation")]
     Env(#[from] EnvError),
     /// The policy could not be saved.
     #[error(transparent)]
