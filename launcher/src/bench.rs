@@ -18,7 +18,7 @@
 //!   skipped, with the reason, when the interpreter (`--python`,
 //!   `$RL_PYTHON`, else `python3`) lacks rl_actor or its dependencies.
 //! - Replay memory: bytes per stored Acrobot transition.
-//! - End to end ([`crate::bench_end_to_end`]): wall seconds and env steps
+//! - End to end ([`end_to_end`]): wall seconds and env steps
 //!   until the 100-episode mean reaches −100, per agent and preset, in one
 //!   process and with two actors.
 //! - Batched actor-critics ([`batched`], `--only batched`): the learner's
@@ -37,10 +37,13 @@
 
 mod actors;
 mod batched;
+mod end_to_end;
+mod ports;
 mod python_actors;
 mod remote;
+mod transport;
 
-use crate::bench_transport::BenchPolicy;
+use crate::bench::transport::BenchPolicy;
 use anyhow::Result;
 use learner::agents::{Agent, Step};
 use learner::config::Config;
@@ -275,7 +278,7 @@ fn run_self(args: &[String], metrics: &std::path::Path) -> Result<serde_json::Va
 /// The end-to-end table: tuned presets (and with the full bench, Table 1)
 /// of every agent, with `--actors 0` and `--actors 2`.
 fn end_to_end(quick: bool) -> Result<()> {
-    use crate::bench_end_to_end::{AGENTS, Case};
+    use crate::bench::end_to_end::{AGENTS, Case};
     use learner::config::Preset;
     let presets: &[Preset] = if quick { &[Preset::Tuned] } else { &[Preset::Tuned, Preset::Table1] };
     let (episodes, budget) = if quick { (600, Duration::from_secs(10)) } else { (1000, Duration::from_secs(45)) };
@@ -287,8 +290,8 @@ fn end_to_end(quick: bool) -> Result<()> {
             }
         }
     }
-    let rows = crate::bench_end_to_end::measure(&cases, episodes, budget)?;
-    crate::bench_end_to_end::print(&rows, episodes, budget);
+    let rows = crate::bench::end_to_end::measure(&cases, episodes, budget)?;
+    crate::bench::end_to_end::print(&rows, episodes, budget);
     Ok(())
 }
 
@@ -300,13 +303,13 @@ fn stages(quick: bool, python: Option<&std::path::Path>) -> Result<()> {
     rows.push(row("matmul 512×512×512 (nalgebra)", format!("{peak:.1} GFLOP/s"), "reference peak of this core"));
     rows.extend(network_rows(budget, peak)?);
     let window = budget.max(Duration::from_secs(1));
-    let ingest = crate::bench_transport::ingest_processes(window, 16, 64, BenchPolicy::Random)?;
+    let ingest = crate::bench::transport::ingest_processes(window, 16, 64, BenchPolicy::Random)?;
     rows.push(row(
         "transport: transitions into the learner",
         format!("{:.1} M transitions/s", ingest / 1e6),
         "2 actor processes stepping 16 Acrobot envs each, random policy, batches of 64; checked, no training",
     ));
-    let alone = crate::bench_transport::ingest_processes(window, 16, 256, BenchPolicy::Synthetic)?;
+    let alone = crate::bench::transport::ingest_processes(window, 16, 256, BenchPolicy::Synthetic)?;
     rows.push(row(
         "transport alone",
         format!("{:.1} M transitions/s", alone / 1e6),
@@ -314,14 +317,14 @@ fn stages(quick: bool, python: Option<&std::path::Path>) -> Result<()> {
     ));
     rows.extend(python_actors::rows(window, python, env_rate)?);
     let dqn_params = Mlp::new(&[6, 256, 256, 3], false, 0.0)?.n_params();
-    let (p50, p99) = crate::bench_transport::broadcast_latency(if quick { 100 } else { 400 })?;
+    let (p50, p99) = crate::bench::transport::broadcast_latency(if quick { 100 } else { 400 })?;
     rows.push(row(
         "transport: DQN weights, publish → acted with",
         format!("p50 {p50:.0} µs, p99 {p99:.0} µs"),
         format!("{dqn_params} f32, until the later of 2 acting actor processes acts with them"),
     ));
     let (held, delivered) =
-        crate::bench_transport::held_back_actor_cpu(Duration::from_secs(if quick { 1 } else { 3 }))?;
+        crate::bench::transport::held_back_actor_cpu(Duration::from_secs(if quick { 1 } else { 3 }))?;
     rows.push(row(
         "idle: actor held back by credit",
         format!("{held:.1} % of a core"),

@@ -12,8 +12,6 @@
 //! - `launcher bench [--quick] [--only stages|end-to-end]`: the benchmark tables.
 
 mod bench;
-mod bench_end_to_end;
-mod bench_transport;
 mod env_driver;
 mod experiment;
 mod figure;

@@ -12,7 +12,7 @@
 //! environments, corrected by V-trace for the weights they were played
 //! with).
 
-use crate::bench_end_to_end::Case;
+use crate::bench::end_to_end::Case;
 use anyhow::{Context, Result};
 use learner::config::Preset;
 use protocol::AlgoId;
@@ -106,7 +106,7 @@ pub fn run(quick: bool) -> Result<()> {
             cases.push(Case { algo, preset: Preset::Tuned, actors });
         }
     }
-    let rows = crate::bench_end_to_end::measure(&cases, episodes, budget)?;
-    crate::bench_end_to_end::print(&rows, episodes, budget);
+    let rows = crate::bench::end_to_end::measure(&cases, episodes, budget)?;
+    crate::bench::end_to_end::print(&rows, episodes, budget);
     Ok(())
 }

@@ -17,8 +17,9 @@
 //! `python3`); when it cannot run the actors, or a measurement fails, the
 //! rows say "skipped" with the reason, never an error of the bench.
 
+use super::ports::{ACROBOT, BenchEnv, CARTPOLE};
+use super::transport::{BenchActors, BenchPolicy, Ingest, PythonPolicy, ingest};
 use super::{Row, row};
-use crate::bench_transport::{ACROBOT, BenchActors, BenchEnv, BenchPolicy, CARTPOLE, Ingest, PythonPolicy, ingest};
 use crate::python::{Python, last_line};
 use anyhow::{Context, Result, bail};
 use std::path::Path;

@@ -28,19 +28,12 @@
 //! `openssl`, `ip` or `tc` is missing, the rows say why and are skipped —
 //! never an error of the rest of the bench.
 
+use super::ports::{ACROBOT, LearnerPorts};
+use super::transport::{acted_with_latencies_us, cpu_seconds};
 use super::{Row, row};
-use crate::bench_transport::cpu_seconds;
-use anyhow::{Context, Result, bail};
-use learner::broadcast::WeightsPublisher;
-use learner::grants::CreditGrants;
-use learner::inbox::TransitionInbox;
-use learner::run_spec::SpecPublisher;
-use protocol::control::{EVERY_ACTOR, STOP};
-use protocol::ipc::{IpcError, RunSpace};
-use protocol::spec::{BehaviourPolicy, Head, NetworkShape};
-use protocol::{AlgoId, Control, RunSpec, WeightsHeader, unix_ns};
-use rlcore::nn::{Init, Mlp};
-use rlcore::rng::seeded;
+use anyhow::{Context, Result, anyhow, bail};
+use protocol::WeightsHeader;
+use rlcore::nn::Mlp;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -307,29 +300,16 @@ fn command(program: &str, args: &[&str]) -> Result<()> {
     Ok(())
 }
 
-/// The learner's side of a row (the real inbox, grants, weights and spec),
-/// and the processes of the row: local actors, or the learner's bridge and
-/// the remote host.
+/// The learner's side of a row ([`LearnerPorts`]), and the processes of
+/// the row: local actors, or the learner's bridge and the remote host.
 struct Side {
-    run: String,
+    ports: LearnerPorts,
     dir: PathBuf,
-    inbox: TransitionInbox,
-    grants: CreditGrants,
-    weights: WeightsPublisher,
-    spec: SpecPublisher,
-    _episodes: protocol::ipc::EpisodeFlow,
-    control: iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, Control, ()>,
-    params: Vec<f32>,
-    layout_hash: u64,
     /// Local actors, or the learner's bridge then the remote host's `unshare`.
     children: Vec<Child>,
     at: Where,
     /// The bridges' `--realtime`.
     realtime: Option<u32>,
-    last_connections: Instant,
-    _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
-    /// Last, so that it goes after every port (fields drop in order).
-    _space: crate::bench_transport::SpaceGuard,
 }
 
 impl Side {
@@ -340,60 +320,17 @@ impl Side {
         dir: &Path,
         name: &str,
         (at, realtime): (Where, Option<u32>),
-        (envs, batch): (usize, usize),
+        shape: (usize, usize),
         mode: &str,
     ) -> Result<Side> {
-        let run = format!("rb{}-{name}", std::process::id());
-        let space = RunSpace::for_run(&run)?;
-        let node = space.node("learner")?;
-        let flows = (0..ACTORS).map(|i| space.transitions(&node, i, ACTORS)).collect::<Result<Vec<_>, _>>()?;
-        let inbox = TransitionInbox::new(&flows, envs, 6, 3)?;
-        let credit = (0..ACTORS).map(|i| space.credit(&node, i)).collect::<Result<Vec<_>, _>>()?;
-        let grants = CreditGrants::new(&credit)?;
-        let net = Mlp::new(&[6, 256, 256, 3], false, 0.0)?;
-        let mut params = vec![0.0; net.n_params()];
-        net.init_params(&mut params, Init::XavierNormal, &mut seeded(2));
-        let weights = WeightsPublisher::new(&space.weights(&node, ACTORS)?, net.n_params())?;
-        let control = space
-            .control(&node, ACTORS)?
-            .samples
-            .publisher_builder()
-            .create()
-            .map_err(|e| IpcError::port("control publisher")(&e))?;
-        let episodes = space.episodes(&node, ACTORS)?;
-        let shape = NetworkShape {
-            sizes: net.sizes(),
-            bias: net.has_bias(),
-            head: Head::QValues,
-            activation: protocol::spec::Activation::Relu,
-        };
-        let spec =
-            RunSpec::new("acrobot-v1", AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (ACTORS, envs), batch, 1)?;
-        let spec = SpecPublisher::publish(&space.spec(&node, ACTORS)?, spec)?;
-        let mut side = Side {
-            run,
-            dir: dir.to_path_buf(),
-            inbox,
-            grants,
-            weights,
-            spec,
-            _episodes: episodes,
-            control,
-            params,
-            layout_hash: net.layout_hash(),
-            children: Vec::new(),
-            at,
-            realtime,
-            last_connections: Instant::now(),
-            _node: node,
-            _space: crate::bench_transport::SpaceGuard(space),
-        };
+        let ports = LearnerPorts::open(format!("rb{}-{name}", std::process::id()), ACTORS, shape, ACROBOT)?;
+        let mut side = Side { ports, dir: dir.to_path_buf(), children: Vec::new(), at, realtime };
         side.spawn(mode)?;
         Ok(side)
     }
 
     fn spawn(&mut self, mode: &str) -> Result<()> {
-        let (actor, run) = (crate::run::sibling("actor")?, self.run.clone());
+        let (actor, run) = (crate::run::sibling("actor")?, self.ports.run.clone());
         let log = |name: &str| -> Result<std::fs::File> {
             let path = self.dir.join(format!("{run}-{name}.log"));
             std::fs::File::create(&path).with_context(|| format!("cannot create {}", path.display()))
@@ -459,7 +396,7 @@ impl Side {
     /// The pids whose CPU a row reads: the learner's bridge and the remote one.
     fn bridges(&self) -> Result<(u32, u32)> {
         let home = self.children.first().map(Child::id).context("no learner's bridge")?;
-        let path = self.dir.join(format!("{}-away.pid", self.run));
+        let path = self.dir.join(format!("{}-away.pid", self.ports.run));
         let away = std::fs::read_to_string(&path)
             .ok()
             .and_then(|s| s.trim().parse().ok())
@@ -467,73 +404,23 @@ impl Side {
         Ok((home, away))
     }
 
-    fn publish(&mut self, sequence: u64) -> Result<()> {
-        let header = WeightsHeader {
-            version: sequence,
-            sequence,
-            published_ns: unix_ns(),
-            layout_hash: self.layout_hash,
-            n_params: self.params.len() as u32,
-            epsilon: 0.1,
-            tau: 1.0,
-            algo: AlgoId::Dqn.code(),
-            _pad: [0; 3],
-        };
-        self.weights.publish(header, &self.params)?;
-        Ok(())
-    }
-
-    /// Consume what arrived; keep every actor `slack` ahead; returns
-    /// transitions taken.
-    fn pump(&mut self, slack: u64) -> Result<u64> {
-        if self.last_connections.elapsed() >= Duration::from_millis(50) {
-            self.grants.update_connections()?;
-            self.weights.update_connections()?;
-            self.spec.update_connections()?;
-            self.last_connections = Instant::now();
-        }
-        let before = self.inbox.received();
-        self.inbox.drain(64, |_| {})?;
-        self.grants.top_up_all(&self.inbox, slack)?;
-        Ok(self.inbox.received() - before)
-    }
-
-    /// Fail if a process of the row has ended.
-    fn check_alive(&mut self) -> Result<()> {
-        for child in &mut self.children {
-            if let Some(status) = child.try_wait()? {
-                bail!("a process of the row ended early ({status}); logs in {}", self.dir.display());
-            }
-        }
-        Ok(())
-    }
-
     /// Until every actor has delivered (bounded by [`START_WITHIN`]).
     fn wait_for_every_actor(&mut self, slack: u64) -> Result<()> {
-        let started = Instant::now();
-        while (0..ACTORS).any(|i| self.inbox.consumed(i) == 0) {
-            self.check_alive()?;
-            if started.elapsed() > START_WITHIN {
-                bail!("an actor delivered nothing within {} s; logs in {}", START_WITHIN.as_secs(), self.dir.display());
-            }
-            if self.pump(slack)? == 0 {
-                self.inbox.wait(Duration::from_millis(5))?;
-            }
-        }
-        Ok(())
+        let (children, dir) = (&mut self.children, &self.dir);
+        self.ports
+            .wait_for_every_actor(slack, START_WITHIN, || check_alive(children, dir))
+            .map_err(|e| anyhow!("{e:#}; logs in {}", dir.display()))
     }
 
     /// Stop the actors (and with them the bridges), wait for every process
     /// (10 s at most, then kill it), and read the actors' JSON reports.
     fn finish(mut self) -> Result<Vec<serde_json::Value>> {
-        let stop = Control { sequence: 1, command: STOP, actor: EVERY_ACTOR, _pad: [0; 2] };
-        self.control.send_copy(stop).map_err(|e| IpcError::port("send stop")(&e))?;
-        self.grants.wake_all()?;
+        self.ports.stop()?;
         let deadline = Instant::now() + Duration::from_secs(10);
         let mut clean = true;
         for child in &mut self.children {
             while child.try_wait()?.is_none() {
-                self.inbox.drain(usize::MAX, |_| {})?;
+                self.ports.inbox.drain(usize::MAX, |_| {})?;
                 if Instant::now() >= deadline {
                     clean = false;
                     break;
@@ -547,7 +434,7 @@ impl Side {
         }
         let mut reports = Vec::new();
         for i in 0..ACTORS {
-            let path = self.dir.join(format!("{}-actor-{i}.json", self.run));
+            let path = self.dir.join(format!("{}-actor-{i}.json", self.ports.run));
             let text = std::fs::read_to_string(&path).unwrap_or_default();
             match text.lines().last().map(serde_json::from_str::<serde_json::Value>) {
                 Some(Ok(v)) => reports.push(v),
@@ -561,7 +448,7 @@ impl Side {
     /// by the pids its script wrote).
     fn kill_all(&mut self) {
         for file in ["away.pid", "actors.pid"] {
-            let text = std::fs::read_to_string(self.dir.join(format!("{}-{file}", self.run))).unwrap_or_default();
+            let text = std::fs::read_to_string(self.dir.join(format!("{}-{file}", self.ports.run))).unwrap_or_default();
             for pid in text.lines().filter_map(|l| l.trim().parse::<i32>().ok()) {
                 // SAFETY: kill(2) on a process the remote host's script (this side's child) started.
                 unsafe { libc::kill(pid, libc::SIGKILL) };
@@ -572,6 +459,16 @@ impl Side {
             let _ = c.wait();
         }
     }
+}
+
+/// Fail if a process of the row has ended.
+fn check_alive(children: &mut [Child], dir: &Path) -> Result<()> {
+    for child in children {
+        if let Some(status) = child.try_wait()? {
+            bail!("a process of the row ended early ({status}); logs in {}", dir.display());
+        }
+    }
+    Ok(())
 }
 
 impl Drop for Side {
@@ -601,34 +498,20 @@ fn ingest(dir: &Path, at: Where, mode: &str, shape: (usize, usize), window: Dura
         Where::Remote => format!("{mode}-remote"),
     };
     let mut s = Side::start(dir, &name, (at, None), shape, mode)?;
-    s.publish(1)?;
+    s.ports.publish(1)?;
     s.wait_for_every_actor(INGEST_SLACK)?;
-    let warm = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < warm {
-        if s.pump(INGEST_SLACK)? == 0 {
-            s.inbox.wait(Duration::from_millis(5))?;
-        }
-    }
+    s.ports.pump_for(Duration::from_millis(300), INGEST_SLACK)?;
     let bridges = if at == Where::Remote { Some(s.bridges()?) } else { None };
     let cpu = |b: Option<(u32, u32)>| -> Result<Option<(f64, f64)>> {
         b.map(|(h, a)| Ok((cpu_seconds(h)?, cpu_seconds(a)?))).transpose()
     };
     let c0 = cpu(bridges)?;
-    let (start, mut n) = (Instant::now(), 0u64);
-    while start.elapsed() < window {
-        let got = s.pump(INGEST_SLACK)?;
-        n += got;
-        if got == 0 {
-            s.inbox.wait(Duration::from_millis(5))?;
-        }
-    }
+    let start = Instant::now();
+    let n = s.ports.pump_for(window, INGEST_SLACK)?;
     let c1 = cpu(bridges)?;
     let secs = start.elapsed().as_secs_f64();
-    s.check_alive()?;
-    let rejected = s.inbox.rejections().total();
-    if rejected > 0 {
-        bail!("the inbox rejected {rejected} of {} transitions", s.inbox.received());
-    }
+    check_alive(&mut s.children, &s.dir)?;
+    s.ports.refuse_rejections()?;
     s.finish()?;
     let per_m = |d: f64| d / (n as f64 / 1e6);
     let (home, away) = match (c0, c1) {
@@ -666,24 +549,12 @@ fn weights_latency(
         (Where::Remote, true, true) => "capped-rt",
     };
     let mut s = Side::start(dir, name, (at, realtime), WEIGHTS_SHAPE, "behaviour")?;
-    s.publish(1)?;
+    s.ports.publish(1)?;
     s.wait_for_every_actor(1024)?;
-    let warm = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < warm {
-        s.pump(1024)?;
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    for sequence in 2..rounds as u64 + 2 {
-        s.publish(sequence)?;
-        let next = Instant::now() + gap;
-        while Instant::now() < next {
-            s.pump(1024)?;
-            std::thread::sleep(Duration::from_micros(200));
-        }
-    }
-    s.check_alive()?;
+    s.ports.broadcast_rounds(rounds, gap, 1024)?;
+    check_alive(&mut s.children, &s.dir)?;
     let reports = s.finish()?;
-    let lat = crate::bench_transport::acted_with_latencies_us(&reports);
+    let lat = acted_with_latencies_us(&reports);
     if lat.is_empty() {
         bail!("no broadcast reached every actor");
     }

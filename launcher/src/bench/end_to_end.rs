@@ -282,7 +282,7 @@ mod tests {
 
     #[test]
     fn the_peers_printed_are_those_of_docs_performance_md() {
-        let doc = include_str!("../../docs/performance.md");
+        let doc = include_str!("../../../docs/performance.md");
         for peer in [SB3_A2C, SB3_DQN] {
             assert!(peer.seconds > 0.0 && peer.env_steps > 0, "{} has no figures", peer.name);
             let (lo, hi) = peer.env_steps_range;

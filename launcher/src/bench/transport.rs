@@ -19,18 +19,9 @@
 //! - Idle CPU: what an actor held back by credit, and a learner no
 //!   transitions reach, use while they wait.
 
+use super::ports::{ACROBOT, BenchEnv, LearnerPorts};
 use crate::python::{Python, last_line};
 use anyhow::{Context, Result, bail};
-use learner::broadcast::WeightsPublisher;
-use learner::grants::CreditGrants;
-use learner::inbox::TransitionInbox;
-use learner::run_spec::SpecPublisher;
-use protocol::control::{EVERY_ACTOR, STOP};
-use protocol::ipc::{IpcError, RunSpace};
-use protocol::spec::{BehaviourPolicy, Head, NetworkShape};
-use protocol::{AlgoId, Control, RunSpec, WeightsHeader, unix_ns};
-use rlcore::nn::{Init, Mlp};
-use rlcore::rng::seeded;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -38,33 +29,12 @@ use std::time::{Duration, Instant};
 /// learner's queue (64 batches of 64) is never overrun.
 const INGEST_SLACK: u64 = 2048;
 
-/// The learner's side of a benchmark run: inbox, credit, weights, stop.
+/// The learner's side of a benchmark run, and the actor processes of it.
 struct BenchLearner {
-    inbox: TransitionInbox,
-    grants: CreditGrants,
-    weights: WeightsPublisher,
-    spec: SpecPublisher,
-    _episodes: protocol::ipc::EpisodeFlow,
-    control: iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, Control, ()>,
+    ports: LearnerPorts,
     actors: Vec<Child>,
     /// Whether the actors are Python ones (no JSON report).
     python: bool,
-    /// The network of the spec, and the weights `publish` sends.
-    net: Mlp,
-    params: Vec<f32>,
-    last_connections: Instant,
-    _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
-    /// Last, so that it goes after every port (fields drop in order).
-    _space: SpaceGuard,
-}
-
-/// Removes a benchmark run's shared memory when dropped.
-pub(crate) struct SpaceGuard(pub(crate) RunSpace);
-
-impl Drop for SpaceGuard {
-    fn drop(&mut self) {
-        self.0.remove_leftovers();
-    }
 }
 
 /// How the benchmark's actors act.
@@ -109,25 +79,6 @@ pub enum BenchActors<'a> {
     Python(&'a Python, PythonPolicy),
 }
 
-/// The environment a benchmark's actors step, as the run spec names it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct BenchEnv {
-    /// The spec's env name (a Python actor steps its Gymnasium twin).
-    pub name: &'static str,
-    /// Gymnasium's id, for rows.
-    pub gym_id: &'static str,
-    /// Observation size.
-    pub obs_dim: usize,
-    /// Actions.
-    pub n_actions: usize,
-}
-
-/// Acrobot-v1: built in (Rust actors) and Gymnasium's twin (Python actors).
-pub const ACROBOT: BenchEnv = BenchEnv { name: "acrobot-v1", gym_id: "Acrobot-v1", obs_dim: 6, n_actions: 3 };
-
-/// Gymnasium's CartPole-v1 (Python actors only).
-pub const CARTPOLE: BenchEnv = BenchEnv { name: "gym:CartPole-v1", gym_id: "CartPole-v1", obs_dim: 4, n_actions: 2 };
-
 /// How long a Python actor may take to import its modules, join and deliver
 /// its first transitions.
 const PYTHON_START_WITHIN: Duration = Duration::from_secs(60);
@@ -143,11 +94,6 @@ pub struct Ingest {
     pub learner_cpu: f64,
 }
 
-/// The DQN network of Table 1 the actors act with, for `env`.
-fn dqn_net(env: BenchEnv) -> Result<Mlp> {
-    Ok(Mlp::new(&[env.obs_dim, 256, 256, env.n_actions], false, 0.0)?)
-}
-
 impl BenchLearner {
     /// Ports for `actors` actors of `envs` environments of `env`, and the
     /// actor processes themselves (random policy or DQN's ε-greedy; Rust or
@@ -158,34 +104,8 @@ impl BenchLearner {
         env: BenchEnv,
         who: BenchActors,
     ) -> Result<BenchLearner> {
-        let space = RunSpace::for_run(&format!("bench{}-{name}", std::process::id()))?;
-        let node = space.node("learner")?;
-        let flows = (0..actors).map(|i| space.transitions(&node, i, actors)).collect::<Result<Vec<_>, _>>()?;
-        let inbox = TransitionInbox::new(&flows, envs, env.obs_dim, env.n_actions)?;
-        let credit = (0..actors).map(|i| space.credit(&node, i)).collect::<Result<Vec<_>, _>>()?;
-        let grants = CreditGrants::new(&credit)?;
-        let net = dqn_net(env)?;
-        let mut params = vec![0.0; net.n_params()];
-        net.init_params(&mut params, Init::XavierNormal, &mut seeded(2));
-        let weights = WeightsPublisher::new(&space.weights(&node, actors)?, net.n_params())?;
-        let control = space
-            .control(&node, actors)?
-            .samples
-            .publisher_builder()
-            .create()
-            .map_err(|e| IpcError::port("control publisher")(&e))?;
-        let episodes = space.episodes(&node, actors)?;
-        // What the actors build: DQN's network of Table 1, ε-greedy.
-        let shape = NetworkShape {
-            sizes: net.sizes(),
-            bias: net.has_bias(),
-            head: Head::QValues,
-            activation: protocol::spec::Activation::Relu,
-        };
-        let spec =
-            RunSpec::new(env.name, AlgoId::Dqn, BehaviourPolicy::EpsilonGreedy, shape, (actors, envs), batch, 1)?;
-        let spec = SpecPublisher::publish(&space.spec(&node, actors)?, spec)?;
-        let run_id = format!("bench{}-{name}", std::process::id());
+        let ports = LearnerPorts::open(format!("bench{}-{name}", std::process::id()), actors, (envs, batch), env)?;
+        let run_id = ports.run.clone();
         let mut children = Vec::new();
         for i in 0..actors {
             let index = i.to_string();
@@ -217,83 +137,18 @@ impl BenchLearner {
             let program = cmd.get_program().to_string_lossy().into_owned();
             children.push(cmd.spawn().with_context(|| format!("cannot start {program}"))?);
         }
-        Ok(BenchLearner {
-            inbox,
-            grants,
-            weights,
-            spec,
-            _episodes: episodes,
-            control,
-            actors: children,
-            python: matches!(who, BenchActors::Python(..)),
-            params,
-            net,
-            last_connections: Instant::now(),
-            _node: node,
-            _space: SpaceGuard(space),
-        })
-    }
-
-    /// Publish weights `sequence` (the network's Xavier-normal start, as a
-    /// learner's first broadcast; ε = 0.1).
-    fn publish(&mut self, sequence: u64) -> Result<u64> {
-        let header = WeightsHeader {
-            version: sequence,
-            sequence,
-            published_ns: unix_ns(),
-            layout_hash: self.net.layout_hash(),
-            n_params: self.params.len() as u32,
-            epsilon: 0.1,
-            tau: 1.0,
-            algo: AlgoId::Dqn.code(),
-            _pad: [0; 3],
-        };
-        self.weights.publish(header, &self.params)?;
-        Ok(sequence)
-    }
-
-    /// Consume what arrived; keep every actor `slack` ahead; returns transitions taken.
-    fn pump(&mut self, slack: u64) -> Result<u64> {
-        if self.last_connections.elapsed() >= Duration::from_millis(50) {
-            // Actors that connected since hear the latest grant and weights.
-            self.grants.update_connections()?;
-            self.weights.update_connections()?;
-            self.spec.update_connections()?;
-            self.last_connections = Instant::now();
-        }
-        let before = self.inbox.received();
-        self.inbox.drain(64, |_| {})?;
-        self.grants.top_up_all(&self.inbox, slack)?;
-        Ok(self.inbox.received() - before)
-    }
-
-    /// Fail if an actor process has ended (it should run until stopped),
-    /// with its status and, for a Python one, the last line it printed.
-    fn check_alive(&mut self) -> Result<()> {
-        for (i, child) in self.actors.iter_mut().enumerate() {
-            if let Some(status) = child.try_wait()? {
-                let mut said = String::new();
-                if let Some(mut err) = child.stderr.take() {
-                    use std::io::Read as _;
-                    let _ = err.read_to_string(&mut said);
-                }
-                bail!("actor {i} ended early ({status}): {}", last_line(&said));
-            }
-        }
-        Ok(())
+        Ok(BenchLearner { ports, actors: children, python: matches!(who, BenchActors::Python(..)) })
     }
 
     /// Stop the actors and collect their JSON reports (none from Python
     /// actors, which must exit cleanly instead).
     fn finish(mut self) -> Result<Vec<serde_json::Value>> {
-        let stop = Control { sequence: 1, command: STOP, actor: EVERY_ACTOR, _pad: [0; 2] };
-        self.control.send_copy(stop).map_err(|e| IpcError::port("send stop")(&e))?;
-        self.grants.wake_all()?;
+        self.ports.stop()?;
         let deadline = Instant::now() + Duration::from_secs(10);
         let mut reports = Vec::new();
         for mut child in std::mem::take(&mut self.actors) {
             while child.try_wait()?.is_none() {
-                self.inbox.drain(usize::MAX, |_| {})?;
+                self.ports.inbox.drain(usize::MAX, |_| {})?;
                 if Instant::now() >= deadline {
                     let _ = child.kill();
                 }
@@ -318,6 +173,22 @@ impl BenchLearner {
         }
         Ok(reports)
     }
+}
+
+/// Fail if an actor process has ended (it should run until stopped), with
+/// its status and, for a Python one, the last line it printed.
+fn check_alive(actors: &mut [Child]) -> Result<()> {
+    for (i, child) in actors.iter_mut().enumerate() {
+        if let Some(status) = child.try_wait()? {
+            let mut said = String::new();
+            if let Some(mut err) = child.stderr.take() {
+                use std::io::Read as _;
+                let _ = err.read_to_string(&mut said);
+            }
+            bail!("actor {i} ended early ({status}): {}", last_line(&said));
+        }
+    }
+    Ok(())
 }
 
 impl Drop for BenchLearner {
@@ -352,44 +223,21 @@ pub fn ingest(
 ) -> Result<Ingest> {
     let mut b = BenchLearner::start(&format!("ingest{actors}"), (actors, envs, batch), env, who)?;
     // A Python actor waits for sound weights before it acts.
-    b.publish(1)?;
-    let started = Instant::now();
-    while (0..actors).any(|i| b.inbox.consumed(i) == 0) {
-        b.check_alive()?;
-        if started.elapsed() > PYTHON_START_WITHIN {
-            bail!("an actor delivered no transition within {} s", PYTHON_START_WITHIN.as_secs());
-        }
-        if b.pump(INGEST_SLACK)? == 0 {
-            b.inbox.wait(Duration::from_millis(5))?;
-        }
-    }
-    let warm = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < warm {
-        if b.pump(INGEST_SLACK)? == 0 {
-            b.inbox.wait(Duration::from_millis(5))?;
-        }
-    }
+    b.ports.publish(1)?;
+    b.ports.wait_for_every_actor(INGEST_SLACK, PYTHON_START_WITHIN, || check_alive(&mut b.actors))?;
+    b.ports.pump_for(Duration::from_millis(300), INGEST_SLACK)?;
     let pids: Vec<u32> = b.actors.iter().map(Child::id).collect();
     let cpu = |pids: &[u32]| -> Result<(f64, f64)> {
         let actors = pids.iter().map(|&p| cpu_seconds(p)).sum::<Result<f64>>()?;
         Ok((actors, cpu_seconds(std::process::id())?))
     };
     let (a0, l0) = cpu(&pids)?;
-    let (start, mut n) = (Instant::now(), 0u64);
-    while start.elapsed() < budget {
-        let got = b.pump(INGEST_SLACK)?;
-        n += got;
-        if got == 0 {
-            b.inbox.wait(Duration::from_millis(5))?;
-        }
-    }
+    let start = Instant::now();
+    let n = b.ports.pump_for(budget, INGEST_SLACK)?;
     let (a1, l1) = cpu(&pids)?;
     let secs = start.elapsed().as_secs_f64();
-    b.check_alive()?;
-    let rejected = b.inbox.rejections().total();
-    if rejected > 0 {
-        bail!("the inbox rejected {rejected} of {} transitions", b.inbox.received());
-    }
+    check_alive(&mut b.actors)?;
+    b.ports.refuse_rejections()?;
     b.finish()?;
     Ok(Ingest {
         rate: n as f64 / secs,
@@ -403,20 +251,8 @@ pub fn ingest(
 /// broadcasts 5 ms apart.
 pub fn broadcast_latency(rounds: usize) -> Result<(f64, f64)> {
     let mut b = BenchLearner::start("weights", (2, 4, 64), ACROBOT, BenchActors::Rust(BenchPolicy::Dqn))?;
-    b.publish(1)?;
-    let warm = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < warm {
-        b.pump(1024)?;
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    for sequence in 2..rounds as u64 + 2 {
-        b.publish(sequence)?;
-        let next = Instant::now() + Duration::from_millis(5);
-        while Instant::now() < next {
-            b.pump(1024)?;
-            std::thread::sleep(Duration::from_micros(200));
-        }
-    }
+    b.ports.publish(1)?;
+    b.ports.broadcast_rounds(rounds, Duration::from_millis(5), 1024)?;
     let reports = b.finish()?;
     let lat = acted_with_latencies_us(&reports);
     let pick = |q: f64| lat.get(((lat.len() as f64 - 1.0) * q) as usize).copied().unwrap_or(f64::NAN);
@@ -450,12 +286,10 @@ pub(crate) fn acted_with_latencies_us(reports: &[serde_json::Value]) -> Vec<f64>
 /// delivered meanwhile.
 pub fn held_back_actor_cpu(window: Duration) -> Result<(f64, u64)> {
     let mut b = BenchLearner::start("idle", (1, 4, 4), ACROBOT, BenchActors::Rust(BenchPolicy::Dqn))?;
-    b.publish(1)?;
+    b.ports.publish(1)?;
     let connect = Instant::now() + Duration::from_millis(500);
     while Instant::now() < connect {
-        b.grants.update_connections()?;
-        b.weights.update_connections()?;
-        b.spec.update_connections()?;
+        b.ports.update_connections()?;
         std::thread::sleep(Duration::from_millis(50));
     }
     let pid = b.actors[0].id();
@@ -463,14 +297,14 @@ pub fn held_back_actor_cpu(window: Duration) -> Result<(f64, u64)> {
     let mut granted = 0;
     while t0.elapsed() < window {
         granted += 4;
-        b.grants.grant(0, granted, 0, b.inbox.consumed(0))?;
-        b.inbox.drain(usize::MAX, |_| {})?;
+        b.ports.grants.grant(0, granted, 0, b.ports.inbox.consumed(0))?;
+        b.ports.inbox.drain(usize::MAX, |_| {})?;
         std::thread::sleep(Duration::from_millis(100));
     }
     let share = 100.0 * (cpu_seconds(pid)? - c0) / t0.elapsed().as_secs_f64();
-    b.inbox.wait(Duration::from_millis(50))?;
-    b.inbox.drain(usize::MAX, |_| {})?;
-    let delivered = b.inbox.received();
+    b.ports.inbox.wait(Duration::from_millis(50))?;
+    b.ports.inbox.drain(usize::MAX, |_| {})?;
+    let delivered = b.ports.inbox.received();
     b.finish()?;
     Ok((share, delivered))
 }
@@ -490,6 +324,7 @@ pub fn cpu_seconds(pid: u32) -> Result<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bench::ports::CARTPOLE;
 
     #[test]
     fn a_python_actor_that_ends_at_once_is_a_clear_error_not_a_wait() {
