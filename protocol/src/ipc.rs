@@ -225,18 +225,13 @@ impl RunSpace {
     /// # Errors
     /// iceoryx2 refused the service.
     pub fn control(&self, node: &Node<ipc::Service>, actors: usize) -> Result<ControlFlow, IpcError> {
-        let samples_name = service_name(&self.services.control)?;
-        let samples = open_with_retry("control service", || {
-            node.service_builder(&samples_name)
-                .publish_subscribe::<Control>()
-                .history_size(1)
-                .subscriber_max_buffer_size(8)
-                .enable_safe_overflow(true)
-                .max_publishers(2)
-                .max_subscribers(actors + 2)
-                .max_nodes(actors + 4)
-                .open_or_create()
-        })?;
+        let name = service_name(&self.services.control)?;
+        let samples = latest_kept(
+            node,
+            &name,
+            "control service",
+            Latest { buffer: 8, subscribers: actors + 2, nodes: actors + 4 },
+        )?;
         Ok(ControlFlow { samples })
     }
 }
@@ -265,17 +260,7 @@ impl RunSpace {
     /// iceoryx2 refused the service.
     pub fn credit(&self, node: &Node<ipc::Service>, actor: usize) -> Result<CreditFlow, IpcError> {
         let name = service_name(&format!("{}/{actor}", self.services.credit))?;
-        let samples = open_with_retry("credit service", || {
-            node.service_builder(&name)
-                .publish_subscribe::<Credit>()
-                .history_size(1)
-                .subscriber_max_buffer_size(1)
-                .enable_safe_overflow(true)
-                .max_publishers(2)
-                .max_subscribers(2)
-                .max_nodes(4)
-                .open_or_create()
-        })?;
+        let samples = latest_kept(node, &name, "credit service", Latest { buffer: 1, subscribers: 2, nodes: 4 })?;
         let wakeup = open_with_retry("credit event", || {
             node.service_builder(&name).event().max_notifiers(2).max_listeners(2).max_nodes(4).open_or_create()
         })?;
@@ -288,17 +273,7 @@ impl RunSpace {
     /// iceoryx2 refused the service.
     pub fn status(&self, node: &Node<ipc::Service>) -> Result<StatusFlow, IpcError> {
         let name = service_name(&self.services.status)?;
-        let samples = open_with_retry("status service", || {
-            node.service_builder(&name)
-                .publish_subscribe::<Status>()
-                .history_size(1)
-                .subscriber_max_buffer_size(1)
-                .enable_safe_overflow(true)
-                .max_publishers(2)
-                .max_subscribers(4)
-                .max_nodes(8)
-                .open_or_create()
-        })?;
+        let samples = latest_kept(node, &name, "status service", Latest { buffer: 1, subscribers: 4, nodes: 8 })?;
         Ok(StatusFlow { samples })
     }
 }
@@ -319,17 +294,8 @@ impl RunSpace {
     /// iceoryx2 refused the service.
     pub fn spec(&self, node: &Node<ipc::Service>, actors: usize) -> Result<SpecFlow, IpcError> {
         let name = service_name(&self.services.spec)?;
-        let samples = open_with_retry("spec service", || {
-            node.service_builder(&name)
-                .publish_subscribe::<RunSpec>()
-                .history_size(1)
-                .subscriber_max_buffer_size(1)
-                .enable_safe_overflow(true)
-                .max_publishers(2)
-                .max_subscribers(actors + 4)
-                .max_nodes(actors + 6)
-                .open_or_create()
-        })?;
+        let samples =
+            latest_kept(node, &name, "spec service", Latest { buffer: 1, subscribers: actors + 4, nodes: actors + 6 })?;
         Ok(SpecFlow { samples })
     }
 
@@ -405,6 +371,38 @@ impl RunSpace {
 /// Open or create a service, retrying for a moment: iceoryx2 refuses to open
 /// a service that another process is creating at the same instant (the
 /// learner and the actors start together).
+/// The sizes of a flow that keeps its latest sample ([`latest_kept`]).
+struct Latest {
+    /// Samples a subscriber holds before the oldest is overwritten.
+    buffer: usize,
+    subscribers: usize,
+    nodes: usize,
+}
+
+/// Open (or create) a publish-subscribe service that keeps its latest
+/// sample: history 1, so a subscriber that joins late still gets it; safe
+/// overflow, so a new sample replaces the oldest unread one instead of
+/// blocking the publisher; at most 2 publishers.
+/// The control, credit, status and spec flows are of this kind.
+fn latest_kept<T: ZeroCopySend + std::fmt::Debug + 'static>(
+    node: &Node<ipc::Service>,
+    name: &ServiceName,
+    what: &'static str,
+    sizes: Latest,
+) -> Result<PortFactory<ipc::Service, T, ()>, IpcError> {
+    open_with_retry(what, || {
+        node.service_builder(name)
+            .publish_subscribe::<T>()
+            .history_size(1)
+            .subscriber_max_buffer_size(sizes.buffer)
+            .enable_safe_overflow(true)
+            .max_publishers(2)
+            .max_subscribers(sizes.subscribers)
+            .max_nodes(sizes.nodes)
+            .open_or_create()
+    })
+}
+
 fn open_with_retry<T, E: std::fmt::Debug>(
     what: &'static str,
     mut open: impl FnMut() -> Result<T, E>,
