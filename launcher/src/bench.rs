@@ -183,18 +183,7 @@ fn network_rows(budget: Duration, peak: f64) -> Result<Vec<Row>> {
                     *v = rng.random_range(-1.0..1.0);
                 }
                 let action = rng.random_range(0..3);
-                agent.observe(&Step {
-                    obs: &obs,
-                    action,
-                    reward: -1.0,
-                    next_obs: &next,
-                    terminated: false,
-                    truncated: false,
-                    next_action: None,
-                    stream: 0,
-                    behaviour_prob: None,
-                    cut: false,
-                });
+                agent.observe(&Step::new(&obs, action, -1.0, &next));
             }
         };
         feed(&mut agent, (cfg.learning_starts.max(cfg.batch_size) + 200) as u64);

@@ -258,16 +258,11 @@ mod tests {
         let mut out = Vec::new();
         for (obs, next, stream, r, terminated, truncated, cut) in steps {
             let t = Step {
-                obs,
-                action: obs[0] as usize % 3,
-                reward: *r,
-                next_obs: next,
                 terminated: *terminated,
                 truncated: *truncated,
-                next_action: None,
                 stream: *stream,
-                behaviour_prob: None,
                 cut: *cut,
+                ..Step::new(obs, obs[0] as usize % 3, *r, next)
             };
             w.push(&t, |x| {
                 out.push(Out {

@@ -242,18 +242,7 @@ mod tests {
         let v0 = agent.core.value(&obs);
         for round in 0..40u64 {
             for env in 0..2 {
-                agent.observe(&Step {
-                    obs: &obs,
-                    action: 1,
-                    reward: -1.0,
-                    next_obs: &obs,
-                    terminated: true,
-                    truncated: false,
-                    next_action: None,
-                    stream: env,
-                    behaviour_prob: None,
-                    cut: false,
-                });
+                agent.observe(&Step { terminated: true, stream: env, ..Step::new(&obs, 1, -1.0, &obs) });
             }
             assert_eq!(agent.stats().updates, (round + 1) / 4);
         }

@@ -372,18 +372,7 @@ mod tests {
         let mut d = tiny(|c| c.n_step = 2);
         let obs: Vec<[f32; 1]> = (0..4).map(|i| [i as f32]).collect();
         for i in 0..3 {
-            d.remember(&Step {
-                obs: &obs[i],
-                action: i,
-                reward: -(i as f32 + 1.0),
-                next_obs: &obs[i + 1],
-                terminated: i == 2,
-                truncated: false,
-                next_action: None,
-                stream: 0,
-                behaviour_prob: None,
-                cut: false,
-            });
+            d.remember(&Step { terminated: i == 2, ..Step::new(&obs[i], i, -(i as f32 + 1.0), &obs[i + 1]) });
         }
         // (s0, −1 − 0.9·2, s2, k 2), (s1, −2 − 0.9·3, s3 terminal, k 2), (s2, −3, s3 terminal, k 1).
         assert_eq!(d.replay.len(), 3);
@@ -419,18 +408,7 @@ mod tests {
     fn every_new_state_survives_a_checkpoint() {
         let mut d = tiny(|c| (c.n_step, c.prioritized) = (3, true));
         let obs: Vec<[f32; 1]> = (0..10).map(|i| [i as f32 * 0.1]).collect();
-        let step = |i: usize| Step {
-            obs: &obs[i],
-            action: i % 3,
-            reward: -1.0,
-            next_obs: &obs[i + 1],
-            terminated: false,
-            truncated: false,
-            next_action: None,
-            stream: 0,
-            behaviour_prob: None,
-            cut: false,
-        };
+        let step = |i: usize| Step::new(&obs[i], i % 3, -1.0, &obs[i + 1]);
         for i in 0..6 {
             d.observe(&step(i));
         }

@@ -162,18 +162,7 @@ mod tests {
             let mut agent = McA2c::new(&cfg, 6, 3).unwrap();
             let v_tail = agent.core.value(&s_t);
             assert!(v_tail.abs() > 1e-6, "the check needs V(s_T) ≠ 0");
-            agent.observe(&Step {
-                obs: &obs,
-                action: 0,
-                reward: -1.0,
-                next_obs: &s_t,
-                terminated: !truncated,
-                truncated,
-                next_action: None,
-                stream: 0,
-                behaviour_prob: None,
-                cut: false,
-            });
+            agent.observe(&Step { terminated: !truncated, truncated, ..Step::new(&obs, 0, -1.0, &s_t) });
             assert_eq!(agent.core.stats().updates, 1);
             assert!(agent.episode.is_empty());
             returns.push((agent.returns[0], v_tail));
@@ -193,18 +182,7 @@ mod tests {
             let mut agent = McA2c::new(&cfg, 6, 3).unwrap();
             let obs = [0.1f32; 6];
             for t in 0..3 {
-                agent.observe(&Step {
-                    obs: &obs,
-                    action: 0,
-                    reward: -1.0,
-                    next_obs: &obs,
-                    terminated: t == 2,
-                    truncated: false,
-                    next_action: None,
-                    stream: 0,
-                    behaviour_prob: None,
-                    cut: false,
-                });
+                agent.observe(&Step { terminated: t == 2, ..Step::new(&obs, 0, -1.0, &obs) });
             }
             let mean = agent.returns.iter().sum::<f32>() / 3.0;
             if normalize {

@@ -96,7 +96,26 @@ pub struct Step<'a> {
     pub cut: bool,
 }
 
-impl Step<'_> {
+impl<'a> Step<'a> {
+    /// A step `(s, a, r, s')` as one process with one environment plays it
+    /// mid-episode: not terminal, not truncated, stream 0, no `a'`, no
+    /// behaviour probability, not cut. Set the rest with struct update
+    /// syntax: `Step { terminated: true, ..Step::new(s, a, r, s2) }`.
+    pub fn new(obs: &'a [f32], action: usize, reward: f32, next_obs: &'a [f32]) -> Self {
+        Step {
+            obs,
+            action,
+            reward,
+            next_obs,
+            terminated: false,
+            truncated: false,
+            next_action: None,
+            stream: 0,
+            behaviour_prob: None,
+            cut: false,
+        }
+    }
+
     /// The episode ended with this step.
     pub fn done(&self) -> bool {
         self.terminated || self.truncated
@@ -312,18 +331,7 @@ mod tests {
             for i in 0..5 {
                 let a = agent.act(&obs);
                 assert!(a < 3, "{algo}: action {a}");
-                agent.observe(&Step {
-                    obs: &obs,
-                    action: a,
-                    reward: -1.0,
-                    next_obs: &next,
-                    terminated: false,
-                    truncated: i == 4,
-                    next_action: None,
-                    stream: 0,
-                    behaviour_prob: None,
-                    cut: false,
-                });
+                agent.observe(&Step { truncated: i == 4, ..Step::new(&obs, a, -1.0, &next) });
             }
             agent.end_episode(1);
             assert!(agent.stats().updates > 0, "{algo} never updated");

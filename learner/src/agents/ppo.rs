@@ -353,18 +353,7 @@ mod tests {
         for i in 0..6 {
             let action = agent.act(&obs);
             let next = [0.1 * i as f32; 6];
-            agent.observe(&Step {
-                obs: &obs,
-                action,
-                reward: -1.0,
-                next_obs: &next,
-                terminated: false,
-                truncated: false,
-                next_action: None,
-                stream: 0,
-                behaviour_prob: None,
-                cut: false,
-            });
+            agent.observe(&Step::new(&obs, action, -1.0, &next));
         }
         assert_eq!(agent.stats().updates, 2 * 2);
         let mut state = State::default();
@@ -395,16 +384,9 @@ mod tests {
         for i in 0..10 {
             let action = i % 3;
             agent.observe(&Step {
-                obs: &obs,
-                action,
-                reward: if action == 2 { 1.0 } else { 0.0 },
-                next_obs: &obs,
                 terminated: true,
-                truncated: false,
-                next_action: None,
                 stream: i % 2,
-                behaviour_prob: None,
-                cut: false,
+                ..Step::new(&obs, action, if action == 2 { 1.0 } else { 0.0 }, &obs)
             });
         }
         assert_eq!(agent.stats().updates, 3 * 3, "3 epochs of minibatches 4, 4, 2");

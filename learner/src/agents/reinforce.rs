@@ -208,18 +208,7 @@ mod tests {
     fn episode(agent: &mut Reinforce, len: usize) {
         let obs = [0.1f32; 6];
         for t in 0..len {
-            agent.observe(&Step {
-                obs: &obs,
-                action: t % 3,
-                reward: -1.0,
-                next_obs: &obs,
-                terminated: t + 1 == len,
-                truncated: false,
-                next_action: None,
-                stream: 0,
-                behaviour_prob: None,
-                cut: false,
-            });
+            agent.observe(&Step { terminated: t + 1 == len, ..Step::new(&obs, t % 3, -1.0, &obs) });
         }
     }
 

@@ -297,18 +297,7 @@ mod tests {
     const ONE: Truncation = Truncation { rho_bar: 1.0, c_bar: 1.0 };
 
     fn step<'a>(obs: &'a [f32], stream: usize, reward: f32, done: bool) -> Step<'a> {
-        Step {
-            obs,
-            action: 1,
-            reward,
-            next_obs: obs,
-            terminated: done,
-            truncated: false,
-            next_action: None,
-            stream,
-            behaviour_prob: None,
-            cut: false,
-        }
+        Step { terminated: done, stream, ..Step::new(obs, 1, reward, obs) }
     }
 
     /// Interleaved environments come out as segments in environment order;

@@ -137,18 +137,7 @@ mod tests {
         cfg.hidden = vec![8];
         let mut agent = TdA2c::new(&cfg, 6, 3).unwrap();
         let (obs, next) = ([0.1f32; 6], [0.7f32, -0.2, 0.4, 0.9, 1.5, -2.0]);
-        let step = |terminated, truncated| Step {
-            obs: &obs,
-            action: 1,
-            reward: -1.0,
-            next_obs: &next,
-            terminated,
-            truncated,
-            next_action: None,
-            stream: 0,
-            behaviour_prob: None,
-            cut: false,
-        };
+        let step = |terminated, truncated| Step { terminated, truncated, ..Step::new(&obs, 1, -1.0, &next) };
         let v_next = agent.core.value(&next);
         assert!(v_next.abs() > 1e-6, "the check needs V(s') ≠ 0");
         let plain = agent.td_target(&step(false, false));
@@ -171,18 +160,7 @@ mod tests {
             cfg.critic_full_gradient = discount;
             let mut agent = TdA2c::new(&cfg, 6, 3).unwrap();
             let obs = [0.1f32; 6];
-            let step = |truncated| Step {
-                obs: &obs,
-                action: 1,
-                reward: -1.0,
-                next_obs: &obs,
-                terminated: false,
-                truncated,
-                next_action: None,
-                stream: 0,
-                behaviour_prob: None,
-                cut: false,
-            };
+            let step = |truncated| Step { truncated, ..Step::new(&obs, 1, -1.0, &obs) };
             for _ in 0..3 {
                 agent.observe(&step(false));
             }

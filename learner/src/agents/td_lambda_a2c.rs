@@ -383,18 +383,7 @@ mod tests {
     }
 
     fn step<'a>(s: &'a [[f32; 3]], t: usize, last: usize) -> Step<'a> {
-        Step {
-            obs: &s[t],
-            action: t % 2,
-            reward: -1.0,
-            next_obs: &s[t + 1],
-            terminated: t + 1 == last,
-            truncated: false,
-            next_action: None,
-            stream: 0,
-            behaviour_prob: None,
-            cut: false,
-        }
+        Step { terminated: t + 1 == last, ..Step::new(&s[t], t % 2, -1.0, &s[t + 1]) }
     }
 
     /// `ln π(a|s)` and `v̂(s)` of the current weights, in f64, for finite

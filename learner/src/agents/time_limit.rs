@@ -100,18 +100,7 @@ mod tests {
             cfg.hidden = vec![8];
             cfg.time_limit_terminal = time_limit_terminal;
             let mut agent = make(&cfg, 6, 3).unwrap();
-            agent.observe(&Step {
-                obs: &obs,
-                action: 0,
-                reward: -1.0,
-                next_obs: &next,
-                terminated,
-                truncated: !terminated,
-                next_action: None,
-                stream: 0,
-                behaviour_prob: None,
-                cut: false,
-            });
+            agent.observe(&Step { terminated, truncated: !terminated, ..Step::new(&obs, 0, -1.0, &next) });
             let mut s = State::default();
             agent.save(&mut s, false);
             s.get_f32s("agent.ac.critic.params").unwrap().to_vec()

@@ -183,16 +183,9 @@ mod tests {
                         let mu = if tiny { 1e-30 } else { actor_prob(fed.as_ref(), &obs, action, cfg.tau, 3) };
                         mus += 1;
                         let step = Step {
-                            obs: &obs,
-                            action,
-                            reward: rng.random_range(-1.0..0.5),
-                            next_obs: &next,
                             terminated: t + 1 == len && episode % 2 == 0,
                             truncated: t + 1 == len && episode % 2 == 1,
-                            next_action: None,
-                            stream: 0,
-                            behaviour_prob: None,
-                            cut: false,
+                            ..Step::new(&obs, action, rng.random_range(-1.0..0.5), &next)
                         };
                         plain.observe(&step);
                         fed.observe(&Step { behaviour_prob: Some(mu), ..step });
@@ -225,18 +218,7 @@ mod tests {
         let (mut plain, mut fed) = (make(&cfg, 6, 3).unwrap(), make(&cfg, 6, 3).unwrap());
         let (obs, next) = ([0.3f32; 6], [0.1f32; 6]);
         let mu = actor_prob(fed.as_ref(), &obs, 1, cfg.tau, 3);
-        let step = Step {
-            obs: &obs,
-            action: 1,
-            reward: -1.0,
-            next_obs: &next,
-            terminated: false,
-            truncated: false,
-            next_action: None,
-            stream: 0,
-            behaviour_prob: None,
-            cut: false,
-        };
+        let step = Step::new(&obs, 1, -1.0, &next);
         plain.observe(&step);
         fed.observe(&Step { behaviour_prob: Some((2.0 * mu).min(1.0)), ..step });
         assert_ne!(plain.behaviour_net().1, fed.behaviour_net().1);

@@ -218,18 +218,7 @@ mod tests {
                 mean_quantiles(&theta, 3, &mut mean);
                 assert!(close(plain, &mean), "round {round}: {plain:?} vs {mean:?}");
             }
-            d.observe(&Step {
-                obs: &obs[round % 4],
-                action: round % 3,
-                reward: -1.0,
-                next_obs: &obs[round % 4 + 1],
-                terminated: false,
-                truncated: false,
-                next_action: None,
-                stream: 0,
-                behaviour_prob: None,
-                cut: false,
-            });
+            d.observe(&Step::new(&obs[round % 4], round % 3, -1.0, &obs[round % 4 + 1]));
         }
         assert!(d.core.q.model.updates() > 0);
     }
