@@ -18,7 +18,7 @@
 //!   skipped, with the reason, when the interpreter (`--python`,
 //!   `$RL_PYTHON`, else `python3`) lacks rl_actor or its dependencies.
 //! - Replay memory: bytes per stored Acrobot transition.
-//! - End to end ([`end_to_end`]): wall seconds and env steps
+//! - End to end ([`mod@end_to_end`]): wall seconds and env steps
 //!   until the 100-episode mean reaches −100, per agent and preset, in one
 //!   process and with two actors.
 //! - Batched actor-critics ([`batched`], `--only batched`): the learner's

@@ -6,7 +6,7 @@
 //! 4. A row gives the transitions the learner consumed per second of its
 //! clock (the summary's `env_steps / wall_s`) and its updates per second.
 //!
-//! Then A2C and PPO end to end ([`crate::bench_end_to_end`]): wall seconds
+//! Then A2C and PPO end to end ([`mod@super::end_to_end`]): wall seconds
 //! and env steps to the 100-episode mean of −100 with 0, 1 and 2 actors
 //! (`--preset tuned`; with actors every rollout holds `--actors × --envs`
 //! environments, corrected by V-trace for the weights they were played
