@@ -18,8 +18,10 @@ Each mode may be given more than once (asynchronous runs differ); --runs N repea
 keeps every run's env steps and seconds per seed (a JSON line per run) for pooling runs later, and --one FILE takes
 one process's runs from such a file instead of running them again. With two modes or more, the first run of each
 later mode is also set against the first mode's, seed by seed (the ratio of their medians with a paired interval,
-and on how many seeds the later mode was faster): "--vtrace false" against "--actors 2", say. --from FILE prints
-the report of an earlier --out file again, running nothing:
+and on how many seeds the later mode was faster): "--vtrace false" against "--actors 2", say. Each line also says
+how many env steps were in unfinished episodes at the goal (counted by the goal, not yet by the mean: about half an
+episode per environment beyond the first). --from FILE prints the report of an earlier --out file again, running
+nothing:
     python3 scripts/actors_vs_one.py --from target/ppo.jsonl
 """
 
@@ -39,34 +41,54 @@ LAUNCHER = os.path.join(os.path.dirname(__file__), "..", "target", "release", "l
 
 
 def steps_to_goal(launcher, mode, args, seed, goal):
-    """Env steps and the learner's wall seconds when the run's 100-episode mean first reached `goal`, or
-    (None, None)."""
+    """Env steps, the learner's wall seconds and the env steps of unfinished episodes when the run's 100-episode
+    mean first reached `goal`, or (None, None, None).
+
+    Unfinished: the env steps consumed by then less the lengths of the episodes finished by then, the steps that
+    the goal counts but whose returns the mean cannot yet (none with one environment; about half an episode per
+    environment with many)."""
     with tempfile.TemporaryDirectory() as d:
         metrics = os.path.join(d, "m.jsonl")
         cmd = [launcher, *mode, *args, "--seed", str(seed), "--until-mean100", f"{goal:g}", "--metrics", metrics, "-q"]
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=1800)
         with open(metrics) as f:
-            summary = json.loads(f.read().splitlines()[-1])["summary"]
-        reached = summary["mean100_reached"].get(f"{goal:g}")
-        return (reached["env_steps"], reached["wall_s"]) if reached else (None, None)
+            lines = [json.loads(line) for line in f if line.strip()]
+        reached = lines[-1]["summary"]["mean100_reached"].get(f"{goal:g}")
+        if not reached:
+            return None, None, None
+        finished = sum(x["length"] for x in lines if "length" in x and x["episode"] <= reached["episode"])
+        return reached["env_steps"], reached["wall_s"], reached["env_steps"] - finished
 
 
 def earlier_one_process(path, seeds, args, goal):
     """One process's env steps and seconds per seed from an earlier `--out` file (`recorded`), run with the same
     flags and goal."""
-    rec_args, rec_goal, _, one, seconds, _ = recorded(path)
+    rec_args, rec_goal, _, (one, seconds, unfinished), _ = recorded(path)
     if (rec_args, rec_goal) != (args, goal):
         raise SystemExit(f"{path}: one process ran {rec_args} to {rec_goal}, not {args} to {goal}")
     missing = [s for s in seeds if s not in one]
     if missing:
         raise SystemExit(f"{path}: no one-process run of seeds {missing[:5]}{'...' if len(missing) > 5 else ''}")
-    return {s: one[s] for s in seeds}, {s: seconds.get(s) for s in seeds}
+    return tuple({s: d.get(s) for s in seeds} for d in (one, seconds, unfinished))
 
 
 def runs_of(launcher, mode, args, seeds, goal):
-    """Env steps and seconds to the goal per seed, of one run of every seed in `mode`."""
+    """Env steps, seconds and unfinished env steps at the goal per seed (`steps_to_goal`), of one run of every
+    seed in `mode`."""
     runs = {s: steps_to_goal(launcher, mode, args, s, goal) for s in seeds}
-    return {s: r[0] for s, r in runs.items()}, {s: r[1] for s, r in runs.items()}
+    return tuple({s: r[i] for s, r in runs.items()} for i in range(3))
+
+
+def unfinished_of(unfinished, steps, seeds):
+    """The median env steps in unfinished episodes at the goal, and their median share of the env steps to it,
+    as a clause for the report line; empty where none were kept (an earlier --out file without them) or fewer
+    than half the seeds reached the goal."""
+    kept = [s for s in seeds if (unfinished or {}).get(s) is not None and steps.get(s)]
+    if len(kept) * 2 < len(seeds):
+        return ""
+    n = statistics.median(unfinished[s] for s in kept)
+    share = statistics.median(unfinished[s] / steps[s] for s in kept)
+    return f"; at the goal a median {n:.0f} env steps ({100 * share:.1f} %) in unfinished episodes"
 
 
 def seconds_of(seconds, seeds):
@@ -118,13 +140,15 @@ def recorded(path):
         if one.get("mode") != "--actors 0":
             raise ValueError("its first line is not one process's run")
         seeds = sorted(per_seed(one["steps"]))
-        runs = [(r["mode"], per_seed(r["steps"]), per_seed(r.get("seconds"))) for r in lines[1:]]
+        runs = [(r["mode"], per_seed(r["steps"]), per_seed(r.get("seconds")), per_seed(r.get("unfinished")))
+                for r in lines[1:]]
     except (OSError, ValueError, KeyError, IndexError, TypeError, AttributeError) as e:
         raise SystemExit(f"{path}: not an --out file of this script ({e})")
-    for mode, steps, _ in runs:
+    for mode, steps, *_ in runs:
         if sorted(steps) != seeds:
             raise SystemExit(f"{path}: the run of {mode!r} has other seeds than one process's")
-    return one["args"], one["goal"], seeds, per_seed(one["steps"]), per_seed(one.get("seconds")), runs
+    one_process = (per_seed(one["steps"]), per_seed(one.get("seconds")), per_seed(one.get("unfinished")))
+    return one["args"], one["goal"], seeds, one_process, runs
 
 
 def main():
@@ -147,52 +171,56 @@ def main():
                                 ("--one", a.one), ("--out", a.out), ("launcher flags", a.args)) if v]
         if given:
             p.error(f"--from reports a recorded file and runs nothing: {', '.join(given)} would do nothing")
-        args, goal, seeds, one, one_s, runs = recorded(a.recorded)
+        args, goal, seeds, one_process, runs = recorded(a.recorded)
         print(f"{a.recorded}: {' '.join(args)}, to a 100-episode mean of {goal:g}, {len(seeds)} seeds "
               f"({seeds[0]}-{seeds[-1]})")
-        report(seeds, one, one_s, iter(runs), None)
+        report(seeds, one_process, iter(runs), None)
         return
     if not a.mode:
         p.error("give a mode at least (--mode \"--actors 2\"), or --from FILE")
     if a.one:
-        one, one_s = earlier_one_process(a.one, a.seeds, a.args, a.goal)
+        one_process = earlier_one_process(a.one, a.seeds, a.args, a.goal)
     else:
-        one, one_s = runs_of(a.launcher, ["--actors", "0"], a.args, a.seeds, a.goal)
+        one_process = runs_of(a.launcher, ["--actors", "0"], a.args, a.seeds, a.goal)
     runs = ((mode, *runs_of(a.launcher, shlex.split(mode), a.args, a.seeds, a.goal)) for mode in a.mode
             for _ in range(a.runs))
     if a.out:
         with open(a.out, "w") as out:
+            one, one_s, one_u = one_process
             print(json.dumps({"mode": "--actors 0", "run": 1, "args": a.args, "goal": a.goal, "steps": one,
-                              "seconds": one_s}), file=out, flush=True)
-            report(a.seeds, one, one_s, runs, out)
+                              "seconds": one_s, "unfinished": one_u}), file=out, flush=True)
+            report(a.seeds, one_process, runs, out)
     else:
-        report(a.seeds, one, one_s, runs, None)
+        report(a.seeds, one_process, runs, None)
 
 
-def report(seeds, one, one_s, runs, out):
-    """Prints one process's line, then each of `runs` ((mode, steps, seconds) per seed, run as the iterator is
-    drawn) against one process's env steps (`one`), writing each to `out` (an open file, or None) as it ends; then
-    the first run of every later mode against the first mode's, seed by seed."""
+def report(seeds, one_process, runs, out):
+    """Prints one process's line (`one_process`: its steps, seconds and unfinished steps per seed), then each of
+    `runs` ((mode, steps, seconds, unfinished) per seed, run as the iterator is drawn) against one process's env
+    steps, writing each to `out` (an open file, or None) as it ends; then the first run of every later mode
+    against the first mode's, seed by seed."""
+    one, one_s, one_u = one_process
     m1 = median_steps(one, seeds)
     median = f"median {m1 / 1000:.1f} k" if math.isfinite(m1) else "no median (fewer than half reached)"
     print(f"one process: {sum(v is not None for v in one.values())}/{len(seeds)} seeds, {median}"
-          f"{seconds_of(one_s, seeds)}")
+          f"{seconds_of(one_s, seeds)}{unfinished_of(one_u, one, seeds)}")
     rng = random.Random(0)
     resamples = [[rng.choice(seeds) for _ in seeds] for _ in range(2000)]
     blocks = [seeds[i : i + 10] for i in range(0, len(seeds), 10)]
     firsts, count = {}, {}
-    for mode, steps, secs in runs:
+    for mode, steps, secs, unfinished in runs:
         count[mode] = count.get(mode, 0) + 1
         firsts.setdefault(mode, steps)
         if out:
-            print(json.dumps({"mode": mode, "run": count[mode], "steps": steps, "seconds": secs}), file=out, flush=True)
+            print(json.dumps({"mode": mode, "run": count[mode], "steps": steps, "seconds": secs,
+                              "unfinished": unfinished}), file=out, flush=True)
         point = ratio(median_steps(steps, seeds), m1)
         ratios = (ratio(median_steps(steps, r), median_steps(one, r)) for r in resamples)
         print(
             f"{mode} (run {count[mode]}): {sum(v is not None for v in steps.values())}/{len(seeds)} seeds, "
             f"ratio {shown(point, '.3f')} ({interval(point, ratios)}); per block of ten seeds "
             f"{', '.join(shown(ratio(median_steps(steps, b), median_steps(one, b)), '.2f') for b in blocks)}"
-            f"{seconds_of(secs, seeds)}"
+            f"{seconds_of(secs, seeds)}{unfinished_of(unfinished, steps, seeds)}"
         )
     modes = list(firsts)
     for mode in modes[1:]:
