@@ -125,6 +125,9 @@ pub(crate) fn sibling(name: &str) -> anyhow::Result<PathBuf> {
 /// A binary is missing, a process cannot start, or the learner failed.
 pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     let (learner_bin, actor_bin) = (sibling("learner")?, sibling("actor")?);
+    // Before anything starts: a learner refused here would be restarted
+    // with --resume, which is the very thing the refusal is about.
+    flags.checkpoints.refuse_a_used_dir()?;
     let dead = clean_dead_runs();
     if !dead.is_empty() {
         eprintln!("launcher: removed the shared memory of {} dead runs ({})", dead.len(), dead.join(", "));

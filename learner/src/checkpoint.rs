@@ -90,6 +90,33 @@ pub enum CheckpointError {
         /// Its value in this run.
         ours: String,
     },
+    /// A fresh run (no `--resume`) was given a directory that holds another
+    /// run's checkpoints: it would mix its own with them, and the rotation
+    /// would delete its own first (theirs are of later episodes).
+    #[error(
+        "{} holds the checkpoints of an earlier run (the newest: {}): --resume continues that run; to start afresh, give another --checkpoint-dir or remove them",
+        dir.display(),
+        newest.display()
+    )]
+    InUse {
+        /// The directory.
+        dir: PathBuf,
+        /// Its newest checkpoint.
+        newest: PathBuf,
+    },
+    /// `--resume` found checkpoints, and none of them can be read.
+    #[error(
+        "{}: none of its {count} checkpoints can be read (the newest: {newest}); to start afresh, give another --checkpoint-dir or remove them",
+        dir.display()
+    )]
+    Unreadable {
+        /// The directory.
+        dir: PathBuf,
+        /// How many checkpoint files it holds.
+        count: usize,
+        /// Why the newest cannot be read.
+        newest: String,
+    },
     /// The agent's state does not fit.
     #[error("{path}: {cause}")]
     State {
@@ -122,20 +149,7 @@ impl CheckpointDir {
     }
 
     fn files(&self) -> Vec<PathBuf> {
-        let mut files: Vec<PathBuf> = std::fs::read_dir(&self.dir)
-            .map(|d| {
-                d.flatten()
-                    .map(|e| e.path())
-                    .filter(|p| {
-                        p.file_name()
-                            .and_then(|n| n.to_str())
-                            .is_some_and(|n| n.starts_with("ckpt-") && n.ends_with(".rlck"))
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        files.sort();
-        files
+        checkpoint_files(&self.dir)
     }
 
     /// Write `c` atomically and drop the oldest beyond `keep`; returns its path.
@@ -183,22 +197,70 @@ impl CheckpointDir {
         bincode::serde::decode_from_slice(body, config()).map(|(c, _)| c).map_err(|_| bad("damaged checkpoint"))
     }
 
-    /// The newest sound checkpoint, if any (damaged newer ones are logged and
-    /// skipped), checked against `cfg`.
+    /// The newest sound checkpoint, checked against `cfg`; `None` if the
+    /// directory holds no checkpoint. Damaged newer ones are logged and set
+    /// aside as `FILE.damaged`: kept for a look, but out of the rotation,
+    /// which would otherwise delete the resumed run's own checkpoints before
+    /// them (theirs sort after, by episode).
     ///
     /// # Errors
-    /// The newest sound checkpoint belongs to another configuration.
+    /// The newest sound checkpoint belongs to another configuration, or
+    /// there are checkpoints and none is sound (then nothing is moved).
     pub fn latest(&self, cfg: &Config) -> Result<Option<(PathBuf, Checkpoint)>, CheckpointError> {
-        for path in self.files().into_iter().rev() {
-            match Self::read(&path) {
+        let files = self.files();
+        let mut damaged = Vec::new();
+        for path in files.iter().rev() {
+            match Self::read(path) {
                 Ok(c) => {
-                    compatible(&path, &c.config, cfg)?;
-                    return Ok(Some((path, c)));
+                    compatible(path, &c.config, cfg)?;
+                    for (bad, e) in damaged {
+                        set_aside(bad, &e);
+                    }
+                    return Ok(Some((path.clone(), c)));
                 }
-                Err(e) => tracing::warn!("skipping checkpoint: {e}"),
+                Err(e) => damaged.push((path, e)),
             }
         }
-        Ok(None)
+        match damaged.first() {
+            None => Ok(None),
+            Some((_, e)) => {
+                Err(CheckpointError::Unreadable { dir: self.dir.clone(), count: files.len(), newest: e.to_string() })
+            }
+        }
+    }
+}
+
+/// The checkpoint files in `dir` (`ckpt-*.rlck`), oldest first; none if it
+/// cannot be read (or does not exist).
+fn checkpoint_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| {
+                    p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with("ckpt-") && n.ends_with(".rlck"))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    files.sort();
+    files
+}
+
+/// The newest checkpoint file in `dir`, if it holds any.
+pub fn newest_in(dir: &Path) -> Option<PathBuf> {
+    checkpoint_files(dir).pop()
+}
+
+/// Rename a damaged checkpoint to `FILE.damaged`, saying so.
+fn set_aside(path: &Path, why: &CheckpointError) {
+    let mut aside = path.as_os_str().to_owned();
+    aside.push(".damaged");
+    match std::fs::rename(path, &aside) {
+        Ok(()) => tracing::warn!("skipping checkpoint: {why}; set aside as {}", Path::new(&aside).display()),
+        Err(e) => tracing::warn!("skipping checkpoint: {why} (it could not be set aside: {e})"),
     }
 }
 
@@ -272,6 +334,13 @@ mod tests {
         bytes[n - 1] ^= 1;
         std::fs::write(&path, bytes).unwrap();
         assert_eq!(ckpts.latest(&cfg).unwrap().unwrap().1.episode, 20);
+        // ... and is set aside, out of the rotation: the resumed run's next
+        // checkpoint (of an earlier episode than the damaged one) is kept.
+        let aside = dir.join("ckpt-000000030.rlck.damaged");
+        assert!(aside.is_file() && !path.exists());
+        ckpts.save(&checkpoint(&cfg, 25)).unwrap();
+        assert_eq!(ckpts.files(), [dir.join("ckpt-000000020.rlck"), dir.join("ckpt-000000025.rlck")]);
+        assert_eq!(ckpts.latest(&cfg).unwrap().unwrap().1.episode, 25);
         // Another configuration is refused, naming the key.
         let mut other = cfg.clone();
         other.lr = 0.5;
@@ -280,6 +349,29 @@ mod tests {
         let mut longer = cfg.clone();
         longer.episodes = 99_999;
         assert!(ckpts.latest(&longer).is_ok(), "only when to stop may change");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Checkpoints none of which can be read are an error naming the
+    /// directory and the newest's fault, and nothing is moved; an empty
+    /// directory is no checkpoint yet.
+    #[test]
+    fn checkpoints_none_of_which_can_be_read_are_an_error_and_stay() {
+        let dir = std::env::temp_dir().join(format!("ckpt-unreadable-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let cfg = Config::defaults(AlgoId::Dqn);
+        let ckpts = CheckpointDir::new(&dir, 3).unwrap();
+        assert!(ckpts.latest(&cfg).unwrap().is_none());
+        assert_eq!(newest_in(&dir), None);
+        for e in [10, 20] {
+            let path = ckpts.save(&checkpoint(&cfg, e)).unwrap();
+            std::fs::write(&path, b"not a checkpoint").unwrap();
+        }
+        let err = ckpts.latest(&cfg).unwrap_err().to_string();
+        assert!(err.contains("none of its 2 checkpoints can be read"), "{err}");
+        assert!(err.contains("ckpt-000000020.rlck: not a checkpoint (wrong magic bytes)"), "{err}");
+        assert_eq!(ckpts.files().len(), 2, "nothing set aside");
+        assert_eq!(newest_in(&dir), Some(dir.join("ckpt-000000020.rlck")));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -65,7 +65,7 @@ pub struct TrainArgs {
 /// Where and how often a run checkpoints, and whether it resumes.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct CheckpointArgs {
-    /// Write checkpoints to DIR (every --checkpoint-every updates, and when the run stops).
+    /// Write checkpoints to DIR (every --checkpoint-every updates, and when the run stops); without --resume, DIR must hold none yet.
     #[arg(long, value_name = "DIR")]
     pub checkpoint_dir: Option<PathBuf>,
     /// Updates between checkpoints (taken at the next episode end).
@@ -77,17 +77,36 @@ pub struct CheckpointArgs {
     /// Leave DQN's replay memory out of checkpoints (smaller; a resumed run refills it).
     #[arg(long)]
     pub checkpoint_no_replay: bool,
-    /// Continue from the newest checkpoint in --checkpoint-dir (episode numbering, EMA and metrics file continue).
+    /// Continue from the newest sound checkpoint in --checkpoint-dir (episode numbering, EMA and metrics file continue); damaged newer ones are set aside as FILE.damaged.
     #[arg(long, requires = "checkpoint_dir")]
     pub resume: bool,
 }
 
 impl CheckpointArgs {
+    /// A run that does not `--resume` must not write into a
+    /// `--checkpoint-dir` that holds another run's checkpoints: its own would
+    /// mix with them, a later `--resume` could continue the other run, and
+    /// the rotation would delete its own first (theirs are of later
+    /// episodes). The launcher asks before it starts anything; the learner
+    /// when it opens the directory.
+    ///
+    /// # Errors
+    /// [`CheckpointError::InUse`], naming the newest of them.
+    pub fn refuse_a_used_dir(&self) -> Result<(), CheckpointError> {
+        let Some(dir) = self.checkpoint_dir.as_ref().filter(|_| !self.resume) else { return Ok(()) };
+        match crate::checkpoint::newest_in(dir) {
+            Some(newest) => Err(CheckpointError::InUse { dir: dir.clone(), newest }),
+            None => Ok(()),
+        }
+    }
+
     /// The checkpointing these flags ask for, and with `--resume` the
     /// checkpoint to continue from (none yet: start from the beginning).
     ///
     /// # Errors
-    /// The directory cannot be created, or its newest checkpoint is of another configuration.
+    /// The directory cannot be created; with `--resume`, its newest sound
+    /// checkpoint is of another configuration or none can be read; without,
+    /// it holds checkpoints already (another run's).
     pub fn open(&self, cfg: &Config) -> Result<(Option<Checkpointing>, Option<Checkpoint>), CheckpointError> {
         let Some(dir) = &self.checkpoint_dir else { return Ok((None, None)) };
         let dir = CheckpointDir::new(dir, self.checkpoint_keep)?;
@@ -106,6 +125,7 @@ impl CheckpointArgs {
                 }
             }
         } else {
+            self.refuse_a_used_dir()?;
             None
         };
         let every = self.checkpoint_every.max(1);

@@ -212,6 +212,31 @@ fn a_resumed_run_continues_exactly() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("made with another configuration (hidden = [64,64]"), "{err}");
+
+    // A fresh run (no --resume) into it is refused, in one process and, before
+    // any process starts, with actors; the checkpoints stay as they were.
+    let before = std::fs::read_dir(&ckpt).unwrap().count();
+    for actors in ["0", "2"] {
+        assert_refused(
+            "launcher",
+            &[
+                "--actors",
+                actors,
+                "--algo",
+                "dqn",
+                "--hidden",
+                "64,64",
+                "--seed",
+                "4",
+                "--episodes",
+                "5",
+                "--checkpoint-dir",
+                &ckpt_arg,
+            ],
+            "holds the checkpoints of an earlier run",
+        );
+    }
+    assert_eq!(std::fs::read_dir(&ckpt).unwrap().count(), before);
 }
 
 /// The tuned presets of the benchmark, one process, fixed seeds: TD(0)-A2C
