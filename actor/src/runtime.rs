@@ -215,7 +215,17 @@ impl Session {
     pub fn join(opts: &ActorOptions) -> Result<Session, ActorError> {
         let space = RunSpace::for_run(&opts.run)?;
         let node = space.node(&format!("actor-{}", opts.index))?;
-        let spec = wait_for_spec(&space, &node, opts)?;
+        let spec = match wait_for_spec(&space, &node, opts) {
+            Ok(spec) => spec,
+            Err(e) => {
+                // No learner came: this actor made the run's space, and
+                // removes it unless another of its processes is alive (an
+                // actor still waiting, a learner starting late).
+                drop(node);
+                space.remove_when_unused(Duration::ZERO, |_| false);
+                return Err(e);
+            }
+        };
         let mismatch = |why: String| ActorError::Mismatch { run: opts.run.clone(), why };
         let valid = spec.validate().map_err(|why| ActorError::BadSpec { run: opts.run.clone(), why })?;
         let env: EnvId = valid
@@ -486,7 +496,10 @@ mod tests {
         assert!(started.elapsed() < Duration::from_secs(5), "the wait is bounded");
         assert!(matches!(e, ActorError::NoSpec { .. }), "{e}");
         assert!(e.to_string().contains(&run), "{e}");
-        RunSpace::for_run(&run).unwrap().remove_leftovers();
+        // It leaves nothing behind: no shared memory, no files.
+        let space = RunSpace::for_run(&run).unwrap();
+        assert_eq!(space.segments(), Vec::<String>::new());
+        space.remove_leftovers();
     }
 
     fn run_error(opts: &ActorOptions) -> ActorError {
