@@ -28,9 +28,12 @@ command line makes numpy's BLAS single-threaded (:func:`cli.one_blas_thread`).
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import gc
 import logging
 import os
+import shutil
 import time
 from dataclasses import dataclass, field
 
@@ -119,6 +122,7 @@ class Actor:
         cfg = iox2.config.default()
         cfg.global_cfg.prefix = iox2.FileName.new(f"rl_{run}_")
         cfg.global_cfg.root_path = iox2.Path.new(run_root(run))
+        self.cfg = cfg
         self.node = (
             iox2.NodeBuilder.new()
             .name(iox2.NodeName.new(f"actor-{opts.index}"))
@@ -299,9 +303,28 @@ class Actor:
             EpisodeResult(ret=ret, weights_version=self.header.version, length=length, actor=self.index, env=env)
         )
 
+    def leave_unjoined(self) -> None:
+        """No learner answered: drop this actor's node and remove the run's shared memory and files, which it
+        made, unless another process of the run is alive (an actor still waiting, a learner starting late)."""
+        iox2, cfg = self.iox2, self.cfg
+        self.node = None
+        gc.collect()
+        if any(isinstance(n, iox2.NodeState.Alive) for n in iox2.Node.list(iox2.ServiceType.Ipc, cfg)):
+            return
+        prefix = f"rl_{self.opts.run}_"
+        for name in os.listdir("/dev/shm"):
+            if name.startswith(prefix):
+                with contextlib.suppress(OSError):
+                    os.remove(os.path.join("/dev/shm", name))
+        shutil.rmtree(run_root(self.opts.run), ignore_errors=True)
+
     # --- the loop --------------------------------------------------------------
     def run(self) -> Report:
-        spec = self.read_spec()
+        try:
+            spec = self.read_spec()
+        except ActorError:
+            self.leave_unjoined()
+            raise
         k = spec.envs_per_actor
         seed = spec.seed if self.opts.seed is None else self.opts.seed
         gym_name = spec.env

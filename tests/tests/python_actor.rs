@@ -20,7 +20,8 @@ fn python() -> Option<PathBuf> {
 
 /// The package's own unit tests (`python/tests`, standard-library
 /// unittest): layouts against protocol/README.md, the layout hash, the
-/// network, the policies, `describe` and the environment checks.
+/// network, the policies, `describe`, the environment checks, and that an
+/// actor no learner answers leaves nothing of the run behind.
 #[test]
 fn the_python_package_passes_its_unit_tests() {
     let Some(py) = python() else { return };
