@@ -117,14 +117,6 @@ pub enum CheckpointError {
         /// Why the newest cannot be read.
         newest: String,
     },
-    /// The agent's state does not fit.
-    #[error("{path}: {cause}")]
-    State {
-        /// The file.
-        path: PathBuf,
-        /// What does not fit.
-        cause: rlcore::state::StateError,
-    },
 }
 
 fn config() -> impl bincode::config::Config {
