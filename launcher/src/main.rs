@@ -38,9 +38,9 @@ use std::path::PathBuf;
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
-    /// Actor processes; 0 steps the environment and trains in this process, as the report did.
-    #[arg(long, default_value_t = 0)]
-    actors: usize,
+    /// Actor processes; 0 steps the environment and trains in this process, as the report did [default: 0; with --env gym:ID, which only Python actors step, 1].
+    #[arg(long)]
+    actors: Option<usize>,
     #[command(flatten)]
     dist: learner::cli::RunArgs,
     #[command(flatten)]
@@ -214,27 +214,29 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
 fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     let args: &TrainArgs = &cli.train;
     let remote = cli.remote.resolve()?;
-    if cli.actors == 0
+    let outputs = args.outputs().map_err(anyhow::Error::msg)?;
+    let mut cfg = args.resolve()?;
+    // Only Python actors step a `gym:` env, so one of them is its default.
+    let actors = cli.actors.unwrap_or(if cfg.env.is_gym() && remote.is_none() { 1 } else { 0 });
+    if actors == 0
         && remote.is_none()
         && let Some((_, flag)) = ACTOR_FLAGS.iter().find(|(id, _)| learner::cli::given(matches, id))
     {
         bail!("{flag} does nothing with --actors 0 (training in this process): only a run with actors uses it");
     }
-    if (cli.actors > 0 || remote.is_some())
+    if (actors > 0 || remote.is_some())
         && let Some((_, flag, why)) = IN_PROCESS_FLAGS.iter().find(|(id, ..)| learner::cli::given(matches, id))
     {
-        bail!("{flag} does nothing with --actors {}: {why}", cli.actors);
+        bail!("{flag} does nothing with --actors {actors}: {why}");
     }
-    let outputs = args.outputs().map_err(anyhow::Error::msg)?;
-    let mut cfg = args.resolve()?;
-    learner::cli::refuse_gym_in_process(&cfg, cli.actors == 0, &outputs).map_err(anyhow::Error::msg)?;
+    learner::cli::refuse_gym_in_process(&cfg, actors == 0, &outputs).map_err(anyhow::Error::msg)?;
     if cfg.obs_dim.is_some() || cfg.n_actions.is_some() {
         bail!(
             "obs_dim and n_actions in {}: only the launcher sets these keys, from the environment itself; remove them",
             args.config.as_deref().unwrap_or(std::path::Path::new("the config file")).display()
         );
     }
-    if cli.actors > 0 || remote.is_some() {
+    if actors > 0 || remote.is_some() {
         cli.dist.check().map_err(anyhow::Error::msg)?;
         if cli.dist.envs == Some(0) {
             bail!("--envs must be at least 1");
@@ -252,14 +254,14 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         let Ok(restart_backoff) = std::time::Duration::try_from_secs_f64(cli.restart_backoff) else {
             bail!("--restart-backoff must be a number of seconds ≥ 0");
         };
-        let python = python_actors(cli, &mut cfg, record.is_some())?;
+        let python = python_actors(cli, actors, &mut cfg, record.is_some())?;
         let flags = run::RunFlags {
             python,
             checkpoints: &args.checkpoints,
             max_restarts: cli.max_restarts,
             restart_backoff,
             record: record.as_deref(),
-            actors: cli.actors,
+            actors,
             remote,
             dist: &cli.dist,
             status_every,
@@ -287,10 +289,11 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
 /// sizes asked from Gymnasium and written into `cfg`.
 fn python_actors(
     cli: &Cli,
+    n: usize,
     cfg: &mut learner::config::Config,
     record: bool,
 ) -> anyhow::Result<Option<run::PythonActors>> {
-    let (n, env) = (cli.actors, cfg.env.clone());
+    let env = cfg.env.clone();
     let k = cli.python_actors.unwrap_or(if env.is_gym() { n } else { 0 });
     if k > n {
         bail!("--python-actors {k} is more than --actors {n}");

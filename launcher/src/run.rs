@@ -223,10 +223,12 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         Some(s) => format!("lockstep rounds of {s} steps per environment"),
         None => format!("each at most {} transitions ahead of the learner", dist.max_ahead(cfg.algo)),
     };
+    let n = flags.actors;
+    let plural = if n == 1 { "" } else { "s" };
     let kinds = match flags.python.as_ref().map_or(0, |p| p.count) {
-        0 => format!("{} actors", flags.actors),
-        k if k == flags.actors => format!("{k} Python actors"),
-        k => format!("{} actors ({} Rust, {k} Python)", flags.actors, flags.actors - k),
+        0 => format!("{n} actor{plural}"),
+        k if k == n => format!("{k} Python actor{plural}"),
+        k => format!("{n} actors ({} Rust, {k} Python)", n - k),
     };
     eprintln!("launcher: run {id}: learner and {kinds} ({envs} environments each, {mode})");
     if let Some(r) = &flags.remote {

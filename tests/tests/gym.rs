@@ -119,6 +119,19 @@ fn a_mixed_run_learns_from_a_rust_and_a_python_actor() {
     assert!(stderr.contains("0 of 2 actors ended with an error"), "{stderr}");
 }
 
+/// Only Python actors step a `gym:` env, so without `--actors` a run has
+/// one (the 5 episodes of a random-ish CartPole DQN take a few seconds).
+#[test]
+fn a_gym_env_without_actors_given_runs_one_python_actor() {
+    let Some(_py) = python_or_skip("a_gym_env_without_actors_given") else { return };
+    let dir = scratch("gym-default-actors");
+    let (episodes, summary, stderr) =
+        launch(&dir, "m.jsonl", &["--env", "gym:CartPole-v1", "--algo", "dqn", "--episodes", "5", "--seed", "3"]);
+    assert!(stderr.contains("learner and 1 Python actor ("), "{stderr}");
+    assert_eq!(summary["episodes"], 5, "{summary}");
+    assert!(episodes.iter().all(|e| e["actor"] == 0), "{episodes:?}");
+}
+
 /// A built-in's policy also plays on its Gymnasium twin, and the returns
 /// there are of the same policy (Acrobot: -500 to 0 per episode).
 #[test]
@@ -289,7 +302,6 @@ fn what_cannot_work_with_a_gym_env_is_refused_by_name() {
         &launcher(&with(&gym, &["--actors", "0"]), none),
         &["gym:CartPole-v1 is stepped by Python actors only"],
     );
-    fails_saying(&launcher(&gym, none), &["cannot train in one process; give --actors N"]);
     fails_saying(
         &launcher(&with(&gym, &["--actors", "2", "--eval-every", "10"]), none),
         &["--eval-every does not work with gym:CartPole-v1", "launcher eval --weights FILE"],
