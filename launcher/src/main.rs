@@ -15,7 +15,6 @@ mod bench;
 mod env_driver;
 mod experiment;
 mod figure;
-mod gym_eval;
 mod python;
 mod remote;
 mod run;
@@ -229,7 +228,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     {
         bail!("{flag} does nothing with --actors {actors}: {why}");
     }
-    learner::cli::refuse_gym_in_process(&cfg, actors == 0, &outputs).map_err(anyhow::Error::msg)?;
+    learner::cli::refuse_gym_in_process(&cfg, actors == 0).map_err(anyhow::Error::msg)?;
     if cfg.obs_dim.is_some() || cfg.n_actions.is_some() {
         bail!(
             "obs_dim and n_actions in {}: only the launcher sets these keys, from the environment itself; remove them",
@@ -255,6 +254,14 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             bail!("--restart-backoff must be a number of seconds ≥ 0");
         };
         let python = python_actors(cli, actors, &mut cfg, record.is_some())?;
+        let mut keep = learner_keep_flags(args)?;
+        // The learner evaluates a gym: env through the actors' interpreter.
+        if let Some(p) = python.as_ref().filter(|_| cfg.env.is_gym() && outputs.eval.is_some()) {
+            keep.extend(["--python".to_string(), p.python.program.display().to_string()]);
+            for m in &p.gym_modules {
+                keep.extend(["--gym-module".to_string(), m.clone()]);
+            }
+        }
         let flags = run::RunFlags {
             python,
             checkpoints: &args.checkpoints,
@@ -266,7 +273,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             dist: &cli.dist,
             status_every,
             metrics: args.metrics.as_deref(),
-            keep: learner_keep_flags(args)?,
+            keep,
             quiet: args.quiet,
             verbose: cli.verbose,
         };
@@ -400,7 +407,7 @@ fn eval(
         None => {
             let py = python::Python::find(python);
             py.check()?;
-            gym_eval::evaluate(&py, &env, gym_modules, &policy, &net, episodes, seed)?
+            learner::gym_eval::evaluate(&py.serve(gym_modules), &env, &policy, &net, episodes, seed)?
         }
     };
     let (mean, std) = rlcore::stats::mean_std(&returns);

@@ -13,8 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-/// The environment variable naming the interpreter when `--python` is not given.
-pub const PYTHON_VAR: &str = "RL_PYTHON";
+pub use learner::gym_eval::PYTHON_VAR;
 
 /// What the Python actors import.
 const MODULES: &[&str] = &["rl_actor", "gymnasium", "iceoryx2", "numpy"];
@@ -67,10 +66,16 @@ struct Output {
 impl Python {
     /// `flag` (`--python`), else `$RL_PYTHON` if set and not empty, else `python3`.
     pub fn find(flag: Option<&Path>) -> Python {
-        match (flag, std::env::var_os(PYTHON_VAR).filter(|v| !v.is_empty())) {
-            (Some(p), _) => Python { program: p.to_path_buf(), source: "--python" },
-            (None, Some(v)) => Python { program: PathBuf::from(v), source: "$RL_PYTHON" },
-            (None, None) => Python { program: PathBuf::from("python3"), source: "python3 on PATH" },
+        let (program, source) = learner::gym_eval::find_python(flag);
+        Python { program, source }
+    }
+
+    /// What serves a `gym:` env with this interpreter, importing `modules` first.
+    pub fn serve(&self, modules: &[String]) -> learner::gym_eval::GymServe {
+        learner::gym_eval::GymServe {
+            python: self.program.clone(),
+            python_name: self.name(),
+            modules: modules.to_vec(),
         }
     }
 
@@ -171,10 +176,7 @@ impl Python {
     }
 }
 
-/// The last non-blank line of `text` (a Python error's message), or a note that there was none.
-pub fn last_line(text: &str) -> String {
-    text.lines().rev().map(str::trim).find(|l| !l.is_empty()).unwrap_or("no message").to_string()
-}
+pub use learner::gym_eval::last_line;
 
 #[cfg(test)]
 mod tests {

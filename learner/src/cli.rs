@@ -185,6 +185,7 @@ impl TrainArgs {
                 episodes: self.eval_episodes.unwrap_or(DEFAULT_EVAL_EPISODES) as usize,
             }),
             max_seconds: self.max_seconds,
+            gym: None,
         })
     }
 
@@ -210,12 +211,11 @@ impl TrainArgs {
 }
 
 /// Why a `gym:` environment cannot run as asked: `in_process` (no actors:
-/// this process would step it) or `--eval-every` (the learner evaluates in
-/// its own process). Built-in environments always pass.
+/// this process would step it). Built-in environments always pass.
 ///
 /// # Errors
 /// A message naming the flag and what to do instead.
-pub fn refuse_gym_in_process(cfg: &Config, in_process: bool, outputs: &Outputs) -> Result<(), String> {
+pub fn refuse_gym_in_process(cfg: &Config, in_process: bool) -> Result<(), String> {
     if !cfg.env.is_gym() {
         return Ok(());
     }
@@ -223,13 +223,6 @@ pub fn refuse_gym_in_process(cfg: &Config, in_process: bool, outputs: &Outputs) 
         return Err(format!(
             "{} is stepped by Python actors only (python -m rl_actor): it cannot train in one process; \
              give --actors N (N ≥ 1)",
-            cfg.env
-        ));
-    }
-    if outputs.eval.is_some() {
-        return Err(format!(
-            "--eval-every does not work with {}: the learner evaluates in its own process, which cannot step a \
-             Gymnasium environment; evaluate the saved policy afterwards with `launcher eval --weights FILE`",
             cfg.env
         ));
     }

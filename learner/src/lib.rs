@@ -39,6 +39,7 @@ pub mod distributed;
 pub mod env_name;
 pub mod export;
 pub mod grants;
+pub mod gym_eval;
 pub mod inbox;
 pub mod metrics;
 pub mod n_step;

@@ -33,6 +33,12 @@ struct Cli {
     /// Fail when no actor has sent a transition for this many seconds.
     #[arg(long, default_value_t = 60.0)]
     idle_timeout: f64,
+    /// The Python interpreter that serves a gym: env to --eval-every (python -m rl_actor serve; the launcher passes its own) [default: $RL_PYTHON, else python3 on PATH].
+    #[arg(long, value_name = "PATH")]
+    python: Option<PathBuf>,
+    /// A Python module to import before gymnasium.make in --eval-every's server, registering your own environments (repeatable).
+    #[arg(long, value_name = "M")]
+    gym_module: Vec<String>,
     /// More log output (-v info, -vv debug); RUST_LOG overrides.
     #[arg(short, long, action = clap::ArgAction::Count)]
     verbose: u8,
@@ -199,7 +205,39 @@ const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
         &[Mode::Offline, Mode::OneProcess],
         "only a learner of a run (--run ID) waits for actors",
     ),
+    (
+        "python",
+        "--python",
+        &[Mode::Offline, Mode::OneProcess],
+        "it serves a gym: env to --eval-every, which only a learner of a run (--run ID) has",
+    ),
+    (
+        "gym_module",
+        "--gym-module",
+        &[Mode::Offline, Mode::OneProcess],
+        "it serves a gym: env to --eval-every, which only a learner of a run (--run ID) has",
+    ),
 ];
+
+/// What serves a `gym:` env to `--eval-every`: `--python` (else
+/// `$RL_PYTHON`, else `python3`) with `--gym-module`; neither flag does
+/// anything without both.
+fn gym_serve(
+    cli: &Cli,
+    cfg: &learner::config::Config,
+    outputs: &learner::session::Outputs,
+) -> anyhow::Result<Option<learner::gym_eval::GymServe>> {
+    if !(cfg.env.is_gym() && outputs.eval.is_some()) {
+        if let Some(flag) = [(cli.python.is_some(), "--python"), (!cli.gym_module.is_empty(), "--gym-module")]
+            .into_iter()
+            .find_map(|(given, flag)| given.then_some(flag))
+        {
+            anyhow::bail!("{flag} does nothing here: it serves a gym: env to --eval-every, and this run has none");
+        }
+        return Ok(None);
+    }
+    Ok(Some(learner::gym_eval::GymServe::find(cli.python.as_deref(), &cli.gym_module)))
+}
 
 /// The first flag given on the command line that does nothing in `mode`.
 fn refuse_meaningless(matches: &clap::ArgMatches, mode: Mode) -> anyhow::Result<()> {
@@ -282,8 +320,9 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let outputs = args.outputs().map_err(anyhow::Error::msg)?;
+    let mut outputs = args.outputs().map_err(anyhow::Error::msg)?;
     let mut cfg = args.resolve()?;
+    outputs.gym = gym_serve(cli, &cfg, &outputs)?;
     // A learner of a run: its options follow the configuration as given
     // (A2C's default --envs shares the configured environments out).
     let opts = match &cli.run {
@@ -302,7 +341,7 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         cfg.n_envs = o.actors.max(1) * o.envs.max(1);
         cfg.validate()?;
     }
-    learner::cli::refuse_gym_in_process(&cfg, mode == Mode::OneProcess, &outputs).map_err(anyhow::Error::msg)?;
+    learner::cli::refuse_gym_in_process(&cfg, mode == Mode::OneProcess).map_err(anyhow::Error::msg)?;
     let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
     let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;
     match &opts {

@@ -59,6 +59,12 @@ pub enum TrainError {
     /// or its sizes are unknown.
     #[error(transparent)]
     EnvName(#[from] crate::config::ConfigError),
+    /// A `gym:` environment could not be evaluated through Gymnasium.
+    #[error("--eval-every")]
+    Serve(#[from] crate::gym_eval::ServeError),
+    /// `--eval-every` on a `gym:` environment with nothing to serve it.
+    #[error("--eval-every on {0}: no Python interpreter was given to serve it (the learner's --python)")]
+    NoServer(crate::env_name::EnvName),
 }
 
 /// Receives what a run reports.
@@ -101,6 +107,8 @@ pub struct Outputs {
     pub eval: Option<EvalEvery>,
     /// Stop after this many seconds of training.
     pub max_seconds: Option<f64>,
+    /// What serves a `gym:` environment to `eval` (`python -m rl_actor serve`).
+    pub gym: Option<crate::gym_eval::GymServe>,
 }
 
 /// `--eval-every N --eval-episodes M`.
@@ -159,6 +167,8 @@ pub struct Session<'a> {
     env_steps: u64,
     lag: Lag,
     best_eval: Option<f64>,
+    /// The `gym:` environment `eval` plays, started at the first evaluation.
+    served: Option<crate::gym_eval::Served>,
     ckpt: Option<&'a Checkpointing>,
     /// Update count at the last checkpoint.
     saved_at: u64,
@@ -190,6 +200,7 @@ impl<'a> Session<'a> {
             env_steps: 0,
             lag: (u64::MAX, 0, 0),
             best_eval: None,
+            served: None,
             ckpt,
             saved_at: 0,
             stopped: None,
@@ -329,8 +340,19 @@ impl<'a> Session<'a> {
     fn evaluate(&mut self, episodes: usize) -> Result<(), TrainError> {
         let policy = self.policy();
         let net = policy.network()?;
-        let returns =
-            policy.evaluate_from(&net, self.cfg.builtin_env()?, episodes, &mut seeded(eval_seed(self.cfg.seed)))?;
+        let seed = eval_seed(self.cfg.seed);
+        let returns = if self.cfg.env.is_gym() {
+            let mut served = match (self.served.take(), &self.outputs.gym) {
+                (Some(served), _) => served,
+                (None, Some(serve)) => crate::gym_eval::Served::start(serve, &self.cfg.env)?,
+                (None, None) => return Err(TrainError::NoServer(self.cfg.env.clone())),
+            };
+            let returns = served.play(&policy, &net, episodes, seed)?;
+            self.served = Some(served);
+            returns
+        } else {
+            policy.evaluate_from(&net, self.cfg.builtin_env()?, episodes, &mut seeded(seed))?
+        };
         let (mean, std) = rlcore::stats::mean_std(&returns);
         let best = self.best_eval.is_none_or(|b| mean > b);
         let record = EvalRecord { episode: self.episode, env_steps: self.env_steps, episodes, mean, std, best };

@@ -8,7 +8,7 @@
 //! skipped (saying why) when it is not set, unless `RL_REQUIRE_PYTHON=1`
 //! (as `.ci/run` sets, after `pip install -e python/` into `target/pyenv`).
 
-use integration_tests::{bin, child_of, launch, python_or_skip, scratch};
+use integration_tests::{bin, child_of, launch, metrics_without_wall_time, python_or_skip, scratch};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -130,6 +130,36 @@ fn a_gym_env_without_actors_given_runs_one_python_actor() {
     assert!(stderr.contains("learner and 1 Python actor ("), "{stderr}");
     assert_eq!(summary["episodes"], 5, "{summary}");
     assert!(episodes.iter().all(|e| e["actor"] == 0), "{episodes:?}");
+}
+
+/// `--eval-every` on a `gym:` env: the learner plays the greedy policy
+/// through Gymnasium (`rl_actor serve`, started once), keeps the best one,
+/// and in `--lockstep` the metrics file, evaluations included, is the same
+/// on every run (wall times aside).
+#[test]
+fn eval_every_plays_a_gym_env_through_gymnasium_and_repeats_in_lockstep() {
+    let Some(_py) = python_or_skip("eval_every_plays_a_gym_env") else { return };
+    let dir = scratch("gym-eval-every");
+    let run = |name: &str| {
+        let save = dir.join(format!("{name}.rlp")).display().to_string();
+        let args = ["--actors", "1", "--env", "gym:CartPole-v1", "--algo", "dqn", "--episodes", "20", "--seed", "4"];
+        let eval = ["--lockstep", "8", "--eval-every", "10", "--eval-episodes", "2", "--save", &save];
+        let (lines, summary, stderr) =
+            launch(&dir, &format!("{name}.jsonl"), &args.into_iter().chain(eval).collect::<Vec<_>>());
+        assert_eq!(summary["episodes"], 20, "{summary}\n{stderr}");
+        assert!(Path::new(&format!("{save}.best")).is_file(), "no best policy: {stderr}");
+        lines.into_iter().filter_map(|l| l.get("eval").cloned()).collect::<Vec<_>>()
+    };
+    let evals = run("a");
+    assert_eq!(evals.iter().map(|e| e["episode"].as_u64()).collect::<Vec<_>>(), [Some(10), Some(20)], "{evals:?}");
+    for e in &evals {
+        // CartPole pays 1 a step, up to its 500-step limit.
+        let mean = e["mean"].as_f64().unwrap();
+        assert!((1.0..=500.0).contains(&mean) && e["episodes"] == 2, "{e}");
+    }
+    run("b");
+    let (a, b) = (metrics_without_wall_time(&dir.join("a.jsonl")), metrics_without_wall_time(&dir.join("b.jsonl")));
+    assert_eq!(a, b, "two lockstep runs with evaluations differ");
 }
 
 /// A built-in's policy also plays on its Gymnasium twin, and the returns
@@ -303,10 +333,6 @@ fn what_cannot_work_with_a_gym_env_is_refused_by_name() {
         &["gym:CartPole-v1 is stepped by Python actors only"],
     );
     fails_saying(
-        &launcher(&with(&gym, &["--actors", "2", "--eval-every", "10"]), none),
-        &["--eval-every does not work with gym:CartPole-v1", "launcher eval --weights FILE"],
-    );
-    fails_saying(
         &launcher(&with(&gym, &["--actors", "2", "--python-actors", "1"]), none),
         &["--python-actors 1: gym:CartPole-v1 is stepped by Python actors only"],
     );
@@ -356,6 +382,14 @@ fn the_learner_refuses_a_gym_env_it_cannot_serve() {
     assert!(stderr.contains("start the run with `launcher --env gym:CartPole-v1 --actors N`"), "{stderr}");
     let out = Command::new(bin("learner")).args(["--env", "gym:CartPole-v1", "--algo", "dqn"]).output().unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot train in one process"));
+    // Its --python serves a gym: env to --eval-every, and only that.
+    let out = Command::new(bin("learner"))
+        .args(["--run", "gymtest-python", "--actors", "1", "--algo", "dqn", "--python", "/usr/bin/python3"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--python does nothing here: it serves a gym: env to --eval-every"), "{stderr}");
     let out = Command::new(bin("learner"))
         .args(["--from-recording", "/nonexistent/a.tdat", "--env", "gym:CartPole-v1", "--algo", "dqn"])
         .output()
