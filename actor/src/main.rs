@@ -23,8 +23,8 @@ struct Cli {
     /// This actor's index in the run (below the learner's --actors) [run mode; required there].
     #[arg(long)]
     index: Option<u16>,
-    /// Environments stepped as a batch [run mode: must equal the learner's --envs, its default; standalone: 4].
-    #[arg(long)]
+    /// Environments stepped as a batch (1 to 4096) [run mode: must equal the learner's --envs, its default; standalone: 4].
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=4096))]
     envs: Option<usize>,
     /// Seed (streams derive from it and --index) [run mode: the run's seed by default; standalone: 1].
     #[arg(long)]
@@ -36,7 +36,7 @@ struct Cli {
     #[arg(long)]
     env: Option<EnvId>,
     /// Steps of each environment [standalone mode; default 10000].
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     steps: Option<u64>,
     /// More log output (-v info, -vv debug); RUST_LOG overrides.
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]

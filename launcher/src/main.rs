@@ -96,8 +96,8 @@ enum Command {
         /// A Python module to import before gymnasium.make (repeatable).
         #[arg(long, value_name = "M")]
         gym_module: Vec<String>,
-        /// Episodes to play.
-        #[arg(long, default_value_t = 100)]
+        /// Episodes to play (1 to 1000000).
+        #[arg(long, default_value_t = 100, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1_000_000))]
         episodes: usize,
         /// Seed of the start states.
         #[arg(long, default_value_t = 1)]

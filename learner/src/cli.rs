@@ -42,8 +42,8 @@ pub struct TrainArgs {
     /// Every N episodes, play --eval-episodes greedy episodes from start states of their own, write an {"eval": ...} line to the metrics file, and with --save keep the best policy so far as FILE.best.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub eval_every: Option<u64>,
-    /// Greedy episodes per evaluation [default: 10 with --eval-every; 100 at the end of `learner --from-recording`, where 0 skips it].
-    #[arg(long, value_name = "M")]
+    /// Greedy episodes per evaluation (at most 1000000) [default: 10 with --eval-every; 100 at the end of `learner --from-recording`, where 0 skips it].
+    #[arg(long, value_name = "M", value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
     pub eval_episodes: Option<u64>,
     /// Stop after this many seconds of training.
     #[arg(long, value_name = "SECONDS")]
@@ -69,13 +69,13 @@ pub struct CheckpointArgs {
     #[arg(long, value_name = "DIR")]
     pub checkpoint_dir: Option<PathBuf>,
     /// Updates between checkpoints (taken at the next episode end).
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..), requires = "checkpoint_dir")]
     pub checkpoint_every: u64,
     /// Checkpoints kept (the newest).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000), requires = "checkpoint_dir")]
     pub checkpoint_keep: usize,
     /// Leave DQN's replay memory out of checkpoints (smaller; a resumed run refills it).
-    #[arg(long)]
+    #[arg(long, requires = "checkpoint_dir")]
     pub checkpoint_no_replay: bool,
     /// Continue from the newest sound checkpoint in --checkpoint-dir (episode numbering, EMA and metrics file continue); damaged newer ones are set aside as FILE.damaged.
     #[arg(long, requires = "checkpoint_dir")]
@@ -149,6 +149,39 @@ impl TrainArgs {
         Ok(cfg)
     }
 
+    /// Fail now, not after training: `--save` in a directory that does not
+    /// exist or onto a directory; and `--save` or `--metrics` onto a file the
+    /// run reads (`--config`, `inputs`) or onto each other, which would
+    /// overwrite it.
+    ///
+    /// # Errors
+    /// The message names the flags and the file.
+    pub fn check_outputs(&self, inputs: &[(&str, &Path)]) -> Result<(), String> {
+        if let Some(save) = &self.save {
+            let dir = match save.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            if !dir.is_dir() {
+                return Err(format!("--save {}: the directory {} does not exist", save.display(), dir.display()));
+            }
+            if save.is_dir() {
+                return Err(format!("--save {}: is a directory; give a file name", save.display()));
+            }
+        }
+        let config = self.config.as_deref().map(|c| ("--config", c));
+        let read: Vec<(&str, &Path)> = config.into_iter().chain(inputs.iter().copied()).collect();
+        let written = [("--save", self.save.as_deref()), ("--metrics", self.metrics.as_deref())];
+        let written: Vec<(&str, &Path)> = written.into_iter().filter_map(|(f, p)| p.map(|p| (f, p))).collect();
+        for (i, &(flag, out)) in written.iter().enumerate() {
+            let others = read.iter().chain(&written[i + 1..]);
+            if let Some((other, _)) = others.clone().find(|(_, p)| same_file(p, out)) {
+                return Err(format!("{flag} {}: is the file of {other}, which it would overwrite", out.display()));
+            }
+        }
+        Ok(())
+    }
+
     /// What the run keeps besides its metrics: `--save`, `--eval-every`
     /// (with `--eval-episodes`), `--max-seconds`.
     ///
@@ -165,19 +198,7 @@ impl TrainArgs {
         if self.max_seconds.is_some_and(|s| !(s > 0.0 && s.is_finite())) {
             return Err("--max-seconds must be a positive number of seconds".into());
         }
-        if let Some(save) = &self.save {
-            // Fail now, not after training.
-            let dir = match save.parent() {
-                Some(d) if !d.as_os_str().is_empty() => d,
-                _ => Path::new("."),
-            };
-            if !dir.is_dir() {
-                return Err(format!("--save {}: the directory {} does not exist", save.display(), dir.display()));
-            }
-            if save.is_dir() {
-                return Err(format!("--save {}: is a directory; give a file name", save.display()));
-            }
-        }
+        self.check_outputs(&[])?;
         Ok(Outputs {
             save: self.save.clone(),
             eval: self.eval_every.map(|every| EvalEvery {
@@ -229,21 +250,39 @@ pub fn refuse_gym_in_process(cfg: &Config, in_process: bool) -> Result<(), Strin
     Ok(())
 }
 
+/// `a` and `b` name one file: the same path once made absolute with links
+/// resolved (for a file that does not exist yet, its directory's).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    let resolve = |p: &Path| {
+        std::fs::canonicalize(p).ok().or_else(|| {
+            let dir = match p.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            Some(std::fs::canonicalize(dir).ok()?.join(p.file_name()?))
+        })
+    };
+    match (resolve(a), resolve(b)) {
+        (Some(a), Some(b)) => a == b,
+        _ => a == b,
+    }
+}
+
 /// The flags of a run with actors, shared by the `launcher` (which passes
 /// them on) and the `learner`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RunArgs {
     /// Environments each actor steps as a batch (actors take it from the run spec and must match it); a2c and ppo learn from rollouts of actors × envs environments, so this sets their size too [default: 8 for dqn and dqn-sarsa, 1 for reinforce and td-lambda-a2c, for a2c one process's --n-envs shared out between the actors (tuned: 16, so 8 each for 2 actors; a rollout the size of one process's needs the fewest env steps: docs/performance.md), 4 for the others].
-    #[arg(long)]
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=4096))]
     pub envs: Option<usize>,
     /// Learner updates between weight broadcasts to the actors (not with --lockstep, which broadcasts after every round) [default: 25 for dqn and dqn-sarsa, 1 for reinforce, 4 for the others].
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub broadcast_every: Option<u64>,
     /// Transitions an actor may run ahead of what the learner consumed; it then waits, blocked (not with --lockstep, whose rounds pace the actors) [default: 32 for dqn and dqn-sarsa, 8 for the others].
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_ahead: Option<u64>,
     /// Deterministic rounds: every actor plays S steps per environment with the same weights, the learner consumes the round in actor order, then publishes new weights.
-    #[arg(long, value_name = "S", num_args = 0..=1, default_missing_value = "16")]
+    #[arg(long, value_name = "S", num_args = 0..=1, default_missing_value = "16", value_parser = clap::value_parser!(u64).range(1..))]
     pub lockstep: Option<u64>,
 }
 

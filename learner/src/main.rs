@@ -143,6 +143,51 @@ const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
     ),
     ("resume", "--resume", &[Mode::Offline], "learning from recordings does not checkpoint"),
     ("actors", "--actors", &[Mode::Offline, Mode::OneProcess], "only a learner of a run (--run ID) has actors"),
+    ("epsilon", "--epsilon", &[Mode::Offline], "learning from recordings never acts, and its evaluation is greedy"),
+    (
+        "epsilon_decay",
+        "--epsilon-decay",
+        &[Mode::Offline],
+        "learning from recordings never acts, and its evaluation is greedy",
+    ),
+    (
+        "epsilon_min",
+        "--epsilon-min",
+        &[Mode::Offline],
+        "learning from recordings never acts, and its evaluation is greedy",
+    ),
+    (
+        "epsilon_decay_start",
+        "--epsilon-decay-start",
+        &[Mode::Offline],
+        "learning from recordings never acts, and its evaluation is greedy",
+    ),
+    (
+        "vdbe_sigma",
+        "--vdbe-sigma",
+        &[Mode::Offline],
+        "learning from recordings never acts, and its evaluation is greedy",
+    ),
+    ("policy", "--policy", &[Mode::Offline], "learning from recordings never acts, and its evaluation is greedy"),
+    ("lr_decay", "--lr-decay", &[Mode::Offline], "α decays per episode, and learning from recordings plays none"),
+    (
+        "updates_per_step",
+        "--updates-per-step",
+        &[Mode::Offline],
+        "learning from recordings takes no steps; set the number of updates with --updates",
+    ),
+    (
+        "learning_starts",
+        "--learning-starts",
+        &[Mode::Offline],
+        "learning from recordings holds every recorded transition before its first update",
+    ),
+    (
+        "memory_size",
+        "--memory-size",
+        &[Mode::Offline],
+        "learning from recordings holds every recorded transition (the memory is made that large)",
+    ),
     (
         "n_envs",
         "--n-envs",
@@ -256,6 +301,9 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     match &cli.command {
         Some(Command::Inspect { files }) => return inspect(files),
         Some(Command::Export { policy, out }) => {
+            if learner::cli::same_file(policy, out) {
+                anyhow::bail!("--out {}: is the --policy file, which it would overwrite", out.display());
+            }
             let saved = learner::policy_file::SavedPolicy::load(policy)?;
             let bytes = learner::export::to_safetensors(&saved)?;
             std::fs::write(out, bytes).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
@@ -277,6 +325,9 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     };
     refuse_meaningless(matches, mode)?;
     if mode == Mode::Offline {
+        let recordings: Vec<(&str, &std::path::Path)> =
+            cli.from_recording.iter().map(|p| ("--from-recording", p.as_path())).collect();
+        args.check_outputs(&recordings).map_err(anyhow::Error::msg)?;
         let cfg = args.resolve()?;
         if cfg.env.is_gym() {
             anyhow::bail!(
@@ -328,7 +379,9 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     let opts = match &cli.run {
         Some(run) => {
             let idle = std::time::Duration::try_from_secs_f64(cli.idle_timeout)
-                .map_err(|_| anyhow::anyhow!("--idle-timeout must be a positive number of seconds"))?;
+                .ok()
+                .filter(|d| !d.is_zero())
+                .ok_or_else(|| anyhow::anyhow!("--idle-timeout must be a positive number of seconds"))?;
             cli.dist.check().map_err(anyhow::Error::msg)?;
             Some(cli.dist.options(run, cli.actors, &cfg, idle))
         }

@@ -164,16 +164,37 @@ impl SavedPolicy {
             Err(FrameError::Crc) => return Err(invalid("damaged policy file (CRC mismatch)")),
         };
         let damaged = |_| invalid("damaged policy file");
-        let policy = if version == 1 {
-            let (v1, _): (SavedPolicyV1, usize) = bincode::serde::decode_from_slice(body, config()).map_err(damaged)?;
+        let (policy, used) = if version == 1 {
+            let (v1, used): (SavedPolicyV1, usize) =
+                bincode::serde::decode_from_slice(body, config()).map_err(damaged)?;
             let SavedPolicyV1 { algo, env, layer_sizes, bias, n_actions, params } = v1;
-            SavedPolicy { algo, env, layer_sizes, bias, n_actions, params, activation: Activation::Relu }
+            (SavedPolicy { algo, env, layer_sizes, bias, n_actions, params, activation: Activation::Relu }, used)
         } else {
-            bincode::serde::decode_from_slice(body, config()).map_err(damaged)?.0
+            bincode::serde::decode_from_slice(body, config()).map_err(damaged)?
         };
+        if used != body.len() {
+            return Err(invalid("damaged policy file (bytes after the policy)"));
+        }
+        if policy.algo.parse::<AlgoId>().is_err() {
+            return Err(invalid(&format!("unknown algorithm '{}'", policy.algo)));
+        }
         let net = policy.network().map_err(|e| invalid(&format!("invalid network: {e}")))?;
         if net.n_params() != policy.params.len() || policy.n_actions as usize > net.output_dim() {
             return Err(invalid("parameters do not fit the network"));
+        }
+        if policy.n_actions == 0 {
+            return Err(invalid("a network of no actions"));
+        }
+        if let Ok(crate::env_name::EnvName::Builtin(id)) = policy.env.parse() {
+            let (obs_dim, n_actions) = rlcore::env::spec(id);
+            if net.sizes()[0] != obs_dim || policy.n_actions as usize != n_actions {
+                return Err(invalid(&format!(
+                    "a network of {} inputs and {} actions, but {} has {obs_dim} observations and {n_actions} actions",
+                    net.sizes()[0],
+                    policy.n_actions,
+                    policy.env
+                )));
+            }
         }
         if !policy.params.iter().all(|p| p.is_finite()) {
             return Err(invalid("non-finite parameters"));
@@ -257,6 +278,45 @@ mod tests {
         assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("truncated policy file"));
         std::fs::write(&path, b"RLPOLICY\x03\x00").unwrap();
         assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("policy file version 3"));
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    /// Files whose CRC holds but whose policy cannot be what was trained:
+    /// a shape its environment does not have, no actions, an unknown
+    /// algorithm, bytes after the policy (a newer body under an older version).
+    #[test]
+    fn a_sound_file_of_an_impossible_policy_is_refused() {
+        let mut cfg = Config::defaults(AlgoId::Dqn);
+        cfg.hidden = vec![4];
+        let agent = crate::agents::make(&cfg, 6, 3).unwrap();
+        let saved = SavedPolicy::of(agent.as_ref(), AlgoId::Dqn, "acrobot-v1", 3);
+        let path = std::env::temp_dir().join(format!("policy-shape-{}.rlp", std::process::id()));
+        let refused = |p: &SavedPolicy| {
+            p.save(&path).unwrap();
+            SavedPolicy::load(&path).unwrap_err().to_string()
+        };
+        let on_cartpole = SavedPolicy { env: "cartpole-v1".into(), ..saved.clone() };
+        let err = refused(&on_cartpole);
+        assert!(err.contains("a network of 6 inputs and 3 actions, but cartpole-v1 has 4 observations and 2"), "{err}");
+        assert!(refused(&SavedPolicy { n_actions: 0, ..saved.clone() }).contains("a network of no actions"));
+        assert!(refused(&SavedPolicy { algo: "zzz".into(), ..saved.clone() }).contains("unknown algorithm 'zzz'"));
+        // A version-2 body framed as version 1: its activation is left over.
+        let body = bincode::serde::encode_to_vec(&saved, config()).unwrap();
+        let v1 = [
+            &MAGIC[..],
+            &1u16.to_le_bytes(),
+            &(body.len() as u32).to_le_bytes(),
+            &crc32fast::hash(&body).to_le_bytes(),
+            &body,
+        ]
+        .concat();
+        std::fs::write(&path, v1).unwrap();
+        let err = SavedPolicy::load(&path).unwrap_err().to_string();
+        assert!(err.contains("bytes after the policy"), "{err}");
+        // A gym: env's shape is not known here, so only the file is checked.
+        let gym = SavedPolicy { env: "gym:Foo-v0".into(), ..saved.clone() };
+        gym.save(&path).unwrap();
+        assert_eq!(SavedPolicy::load(&path).unwrap(), gym);
         std::fs::remove_file(&path).unwrap();
     }
 

@@ -103,6 +103,35 @@ fn bad_configuration_is_a_clear_error() {
     assert_refused("learner", &["--algo", "dqn", "--gamma", "-0.1"], "invalid gamma = -0.1: expected in [0, 1]");
     assert_refused("launcher", &["--algo", "dqn", "--episodes", "-3"], "invalid value '-3' for '--episodes");
     assert_refused("launcher", &["eval", "--weights", "x", "--episodes", "-1"], "invalid value '-1' for '--episodes");
+    // Sizes no machine holds are refused up front, not by an aborted
+    // allocation; counts have bounds, and 0 is not quietly taken for 1.
+    let huge: [(&str, &[&str], &str); 10] = [
+        (
+            "learner",
+            &["--algo", "dqn", "--memory-size", "18446744073709551615"],
+            "memory_size = 18446744073709551615: the networks and replay memory would take about",
+        ),
+        (
+            "learner",
+            &["--algo", "dqn", "--hidden", "65536,65536"],
+            "hidden = [65536, 65536]: the networks and replay memory",
+        ),
+        ("launcher", &["eval", "--weights", "x", "--episodes", "18446744073709551615"], "not in 1..=1000000"),
+        ("learner", &["--algo", "dqn", "--eval-every", "1", "--eval-episodes", "4294967295"], "not in 0..=1000000"),
+        ("actor", &["--envs", "1000000000"], "not in 1..=4096"),
+        ("actor", &["--steps", "0"], "invalid value '0' for '--steps"),
+        ("launcher", &["--algo", "dqn", "--actors", "1", "--lockstep", "0"], "invalid value '0' for '--lockstep"),
+        ("launcher", &["--algo", "dqn", "--actors", "1", "--max-ahead", "0"], "invalid value '0' for '--max-ahead"),
+        ("learner", &["--algo", "dqn", "--checkpoint-keep", "2"], "--checkpoint-dir"),
+        (
+            "learner",
+            &["--run", "x", "--algo", "dqn", "--idle-timeout", "0"],
+            "--idle-timeout must be a positive number",
+        ),
+    ];
+    for (program, args, message) in huge {
+        assert_refused(program, args, message);
+    }
 }
 
 /// A missing file is named once, with its cause once: the errors that carry

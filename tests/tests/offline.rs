@@ -356,3 +356,31 @@ fn a_real_recording_is_whole() {
     assert_eq!((f.rejected.total(), f.discontinuities, f.episodes_broken, f.envs), (0, 0, 0, Some(3)), "{f:?}");
     assert!(f.episodes >= 12 && f.unfinished <= 3, "{f:?}");
 }
+
+/// What learning from recordings cannot do is refused before it starts:
+/// a recording given twice (by two names), an output onto an input, a
+/// `--save` in no directory, and flags of acting (it never acts).
+#[test]
+fn what_learning_from_recordings_cannot_do_is_refused_first() {
+    let dir = scratch("offline-refused");
+    let good = dir.join("good.tdat");
+    write_recording(&good, EnvId::AcrobotV1, 3, |_, _| {});
+    let copy = dir.join("copy.tdat");
+    std::fs::copy(&good, &copy).unwrap();
+    let refused = |files: &[PathBuf], extra: &[&str], expected: &str| {
+        let out = learn(files, extra);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains(expected), "{extra:?}: expected {expected:?} in {}", stderr(&out));
+    };
+    refused(&[good.clone(), copy.clone()], &[], "is the recording");
+    let one = std::slice::from_ref(&good);
+    let good_s = good.display().to_string();
+    refused(one, &["--save", &good_s], "is the file of --from-recording, which it would overwrite");
+    let nowhere = dir.join("no-such-dir").join("p.rlp").display().to_string();
+    refused(one, &["--save", &nowhere], "does not exist");
+    for flag in [&["--epsilon", "0.5"][..], &["--policy", "softmax"], &["--memory-size", "100"], &["--lr-decay", "0.9"]]
+    {
+        refused(one, flag, &format!("{} does nothing with --from-recording", flag[0]));
+    }
+    assert!(std::fs::read(&good).unwrap() == std::fs::read(&copy).unwrap(), "an input was written to");
+}

@@ -529,6 +529,21 @@ pub enum ConfigError {
         /// Why it does nothing.
         why: &'static str,
     },
+    /// The networks and replay memory would not fit this machine's memory.
+    #[error(
+        "{key} = {value}: the networks and replay memory would take about {need_gib:.1} GiB, more than this machine's \
+         {have_gib:.1} GiB of memory"
+    )]
+    TooLarge {
+        /// The key that takes most of it (`memory_size` or `hidden`).
+        key: &'static str,
+        /// Its value.
+        value: String,
+        /// What the run would take.
+        need_gib: f64,
+        /// The machine's physical memory.
+        have_gib: f64,
+    },
     /// A `gym:` environment's observations do not fit a transition.
     #[error(
         "{env} has {obs_dim} observation values; a transition carries at most {max} (protocol::OBS_MAX)",

@@ -5,6 +5,13 @@ use super::{Config, ConfigError};
 use protocol::AlgoId;
 use rlcore::policy::PolicyKind;
 
+/// This machine's physical memory in bytes (infinite if it cannot be told).
+fn physical_memory() -> f64 {
+    // SAFETY: sysconf reads a system constant; it has no preconditions.
+    let (pages, page) = unsafe { (libc::sysconf(libc::_SC_PHYS_PAGES), libc::sysconf(libc::_SC_PAGESIZE)) };
+    if pages > 0 && page > 0 { pages as f64 * page as f64 } else { f64::INFINITY }
+}
+
 /// `Ok` if `ok`, else the error that names `key`, its `value` and what was
 /// `expected`: the one shape of every refusal here.
 fn check(ok: bool, key: &'static str, value: String, expected: &'static str) -> Result<(), ConfigError> {
@@ -130,7 +137,41 @@ impl Config {
             "0 for this configuration (quantile heads are dqn's, and not with dueling heads)",
         )?;
         self.validate_exploration_keys()?;
-        self.validate_future_work_keys()
+        self.validate_future_work_keys()?;
+        self.validate_footprint()
+    }
+
+    /// What the run's networks and replay memory would take, refused when it
+    /// is more than the machine's physical memory (a clear error now, not an
+    /// aborted allocation later). Counted, roughly from above: every network
+    /// parameter eight times over (online, target, gradient, Adam's two
+    /// moments, an average, a second network of an actor-critic, a copy in
+    /// flight), 4 bytes each; and for the replaying agents a transition of
+    /// `2 · obs_dim + 8` values per memory slot. A `gym:` environment whose
+    /// sizes are not known yet passes (the launcher validates again with them).
+    fn validate_footprint(&self) -> Result<(), ConfigError> {
+        let (obs_dim, n_actions) = match (self.env.builtin(), self.obs_dim, self.n_actions) {
+            (Some(id), ..) => rlcore::env::spec(id),
+            (None, Some(o), Some(n)) => (o, n),
+            _ => return Ok(()),
+        };
+        let outputs = n_actions * self.quantiles.max(1) + 1;
+        let sizes = self.layer_sizes(obs_dim, outputs);
+        let params: f64 = sizes.windows(2).map(|w| (w[0] as f64 + 1.0) * w[1] as f64).sum();
+        let networks = params * 8.0 * 4.0;
+        let replays = matches!(self.algo, AlgoId::Dqn | AlgoId::DqnSarsa);
+        let replay = if replays { self.memory_size as f64 * (2.0 * obs_dim as f64 + 8.0) * 4.0 } else { 0.0 };
+        let have = physical_memory();
+        if networks + replay <= have {
+            return Ok(());
+        }
+        let gib = |b: f64| b / f64::from(1u32 << 30);
+        let (key, value) = if replay > networks {
+            ("memory_size", self.memory_size.to_string())
+        } else {
+            ("hidden", format!("{:?}", self.hidden))
+        };
+        Err(ConfigError::TooLarge { key, value, need_gib: gib(networks + replay), have_gib: gib(have) })
     }
 
     /// τ's decay and VDBE: their ranges, and each only with the behaviour

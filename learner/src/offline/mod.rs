@@ -65,12 +65,45 @@ use rlcore::env::EnvError;
 use rlcore::nn::NnError;
 use std::path::PathBuf;
 
+/// The most (actor, env) streams learning from recordings follows: far more
+/// than any run has (actors × environments of at most 4096 each), far less
+/// than a damaged or forged header's 65536 × 65536.
+pub const MAX_STREAMS: usize = 1 << 20;
+
 /// Why offline learning or inspection failed.
 #[derive(Debug, thiserror::Error)]
 pub enum OfflineError {
     /// A recording is unreadable, or its header does not fit its environment.
     #[error(transparent)]
     Recording(#[from] RecordingError),
+    /// The recordings name actors and environments so far apart that
+    /// following each (actor, env)'s episodes would take more than
+    /// [`MAX_STREAMS`] streams: not what actors write.
+    #[error(
+        "the recordings name actor {actor} and environment {env}: following ({actors} actors × {envs} environments) \
+         streams is more than {MAX_STREAMS}; these are not recordings an actor wrote"
+    )]
+    TooManyStreams {
+        /// The highest actor index.
+        actor: usize,
+        /// The highest environment index.
+        env: usize,
+        /// Actors followed (the highest index + 1).
+        actors: usize,
+        /// Environments followed per actor.
+        envs: usize,
+    },
+    /// Two of the recordings are one actor's same recording.
+    #[error(
+        "{again} is the recording {first} is (the same actor, run seed and creation time): its transitions would be \
+         learned twice; give it once"
+    )]
+    SameRecording {
+        /// The first name it was given by.
+        first: PathBuf,
+        /// The second.
+        again: PathBuf,
+    },
     /// A recording names an environment this program does not know.
     #[error("{path}: unknown environment '{env}'")]
     UnknownEnv {

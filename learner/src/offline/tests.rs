@@ -189,3 +189,43 @@ fn fewer_transitions_than_a_batch_is_an_error_and_nothing_is_saved() {
     std::fs::remove_file(&path).unwrap();
     std::fs::remove_file(&save).unwrap();
 }
+
+/// A recording whose first round was lost to damage has no known count of
+/// environments, so its records may name any; a forged one naming actor
+/// and environment 65535 is refused before 2³² streams are made for it.
+#[test]
+fn a_recording_naming_absurd_indices_is_refused_not_allocated() {
+    let path = temp("absurd");
+    let header = RecordingHeader::new("acrobot-v1", (6, 3), AlgoId::Dqn, 1, u16::MAX);
+    let mut w = RecordingWriter::create(&path, &header).unwrap();
+    let first = std::fs::metadata(&path).unwrap().len() as usize;
+    let record = |env: u16| {
+        OwnedTransition::zeros(
+            TransitionHeader { actor: u16::MAX, env, action: 1, reward: -1.0, ..Default::default() },
+            6,
+        )
+    };
+    w.append(&OwnedTransition::batch(&[record(0), record(1)])).unwrap();
+    w.append(&OwnedTransition::batch(&vec![record(u16::MAX); 40])).unwrap();
+    drop(w);
+    let mut bytes = std::fs::read(&path).unwrap();
+    bytes[first + 30] ^= 0x40;
+    std::fs::write(&path, bytes).unwrap();
+    let mut cfg = Config::defaults(AlgoId::Dqn);
+    cfg.hidden = vec![8];
+    cfg.batch_size = 8;
+    let opts = OfflineOptions {
+        files: vec![path.clone()],
+        updates: Some(10),
+        skip_corrupt: true,
+        save: None,
+        eval_episodes: 0,
+        progress: false,
+    };
+    let err = train(&cfg, &opts).unwrap_err().to_string();
+    assert!(
+        err.contains("actor 65535 and environment 65535") && err.contains("not recordings an actor wrote"),
+        "{err}"
+    );
+    std::fs::remove_file(&path).unwrap();
+}

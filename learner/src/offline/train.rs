@@ -65,6 +65,13 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     }
     let env = cfg.builtin_env()?;
     let loaded = load(&opts.files, Some(env), opts.skip_corrupt)?;
+    // One actor's recording given twice (by two names, or copied) would
+    // have every transition learned twice.
+    for (i, a) in loaded.files.iter().enumerate() {
+        if let Some(b) = loaded.files[..i].iter().find(|b| b.header == a.header) {
+            return Err(OfflineError::SameRecording { first: b.path.clone(), again: a.path.clone() });
+        }
+    }
     // What gates an update is Dqn::learn_step's: a mini-batch of distinct
     // stored transitions (the memory is grown below to hold them all).
     if loaded.len() < cfg.batch_size {
@@ -76,6 +83,9 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     let mut dqn = Dqn::new(&cfg, obs_dim, n_actions)?;
     let (actors, envs) =
         loaded.transitions().fold((1, 1), |(a, e), t| (a.max(usize::from(t.actor) + 1), e.max(usize::from(t.env) + 1)));
+    if actors * envs > super::MAX_STREAMS {
+        return Err(OfflineError::TooManyStreams { actor: actors - 1, env: envs - 1, actors, envs });
+    }
     let mut streams = EpisodeStreams::new(Feed::Steps, actors, envs, obs_dim);
     for t in loaded.transitions() {
         streams.push(&t, |s| dqn.remember(s));
