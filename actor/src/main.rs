@@ -35,6 +35,9 @@ struct Cli {
     /// acrobot-v1, mountaincar-v0 or cartpole-v1 [standalone mode; in a run the learner's spec names it].
     #[arg(long)]
     env: Option<EnvId>,
+    /// Give up after this many seconds with no learner of the run alive (killed without telling the actors to stop) [run mode; default 60, time for a launcher to restart a failed learner].
+    #[arg(long, value_name = "SECONDS")]
+    learner_timeout: Option<f64>,
     /// Steps of each environment [standalone mode; default 10000].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     steps: Option<u64>,
@@ -96,12 +99,18 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         let Some(index) = cli.index else { bail!("--run needs --index (this actor's index in the run)") };
-        let opts = actor::runtime::ActorOptions {
+        let mut opts = actor::runtime::ActorOptions {
             envs: cli.envs,
             seed: cli.seed,
             record: cli.record,
             ..actor::runtime::ActorOptions::new(&run, index)
         };
+        if let Some(secs) = cli.learner_timeout {
+            opts.learner_timeout = std::time::Duration::try_from_secs_f64(secs)
+                .ok()
+                .filter(|d| !d.is_zero())
+                .ok_or_else(|| anyhow::anyhow!("--learner-timeout must be a positive number of seconds"))?;
+        }
         let r = actor::runtime::run(&opts)?;
         eprintln!(
             "actor {index}: {} env steps, {} episodes, {} weight versions taken, {} refused, {} waits for credit",
@@ -109,7 +118,11 @@ fn run(cli: Cli) -> Result<()> {
         );
         return Ok(());
     }
-    for (flag, given) in [("--index", cli.index.is_some()), ("--record", cli.record.is_some())] {
+    for (flag, given) in [
+        ("--index", cli.index.is_some()),
+        ("--record", cli.record.is_some()),
+        ("--learner-timeout", cli.learner_timeout.is_some()),
+    ] {
         if given {
             bail!("{flag} needs --run (it only means something in a run)");
         }

@@ -53,6 +53,10 @@ pub struct ActorOptions {
     pub spec_timeout: Duration,
     /// How long to wait for the learner's first weights.
     pub first_weights_timeout: Duration,
+    /// How long the run may have no learner (nor a bridge standing for one)
+    /// alive while this actor waits for credit before it gives up: long
+    /// enough for a launcher to restart a failed learner.
+    pub learner_timeout: Duration,
 }
 
 impl ActorOptions {
@@ -67,6 +71,7 @@ impl ActorOptions {
             record: None,
             spec_timeout: Duration::from_secs(30),
             first_weights_timeout: Duration::from_secs(30),
+            learner_timeout: Duration::from_secs(60),
         }
     }
 }
@@ -113,6 +118,22 @@ pub enum ActorError {
     /// No weights arrived in time.
     #[error("no weights from the learner within {0:?}")]
     NoWeights(Duration),
+    /// The learner ended without a STOP (killed) and none came back.
+    #[error("run '{run}' has had no learner for {waited:?} (it ended without telling the actors to stop): giving up")]
+    LearnerGone {
+        /// The run id.
+        run: String,
+        /// How long the actor waited for one.
+        waited: Duration,
+    },
+    /// Another live actor of the run has this index.
+    #[error("run '{run}' has another actor with --index {index} alive: each index is one actor")]
+    IndexTaken {
+        /// The run id.
+        run: String,
+        /// The index.
+        index: u16,
+    },
     /// The environment refused an action (a bug).
     #[error(transparent)]
     Env(#[from] rlcore::env::EnvError),
@@ -202,7 +223,46 @@ pub struct Session {
     pub stop: StopWatch,
     /// The weights service (for [`Session::actor`]).
     pub weights: WeightsFlow,
+    /// Whether the run still has a learner.
+    watch: LearnerWatch,
     _node: Node<ipc::Service>,
+}
+
+/// The nodes that feed an actor: the learner, or on a remote host the
+/// bridge that stands for it.
+const LEARNER_NODES: &[&str] = &["learner", "bridge-away"];
+
+/// How often a waiting actor looks whether the run has a learner (a listing
+/// of the run's nodes: not for every wake-up).
+const LOOK_EVERY: Duration = Duration::from_secs(1);
+
+/// Watches, while an actor waits for credit, whether a learner of the run is
+/// alive: a learner killed without a STOP would leave the actor waiting
+/// forever. One that is gone for longer than the timeout ends the actor.
+struct LearnerWatch {
+    space: RunSpace,
+    timeout: Duration,
+    looked: Instant,
+    gone_since: Option<Instant>,
+}
+
+impl LearnerWatch {
+    fn check(&mut self, run: &str) -> Result<(), ActorError> {
+        if self.looked.elapsed() < LOOK_EVERY {
+            return Ok(());
+        }
+        self.looked = Instant::now();
+        let alive = self.space.alive_nodes()?.iter().any(|n| LEARNER_NODES.contains(&n.as_str()));
+        match self.gone_since {
+            _ if alive => self.gone_since = None,
+            None => self.gone_since = Some(self.looked),
+            Some(since) if since.elapsed() >= self.timeout => {
+                return Err(ActorError::LearnerGone { run: run.to_string(), waited: since.elapsed() });
+            }
+            Some(_) => {}
+        }
+        Ok(())
+    }
 }
 
 impl Session {
@@ -253,6 +313,11 @@ impl Session {
                 opts.index, valid.actors
             )));
         }
+        // Two actors of one index would interleave one stream's episodes.
+        let own = format!("actor-{}", opts.index);
+        if space.alive_nodes()?.iter().filter(|n| **n == own).count() > 1 {
+            return Err(ActorError::IndexTaken { run: opts.run.clone(), index: opts.index });
+        }
         let (actors, index, seed) = (valid.actors, usize::from(opts.index), opts.seed.unwrap_or(valid.seed));
         let mut transitions =
             TransitionPublisher::new(&space.transitions(&node, index, actors)?, valid.batch, obs_dim)?;
@@ -295,6 +360,12 @@ impl Session {
             credit,
             stop,
             weights,
+            watch: LearnerWatch {
+                space: space.clone(),
+                timeout: opts.learner_timeout,
+                looked: Instant::now(),
+                gone_since: None,
+            },
             _node: node,
         })
     }
@@ -377,6 +448,7 @@ impl Session {
                 return Ok(false);
             }
             report.credit_waits += 1;
+            self.watch.check(&self.run)?;
             self.credit.wait(Duration::from_millis(100))?;
             let poll = actor.update()?;
             report.took(poll, actor);

@@ -61,6 +61,12 @@ SPEC_WAIT_S = 30.0
 FIRST_WEIGHTS_WAIT_S = 60.0
 CREDIT_WAIT_S = 0.1
 POLL_S = 0.02
+# A run with no learner alive (nor the bridge standing for one) for this long
+# while the actor waits for credit: its learner was killed without a STOP.
+# Long enough for a launcher to restart a failed learner.
+LEARNER_WAIT_S = 60.0
+LOOK_EVERY_S = 1.0
+LEARNER_NODES = ("learner", "bridge-away")
 
 
 class ActorError(RuntimeError):
@@ -75,6 +81,7 @@ class Options:
     seed: int | None = None
     gym_modules: list[str] = field(default_factory=list)
     random: bool = False
+    learner_timeout: float = LEARNER_WAIT_S
 
 
 @dataclass
@@ -130,6 +137,8 @@ class Actor:
             .create(iox2.ServiceType.Ipc)
         )
         self.report = Report()
+        self.looked = time.monotonic()
+        self.gone_since: float | None = None
 
     # --- step 2: the spec -------------------------------------------------
     def _service(self, name: str):
@@ -174,6 +183,7 @@ class Actor:
                 f"--envs {self.opts.envs} differs from the run spec's {spec.envs_per_actor} environments per actor "
                 f"(the learner's --envs)"
             )
+        self.check_index_free()
         return spec
 
     # --- step 3: the other services -----------------------------------------
@@ -303,6 +313,35 @@ class Actor:
             EpisodeResult(ret=ret, weights_version=self.header.version, length=length, actor=self.index, env=env)
         )
 
+    def alive_node_names(self) -> list[str]:
+        """The names of the run's nodes whose processes are alive, this actor's own included."""
+        names = []
+        for n in self.iox2.Node.list(self.iox2.ServiceType.Ipc, self.cfg):
+            if isinstance(n, self.iox2.NodeState.Alive) and n._0.details is not None:
+                names.append(n._0.details.name.as_str())
+        return names
+
+    def check_index_free(self) -> None:
+        """Two actors of one index would interleave one stream's episodes."""
+        if self.alive_node_names().count(f"actor-{self.index}") > 1:
+            raise ActorError(f"run {self.opts.run} has another actor with --index {self.index} alive: each index is one actor")
+
+    def check_learner(self) -> None:
+        """While waiting for credit: give up once the run has had no learner alive for ``learner_timeout`` s."""
+        now = time.monotonic()
+        if now - self.looked < LOOK_EVERY_S:
+            return
+        self.looked = now
+        if any(n in LEARNER_NODES for n in self.alive_node_names()):
+            self.gone_since = None
+        elif self.gone_since is None:
+            self.gone_since = now
+        elif now - self.gone_since >= self.opts.learner_timeout:
+            raise ActorError(
+                f"run '{self.opts.run}' has had no learner for {now - self.gone_since:.1f} s "
+                "(it ended without telling the actors to stop): giving up"
+            )
+
     def leave_unjoined(self) -> None:
         """No learner answered: drop this actor's node and remove the run's shared memory and files, which it
         made, unless another process of the run is alive (an actor still waiting, a learner starting late)."""
@@ -390,6 +429,7 @@ class Actor:
                 if self.stop_requested():
                     break
                 self.report.credit_waits += 1
+                self.check_learner()
                 self.wait_event(CREDIT_WAIT_S)
                 continue
             # Step 6: act.

@@ -35,6 +35,12 @@ def _run_parser() -> argparse.ArgumentParser:
     p.add_argument("--envs", type=int, help="environments to step; must equal the learner's --envs")
     p.add_argument("--seed", type=int, help="seed of the environments and policy (default: the run's seed)")
     p.add_argument("--gym-module", action="append", default=[], metavar="M", help="import M first (repeatable)")
+    p.add_argument(
+        "--learner-timeout",
+        type=float,
+        metavar="SECONDS",
+        help="give up after this long with no learner of the run alive (default 60)",
+    )
     p.add_argument("--random", action="store_true", help=argparse.SUPPRESS)  # uniform actions: a throughput probe
     p.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
     return p
@@ -146,6 +152,9 @@ def run_main(argv: list[str]) -> int:
     if args.envs is not None and args.envs < 1:
         print(f"rl_actor: --envs {args.envs}: at least 1", file=sys.stderr)
         return 2
+    if args.learner_timeout is not None and not (0 < args.learner_timeout < float("inf")):
+        print(f"rl_actor: --learner-timeout {args.learner_timeout}: a positive number of seconds", file=sys.stderr)
+        return 2
     one_blas_thread()
     try:
         from . import actor
@@ -156,6 +165,8 @@ def run_main(argv: list[str]) -> int:
     opts = actor.Options(
         run=args.run, index=args.index, envs=args.envs, seed=args.seed, gym_modules=args.gym_module, random=args.random
     )
+    if args.learner_timeout is not None:
+        opts.learner_timeout = args.learner_timeout
     try:
         report = actor.run(opts)
     except actor.ActorError as e:

@@ -182,3 +182,46 @@ fn an_actor_told_only_its_run_and_index_joins_a_learner_started_by_hand() {
         assert!(!std::env::temp_dir().join(format!("rl-iceoryx2-{run}")).exists(), "{algo}: root directory left");
     }
 }
+
+/// A second actor of an index already in the run is refused (it would
+/// interleave one stream's episodes), and an actor whose learner was killed
+/// without a STOP gives up after `--learner-timeout` instead of waiting for
+/// credit forever.
+#[test]
+fn an_index_is_one_actor_and_an_actor_without_a_learner_gives_up() {
+    let dir = scratch("spec-gone");
+    let run = format!("t{}-gone", std::process::id());
+    let metrics = dir.join("m.jsonl");
+    let mut learner = Command::new(bin("learner"))
+        .args(["--run", &run, "--actors", "1", "--algo", "dqn", "--hidden", "32", "--episodes", "100000", "--quiet"])
+        .args(["--idle-timeout", "60", "--metrics"])
+        .arg(&metrics)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut actor = Command::new(bin("actor"))
+        .args(["--run", &run, "--index", "0", "--learner-timeout", "2"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let joined = Instant::now();
+    while std::fs::read_to_string(&metrics).map_or(0, |t| t.lines().count()) < 3 {
+        assert!(joined.elapsed() < Duration::from_secs(60), "no episodes from the actor");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let twin = Command::new(bin("actor")).args(["--run", &run, "--index", "0"]).output().unwrap();
+    let said = String::from_utf8_lossy(&twin.stderr);
+    assert_eq!(twin.status.code(), Some(2), "{said}");
+    assert!(said.contains("has another actor with --index 0 alive"), "{said}");
+
+    learner.kill().unwrap();
+    learner.wait().unwrap();
+    let killed = Instant::now();
+    let status = wait_bounded(&mut actor, Duration::from_secs(30));
+    let mut aerr = String::new();
+    std::io::Read::read_to_string(actor.stderr.as_mut().unwrap(), &mut aerr).unwrap();
+    assert_eq!(status.code(), Some(2), "{aerr}");
+    assert!(aerr.contains(&format!("run '{run}' has had no learner for")), "{aerr}");
+    assert!(killed.elapsed() < Duration::from_secs(20), "gave up after {:?}", killed.elapsed());
+    RunSpace::for_run(&run).unwrap().remove_leftovers();
+}
