@@ -14,8 +14,10 @@
 //! | anything invalid | `{"error":"<message>"}` |
 //!
 //! Observations are written as the exact values of their `f32`s, states in
-//! full `f64` precision (shortest round-trip decimal); a non-finite value,
-//! which JSON cannot carry, is written as `null`. Unknown fields are errors.
+//! full `f64` precision (shortest round-trip decimal). Unknown fields are
+//! errors. No non-finite value is ever answered (JSON cannot carry one): a
+//! `reset` to a state whose observation overflows an `f32`, or a step that
+//! leaves the finite numbers, is an error, and only a reset comes after it.
 //!
 //! Requests are read by serde_json with its `float_roundtrip` feature (set
 //! in the workspace `Cargo.toml`): without it serde_json may read a decimal
@@ -56,6 +58,7 @@ pub fn run<R: BufRead, W: Write>(id: EnvId, mut input: R, mut output: W) -> io::
         env,
         rng: seeded(derive_seed(0, "env", 0)),
         stats: DriverStats::default(),
+        unusable: false,
     };
     let mut line = Vec::new();
     loop {
@@ -188,12 +191,20 @@ struct Driver {
     rng: Rng,
     obs: Vec<f32>,
     stats: DriverStats,
+    /// The state is not one to step from (a refused `reset` to a state, or a
+    /// step that left the numbers): only a reset helps.
+    unusable: bool,
 }
 
 impl Driver {
     /// The observation as the exact `f64` values of its `f32`s.
     fn obs_f64(&self) -> Vec<f64> {
         self.obs.iter().map(|&x| f64::from(x)).collect()
+    }
+
+    /// The observation and state are finite numbers.
+    fn finite(&self) -> bool {
+        self.obs.iter().all(|x| x.is_finite()) && self.env.state().iter().all(|x| x.is_finite())
     }
 
     /// Carry out `request`, returning the answer line.
@@ -206,13 +217,29 @@ impl Driver {
                         self.rng = seeded(derive_seed(seed, "env", 0));
                         self.env.reset(&mut self.rng, &mut self.obs);
                     }
-                    Start::State(state) => self.env.reset_to(&state, &mut self.obs).map_err(|e| e.to_string())?,
+                    Start::State(state) => {
+                        self.unusable = true;
+                        self.env.reset_to(&state, &mut self.obs).map_err(|e| e.to_string())?;
+                        if !self.finite() {
+                            return Err(format!(
+                                "state {state:?} gives observations beyond what an f32 holds; reset to another"
+                            ));
+                        }
+                    }
                 }
+                self.unusable = false;
                 self.stats.resets += 1;
                 serde_json::to_string(&ResetReply { obs: self.obs_f64(), state: self.env.state() })
             }
             Request::Step(action) => {
+                if self.unusable {
+                    return Err("the last reset or step was refused: reset first".into());
+                }
                 let outcome = self.env.step(action, &mut self.obs).map_err(|e| e.to_string())?;
+                if !self.finite() || !outcome.reward.is_finite() {
+                    self.unusable = true;
+                    return Err("the step left the numbers (a non-finite state); reset first".into());
+                }
                 self.stats.steps += 1;
                 serde_json::to_string(&StepReply {
                     obs: self.obs_f64(),
@@ -272,6 +299,18 @@ mod tests {
         assert_ne!(a[0], a[1]);
         let s = floats(&a[0]["state"]);
         assert!((-0.6..-0.4).contains(&s[0]) && s[1] == 0.0);
+    }
+
+    /// A state whose observation overflows an f32 is refused, and nothing
+    /// steps from it until a reset: no NaN is ever answered.
+    #[test]
+    fn a_state_beyond_the_numbers_is_refused_until_a_reset() {
+        let input = b"{\"cmd\":\"reset\",\"state\":[0,0,1e308,0]}\n{\"cmd\":\"step\",\"action\":0}\n{\"cmd\":\"reset\",\"seed\":1}\n{\"cmd\":\"step\",\"action\":0}\n";
+        let (a, _) = drive(EnvId::AcrobotV1, input);
+        assert!(error_of(&a[0]).contains("beyond what an f32 holds"), "{}", a[0]);
+        assert!(error_of(&a[1]).contains("reset first"), "{}", a[1]);
+        assert_eq!(floats(&a[3]["obs"]).len(), 6, "{}", a[3]);
+        assert!(floats(&a[3]["state"]).iter().all(|x| x.is_finite()));
     }
 
     #[test]
@@ -436,12 +475,12 @@ mod tests {
     }
 
     #[test]
-    fn non_finite_states_are_written_as_null() {
-        // A finite but absurd start state overflows to non-finite values.
+    fn an_absurd_state_is_refused_not_answered_with_null() {
+        // A finite but absurd start state would overflow to non-finite values.
         let input = b"{\"cmd\":\"reset\",\"state\":[0,0,1e200,1e200]}\n{\"cmd\":\"step\",\"action\":1}\n";
         let (a, _) = drive(EnvId::AcrobotV1, input);
-        let state = a[1]["state"].as_array().unwrap();
-        assert!(state.iter().any(Value::is_null), "{}", a[1]);
+        assert!(error_of(&a[0]).contains("beyond what an f32 holds"), "{}", a[0]);
+        assert!(error_of(&a[1]).contains("reset first"), "{}", a[1]);
     }
 
     /// Reset Acrobot to the state written as `text`: the bits of the answer's

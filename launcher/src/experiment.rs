@@ -61,11 +61,14 @@ impl Experiment {
     pub fn load(path: &Path) -> anyhow::Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
         let mut table: toml::Table = toml::from_str(&text).with_context(|| format!("{}: not TOML", path.display()))?;
-        let title = table.remove("title").and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
-        let runs = table.remove("runs").and_then(|v| v.as_integer()).unwrap_or(4).max(1) as u64;
-        let episodes = table.remove("episodes").and_then(|v| v.as_integer()).unwrap_or(1000).max(1) as usize;
-        let Some(toml::Value::Array(configs)) = table.remove("config") else {
-            bail!("{}: no [[config]] tables", path.display());
+        let at = |what: &str| format!("{}: {what}", path.display());
+        let title = take_str(&mut table, "title").map_err(|e| anyhow::anyhow!(at(&e)))?.unwrap_or_default();
+        let runs = take_count(&mut table, "runs", 1).map_err(|e| anyhow::anyhow!(at(&e)))?.unwrap_or(4);
+        let episodes = take_count(&mut table, "episodes", 1).map_err(|e| anyhow::anyhow!(at(&e)))?.unwrap_or(1000);
+        let configs = match table.remove("config") {
+            Some(toml::Value::Array(configs)) if !configs.is_empty() => configs,
+            Some(toml::Value::Array(_)) => bail!("{}: no configurations ([[config]] is empty)", path.display()),
+            _ => bail!("{}: no [[config]] tables", path.display()),
         };
         if let Some(key) = table.keys().next() {
             bail!("{}: unknown key '{key}' (expected title, runs, episodes, [[config]])", path.display());
@@ -73,17 +76,42 @@ impl Experiment {
         let mut arms = Vec::new();
         for (i, c) in configs.into_iter().enumerate() {
             let toml::Value::Table(mut c) = c else { bail!("{}: config {} is not a table", path.display(), i + 1) };
-            let name = c
-                .remove("name")
-                .and_then(|v| v.as_str().map(String::from))
-                .unwrap_or_else(|| format!("config {}", i + 1));
-            let actors = c.remove("actors").and_then(|v| v.as_integer()).unwrap_or(0).max(0) as usize;
+            let here = |e: String| anyhow::anyhow!(at(&format!("config {}: {e}", i + 1)));
+            let name = take_str(&mut c, "name").map_err(here)?.unwrap_or_else(|| format!("config {}", i + 1));
+            let actors = take_count(&mut c, "actors", 0).map_err(here)?.unwrap_or(0) as usize;
+            for key in ["seed", "episodes"] {
+                if c.contains_key(key) {
+                    bail!(
+                        "{}: config '{name}': {key} is the experiment's (its runs have seeds 1 to runs, and episodes \
+                         is set at the top of the file or by --episodes)",
+                        path.display()
+                    );
+                }
+            }
             let overrides: Overrides =
                 toml::Value::Table(c).try_into().with_context(|| format!("{}: config '{name}'", path.display()))?;
             Config::resolve(&[&overrides]).with_context(|| format!("{}: config '{name}'", path.display()))?;
             arms.push(Arm { name, actors, overrides });
         }
-        Ok(Experiment { title, runs, episodes, arms })
+        Ok(Experiment { title, runs, episodes: episodes as usize, arms })
+    }
+}
+
+/// `key` of `t`, removed: a string, if there.
+fn take_str(t: &mut toml::Table, key: &str) -> Result<Option<String>, String> {
+    match t.remove(key) {
+        None => Ok(None),
+        Some(toml::Value::String(s)) => Ok(Some(s)),
+        Some(v) => Err(format!("{key} = {v}: expected a string")),
+    }
+}
+
+/// `key` of `t`, removed: a whole number of at least `min`, if there.
+fn take_count(t: &mut toml::Table, key: &str, min: u64) -> Result<Option<u64>, String> {
+    match t.remove(key) {
+        None => Ok(None),
+        Some(toml::Value::Integer(n)) if u64::try_from(n).is_ok_and(|n| n >= min) => Ok(Some(n as u64)),
+        Some(v) => Err(format!("{key} = {v}: expected a whole number of at least {min}")),
     }
 }
 
@@ -98,6 +126,28 @@ fn slug(name: &str) -> String {
 /// Where run `seed` of `arm` keeps its metrics.
 fn metrics_path(out: &Path, arm: &Arm, index: usize, seed: u64) -> PathBuf {
     out.join(format!("{index:02}-{}", slug(&arm.name))).join(format!("seed-{seed}.jsonl"))
+}
+
+/// The configuration `dir`'s runs are of, written there as `config.toml`
+/// (the arm's resolved keys and the episodes): runs already in `dir` count
+/// as done only if they are of this one, so a changed file never reuses
+/// another configuration's runs.
+///
+/// # Errors
+/// `dir` holds runs of another configuration, or cannot be written.
+fn claim(dir: &Path, arm: &Arm, episodes: usize) -> anyhow::Result<()> {
+    let cfg = Config::resolve(&[&arm.overrides, &Overrides { episodes: Some(episodes), ..Overrides::default() }])?;
+    let text = toml::to_string(&cfg)?;
+    let marker = dir.join("config.toml");
+    match std::fs::read_to_string(&marker) {
+        Ok(held) if held == text => Ok(()),
+        Ok(_) => bail!(
+            "{} holds runs of another configuration than '{}' (see its config.toml): give another --out, or remove it",
+            dir.display(),
+            arm.name
+        ),
+        Err(_) => std::fs::write(&marker, text).with_context(|| format!("cannot write {}", marker.display())),
+    }
 }
 
 /// Whether a metrics file is complete (ends with its summary).
@@ -145,9 +195,12 @@ fn train_with_actors(arm: &Arm, seed: u64, episodes: usize, path: &Path) -> anyh
 pub fn run(exp: &Experiment, out: &Path, stem: &str) -> anyhow::Result<PathBuf> {
     let mut jobs = Vec::new();
     for (i, arm) in exp.arms.iter().enumerate() {
+        let dir = metrics_path(out, arm, i, 1).parent().map_or_else(|| out.to_path_buf(), Path::to_path_buf);
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("--out {}: cannot create {}", out.display(), dir.display()))?;
+        claim(&dir, arm, exp.episodes)?;
         for seed in 1..=exp.runs {
             let path = metrics_path(out, arm, i, seed);
-            std::fs::create_dir_all(path.parent().unwrap_or(out))?;
             if !finished(&path) {
                 jobs.push((arm.clone(), seed, path));
             }
@@ -294,6 +347,41 @@ mod tests {
         std::fs::write(&bad, "[[config]]\nname = \"x\"\nalgo = \"dqn\"\nlearning_rate = 3\n").unwrap();
         let err = format!("{:#}", Experiment::load(&bad).unwrap_err());
         assert!(err.contains("config 'x'") && err.contains("learning_rate"), "{err}");
+        // Values of the wrong kind or range are errors, not replaced by defaults.
+        let cases = [
+            ("runs = 0\n[[config]]\nalgo = \"dqn\"\n", "runs = 0: expected a whole number of at least 1"),
+            ("runs = \"1\"\n[[config]]\nalgo = \"dqn\"\n", "runs = \"1\": expected a whole number"),
+            ("episodes = 1.5\n[[config]]\nalgo = \"dqn\"\n", "episodes = 1.5: expected a whole number"),
+            ("title = 5\n[[config]]\nalgo = \"dqn\"\n", "title = 5: expected a string"),
+            ("[[config]]\nalgo = \"dqn\"\nactors = -1\n", "config 1: actors = -1"),
+            ("[[config]]\nname = 5\nalgo = \"dqn\"\n", "config 1: name = 5: expected a string"),
+            ("[[config]]\nname = \"s\"\nalgo = \"dqn\"\nseed = 7\n", "config 's': seed is the experiment's"),
+            ("config = []\n", "no configurations"),
+        ];
+        for (text, expected) in cases {
+            std::fs::write(&bad, text).unwrap();
+            let err = format!("{:#}", Experiment::load(&bad).unwrap_err());
+            assert!(err.contains(expected), "{text}: {err}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// An output directory keeps the configuration of its runs: the same
+    /// arm claims it again, another is refused.
+    #[test]
+    fn runs_of_another_configuration_are_not_reused() {
+        let dir = std::env::temp_dir().join(format!("exp-claim-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let arm = |algo: &str| Arm {
+            name: "a".into(),
+            actors: 0,
+            overrides: toml::from_str(&format!("algo = \"{algo}\"")).unwrap(),
+        };
+        claim(&dir, &arm("reinforce"), 2).unwrap();
+        claim(&dir, &arm("reinforce"), 2).unwrap();
+        let err = format!("{:#}", claim(&dir, &arm("dqn"), 2).unwrap_err());
+        assert!(err.contains("holds runs of another configuration than 'a'"), "{err}");
+        assert!(claim(&dir, &arm("reinforce"), 5).is_err(), "other episodes are another configuration");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

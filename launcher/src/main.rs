@@ -112,10 +112,10 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         config: std::path::PathBuf,
         /// Runs per configuration (seeds 1, 2, ...) [default: the file's, else 4].
-        #[arg(long)]
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         runs: Option<u64>,
         /// Episodes per run [default: the file's, else 1000].
-        #[arg(long)]
+        #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         episodes: Option<usize>,
         /// Where the metrics and the figure go (default: runs/NAME, NAME the file name without .toml).
         #[arg(long, value_name = "DIR")]
@@ -197,8 +197,8 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         }
         Some(Command::Experiment { config, runs, episodes, out }) => {
             let mut exp = experiment::Experiment::load(&config)?;
-            exp.runs = runs.unwrap_or(exp.runs).max(1);
-            exp.episodes = episodes.unwrap_or(exp.episodes).max(1);
+            exp.runs = runs.unwrap_or(exp.runs);
+            exp.episodes = episodes.unwrap_or(exp.episodes);
             let stem =
                 config.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into());
             let out = out.unwrap_or_else(|| std::path::Path::new("runs").join(&stem));
@@ -240,9 +240,14 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         if cli.dist.envs == Some(0) {
             bail!("--envs must be at least 1");
         }
-        let Ok(status_every) = std::time::Duration::try_from_secs_f64(cli.status_every) else {
-            bail!("--status-every must be a positive number of seconds");
+        let Some(status_every) =
+            std::time::Duration::try_from_secs_f64(cli.status_every).ok().filter(|d| d.as_secs_f64() >= 0.5)
+        else {
+            bail!("--status-every must be a number of seconds, at least 0.5 (the learner's status comes every 0.5 s)");
         };
+        if args.quiet && learner::cli::given(matches, "status_every") {
+            bail!("--status-every does nothing with --quiet, which prints no status lines");
+        }
         let record = match &cli.record {
             Some(dir) => {
                 std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;

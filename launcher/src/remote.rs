@@ -142,7 +142,7 @@ pub fn join(args: &JoinArgs, verbose: u8) -> anyhow::Result<()> {
     let Ok(backoff) = Duration::try_from_secs_f64(args.restart_backoff) else {
         bail!("--restart-backoff must be a number of seconds ≥ 0");
     };
-    let Ok(silence) = Duration::try_from_secs_f64(args.silence) else {
+    let Some(silence) = Duration::try_from_secs_f64(args.silence).ok().filter(|d| !d.is_zero()) else {
         bail!("--silence must be a positive number of seconds");
     };
     let link = Link::new(Side::Connect(args.connect.clone()), &args.tls)?;

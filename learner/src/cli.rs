@@ -199,6 +199,11 @@ impl TrainArgs {
             return Err("--max-seconds must be a positive number of seconds".into());
         }
         self.check_outputs(&[])?;
+        if self.eval_every.is_some() && self.quiet && self.metrics.is_none() && self.save.is_none() {
+            return Err(
+                "--eval-every with --quiet and neither --metrics nor --save: its evaluations would go nowhere".into()
+            );
+        }
         Ok(Outputs {
             save: self.save.clone(),
             eval: self.eval_every.map(|every| EvalEvery {

@@ -157,6 +157,9 @@ impl SavedPolicy {
             }
         };
         let body = match format.decode(&bytes) {
+            Ok(frame) if frame.len != bytes.len() => {
+                return Err(invalid("damaged policy file (bytes after its end)"));
+            }
             Ok(frame) => frame.body,
             Err(FrameError::BadMagic) => return Err(invalid("not a policy file (wrong magic bytes)")),
             Err(FrameError::Truncated) => return Err(invalid("truncated policy file")),
@@ -313,6 +316,12 @@ mod tests {
         std::fs::write(&path, v1).unwrap();
         let err = SavedPolicy::load(&path).unwrap_err().to_string();
         assert!(err.contains("bytes after the policy"), "{err}");
+        // Bytes appended to a sound file.
+        saved.save(&path).unwrap();
+        let mut bytes = std::fs::read(&path).unwrap();
+        bytes.extend_from_slice(b"junk");
+        std::fs::write(&path, bytes).unwrap();
+        assert!(SavedPolicy::load(&path).unwrap_err().to_string().contains("bytes after its end"));
         // A gym: env's shape is not known here, so only the file is checked.
         let gym = SavedPolicy { env: "gym:Foo-v0".into(), ..saved.clone() };
         gym.save(&path).unwrap();

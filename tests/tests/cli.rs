@@ -105,7 +105,19 @@ fn bad_configuration_is_a_clear_error() {
     assert_refused("launcher", &["eval", "--weights", "x", "--episodes", "-1"], "invalid value '-1' for '--episodes");
     // Sizes no machine holds are refused up front, not by an aborted
     // allocation; counts have bounds, and 0 is not quietly taken for 1.
-    let huge: [(&str, &[&str], &str); 10] = [
+    let huge: [(&str, &[&str], &str); 14] = [
+        ("launcher", &["--algo", "dqn", "--actors", "1", "--status-every", "0.1"], "at least 0.5"),
+        (
+            "launcher",
+            &["--algo", "dqn", "--actors", "1", "--status-every", "1", "-q"],
+            "--status-every does nothing with --quiet",
+        ),
+        ("launcher", &["--algo", "dqn", "--eval-every", "5", "-q"], "its evaluations would go nowhere"),
+        (
+            "launcher",
+            &["join", "--connect", "tls/127.0.0.1:9", "--tls", "/nonexistent", "--actors", "1", "--silence", "0"],
+            "--silence must be a positive number",
+        ),
         (
             "learner",
             &["--algo", "dqn", "--memory-size", "18446744073709551615"],
