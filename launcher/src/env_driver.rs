@@ -311,6 +311,10 @@ mod tests {
         assert!(error_of(&a[1]).contains("reset first"), "{}", a[1]);
         assert_eq!(floats(&a[3]["obs"]).len(), 6, "{}", a[3]);
         assert!(floats(&a[3]["state"]).iter().all(|x| x.is_finite()));
+        // An action past i64 is named as given, not saturated.
+        let (b, _) =
+            drive(EnvId::AcrobotV1, b"{\"cmd\":\"reset\"}\n{\"cmd\":\"step\",\"action\":18446744073709551615}\n");
+        assert!(error_of(&b[1]).contains("action 18446744073709551615 is out of range"), "{}", b[1]);
     }
 
     #[test]

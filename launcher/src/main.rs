@@ -213,16 +213,24 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
 fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     let args: &TrainArgs = &cli.train;
     let remote = cli.remote.resolve()?;
+    let in_process_flags = |actors: usize| {
+        if actors > 0 || remote.is_some() {
+            return Ok(());
+        }
+        if let Some((_, flag)) = ACTOR_FLAGS.iter().find(|(id, _)| learner::cli::given(matches, id)) {
+            bail!("{flag} does nothing with --actors 0 (training in this process): only a run with actors uses it");
+        }
+        args.checkpoints.refuse_without_dir(matches).map_err(anyhow::Error::msg)
+    };
+    // Named before the configuration's own errors where the count is given.
+    if let Some(actors) = cli.actors {
+        in_process_flags(actors)?;
+    }
     let outputs = args.outputs().map_err(anyhow::Error::msg)?;
     let mut cfg = args.resolve()?;
     // Only Python actors step a `gym:` env, so one of them is its default.
     let actors = cli.actors.unwrap_or(if cfg.env.is_gym() && remote.is_none() { 1 } else { 0 });
-    if actors == 0
-        && remote.is_none()
-        && let Some((_, flag)) = ACTOR_FLAGS.iter().find(|(id, _)| learner::cli::given(matches, id))
-    {
-        bail!("{flag} does nothing with --actors 0 (training in this process): only a run with actors uses it");
-    }
+    in_process_flags(actors)?;
     if (actors > 0 || remote.is_some())
         && let Some((_, flag, why)) = IN_PROCESS_FLAGS.iter().find(|(id, ..)| learner::cli::given(matches, id))
     {
@@ -239,6 +247,13 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         cli.dist.check().map_err(anyhow::Error::msg)?;
         if cli.dist.envs == Some(0) {
             bail!("--envs must be at least 1");
+        }
+        let all = actors + remote.as_ref().map_or(0, |r| r.count);
+        if cfg.epsilon_ladder > 0.0 && all * cli.dist.envs(cfg.algo, cfg.n_envs, all) < 2 {
+            bail!(
+                "--epsilon-ladder {} spreads ε over the run's actors × envs environments, and this run has one",
+                cfg.epsilon_ladder
+            );
         }
         let Some(status_every) =
             std::time::Duration::try_from_secs_f64(cli.status_every).ok().filter(|d| d.as_secs_f64() >= 0.5)

@@ -30,7 +30,7 @@ pub const DEFAULT_EVAL_EPISODES: u64 = 10;
 /// How to configure and report a training run.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct TrainArgs {
-    /// TOML file of hyperparameters (any keys of the flags below, snake_case); flags override it.
+    /// TOML file of hyperparameters (any keys of the flags below, snake_case); flags override it. Keys the chosen algorithm does not use are ignored, so one file can serve several algorithms (a flag it does not use is an error).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Write one JSON line per episode, then a summary line, to FILE.
@@ -69,13 +69,13 @@ pub struct CheckpointArgs {
     #[arg(long, value_name = "DIR")]
     pub checkpoint_dir: Option<PathBuf>,
     /// Updates between checkpoints (taken at the next episode end).
-    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..), requires = "checkpoint_dir")]
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
     pub checkpoint_every: u64,
     /// Checkpoints kept (the newest).
-    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000), requires = "checkpoint_dir")]
+    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000))]
     pub checkpoint_keep: usize,
     /// Leave DQN's replay memory out of checkpoints (smaller; a resumed run refills it).
-    #[arg(long, requires = "checkpoint_dir")]
+    #[arg(long)]
     pub checkpoint_no_replay: bool,
     /// Continue from the newest sound checkpoint in --checkpoint-dir (episode numbering, EMA and metrics file continue); damaged newer ones are set aside as FILE.damaged.
     #[arg(long, requires = "checkpoint_dir")]
@@ -83,6 +83,31 @@ pub struct CheckpointArgs {
 }
 
 impl CheckpointArgs {
+    /// `--checkpoint-every`, `--checkpoint-keep` and `--checkpoint-no-replay`
+    /// say how a run checkpoints: given without `--checkpoint-dir` to a
+    /// process that checkpoints only there (one process; a learner), they
+    /// are an error. (A launcher with actors checkpoints its learner in a
+    /// directory of its own without one.)
+    ///
+    /// # Errors
+    /// The first such flag given, named.
+    pub fn refuse_without_dir(&self, matches: &clap::ArgMatches) -> Result<(), String> {
+        if self.checkpoint_dir.is_some() {
+            return Ok(());
+        }
+        let flags = [
+            ("checkpoint_every", "--checkpoint-every"),
+            ("checkpoint_keep", "--checkpoint-keep"),
+            ("checkpoint_no_replay", "--checkpoint-no-replay"),
+        ];
+        match flags.iter().find(|(id, _)| given(matches, id)) {
+            Some((_, flag)) => {
+                Err(format!("{flag} does nothing without --checkpoint-dir DIR (where the checkpoints go)"))
+            }
+            None => Ok(()),
+        }
+    }
+
     /// A run that does not `--resume` must not write into a
     /// `--checkpoint-dir` that holds another run's checkpoints: its own would
     /// mix with them, a later `--resume` could continue the other run, and
@@ -144,8 +169,9 @@ impl TrainArgs {
             Some(path) => Overrides::from_toml_file(path)?,
             None => Overrides::default(),
         };
-        let cfg = Config::resolve(&[&file, &self.overrides])?;
+        let cfg = Config::resolve_unchecked(&[&file, &self.overrides])?;
         self.overrides.refuse_unused(&cfg)?;
+        cfg.validate()?;
         Ok(cfg)
     }
 

@@ -378,6 +378,12 @@ pub fn run_with(
     if opts.actors == 0 || opts.envs == 0 {
         return Err(DistributedError::Options("a run needs at least one actor with at least one environment".into()));
     }
+    if cfg.epsilon_ladder > 0.0 && opts.actors * opts.envs < 2 {
+        return Err(DistributedError::Options(format!(
+            "--epsilon-ladder {} spreads ε over the run's actors × envs environments, and this run has one",
+            cfg.epsilon_ladder
+        )));
+    }
     rlcore::nn::flush_denormals();
     let (obs_dim, n_actions) = cfg.env_shape().map_err(|e| DistributedError::Options(e.to_string()))?;
     let agent = agents::make(cfg, obs_dim, n_actions).map_err(TrainError::from)?;

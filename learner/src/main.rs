@@ -324,6 +324,7 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         (None, true) => Mode::OneProcess,
     };
     refuse_meaningless(matches, mode)?;
+    cli.train.checkpoints.refuse_without_dir(matches).map_err(anyhow::Error::msg)?;
     if mode == Mode::Offline {
         let recordings: Vec<(&str, &std::path::Path)> =
             cli.from_recording.iter().map(|p| ("--from-recording", p.as_path())).collect();
@@ -412,9 +413,21 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
 }
 
 /// `learner inspect FILE...`: one block per file.
+/// Report every file; one that cannot be read is said on stderr in its
+/// place (the others are still reported) and makes the exit fail.
 fn inspect(files: &[PathBuf]) -> anyhow::Result<()> {
+    let mut unreadable = 0;
     for path in files {
-        let loaded = learner::offline::load(std::slice::from_ref(path), None, true)?;
+        let loaded = match learner::offline::load(std::slice::from_ref(path), None, true) {
+            Ok(loaded) => loaded,
+            Err(e) if files.len() == 1 => return Err(e.into()),
+            Err(e) => {
+                let (what, name) = (e.to_string(), path.display().to_string());
+                eprintln!("learner: {}", if what.contains(&name) { what } else { format!("{name}: {what}") });
+                unreadable += 1;
+                continue;
+            }
+        };
         for f in &loaded.files {
             let h = &f.header;
             println!(
@@ -457,6 +470,9 @@ fn inspect(files: &[PathBuf]) -> anyhow::Result<()> {
                 println!("  damage: {d}");
             }
         }
+    }
+    if unreadable > 0 {
+        anyhow::bail!("{unreadable} of {} recordings cannot be read", files.len());
     }
     Ok(())
 }

@@ -367,20 +367,35 @@ impl MetricsWriter {
     /// # Errors
     /// The file cannot be read or rewritten.
     pub fn resume(path: &Path, episodes: usize) -> std::io::Result<Self> {
-        let text = match std::fs::read_to_string(path) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+        let (text, existed) = match std::fs::read_to_string(path) {
+            Ok(t) => (t, true),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => (String::new(), false),
             Err(e) => return Err(e),
         };
         let mut kept = String::new();
+        let mut seen = std::collections::BTreeSet::new();
         for line in text.lines() {
-            let episode = serde_json::from_str::<serde_json::Value>(line).ok().and_then(|v| {
-                v.get("episode").or_else(|| v.get("eval").and_then(|e| e.get("episode"))).and_then(|e| e.as_u64())
-            });
+            let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else { continue };
+            let played = v.get("episode").and_then(serde_json::Value::as_u64);
+            let episode = played.or_else(|| v.get("eval").and_then(|e| e.get("episode")).and_then(|e| e.as_u64()));
             if episode.is_some_and(|e| e as usize <= episodes) {
                 kept.push_str(line);
                 kept.push('\n');
+                seen.extend(played);
             }
+        }
+        // A file that holds the run must hold every episode up to the
+        // checkpoint's, or continuing it would leave a gap. (A new file
+        // starts at the next episode.)
+        if existed && seen.len() != episodes {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!(
+                    "it holds {} of the {episodes} episodes the checkpoint has played: continuing it would leave a \
+                     gap; give --metrics the run's whole file, or a new one",
+                    seen.len()
+                ),
+            ));
         }
         let tmp = path.with_extension("resume.tmp");
         std::fs::write(&tmp, kept)?;
@@ -529,6 +544,14 @@ mod tests {
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 4, "episodes 1-3 and the evaluation after episode 2: {text}");
         assert!(lines[2].starts_with("{\"eval\":{\"episode\":2,"), "{text}");
+        // A file that lacks episodes the checkpoint played is not continued
+        // with a gap; a new file is started.
+        let err = MetricsWriter::resume(&path, 5).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains("it holds 3 of the 5 episodes"), "{err}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text, "the refused file is left as it was");
+        std::fs::remove_file(&path).unwrap();
+        drop(MetricsWriter::resume(&path, 5).unwrap());
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "");
         std::fs::remove_file(&path).unwrap();
     }
 }

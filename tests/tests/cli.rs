@@ -68,11 +68,10 @@ fn the_report_code_preset_runs_and_its_flags_are_refused_where_unused() {
         assert!(out.status.success(), "{algo}: {}", String::from_utf8_lossy(&out.stderr));
     }
     for (algo, flag) in [("mc-a2c", "--discount-actor-loss"), ("dqn", "--critic-full-gradient")] {
-        let key = flag.trim_start_matches("--").replace('-', "_");
         assert_refused(
             "launcher",
             &["--algo", algo, flag, "true", "--episodes", "1"],
-            &format!("invalid {key} = true"),
+            &format!("{flag} does nothing with --algo {algo}"),
         );
     }
 }
@@ -89,7 +88,10 @@ fn bad_configuration_is_a_clear_error() {
         (vec!["--algo".into(), "trpo".into()], "unknown algorithm 'trpo'"),
         (vec!["--episodes".into(), "3".into()], "no algorithm given"),
         (vec!["--config".into(), "/nonexistent.toml".into()], "cannot read config file /nonexistent.toml"),
-        (vec!["--algo".into(), "td-a2c".into(), "--updates-per-step".into(), "2".into()], "invalid updates_per_step"),
+        (
+            vec!["--algo".into(), "td-a2c".into(), "--updates-per-step".into(), "2".into()],
+            "--updates-per-step does nothing with --algo td-a2c",
+        ),
         (vec!["--algo".into(), "dqn".into(), "--actors".into(), "2".into(), "--envs".into(), "0".into()], "--envs"),
         (vec!["--algo".into(), "dqn".into(), "--preset".into(), "fast".into()], "unknown preset 'fast'"),
         (vec!["--algo".into(), "dqn".into(), "--until-mean100".into(), "NaN".into()], "invalid until_mean100"),
@@ -105,7 +107,7 @@ fn bad_configuration_is_a_clear_error() {
     assert_refused("launcher", &["eval", "--weights", "x", "--episodes", "-1"], "invalid value '-1' for '--episodes");
     // Sizes no machine holds are refused up front, not by an aborted
     // allocation; counts have bounds, and 0 is not quietly taken for 1.
-    let huge: [(&str, &[&str], &str); 14] = [
+    let huge: [(&str, &[&str], &str); 15] = [
         ("launcher", &["--algo", "dqn", "--actors", "1", "--status-every", "0.1"], "at least 0.5"),
         (
             "launcher",
@@ -134,7 +136,16 @@ fn bad_configuration_is_a_clear_error() {
         ("actor", &["--steps", "0"], "invalid value '0' for '--steps"),
         ("launcher", &["--algo", "dqn", "--actors", "1", "--lockstep", "0"], "invalid value '0' for '--lockstep"),
         ("launcher", &["--algo", "dqn", "--actors", "1", "--max-ahead", "0"], "invalid value '0' for '--max-ahead"),
-        ("learner", &["--algo", "dqn", "--checkpoint-keep", "2"], "--checkpoint-dir"),
+        (
+            "learner",
+            &["--algo", "dqn", "--checkpoint-keep", "2"],
+            "--checkpoint-keep does nothing without --checkpoint-dir",
+        ),
+        (
+            "launcher",
+            &["--algo", "dqn", "--checkpoint-every", "5"],
+            "--checkpoint-every does nothing without --checkpoint-dir",
+        ),
         (
             "learner",
             &["--run", "x", "--algo", "dqn", "--idle-timeout", "0"],
@@ -363,12 +374,12 @@ fn the_exploration_schedules_repeat_exactly_and_are_refused_where_unused() {
         assert_ne!(a, run("actor-off.jsonl", &with_actor(off)), "{on:?} does not reach the actor");
     }
     for (args, message) in [
-        (&["--algo", "sarsa", "--tau-decay", "0.9"][..], "invalid tau_decay = 0.9"),
-        (&["--algo", "td-a2c", "--tau-decay", "0.9"][..], "invalid tau_decay = 0.9"),
+        (&["--algo", "sarsa", "--tau-decay", "0.9"][..], "--tau-decay does nothing with --algo sarsa"),
+        (&["--algo", "td-a2c", "--tau-decay", "0.9"][..], "--tau-decay does nothing with --algo td-a2c"),
         (&["--algo", "sarsa", "--tau-decay", "1"][..], "--tau-decay does nothing with --algo sarsa"),
         (&["--algo", "sarsa", "--policy", "softmax", "--tau-min", "0.1"][..], "--tau-min does nothing"),
-        (&["--algo", "q", "--policy", "softmax", "--vdbe-sigma", "1"][..], "invalid vdbe_sigma = 1"),
-        (&["--algo", "reinforce", "--vdbe-sigma", "1"][..], "invalid vdbe_sigma = 1"),
+        (&["--algo", "q", "--policy", "softmax", "--vdbe-sigma", "1"][..], "--vdbe-sigma does nothing with --algo q"),
+        (&["--algo", "reinforce", "--vdbe-sigma", "1"][..], "--vdbe-sigma does nothing with --algo reinforce"),
         (&["--algo", "q", "--vdbe-sigma", "0"][..], "invalid vdbe_sigma = 0: expected a positive number"),
         (&["--algo", "q", "--vdbe-sigma", "1", "--epsilon-decay", "0.9"][..], "--epsilon-decay does nothing"),
     ] {
@@ -383,6 +394,11 @@ fn the_exploration_schedules_repeat_exactly_and_are_refused_where_unused() {
 #[test]
 fn pacing_and_ladder_flags_are_refused_where_they_do_nothing() {
     let cases: &[(&str, &[&str], &str)] = &[
+        (
+            "launcher",
+            &["--algo", "dqn", "--actors", "1", "--envs", "1", "--epsilon-ladder", "50"],
+            "--epsilon-ladder 50 spreads ε over the run's actors × envs environments, and this run has one",
+        ),
         (
             "launcher",
             &["--algo", "dqn", "--actors", "2", "--lockstep", "4", "--broadcast-every", "5"],

@@ -384,3 +384,24 @@ fn what_learning_from_recordings_cannot_do_is_refused_first() {
     }
     assert!(std::fs::read(&good).unwrap() == std::fs::read(&copy).unwrap(), "an input was written to");
 }
+
+/// `learner inspect` reports every file it is given: one that cannot be read
+/// is said in its place, the others after it are still reported, and the
+/// exit says that not all could be read.
+#[test]
+fn inspect_reports_every_file_and_fails_for_an_unreadable_one() {
+    let dir = scratch("offline-inspect-all");
+    let (a, bad, b) = (dir.join("a.tdat"), dir.join("empty.tdat"), dir.join("b.tdat"));
+    write_recording(&a, EnvId::AcrobotV1, 2, |_, _| {});
+    std::fs::write(&bad, b"").unwrap();
+    write_recording(&b, EnvId::AcrobotV1, 3, |_, _| {});
+    let out = learner(&["inspect"], &[a.clone(), bad.clone(), b.clone()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(2), "{text}{}", stderr(&out));
+    for f in [&a, &b] {
+        assert!(text.contains(&format!("{}: acrobot-v1", f.display())), "{} not reported: {text}", f.display());
+    }
+    let err = stderr(&out);
+    assert!(err.contains(&format!("{}", bad.display())) && err.contains("truncated header"), "{err}");
+    assert!(err.contains("1 of 3 recordings cannot be read"), "{err}");
+}

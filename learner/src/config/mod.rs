@@ -351,6 +351,18 @@ impl Config {
     /// # Errors
     /// No layer names an algorithm, or a value is out of range.
     pub fn resolve(layers: &[&Overrides]) -> Result<Config, ConfigError> {
+        let cfg = Config::resolve_unchecked(layers)?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// [`Config::resolve`] without [`Config::validate`]: for a caller that
+    /// first refuses the flags the algorithm does not use (so that the
+    /// error names the flag given, not a default it conflicts with).
+    ///
+    /// # Errors
+    /// No algorithm, or a preset that is not the algorithm's.
+    pub fn resolve_unchecked(layers: &[&Overrides]) -> Result<Config, ConfigError> {
         let algo = layers.iter().rev().find_map(|o| o.algo).ok_or(ConfigError::NoAlgorithm)?;
         let preset = layers.iter().rev().find_map(|o| o.preset).unwrap_or_default();
         let env = layers.iter().rev().find_map(|o| o.env.clone()).unwrap_or(EnvName::Builtin(EnvId::AcrobotV1));
@@ -383,7 +395,6 @@ impl Config {
         if cfg.env.is_gym() && layers.iter().all(|o| o.bias.is_none()) {
             cfg.bias = true;
         }
-        cfg.validate()?;
         Ok(cfg)
     }
 

@@ -57,7 +57,7 @@ pub enum EnvError {
     #[error("action {action} is out of range (this environment has actions 0..{n_actions})")]
     ActionOutOfRange {
         /// The action given.
-        action: i64,
+        action: u64,
         /// How many actions there are.
         n_actions: usize,
     },
@@ -151,9 +151,9 @@ pub fn spec(id: EnvId) -> (usize, usize) {
 }
 
 impl EnvError {
-    /// [`EnvError::ActionOutOfRange`] for `action` (saturated to `i64::MAX`).
+    /// [`EnvError::ActionOutOfRange`] for `action`.
     fn action_out_of_range(action: usize, n_actions: usize) -> Self {
-        Self::ActionOutOfRange { action: i64::try_from(action).unwrap_or(i64::MAX), n_actions }
+        Self::ActionOutOfRange { action: action as u64, n_actions }
     }
 }
 
