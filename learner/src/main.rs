@@ -441,13 +441,13 @@ fn inspect(files: &[PathBuf]) -> anyhow::Result<()> {
                 h.actor,
                 h.created_unix_s
             );
+            let mean = if f.episodes == 0 { "none whole".to_string() } else { format!("{:.1}", f.mean_return()) };
             println!(
-                "  {} chunks, {} transitions ({} rejected), {} episodes, mean return {:.1}",
+                "  {} chunks, {} transitions ({} rejected), {} episodes, mean return {mean}",
                 f.chunks,
                 f.transitions,
                 f.rejected.total(),
                 f.episodes,
-                f.mean_return()
             );
             let envs = f.envs.map_or_else(|| "unknown (first round lost)".to_string(), |k| k.to_string());
             println!(
