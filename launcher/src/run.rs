@@ -118,6 +118,9 @@ pub(crate) fn sibling(name: &str) -> anyhow::Result<PathBuf> {
     Ok(path)
 }
 
+/// How long a child has to end after the launcher's SIGTERM before SIGKILL.
+const GRACE: Duration = Duration::from_secs(3);
+
 /// Run `cfg` with actors; returns once every process has ended and the
 /// run's shared memory is gone.
 ///
@@ -215,7 +218,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         learner_resume: Some(Child { name: "learner".into(), program: learner_bin.clone(), args: resume_args }),
         learner: Child { name: "learner".into(), program: learner_bin, args: learner_args },
         actors,
-        grace: Duration::from_secs(3),
+        grace: GRACE,
         max_restarts: flags.max_restarts,
         backoff: flags.restart_backoff,
     };
@@ -257,6 +260,13 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         failed_actors.len(),
         outcome.actor_statuses.len()
     );
+    if outcome.learner_killed {
+        bail!(
+            "the learner did not end within {} s of the launcher's SIGTERM and was killed: its summary, final \
+             checkpoint and --save were not written",
+            GRACE.as_secs_f64()
+        );
+    }
     if !outcome.learner_status.success() {
         bail!("the learner failed ({})", outcome.learner_status);
     }

@@ -85,6 +85,9 @@ pub struct Outcome {
     pub restarts: Vec<u32>,
     /// Restarts of the learner.
     pub learner_restarts: u32,
+    /// The learner was killed by the launcher itself: it did not end within
+    /// the grace after SIGTERM (so it wrote no summary).
+    pub learner_killed: bool,
 }
 
 /// Runs `plan` to the end (see the module documentation) on a current-thread
@@ -184,6 +187,8 @@ struct Running {
     tail: Tail,
     forwarder: Option<JoinHandle<()>>,
     state: State,
+    /// The launcher sent it SIGKILL (it outlived its grace after SIGTERM).
+    killed: bool,
 }
 
 impl Running {
@@ -204,7 +209,7 @@ impl Running {
             .stderr
             .take()
             .map(|stderr| tokio::spawn(forward(stderr, child.name.clone(), tail.clone(), sink.clone())));
-        Ok(Self { name: child.name.clone(), process, tail, forwarder, state: State::Running })
+        Ok(Self { name: child.name.clone(), process, tail, forwarder, state: State::Running, killed: false })
     }
 
     fn is_running(&self) -> bool {
@@ -300,6 +305,7 @@ async fn stop(children: &mut [Running], grace: Duration, stop: &mut StopRequests
     }
     for child in children.iter_mut().filter(|child| child.is_running()) {
         child.signal(libc::SIGKILL, sink);
+        child.killed = true;
         // In case the signal above could not be sent; an error here means
         // the child is already gone, which wait_all will confirm.
         let _ = child.process.start_kill();
@@ -470,6 +476,7 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
         actor_statuses: actors.iter().map(|actor| (actor.name.clone(), actor.status())).collect(),
         restarts,
         learner_restarts,
+        learner_killed: learner.killed,
     })
 }
 
@@ -626,6 +633,7 @@ mod tests {
         let (result, seen) = supervise_now(plan, None);
         let outcome = result.unwrap();
         assert_eq!(outcome.learner_status.code(), Some(7));
+        assert!(!outcome.learner_killed, "it ended by itself");
         assert_eq!(outcome.actor_statuses[0].1.unwrap().signal(), Some(libc::SIGTERM));
         let report = "launcher: learner learner exited with exit status: 7; last lines of its stderr:\n    diverged";
         assert!(seen.iter().any(|text| text == report), "{seen:#?}");
@@ -649,6 +657,22 @@ mod tests {
         let learner = seen.iter().position(|text| text == "[learner] learner-stopping").unwrap();
         let actor = seen.iter().position(|text| text == "[actor] actor-stopping").unwrap();
         assert!(learner < actor, "{seen:#?}");
+    }
+
+    #[test]
+    fn a_learner_that_outlives_its_grace_is_killed_and_said_to_be() {
+        let plan = Plan {
+            learner: sh("learner", "trap '' TERM; sleep 30"),
+            actors: vec![sh("actor", "exec sleep 30")],
+            grace: Duration::from_millis(300),
+            max_restarts: 0,
+            learner_resume: None,
+            backoff: Duration::ZERO,
+        };
+        let (result, seen) = supervise_now(plan, Some(Duration::from_millis(200)));
+        let outcome = result.unwrap();
+        assert_eq!(outcome.learner_status.signal(), Some(libc::SIGKILL), "{seen:#?}");
+        assert!(outcome.learner_killed, "{seen:#?}");
     }
 
     #[test]

@@ -171,6 +171,13 @@ impl TrainArgs {
         };
         let cfg = Config::resolve_unchecked(&[&file, &self.overrides])?;
         self.overrides.refuse_unused(&cfg)?;
+        if self.checkpoints.checkpoint_no_replay && !matches!(cfg.algo, AlgoId::Dqn | AlgoId::DqnSarsa) {
+            return Err(ConfigError::Unused {
+                flag: "checkpoint-no-replay",
+                algo: cfg.algo,
+                why: "only dqn and dqn-sarsa keep a replay memory to leave out",
+            });
+        }
         cfg.validate()?;
         Ok(cfg)
     }

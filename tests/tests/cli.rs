@@ -107,7 +107,7 @@ fn bad_configuration_is_a_clear_error() {
     assert_refused("launcher", &["eval", "--weights", "x", "--episodes", "-1"], "invalid value '-1' for '--episodes");
     // Sizes no machine holds are refused up front, not by an aborted
     // allocation; counts have bounds, and 0 is not quietly taken for 1.
-    let huge: [(&str, &[&str], &str); 15] = [
+    let huge: [(&str, &[&str], &str); 16] = [
         ("launcher", &["--algo", "dqn", "--actors", "1", "--status-every", "0.1"], "at least 0.5"),
         (
             "launcher",
@@ -145,6 +145,11 @@ fn bad_configuration_is_a_clear_error() {
             "launcher",
             &["--algo", "dqn", "--checkpoint-every", "5"],
             "--checkpoint-every does nothing without --checkpoint-dir",
+        ),
+        (
+            "launcher",
+            &["--algo", "reinforce", "--checkpoint-dir", "/tmp/never-made", "--checkpoint-no-replay"],
+            "--checkpoint-no-replay does nothing with --algo reinforce",
         ),
         (
             "learner",
