@@ -75,9 +75,6 @@ fn main() -> std::process::ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     logging::init(cli.verbose);
-    if cli.envs == Some(0) {
-        bail!("--envs must be at least 1");
-    }
     if let Some(Command::Bench { run, index, mode }) = cli.command {
         let r = actor::bench::run(&actor::runtime::ActorOptions::new(&run, index), mode)?;
         let line = serde_json::json!({

@@ -125,7 +125,12 @@ fn slug(name: &str) -> String {
 
 /// Where run `seed` of `arm` keeps its metrics.
 fn metrics_path(out: &Path, arm: &Arm, index: usize, seed: u64) -> PathBuf {
-    out.join(format!("{index:02}-{}", slug(&arm.name))).join(format!("seed-{seed}.jsonl"))
+    arm_dir(out, arm, index).join(format!("seed-{seed}.jsonl"))
+}
+
+/// Where the runs of the `index`-th configuration, `arm`, are kept.
+fn arm_dir(out: &Path, arm: &Arm, index: usize) -> PathBuf {
+    out.join(format!("{index:02}-{}", slug(&arm.name)))
 }
 
 /// The configuration `dir`'s runs are of, written there as `config.toml`
@@ -195,7 +200,7 @@ fn train_with_actors(arm: &Arm, seed: u64, episodes: usize, path: &Path) -> anyh
 pub fn run(exp: &Experiment, out: &Path, stem: &str) -> anyhow::Result<PathBuf> {
     let mut jobs = Vec::new();
     for (i, arm) in exp.arms.iter().enumerate() {
-        let dir = metrics_path(out, arm, i, 1).parent().map_or_else(|| out.to_path_buf(), Path::to_path_buf);
+        let dir = arm_dir(out, arm, i);
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("--out {}: cannot create {}", out.display(), dir.display()))?;
         claim(&dir, arm, exp.episodes)?;

@@ -245,16 +245,9 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     }
     if actors > 0 || remote.is_some() {
         cli.dist.check().map_err(anyhow::Error::msg)?;
-        if cli.dist.envs == Some(0) {
-            bail!("--envs must be at least 1");
-        }
         let all = actors + remote.as_ref().map_or(0, |r| r.count);
-        if cfg.epsilon_ladder > 0.0 && all * cli.dist.envs(cfg.algo, cfg.n_envs, all) < 2 {
-            bail!(
-                "--epsilon-ladder {} spreads ε over the run's actors × envs environments, and this run has one",
-                cfg.epsilon_ladder
-            );
-        }
+        learner::distributed::refuse_a_lone_ladder(&cfg, all * cli.dist.envs(cfg.algo, cfg.n_envs, all))
+            .map_err(anyhow::Error::msg)?;
         let Some(status_every) =
             std::time::Duration::try_from_secs_f64(cli.status_every).ok().filter(|d| d.as_secs_f64() >= 0.5)
         else {

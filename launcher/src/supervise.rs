@@ -3,7 +3,7 @@
 //! [`run`] starts the learner first, then every actor, each with stdin closed,
 //! stdout shared with the launcher and stderr piped back: every stderr line is
 //! forwarded to the launcher's stderr as `[name] line`, and the last
-//! [`TAIL_LINES`] lines of each child are kept so that a failure can be shown
+//! [`TAIL_LINES`](running::TAIL_LINES) lines of each child are kept so that a failure can be shown
 //! with its cause. Each child is put in a process group of its own, so a
 //! Ctrl-C at the terminal reaches only the launcher, which then stops the
 //! children in the order below; the signals the launcher sends go to the
@@ -28,23 +28,18 @@
 //! Every child is reaped before [`run`] returns. A learner that failed (a
 //! non-zero exit or a signal) is reported with the tail of its stderr.
 
-use std::collections::VecDeque;
-use std::future::Future;
 use std::io::{self, Write};
 use std::path::PathBuf;
-use std::process::{ExitStatus, Stdio};
-use std::sync::{Arc, Mutex};
-use std::task::Poll;
+use std::process::ExitStatus;
+use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
-use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
+use running::{Running, first_exit, wait_all};
 use tokio::signal::unix::{Signal, SignalKind, signal};
-use tokio::task::JoinHandle;
 use tokio::time::Instant;
 
-/// How many lines of each child's stderr are kept for a failure report.
-const TAIL_LINES: usize = 20;
+mod running;
 
 /// How long to wait, after a child has exited, for the rest of its stderr to
 /// arrive (longer only if something the child started still holds the pipe).
@@ -116,180 +111,6 @@ fn stderr_sink() -> Sink {
         // Nothing useful can be done if the launcher's own stderr is gone.
         let _ = writeln!(io::stderr().lock(), "{text}");
     })
-}
-
-/// The last [`TAIL_LINES`] lines of a child's stderr.
-#[derive(Clone, Default)]
-struct Tail(Arc<Mutex<VecDeque<String>>>);
-
-impl Tail {
-    fn push(&self, line: String) {
-        let mut lines = self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        if lines.len() == TAIL_LINES {
-            lines.pop_front();
-        }
-        lines.push_back(line);
-    }
-
-    fn lines(&self) -> Vec<String> {
-        self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).iter().cloned().collect()
-    }
-}
-
-/// Copies `stderr` to `sink` line by line as `[name] line`, keeping the tail.
-async fn forward(stderr: impl AsyncRead + Unpin, name: String, tail: Tail, sink: Sink) {
-    let mut reader = BufReader::new(stderr);
-    let mut buf = Vec::new();
-    loop {
-        buf.clear();
-        match reader.read_until(b'\n', &mut buf).await {
-            Ok(0) => break,
-            Ok(_) => {
-                let end = buf.strip_suffix(b"\n").unwrap_or(&buf);
-                let end = end.strip_suffix(b"\r").unwrap_or(end);
-                let line = String::from_utf8_lossy(end).into_owned();
-                sink(&format!("[{name}] {line}"));
-                tail.push(line);
-            }
-            Err(e) => {
-                sink(&format!("launcher: cannot read the stderr of {name}: {e}"));
-                break;
-            }
-        }
-    }
-}
-
-/// `launcher: <what> <name> exited with <status>; last lines of its stderr:`
-/// followed by the tail, one indented line each.
-fn failure_report(what: &str, name: &str, status: &ExitStatus, tail: &[String]) -> String {
-    let mut text = format!("launcher: {what} {name} exited with {status}; last lines of its stderr:");
-    if tail.is_empty() {
-        text.push_str("\n    (nothing)");
-    }
-    for line in tail {
-        text.push_str("\n    ");
-        text.push_str(line);
-    }
-    text
-}
-
-enum State {
-    Running,
-    Exited(ExitStatus),
-    /// Waiting for it failed; nothing more can be learnt about it.
-    Lost,
-}
-
-/// A started child and what is known about it.
-struct Running {
-    name: String,
-    process: tokio::process::Child,
-    tail: Tail,
-    forwarder: Option<JoinHandle<()>>,
-    state: State,
-    /// The launcher sent it SIGKILL (it outlived its grace after SIGTERM).
-    killed: bool,
-}
-
-impl Running {
-    fn spawn(child: &Child, sink: &Sink) -> anyhow::Result<Self> {
-        let mut command = tokio::process::Command::new(&child.program);
-        command
-            .args(&child.args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::inherit())
-            .stderr(Stdio::piped())
-            .process_group(0)
-            .kill_on_drop(true);
-        let mut process = command
-            .spawn()
-            .map_err(|e| anyhow::anyhow!("cannot start {} ({}): {e}", child.name, child.program.display()))?;
-        let tail = Tail::default();
-        let forwarder = process
-            .stderr
-            .take()
-            .map(|stderr| tokio::spawn(forward(stderr, child.name.clone(), tail.clone(), sink.clone())));
-        Ok(Self { name: child.name.clone(), process, tail, forwarder, state: State::Running, killed: false })
-    }
-
-    fn is_running(&self) -> bool {
-        matches!(self.state, State::Running)
-    }
-
-    fn status(&self) -> Option<ExitStatus> {
-        match self.state {
-            State::Exited(status) => Some(status),
-            State::Running | State::Lost => None,
-        }
-    }
-
-    fn record(&mut self, waited: io::Result<ExitStatus>, sink: &Sink) {
-        self.state = match waited {
-            Ok(status) => State::Exited(status),
-            Err(e) => {
-                sink(&format!("launcher: cannot wait for {}: {e}", self.name));
-                State::Lost
-            }
-        };
-    }
-
-    /// Sends `sig` to the child's process group (falling back to the child
-    /// alone) while the child has not been reaped, so the pid is still ours.
-    fn signal(&self, sig: libc::c_int, sink: &Sink) {
-        let Some(pid) = self.process.id().and_then(|pid| libc::pid_t::try_from(pid).ok()) else {
-            return;
-        };
-        // SAFETY: kill(2) takes plain integers and touches no memory of ours.
-        let mut result = unsafe { libc::kill(-pid, sig) };
-        if result != 0 && io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH) {
-            // SAFETY: as above.
-            result = unsafe { libc::kill(pid, sig) };
-        }
-        if result != 0 {
-            let e = io::Error::last_os_error();
-            if e.raw_os_error() != Some(libc::ESRCH) {
-                sink(&format!("launcher: cannot signal {}: {e}", self.name));
-            }
-        }
-    }
-
-    /// Waits, up to `deadline`, for the child's stderr to reach its end.
-    async fn drain(&mut self, deadline: Instant) {
-        if let Some(forwarder) = self.forwarder.take() {
-            // On timeout the forwarder keeps running detached; a join error
-            // could only be a panic in it, already printed by the runtime.
-            let _ = tokio::time::timeout_at(deadline, forwarder).await;
-        }
-    }
-}
-
-/// Resolves when the first still-running child in `children` exits, with its
-/// index; never if none is running.
-async fn first_exit(children: &mut [Running]) -> (usize, io::Result<ExitStatus>) {
-    let mut waits: Vec<_> = children
-        .iter_mut()
-        .enumerate()
-        .filter(|(_, child)| child.is_running())
-        .map(|(i, child)| Box::pin(async move { (i, child.process.wait().await) }))
-        .collect();
-    std::future::poll_fn(|cx| {
-        for wait in &mut waits {
-            if let Poll::Ready(exited) = wait.as_mut().poll(cx) {
-                return Poll::Ready(exited);
-            }
-        }
-        Poll::Pending
-    })
-    .await
-}
-
-/// Reaps every child in `children`, recording each status as it comes (so a
-/// cancelled call loses nothing).
-async fn wait_all(children: &mut [Running], sink: &Sink) {
-    for child in children.iter_mut().filter(|child| child.is_running()) {
-        let waited = child.process.wait().await;
-        child.record(waited, sink);
-    }
 }
 
 /// SIGTERM to every running child, up to `grace` (or the next stop request)
@@ -400,7 +221,7 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
                     break true;
                 };
                 if let Some(status) = learner[0].status() {
-                    sink(&failure_report("learner", &learner[0].name, &status, &learner[0].tail.lines()));
+                    sink(&learner[0].failure_report("learner", &status));
                 }
                 let delay = plan.backoff * 2u32.saturating_pow(learner_restarts);
                 learner_restarts += 1;
@@ -422,7 +243,7 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
                 actor.record(waited, &sink);
                 actor.drain(Instant::now() + DRAIN).await;
                 if let Some(status) = actor.status().filter(|status| !status.success()) {
-                    sink(&failure_report("actor", &actor.name, &status, &actor.tail.lines()));
+                    sink(&actor.failure_report("actor", &status));
                     if restarts[i] < plan.max_restarts {
                         let delay = plan.backoff * 2u32.saturating_pow(restarts[i]);
                         sink(&format!(
@@ -457,7 +278,7 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
     }
     let [learner] = learner;
     if let Some(status) = learner.status().filter(|status| !status.success()) {
-        sink(&failure_report("learner", &learner.name, &status, &learner.tail.lines()));
+        sink(&learner.failure_report("learner", &status));
     }
     if learner.status().is_some_and(|status| status.success()) {
         // A learner that finished told its actors to stop: let them finish
@@ -496,6 +317,7 @@ async fn next_restart(pending: &[Option<Instant>]) -> usize {
 #[cfg(test)]
 mod tests {
     use std::os::unix::process::ExitStatusExt;
+    use std::sync::Mutex;
     use std::time::Instant as StdInstant;
 
     use super::*;
@@ -692,26 +514,5 @@ mod tests {
         assert!(message.contains("No such file or directory"), "{message}");
         // The learner already started was stopped, not waited on for 30 s.
         assert!(started.elapsed() < Duration::from_secs(3));
-    }
-
-    #[test]
-    fn the_tail_keeps_the_last_lines_in_order() {
-        let tail = Tail::default();
-        for i in 0..25 {
-            tail.push(format!("line {i}"));
-        }
-        let expected: Vec<String> = (5..25).map(|i| format!("line {i}")).collect();
-        assert_eq!(tail.lines(), expected);
-    }
-
-    #[test]
-    fn forwarding_prefixes_each_line_and_keeps_the_tail() {
-        let runtime = tokio::runtime::Builder::new_current_thread().build().unwrap();
-        let (sink, seen) = capture();
-        let tail = Tail::default();
-        let input: &[u8] = b"first\r\nsecond \xff\nno newline";
-        runtime.block_on(forward(input, "a1".into(), tail.clone(), sink));
-        assert_eq!(*seen.lock().unwrap(), ["[a1] first", "[a1] second \u{fffd}", "[a1] no newline"]);
-        assert_eq!(tail.lines(), ["first", "second \u{fffd}", "no newline"]);
     }
 }

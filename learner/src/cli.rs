@@ -191,10 +191,7 @@ impl TrainArgs {
     /// The message names the flags and the file.
     pub fn check_outputs(&self, inputs: &[(&str, &Path)]) -> Result<(), String> {
         if let Some(save) = &self.save {
-            let dir = match save.parent() {
-                Some(d) if !d.as_os_str().is_empty() => d,
-                _ => Path::new("."),
-            };
+            let dir = dir_of(save);
             if !dir.is_dir() {
                 return Err(format!("--save {}: the directory {} does not exist", save.display(), dir.display()));
             }
@@ -207,8 +204,8 @@ impl TrainArgs {
         let written = [("--save", self.save.as_deref()), ("--metrics", self.metrics.as_deref())];
         let written: Vec<(&str, &Path)> = written.into_iter().filter_map(|(f, p)| p.map(|p| (f, p))).collect();
         for (i, &(flag, out)) in written.iter().enumerate() {
-            let others = read.iter().chain(&written[i + 1..]);
-            if let Some((other, _)) = others.clone().find(|(_, p)| same_file(p, out)) {
+            let mut others = read.iter().chain(&written[i + 1..]);
+            if let Some((other, _)) = others.find(|(_, p)| same_file(p, out)) {
                 return Err(format!("{flag} {}: is the file of {other}, which it would overwrite", out.display()));
             }
         }
@@ -292,17 +289,19 @@ pub fn refuse_gym_in_process(cfg: &Config, in_process: bool) -> Result<(), Strin
 /// resolved (for a file that does not exist yet, its directory's).
 pub fn same_file(a: &Path, b: &Path) -> bool {
     let resolve = |p: &Path| {
-        std::fs::canonicalize(p).ok().or_else(|| {
-            let dir = match p.parent() {
-                Some(d) if !d.as_os_str().is_empty() => d,
-                _ => Path::new("."),
-            };
-            Some(std::fs::canonicalize(dir).ok()?.join(p.file_name()?))
-        })
+        std::fs::canonicalize(p).ok().or_else(|| Some(std::fs::canonicalize(dir_of(p)).ok()?.join(p.file_name()?)))
     };
     match (resolve(a), resolve(b)) {
         (Some(a), Some(b)) => a == b,
         _ => a == b,
+    }
+}
+
+/// The directory a file `p` is (to be) in: its parent, or `.` for a bare name.
+fn dir_of(p: &Path) -> &Path {
+    match p.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
     }
 }
 

@@ -359,6 +359,22 @@ pub fn run(cfg: &Config, opts: &LearnerOptions, observer: &mut dyn Observer) -> 
     run_with(cfg, opts, observer, &Outputs::default(), None, None)
 }
 
+/// The ε ladder spreads ε over a run's `streams` environments (actors ×
+/// envs): with one it would do nothing. The launcher asks before it starts
+/// the learner (which a refusal would only restart), the learner again.
+///
+/// # Errors
+/// `--epsilon-ladder` with a single environment, named.
+pub fn refuse_a_lone_ladder(cfg: &Config, streams: usize) -> Result<(), String> {
+    if cfg.epsilon_ladder > 0.0 && streams < 2 {
+        return Err(format!(
+            "--epsilon-ladder {} spreads ε over the run's actors × envs environments, and this run has one",
+            cfg.epsilon_ladder
+        ));
+    }
+    Ok(())
+}
+
 /// [`run`], keeping `outputs` (the policy, periodic evaluations, the time
 /// limit), checkpointing as `ckpt` says, and continuing from `resumed` if
 /// given. The actors may be the ones the previous learner had (a learner
@@ -378,12 +394,7 @@ pub fn run_with(
     if opts.actors == 0 || opts.envs == 0 {
         return Err(DistributedError::Options("a run needs at least one actor with at least one environment".into()));
     }
-    if cfg.epsilon_ladder > 0.0 && opts.actors * opts.envs < 2 {
-        return Err(DistributedError::Options(format!(
-            "--epsilon-ladder {} spreads ε over the run's actors × envs environments, and this run has one",
-            cfg.epsilon_ladder
-        )));
-    }
+    refuse_a_lone_ladder(cfg, opts.actors * opts.envs).map_err(DistributedError::Options)?;
     rlcore::nn::flush_denormals();
     let (obs_dim, n_actions) = cfg.env_shape().map_err(|e| DistributedError::Options(e.to_string()))?;
     let agent = agents::make(cfg, obs_dim, n_actions).map_err(TrainError::from)?;
