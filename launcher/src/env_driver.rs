@@ -15,7 +15,7 @@
 //!
 //! Observations are written as the exact values of their `f32`s, states in
 //! full `f64` precision (shortest round-trip decimal). Unknown fields are
-//! errors. No non-finite value is ever answered (JSON cannot carry one): a
+//! errors, and so is a field given twice. No non-finite value is ever answered (JSON cannot carry one): a
 //! `reset` to a state whose observation overflows an `f32`, or a step that
 //! leaves the finite numbers, is an error, and only a reset comes after it.
 //!
@@ -110,6 +110,9 @@ impl Request {
         let Value::Object(obj) = value else {
             return Err(format!("expected a JSON object, got {}", describe(&value)));
         };
+        // serde_json's Map keeps the last of two equal keys; a request that
+        // says two things is refused instead.
+        serde_json::from_str::<DistinctKeys>(text).map_err(|e| e.to_string())?;
         match obj.get("cmd") {
             None => Err("missing \"cmd\" (expected \"reset\" or \"step\")".to_string()),
             Some(Value::String(cmd)) if cmd == "reset" => {
@@ -122,6 +125,33 @@ impl Request {
             }
             Some(other) => Err(format!("unknown command {} (expected \"reset\" or \"step\")", describe(other))),
         }
+    }
+}
+
+/// A JSON object's check that no key comes twice (its values are skipped).
+struct DistinctKeys;
+
+impl<'de> serde::Deserialize<'de> for DistinctKeys {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Keys;
+        impl<'de> serde::de::Visitor<'de> for Keys {
+            type Value = DistinctKeys;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a JSON object")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<DistinctKeys, A::Error> {
+                let mut seen: Vec<String> = Vec::new();
+                while let Some(key) = map.next_key::<String>()? {
+                    if seen.contains(&key) {
+                        return Err(serde::de::Error::custom(format!("field {key:?} is given twice")));
+                    }
+                    map.next_value::<serde::de::IgnoredAny>()?;
+                    seen.push(key);
+                }
+                Ok(DistinctKeys)
+            }
+        }
+        d.deserialize_map(Keys)
     }
 }
 
@@ -388,6 +418,8 @@ mod tests {
             (br#"{"cmd":"jump"}"#, "unknown command \"jump\""),
             (br#"{"cmd":3}"#, "unknown command 3"),
             (br#"{"cmd":"reset","sead":1}"#, "unknown field \"sead\""),
+            (br#"{"cmd":"step","action":0,"action":2}"#, "field \"action\" is given twice"),
+            (br#"{"cmd":"reset","cmd":"step","action":1}"#, "field \"cmd\" is given twice"),
             (br#"{"cmd":"reset","seed":-1}"#, "non-negative integer"),
             (br#"{"cmd":"reset","seed":1.5}"#, "non-negative integer"),
             (br#"{"cmd":"reset","seed":1,"state":[0,0,0,0]}"#, "not both"),

@@ -266,7 +266,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         let Ok(restart_backoff) = std::time::Duration::try_from_secs_f64(cli.restart_backoff) else {
             bail!("--restart-backoff must be a number of seconds ≥ 0");
         };
-        let python = python_actors(cli, actors, &mut cfg, record.is_some())?;
+        let python = python_actors(cli, actors, &mut cfg)?;
         let mut keep = learner_keep_flags(args)?;
         // The learner evaluates a gym: env through the actors' interpreter.
         if let Some(p) = python.as_ref().filter(|_| cfg.env.is_gym() && outputs.eval.is_some()) {
@@ -307,12 +307,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
 /// (`--python-actors`, all of them for a `gym:` env), their interpreter
 /// (checked to import what they need) and modules; for a `gym:` env, its
 /// sizes asked from Gymnasium and written into `cfg`.
-fn python_actors(
-    cli: &Cli,
-    n: usize,
-    cfg: &mut learner::config::Config,
-    record: bool,
-) -> anyhow::Result<Option<run::PythonActors>> {
+fn python_actors(cli: &Cli, n: usize, cfg: &mut learner::config::Config) -> anyhow::Result<Option<run::PythonActors>> {
     let env = cfg.env.clone();
     let k = cli.python_actors.unwrap_or(if env.is_gym() { n } else { 0 });
     if k > n {
@@ -334,11 +329,6 @@ fn python_actors(
     }
     if k == 0 {
         return Ok(None);
-    }
-    if record {
-        bail!(
-            "--record: Python actors do not record (only the Rust actors write .tdat files); leave out --record, or --python-actors"
-        );
     }
     let py = python::Python::find(cli.python.as_deref());
     py.check()?;

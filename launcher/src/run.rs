@@ -180,6 +180,9 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
                 for m in &py.gym_modules {
                     args.extend(["--gym-module".into(), m.clone()]);
                 }
+                if let Some(dir) = flags.record {
+                    args.extend(["--record".into(), dir.display().to_string()]);
+                }
                 args.extend(verbose.clone());
                 return Child { name: format!("actor-{i}"), program: py.python.program.clone(), args };
             }

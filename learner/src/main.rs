@@ -33,10 +33,10 @@ struct Cli {
     /// Fail when no actor has sent a transition for this many seconds.
     #[arg(long, default_value_t = 60.0)]
     idle_timeout: f64,
-    /// The Python interpreter that serves a gym: env to --eval-every (python -m rl_actor serve; the launcher passes its own) [default: $RL_PYTHON, else python3 on PATH].
+    /// The Python interpreter that serves a gym: env to --eval-every, or to the evaluation after --from-recording (python -m rl_actor serve; the launcher passes its own) [default: $RL_PYTHON, else python3 on PATH].
     #[arg(long, value_name = "PATH")]
     python: Option<PathBuf>,
-    /// A Python module to import before gymnasium.make in --eval-every's server, registering your own environments (repeatable).
+    /// A Python module to import before gymnasium.make in that server, registering your own environments (repeatable).
     #[arg(long, value_name = "M")]
     gym_module: Vec<String>,
     /// More log output (-v info, -vv debug); RUST_LOG overrides.
@@ -253,31 +253,28 @@ const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
     (
         "python",
         "--python",
-        &[Mode::Offline, Mode::OneProcess],
-        "it serves a gym: env to --eval-every, which only a learner of a run (--run ID) has",
+        &[Mode::OneProcess],
+        "it serves a gym: env's evaluations, and this process cannot train on a gym: env (--run ID or --from-recording can)",
     ),
     (
         "gym_module",
         "--gym-module",
-        &[Mode::Offline, Mode::OneProcess],
-        "it serves a gym: env to --eval-every, which only a learner of a run (--run ID) has",
+        &[Mode::OneProcess],
+        "it serves a gym: env's evaluations, and this process cannot train on a gym: env (--run ID or --from-recording can)",
     ),
 ];
 
-/// What serves a `gym:` env to `--eval-every`: `--python` (else
+/// What serves a `gym:` env's evaluation episodes (`--eval-every`'s, or
+/// the one after `--from-recording`), if `evaluates` one: `--python` (else
 /// `$RL_PYTHON`, else `python3`) with `--gym-module`; neither flag does
-/// anything without both.
-fn gym_serve(
-    cli: &Cli,
-    cfg: &learner::config::Config,
-    outputs: &learner::session::Outputs,
-) -> anyhow::Result<Option<learner::gym_eval::GymServe>> {
-    if !(cfg.env.is_gym() && outputs.eval.is_some()) {
+/// anything otherwise (`none` says why).
+fn gym_serve(cli: &Cli, evaluates: bool, none: &str) -> anyhow::Result<Option<learner::gym_eval::GymServe>> {
+    if !evaluates {
         if let Some(flag) = [(cli.python.is_some(), "--python"), (!cli.gym_module.is_empty(), "--gym-module")]
             .into_iter()
             .find_map(|(given, flag)| given.then_some(flag))
         {
-            anyhow::bail!("{flag} does nothing here: it serves a gym: env to --eval-every, and this run has none");
+            anyhow::bail!("{flag} does nothing here: it serves a gym: env's evaluation episodes, and {none}");
         }
         return Ok(None);
     }
@@ -330,21 +327,17 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             cli.from_recording.iter().map(|p| ("--from-recording", p.as_path())).collect();
         args.check_outputs(&recordings).map_err(anyhow::Error::msg)?;
         let cfg = args.resolve()?;
-        if cfg.env.is_gym() {
-            anyhow::bail!(
-                "--from-recording: {} was recorded from Gymnasium, and learning from recordings evaluates the \
-                 result in this process, which cannot step it; learn from it with actors instead (launcher --env {} --actors N)",
-                cfg.env,
-                cfg.env
-            );
-        }
+        let eval_episodes = args.eval_episodes.unwrap_or(100) as usize;
+        let none = if cfg.env.is_gym() { "--eval-episodes 0 plays none" } else { "this run's env is not a gym: one" };
+        let gym = gym_serve(cli, cfg.env.is_gym() && eval_episodes > 0, none)?;
         let opts = learner::offline::OfflineOptions {
             files: cli.from_recording.clone(),
             updates: cli.updates,
             skip_corrupt: cli.skip_corrupt,
             save: args.save.clone(),
-            eval_episodes: args.eval_episodes.unwrap_or(100) as usize,
+            eval_episodes,
             progress: !args.quiet,
+            gym,
         };
         let r = learner::offline::train(&cfg, &opts)?;
         for f in &r.files {
@@ -374,7 +367,8 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     }
     let mut outputs = args.outputs().map_err(anyhow::Error::msg)?;
     let mut cfg = args.resolve()?;
-    outputs.gym = gym_serve(cli, &cfg, &outputs)?;
+    let none = if cfg.env.is_gym() { "this run has no --eval-every" } else { "this run's env is not a gym: one" };
+    outputs.gym = gym_serve(cli, cfg.env.is_gym() && outputs.eval.is_some(), none)?;
     // A learner of a run: its options follow the configuration as given
     // (A2C's default --envs shares the configured environments out).
     let opts = match &cli.run {

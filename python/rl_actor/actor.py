@@ -53,6 +53,7 @@ from .messages import (
 )
 from .network import Mlp
 from .policy import Uniform, epsilon_greedy, softmax
+from .recording import Recording
 from .spec import POLICY_EPSILON_GREEDY, RawRunSpec, RunSpec, SpecError
 
 log = logging.getLogger("rl_actor")
@@ -82,6 +83,8 @@ class Options:
     gym_modules: list[str] = field(default_factory=list)
     random: bool = False
     learner_timeout: float = LEARNER_WAIT_S
+    #: Also write every published transition to ``record/actor-<index>.tdat`` (:mod:`rl_actor.recording`).
+    record: str | None = None
 
 
 @dataclass
@@ -137,6 +140,7 @@ class Actor:
             .create(iox2.ServiceType.Ipc)
         )
         self.report = Report()
+        self.recording: Recording | None = None
         self.looked = time.monotonic()
         self.gone_since: float | None = None
 
@@ -303,6 +307,9 @@ class Actor:
         sample = self.transitions.loan_slice_uninit(n * itemsize // 8)
         view = np.ctypeslib.as_array((ctypes.c_uint8 * (n * itemsize)).from_address(sample.payload_ptr))
         view[:] = self.batch[:n].view(np.uint8)
+        if self.recording is not None:
+            # Recorded first, as the Rust actors do: what is published was recorded.
+            self.recording.append(view)
         sample.assume_init().send()
         self.transitions_event.notify()
         self.published += n
@@ -390,6 +397,15 @@ class Actor:
         self.batch["actor"] = self.index
         self.batch["obs_len"] = spec.obs_dim
         self.n_batched = 0
+        self.recording = None
+        if self.opts.record is not None:
+            try:
+                self.recording = Recording(
+                    self.opts.record, self.index, spec.env, spec.obs_dim, spec.n_actions, spec.algo_name, seed
+                )
+            except OSError as e:
+                raise ActorError(f"--record {self.opts.record}: cannot create the recording: {e}") from None
+            log.info("actor %d: recording every transition to %s", self.index, self.recording.path)
 
         # Step 4: the first weights.
         deadline = time.monotonic() + FIRST_WEIGHTS_WAIT_S
@@ -461,6 +477,8 @@ class Actor:
                 ep_len[e] = 0
         self.flush()
         self.report.seconds = time.monotonic() - start
+        if self.recording is not None:
+            self.recording.close()
         envset.close()
         del batch
         return self.report

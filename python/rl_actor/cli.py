@@ -1,6 +1,6 @@
 """The command line: join a run, describe an env, or serve one as JSON lines.
 
-- ``python -m rl_actor --run ID --index I [--envs K] [--seed S] [--gym-module M]... [-v]``
+- ``python -m rl_actor --run ID --index I [--envs K] [--seed S] [--gym-module M]... [--record DIR] [-v]``
 - ``python -m rl_actor describe ENV [--gym-module M]...``
 - ``python -m rl_actor serve ENV [--gym-module M]...``
 - ``python -m rl_actor gym-speed ENV... [--seconds S] [--gym-module M]...``
@@ -40,6 +40,11 @@ def _run_parser() -> argparse.ArgumentParser:
         type=float,
         metavar="SECONDS",
         help="give up after this long with no learner of the run alive (default 60)",
+    )
+    p.add_argument(
+        "--record",
+        metavar="DIR",
+        help="also write every published transition to DIR/actor-INDEX.tdat (the Rust actors' format)",
     )
     p.add_argument("--random", action="store_true", help=argparse.SUPPRESS)  # uniform actions: a throughput probe
     p.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
@@ -163,7 +168,13 @@ def run_main(argv: list[str]) -> int:
     except ModuleNotFoundError as e:
         return _missing(e)
     opts = actor.Options(
-        run=args.run, index=args.index, envs=args.envs, seed=args.seed, gym_modules=args.gym_module, random=args.random
+        run=args.run,
+        index=args.index,
+        envs=args.envs,
+        seed=args.seed,
+        gym_modules=args.gym_module,
+        random=args.random,
+        record=args.record,
     )
     if args.learner_timeout is not None:
         opts.learner_timeout = args.learner_timeout

@@ -352,12 +352,7 @@ fn what_cannot_work_with_a_gym_env_is_refused_by_name() {
         &launcher(&["--actors", "0", "--algo", "dqn", "--python-actors", "0"], none),
         &["--python-actors does nothing with --actors 0"],
     );
-    let dir = scratch("gym-record");
-    let rec = dir.display().to_string();
-    fails_saying(
-        &launcher(&["--actors", "2", "--python-actors", "1", "--algo", "dqn", "--record", &rec], none),
-        &["--record: Python actors do not record"],
-    );
+    let dir = scratch("gym-refusals");
     let bad = launcher(&["--actors", "1", "--env", "gym:", "--algo", "dqn"], none);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown environment 'gym:'"));
@@ -369,8 +364,8 @@ fn what_cannot_work_with_a_gym_env_is_refused_by_name() {
     );
 }
 
-/// The learner alone: a gym env without the launcher's sizes, or learned
-/// from recordings, is refused with what to do.
+/// The learner alone: a gym env without the launcher's sizes is refused
+/// with what to do.
 #[test]
 fn the_learner_refuses_a_gym_env_it_cannot_serve() {
     let out = Command::new(bin("learner"))
@@ -389,11 +384,68 @@ fn the_learner_refuses_a_gym_env_it_cannot_serve() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("--python does nothing here: it serves a gym: env to --eval-every"), "{stderr}");
-    let out = Command::new(bin("learner"))
-        .args(["--from-recording", "/nonexistent/a.tdat", "--env", "gym:CartPole-v1", "--algo", "dqn"])
-        .output()
-        .unwrap();
+    assert!(stderr.contains("--python does nothing here: it serves a gym: env's evaluation episodes"), "{stderr}");
+}
+
+/// Python actors record as Rust ones do (`--record DIR`, the same `.tdat`
+/// format), and the learner alone reads, checks and learns from the
+/// recording of a `gym:` env, playing its evaluation through Gymnasium.
+#[test]
+fn a_gym_run_is_recorded_by_its_python_actors_and_learned_from_offline() {
+    let Some(py) = python_or_skip("a_gym_run_is_recorded") else { return };
+    let dir = scratch("gym-record");
+    let rec = dir.join("rec");
+    let rec_s = rec.display().to_string();
+    let args = ["--env", "gym:CartPole-v1", "--actors", "1", "--algo", "dqn", "--episodes", "30", "--seed", "2"];
+    let (_, summary, stderr) =
+        launch(&dir, "m.jsonl", &args.into_iter().chain(["--record", &rec_s]).collect::<Vec<_>>());
+    assert_eq!(summary["episodes"], 30, "{summary}\n{stderr}");
+    let tdat = rec.join("actor-0.tdat");
+    let tdat_s = tdat.display().to_string();
+
+    // What the Python actor published, as the Rust reader sees it: whole
+    // episodes whose every step continues the last (s of each record is the
+    // s' before it), none rejected, broken or damaged.
+    let out = Command::new(bin("learner")).args(["inspect", &tdat_s]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("gym:CartPole-v1 (4 observations, 2 actions), algo dqn, seed 2, actor 0"), "{text}");
+    let episodes: u64 =
+        text.split(" episodes, mean return").next().and_then(|l| l.rsplit(' ').next()).unwrap().parse().unwrap();
+    assert!(episodes >= 30, "the learner counted 30 episodes, the recording holds {episodes}: {text}");
+    assert!(text.contains("(0 rejected)") && text.contains("0 broken episodes"), "{text}");
+    assert!(text.contains(" 0 discontinuities; environments: ") && text.contains("no damage"), "{text}");
+
+    // Learned from offline, evaluated through Gymnasium, saved for launcher eval.
+    let save = dir.join("offline.rlp");
+    let save_s = save.display().to_string();
+    let offline = |extra: &[&str]| {
+        let mut cmd = Command::new(bin("learner"));
+        cmd.args(["--from-recording", &tdat_s, "--env", "gym:CartPole-v1", "--algo", "dqn", "--updates", "300", "-q"]);
+        cmd.args(extra).env("RL_PYTHON", &py).output().unwrap()
+    };
+    let out = offline(&["--eval-episodes", "3", "--save", &save_s]);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("--from-recording: gym:CartPole-v1 was recorded from Gymnasium"), "{stderr}");
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("300 updates") && stderr.contains("over 3 episodes"), "{stderr}");
+    let out = launcher(&["eval", "--weights", &save_s, "--episodes", "2", "--json"], Some(&py));
+    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
+    let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    assert_eq!(line["env"], "gym:CartPole-v1", "{line}");
+
+    // The recording is of CartPole, not of the default environment; an
+    // interpreter for no evaluation does nothing.
+    let out = Command::new(bin("learner")).args(["--from-recording", &tdat_s, "--algo", "dqn"]).output().unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("gym:CartPole-v1"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!out.status.success());
+    let out = offline(&["--eval-episodes", "0", "--python", "/usr/bin/python3"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--python does nothing here") && stderr.contains("--eval-episodes 0 plays none"),
+        "{stderr}"
+    );
 }

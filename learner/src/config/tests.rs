@@ -344,3 +344,17 @@ fn the_exploration_schedules_are_off_by_default_and_an_older_config_still_reads(
     assert!(matches!(on("algo = \"mc-a2c\"\ntau_decay = 0.9"), Err(ConfigError::Invalid { key: "tau_decay", .. })));
     assert!(matches!(on("algo = \"dqn\"\nvdbe_sigma = -1.0"), Err(ConfigError::Invalid { key: "vdbe_sigma", .. })));
 }
+
+#[test]
+fn a_ppo_minibatch_larger_than_its_rollout_is_refused() {
+    let ppo = |minibatch| Overrides {
+        algo: Some(AlgoId::Ppo),
+        n_steps: Some(32),
+        n_envs: Some(8),
+        minibatch: Some(minibatch),
+        ..Overrides::default()
+    };
+    assert_eq!(Config::resolve(&[&ppo(256)]).map(|c| c.minibatch), Ok(256), "a whole rollout of 32 × 8 is one");
+    let err = Config::resolve(&[&ppo(257)]).unwrap_err().to_string();
+    assert!(err.starts_with("invalid minibatch = 257: expected at most a rollout, n_steps × n_envs"), "{err}");
+}

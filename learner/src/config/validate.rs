@@ -108,6 +108,12 @@ impl Config {
         check(self.clip > 0.0 && self.clip.is_finite(), "clip", self.clip.to_string(), "a positive number")?;
         check((1..=1000).contains(&self.epochs), "epochs", self.epochs.to_string(), "from 1 to 1000")?;
         check(self.minibatch > 0, "minibatch", self.minibatch.to_string(), "at least 1")?;
+        check(
+            self.algo != AlgoId::Ppo || self.minibatch <= self.n_steps * self.n_envs,
+            "minibatch",
+            self.minibatch.to_string(),
+            "at most a rollout, n_steps × n_envs steps (a larger one would be the whole rollout)",
+        )?;
         for (key, bar) in [("vtrace_rho_bar", self.vtrace_rho_bar), ("vtrace_c_bar", self.vtrace_c_bar)] {
             check(bar > 0.0 && bar.is_finite(), key, bar.to_string(), "a positive number")?;
         }

@@ -3,10 +3,10 @@
 //! followed (the module doc of [`crate::offline`] says what counts as whole).
 
 use super::OfflineError;
+use crate::env_name::EnvName;
 use protocol::check::{EnvCount, Rejection, Rejections, check_transition};
 use protocol::recording::{Damage, RecordingHeader, RecordingReader};
 use protocol::{Batch, TransitionRef, TransitionWord};
-use rlcore::env::EnvId;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -49,11 +49,15 @@ impl FileReport {
 }
 
 /// Recordings read and checked.
+#[derive(Debug)]
 pub struct Loaded {
     /// Their environment.
-    pub env: EnvId,
-    /// Observations per transition (the environment's).
+    pub env: EnvName,
+    /// Observations per transition: a built-in environment's, or for a
+    /// `gym:` one the first recording's header's (every later one's must match).
     pub obs_dim: usize,
+    /// Actions, from the same place.
+    pub n_actions: usize,
     /// Every accepted transition, file after file, in recorded order, as
     /// recorded (see [`Loaded::transitions`]).
     pub words: Vec<TransitionWord>,
@@ -175,32 +179,44 @@ impl Episodes<'_> {
 /// header and transition; corrupt chunks are skipped only with
 /// `skip_corrupt`. See the module docs for what counts as an episode.
 ///
+/// A built-in environment's recordings must have its sizes. A `gym:`
+/// environment's sizes are what its actors found in Gymnasium: the first
+/// recording's header gives them, and every other recording must agree.
+///
 /// # Errors
 /// See [`OfflineError`].
-pub fn load(files: &[PathBuf], env: Option<EnvId>, skip_corrupt: bool) -> Result<Loaded, OfflineError> {
-    let first = env.unwrap_or(EnvId::AcrobotV1);
-    let mut loaded = Loaded { env: first, obs_dim: rlcore::env::spec(first).0, words: Vec::new(), files: Vec::new() };
-    for (i, path) in files.iter().enumerate() {
+pub fn load(files: &[PathBuf], env: Option<&EnvName>, skip_corrupt: bool) -> Result<Loaded, OfflineError> {
+    let mut loaded: Option<Loaded> = None;
+    for path in files {
         let mut reader = RecordingReader::open(path)?;
-        let found: EnvId = reader
-            .header()
-            .env
-            .parse()
-            .map_err(|_| OfflineError::UnknownEnv { path: path.clone(), env: reader.header().env.clone() })?;
-        match (env, i) {
+        let header = reader.header();
+        let found: EnvName =
+            header.env.parse().map_err(|_| OfflineError::UnknownEnv { path: path.clone(), env: header.env.clone() })?;
+        let recorded = (usize::from(header.obs_dim), usize::from(header.n_actions));
+        match (env, &loaded) {
             (Some(e), _) => reader.expect_env(e.as_str())?,
-            (None, 0) => (loaded.env, loaded.obs_dim) = (found, rlcore::env::spec(found).0),
-            (None, _) if found != loaded.env => {
+            (None, Some(first)) if found != first.env => {
                 return Err(OfflineError::MixedEnvs {
                     path: path.clone(),
                     found: found.to_string(),
-                    first: loaded.env.to_string(),
+                    first: first.env.to_string(),
                 });
             }
             _ => {}
         }
-        let (obs_dim, n_actions) = rlcore::env::spec(found);
+        let (obs_dim, n_actions) = match (&loaded, found.builtin()) {
+            (_, Some(id)) => rlcore::env::spec(id),
+            (Some(first), None) => (first.obs_dim, first.n_actions),
+            (None, None) => recorded,
+        };
         reader.expect_shape((obs_dim, n_actions))?;
+        let loaded = loaded.get_or_insert_with(|| Loaded {
+            env: found,
+            obs_dim,
+            n_actions,
+            words: Vec::new(),
+            files: Vec::new(),
+        });
         let mut report = FileReport {
             path: path.clone(),
             header: reader.header().clone(),
@@ -259,5 +275,9 @@ pub fn load(files: &[PathBuf], env: Option<EnvId>, skip_corrupt: bool) -> Result
         report.damage = reader.damage().to_vec();
         loaded.files.push(report);
     }
-    Ok(loaded)
+    Ok(loaded.unwrap_or_else(|| {
+        let env = env.cloned().unwrap_or(EnvName::Builtin(rlcore::env::EnvId::AcrobotV1));
+        let (obs_dim, n_actions) = env.builtin().map_or((1, 1), rlcore::env::spec);
+        Loaded { env, obs_dim, n_actions, words: Vec::new(), files: Vec::new() }
+    }))
 }

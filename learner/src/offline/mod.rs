@@ -13,7 +13,7 @@
 //! DQN: fill the replay memory with every accepted transition (grown to hold them all)
 //! fewer than a mini-batch: an error (no update could be made)
 //! repeat --updates times: one mini-batch update (target network every C updates)
-//! evaluate the greedy policy; save it (--save)
+//! evaluate the greedy policy (a gym: env through `python -m rl_actor serve`); save it (--save)
 //! ```
 //!
 //! Only the off-policy agents (`dqn`, `dqn-sarsa`) learn offline: the others
@@ -156,9 +156,15 @@ pub enum OfflineError {
     /// The policy could not be saved.
     #[error(transparent)]
     Save(#[from] PolicyFileError),
-    /// The environment is not one this process can step (a `gym:` one).
+    /// The sizes a `gym:` environment's recordings give are not a run's.
     #[error(transparent)]
     Config(#[from] crate::config::ConfigError),
+    /// A `gym:` environment's evaluation episodes failed.
+    #[error("evaluating the learned policy")]
+    Serve(#[from] crate::gym_eval::ServeError),
+    /// A `gym:` environment's evaluation has no Python to play it.
+    #[error("{0} is evaluated through Gymnasium, and no interpreter was given for it")]
+    NoServer(String),
 }
 
 #[cfg(test)]

@@ -176,6 +176,7 @@ fn fewer_transitions_than_a_batch_is_an_error_and_nothing_is_saved() {
         save: Some(save.clone()),
         eval_episodes: 0,
         progress: false,
+        gym: None,
     };
     let err = train(&cfg, &opts).unwrap_err().to_string();
     assert!(err.contains("20 valid transitions") && err.contains("at least 21"), "{err}");
@@ -221,6 +222,7 @@ fn a_recording_naming_absurd_indices_is_refused_not_allocated() {
         save: None,
         eval_episodes: 0,
         progress: false,
+        gym: None,
     };
     let err = train(&cfg, &opts).unwrap_err().to_string();
     assert!(
@@ -228,4 +230,61 @@ fn a_recording_naming_absurd_indices_is_refused_not_allocated() {
         "{err}"
     );
     std::fs::remove_file(&path).unwrap();
+}
+
+/// A `gym:` env's recordings (a Python actor's) give their sizes in the
+/// header: the first one's are the run's, every other must agree, and a
+/// policy learned from them is saved for that env and those sizes.
+#[test]
+fn a_gym_recording_gives_its_sizes_and_every_other_must_agree() {
+    let gym = |name: &str, d: usize, n: usize, actor: u16, records: usize| {
+        let path = temp(name);
+        let header = RecordingHeader::new("gym:Pendulum-v9", (d, n), AlgoId::Dqn, 1, actor);
+        let mut w = RecordingWriter::create(&path, &header).unwrap();
+        let step = |i: usize| {
+            let h = TransitionHeader { actor, action: (i % n) as u32, reward: 1.0, ..Default::default() };
+            let mut t = OwnedTransition::zeros(h, d);
+            (t.obs[0], t.next_obs[0]) = (i as f32, i as f32 + 1.0);
+            t
+        };
+        w.append(&OwnedTransition::batch(&(0..records).map(step).collect::<Vec<_>>())).unwrap();
+        path
+    };
+    let (a, b, wide) = (gym("gym-a", 5, 4, 0, 40), gym("gym-b", 5, 4, 1, 30), gym("gym-wide", 7, 4, 2, 10));
+    let loaded = load(&[a.clone(), b.clone()], None, false).unwrap();
+    assert_eq!((loaded.env.as_str(), loaded.obs_dim, loaded.n_actions, loaded.len()), ("gym:Pendulum-v9", 5, 4, 70));
+    let err = load(&[a.clone(), wide.clone()], None, false).unwrap_err().to_string();
+    assert!(err.contains("gym-wide") && err.contains("observations"), "{err}");
+    assert!(
+        load(std::slice::from_ref(&a), Some(&"acrobot-v1".parse().unwrap()), false)
+            .unwrap_err()
+            .to_string()
+            .contains("gym:Pendulum-v9")
+    );
+
+    let mut cfg = Config::defaults(AlgoId::Dqn);
+    (cfg.env, cfg.hidden, cfg.batch_size) = ("gym:Pendulum-v9".parse().unwrap(), vec![8], 16);
+    let save = temp("gym-policy");
+    let opts = OfflineOptions {
+        files: vec![a.clone(), b.clone()],
+        updates: Some(20),
+        skip_corrupt: false,
+        save: Some(save.clone()),
+        eval_episodes: 0,
+        progress: false,
+        gym: None,
+    };
+    let r = train(&cfg, &opts).unwrap();
+    assert_eq!((r.updates, r.transitions, r.eval_returns.len()), (20, 70, 0));
+    let saved = SavedPolicy::load(&save).unwrap();
+    assert_eq!(
+        (saved.env.as_str(), saved.layer_sizes.as_slice(), saved.n_actions),
+        ("gym:Pendulum-v9", &[5, 8, 4][..], 4)
+    );
+    // An evaluation needs an interpreter to play it.
+    let err = train(&cfg, &OfflineOptions { eval_episodes: 2, ..opts }).unwrap_err().to_string();
+    assert!(err.contains("gym:Pendulum-v9 is evaluated through Gymnasium"), "{err}");
+    for p in [a, b, wide, save] {
+        std::fs::remove_file(p).unwrap();
+    }
 }

@@ -12,6 +12,7 @@ use crate::agents::Agent;
 use crate::agents::Feed;
 use crate::agents::dqn::Dqn;
 use crate::config::Config;
+use crate::gym_eval::{self, GymServe};
 use crate::policy_file::SavedPolicy;
 use crate::progress::ProgressBar;
 use crate::streams::EpisodeStreams;
@@ -34,6 +35,9 @@ pub struct OfflineOptions {
     pub eval_episodes: usize,
     /// Print progress on stderr.
     pub progress: bool,
+    /// Where a `gym:` environment's evaluation episodes are played
+    /// (`python -m rl_actor serve`); needed only to evaluate one.
+    pub gym: Option<GymServe>,
 }
 
 /// What offline learning did.
@@ -63,8 +67,7 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     if opts.updates == Some(0) {
         return Err(OfflineError::NoUpdates);
     }
-    let env = cfg.builtin_env()?;
-    let loaded = load(&opts.files, Some(env), opts.skip_corrupt)?;
+    let loaded = load(&opts.files, Some(&cfg.env), opts.skip_corrupt)?;
     // One actor's recording given twice (by two names, or copied) would
     // have every transition learned twice.
     for (i, a) in loaded.files.iter().enumerate() {
@@ -77,9 +80,19 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     if loaded.len() < cfg.batch_size {
         return Err(OfflineError::TooFew { have: loaded.len(), need: cfg.batch_size });
     }
-    let (obs_dim, n_actions) = rlcore::env::spec(env);
+    let (obs_dim, n_actions) = (loaded.obs_dim, loaded.n_actions);
     let mut cfg = cfg.clone();
     cfg.memory_size = cfg.memory_size.max(loaded.len());
+    if cfg.env.is_gym() {
+        // The sizes its actors found in Gymnasium, checked as the launcher checks them.
+        (cfg.obs_dim, cfg.n_actions) = (Some(obs_dim), Some(n_actions));
+        cfg.validate()?;
+    }
+    let serve = match (&cfg.env, &opts.gym) {
+        (env, None) if env.is_gym() && opts.eval_episodes > 0 => return Err(OfflineError::NoServer(env.to_string())),
+        (env, serve) if env.is_gym() && opts.eval_episodes > 0 => serve.as_ref(),
+        _ => None,
+    };
     let mut dqn = Dqn::new(&cfg, obs_dim, n_actions)?;
     let (actors, envs) =
         loaded.transitions().fold((1, 1), |(a, e), t| (a.max(usize::from(t.actor) + 1), e.max(usize::from(t.env) + 1)));
@@ -106,8 +119,13 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
         return Err(OfflineError::UpdatesMissing { made: updates, asked });
     }
     let train_s = start.elapsed().as_secs_f64();
-    let saved = SavedPolicy::of(&dqn, cfg.algo, env.as_str(), n_actions);
-    let eval_returns = saved.evaluate(&saved.network()?, env, opts.eval_episodes, cfg.seed)?;
+    let saved = SavedPolicy::of(&dqn, cfg.algo, cfg.env.as_str(), n_actions);
+    let net = saved.network()?;
+    let eval_returns = match (cfg.env.builtin(), serve) {
+        (Some(env), _) => saved.evaluate(&net, env, opts.eval_episodes, cfg.seed)?,
+        (None, Some(serve)) => gym_eval::evaluate(serve, &cfg.env, &saved, &net, opts.eval_episodes, cfg.seed)?,
+        (None, None) => Vec::new(),
+    };
     if let Some(path) = &opts.save {
         saved.save(path)?;
     }
