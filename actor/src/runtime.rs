@@ -538,13 +538,15 @@ pub fn play(
 
 /// Where actor `index` records in `dir`: `actor-<index>.tdat`, or, if that
 /// exists (an actor restarted after a crash), `actor-<index>.1.tdat`,
-/// `actor-<index>.2.tdat`, ...: a recording is never overwritten.
+/// `actor-<index>.2.tdat`, ...: a recording is never overwritten. A name
+/// is taken if anything has it, a symbolic link to nowhere included.
 pub fn recording_path(dir: &std::path::Path, index: u16) -> std::path::PathBuf {
+    let taken = |p: &std::path::Path| p.symlink_metadata().is_ok();
     let first = dir.join(format!("actor-{index}.tdat"));
-    if !first.exists() {
+    if !taken(&first) {
         return first;
     }
-    (1..).map(|n| dir.join(format!("actor-{index}.{n}.tdat"))).find(|p| !p.exists()).unwrap_or(first)
+    (1..).map(|n| dir.join(format!("actor-{index}.{n}.tdat"))).find(|p| !taken(p)).unwrap_or(first)
 }
 
 /// The actor stopped: make its recording durable.
@@ -579,5 +581,18 @@ mod tests {
             Ok(r) => panic!("joined a run with no learner: {r:?}"),
             Err(e) => e,
         }
+    }
+
+    /// A name something holds is not reused, even a link to nowhere
+    /// (creating the file through it would fail, or write elsewhere).
+    #[test]
+    fn a_recording_takes_the_first_name_nothing_holds() {
+        let dir = std::env::temp_dir().join(format!("rec-names-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        assert_eq!(recording_path(&dir, 3), dir.join("actor-3.tdat"));
+        std::os::unix::fs::symlink(dir.join("nowhere/x"), dir.join("actor-3.tdat")).unwrap();
+        std::fs::write(dir.join("actor-3.1.tdat"), b"").unwrap();
+        assert_eq!(recording_path(&dir, 3), dir.join("actor-3.2.tdat"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

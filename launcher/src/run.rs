@@ -273,6 +273,12 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     if !outcome.learner_status.success() {
         bail!("the learner failed ({})", outcome.learner_status);
     }
+    if outcome.no_actors_left {
+        bail!(
+            "every actor failed beyond --max-restarts, so the learner was stopped (its summary, final checkpoint and \
+             --save were written)"
+        );
+    }
     Ok(())
 }
 

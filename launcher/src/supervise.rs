@@ -14,7 +14,10 @@
 //! its stderr and restarted after `backoff`, doubling with each restart of
 //! that actor, up to `max_restarts` times; then the run goes on without it,
 //! with a message saying so. The restarted actor reconnects to the running
-//! learner by itself (same run, same index).
+//! learner by itself (same run, same index). Once every actor has been given
+//! up on, nothing is left to feed the learner, so it is stopped as on SIGINT
+//! below (rather than left waiting for its idle timeout), and the outcome
+//! says so ([`Outcome::no_actors_left`]).
 //!
 //! Shutdown, which ends every run:
 //! - when the learner exits, every actor still running gets SIGTERM, then
@@ -83,6 +86,9 @@ pub struct Outcome {
     /// The learner was killed by the launcher itself: it did not end within
     /// the grace after SIGTERM (so it wrote no summary).
     pub learner_killed: bool,
+    /// Every actor failed beyond `max_restarts`, and the learner was stopped
+    /// for it.
+    pub no_actors_left: bool,
 }
 
 /// Runs `plan` to the end (see the module documentation) on a current-thread
@@ -211,6 +217,8 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
     let mut restarts = vec![0u32; actors.len()];
     let mut pending: Vec<Option<Instant>> = vec![None; actors.len()];
     let mut learner_restarts = 0u32;
+    let mut given_up = vec![false; actors.len()];
+    let mut no_actors_left = false;
     let learner_exited = loop {
         tokio::select! {
             waited = learner[0].process.wait() => {
@@ -252,6 +260,15 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
                         ));
                         pending[i] = Some(Instant::now() + delay);
                     } else {
+                        given_up[i] = true;
+                        if given_up.iter().all(|&g| g) {
+                            sink(&format!(
+                                "launcher: {} failed after {} restarts; giving up on it (--max-restarts {}); no actor is left, so the learner is stopped",
+                                actor.name, restarts[i], plan.max_restarts
+                            ));
+                            no_actors_left = true;
+                            break false;
+                        }
                         sink(&format!(
                             "launcher: {} failed after {} restarts; giving up on it (--max-restarts {}), the run goes on without it",
                             actor.name, restarts[i], plan.max_restarts
@@ -298,6 +315,7 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
         restarts,
         learner_restarts,
         learner_killed: learner.killed,
+        no_actors_left,
     })
 }
 
@@ -402,7 +420,7 @@ mod tests {
         // (after 0.1 s, then 0.2 s) but not a third.
         let plan = Plan {
             learner: sh("learner", "sleep 1.2"),
-            actors: vec![sh("flaky", "echo up >&2; exit 4")],
+            actors: vec![sh("flaky", "echo up >&2; exit 4"), sh("steady", "exec sleep 30")],
             grace: Duration::from_millis(300),
             max_restarts: 2,
             learner_resume: None,
@@ -412,12 +430,34 @@ mod tests {
         let (result, seen) = supervise_now(plan, None);
         let outcome = result.unwrap();
         assert!(outcome.learner_status.success());
-        assert_eq!(outcome.restarts, [2]);
+        assert_eq!(outcome.restarts, [2, 0]);
+        assert!(!outcome.no_actors_left);
         assert_eq!(seen.iter().filter(|t| *t == "[flaky] up").count(), 3, "{seen:#?}");
         assert!(seen.iter().any(|t| t == "launcher: restarting flaky in 0.1 s (restart 1 of at most 2)"), "{seen:#?}");
         assert!(seen.iter().any(|t| t == "launcher: restarting flaky in 0.2 s (restart 2 of at most 2)"), "{seen:#?}");
         assert!(seen.iter().any(|t| t.starts_with("launcher: flaky failed after 2 restarts; giving up")), "{seen:#?}");
         assert!(started.elapsed() >= Duration::from_millis(1200));
+    }
+
+    #[test]
+    fn once_every_actor_is_given_up_on_the_learner_is_stopped() {
+        // Both actors fail at once; the learner would wait 30 s for them.
+        let plan = Plan {
+            learner: sh("learner", "trap 'echo stopped >&2; exit 0' TERM; sleep 30 & wait"),
+            actors: vec![sh("a", "exit 4"), sh("b", "sleep 0.2; exit 5")],
+            grace: Duration::from_secs(2),
+            max_restarts: 1,
+            learner_resume: None,
+            backoff: Duration::from_millis(50),
+        };
+        let started = StdInstant::now();
+        let (result, seen) = supervise_now(plan, None);
+        let outcome = result.unwrap();
+        assert!(started.elapsed() < Duration::from_secs(10), "took {:?}", started.elapsed());
+        assert!(outcome.no_actors_left && outcome.learner_status.success(), "{seen:#?}");
+        assert_eq!(outcome.restarts, [1, 1]);
+        assert!(seen.iter().any(|t| t.ends_with("no actor is left, so the learner is stopped")), "{seen:#?}");
+        assert!(seen.iter().any(|t| t == "[learner] stopped"), "stopped with SIGTERM, as on Ctrl-C: {seen:#?}");
     }
 
     #[test]

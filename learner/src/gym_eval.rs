@@ -188,6 +188,26 @@ impl Served {
         Ok(())
     }
 
+    /// Reset the environment and give the length of its observation: what
+    /// starts the server's environment, so that one that cannot be made is
+    /// found before anything depends on it. (An evaluation's first reset
+    /// carries its own seed, so this changes none of its episodes.)
+    ///
+    /// # Errors
+    /// The server cannot make or reset the environment.
+    pub fn observation_len(&mut self) -> Result<usize, ServeError> {
+        let reply = self.ask("{\"cmd\":\"reset\"}")?;
+        reply.obs.map(|o| o.len()).ok_or_else(|| self.error("an answer without \"obs\""))
+    }
+
+    /// Step with `action` (after a reset): whether the environment has it.
+    ///
+    /// # Errors
+    /// The server refused the step.
+    pub fn takes_action(&mut self, action: usize) -> Result<(), ServeError> {
+        self.ask(&format!("{{\"cmd\":\"step\",\"action\":{action}}}")).map(drop)
+    }
+
     /// Returns of `episodes` greedy episodes of `policy` (whose network is
     /// `net`), the first reset seeded with `seed`.
     ///

@@ -339,7 +339,14 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             progress: !args.quiet,
             gym,
         };
-        let r = learner::offline::train(&cfg, &opts)?;
+        let r = learner::offline::train(&cfg, &opts).map_err(|e| match &e {
+            learner::offline::OfflineError::Recording(protocol::recording::RecordingError::WrongEnv {
+                found, ..
+            }) => {
+                anyhow::anyhow!("{e} (give --env {found} to learn from it)")
+            }
+            _ => e.into(),
+        })?;
         for f in &r.files {
             for d in &f.damage {
                 eprintln!("learner: {}: {d}", f.path.display());
@@ -348,18 +355,25 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
                 eprintln!("learner: {}: {} transitions rejected", f.path.display(), f.rejected.total());
             }
         }
-        let eval = if r.eval_returns.is_empty() {
+        let eval = if r.interrupted {
+            "not evaluated: stopped by a signal before the last update".to_string()
+        } else if r.eval_returns.is_empty() {
             "not evaluated".to_string()
         } else {
             let (mean, std) = rlcore::stats::mean_std(&r.eval_returns);
             format!("greedy return {mean:.1} ± {std:.1} over {} episodes", r.eval_returns.len())
         };
         eprintln!(
-            "done: {} from {} recordings: {} transitions, {} updates in {:.1} s; {eval}{}",
+            "done: {} from {} recordings: {} transitions, {} updates{} in {:.1} s; {eval}{}",
             cfg.algo,
             r.files.len(),
             r.transitions,
             r.updates,
+            if r.interrupted {
+                format!(" of the {} asked for", cli.updates.unwrap_or(r.transitions as u64))
+            } else {
+                String::new()
+            },
             r.train_s,
             args.save.as_ref().map(|p| format!("; saved to {}", p.display())).unwrap_or_default()
         );

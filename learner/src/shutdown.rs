@@ -1,6 +1,7 @@
 //! A stop request by signal: the binaries call [`install`] once, and the
 //! training loops check [`requested`] after every episode (and every pass of
-//! the distributed loop), so SIGINT or SIGTERM ends a run cleanly: the
+//! the distributed loop, and every update when learning from recordings), so
+//! SIGINT or SIGTERM ends a run cleanly: the
 //! summary line is written and actors are told to stop. A second signal
 //! falls back to the default action and ends the process at once.
 

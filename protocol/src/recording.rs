@@ -4,7 +4,8 @@
 //! The file is a short preamble, a header, then chunks, each one batch of
 //! transitions as the actor published it. Every part carries its length and
 //! a CRC32, so a file cut short by a crash keeps every whole chunk (the
-//! reader reports the torn tail), and a damaged chunk is found, named by its
+//! reader reports the torn tail: a last chunk that runs past the end, with
+//! no sound chunk after it), and a damaged chunk is found, named by its
 //! byte offset, and with `skip_corrupt` skipped to the next good one.
 //!
 //! ```text
@@ -40,7 +41,7 @@
 //! ```
 
 use crate::framed::{FrameError, FrameFormat, LengthField};
-use crate::{AlgoId, OBS_MAX, TransitionWord, stride_words};
+use crate::{ACTIONS_MAX, AlgoId, OBS_MAX, TransitionWord, stride_words};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -165,6 +166,14 @@ pub enum RecordingError {
         path: PathBuf,
         /// What the header says.
         obs_dim: u16,
+    },
+    /// The header's action count is not one a run can have.
+    #[error("{path}: the header says {n_actions} actions, a run has 1 to {ACTIONS_MAX}")]
+    NActions {
+        /// The file.
+        path: PathBuf,
+        /// What the header says.
+        n_actions: u16,
     },
     /// A chunk fails its check (and corrupt chunks are not to be skipped).
     #[error("{path}: corrupt chunk at byte offset {offset} ({why}); --skip-corrupt skips it")]
@@ -368,6 +377,9 @@ impl RecordingReader {
         if !(1..=OBS_MAX).contains(&usize::from(header.obs_dim)) {
             return Err(RecordingError::ObsDim { path, obs_dim: header.obs_dim });
         }
+        if !(1..=ACTIONS_MAX).contains(&usize::from(header.n_actions)) {
+            return Err(RecordingError::NActions { path, n_actions: header.n_actions });
+        }
         Ok(RecordingReader { path, data, pos, header, damage: Vec::new() })
     }
 
@@ -454,6 +466,14 @@ impl RecordingReader {
         Ok(Some((words.collect(), len)))
     }
 
+    /// Where the first sound chunk at or after `from` starts (the end of the
+    /// data if none does).
+    fn next_sound_chunk(&self, from: usize) -> usize {
+        (from..self.data.len())
+            .find(|&at| self.data[at..].starts_with(&CHUNK_MAGIC) && matches!(self.chunk_at(at), Ok(Some(_))))
+            .unwrap_or(self.data.len())
+    }
+
     /// The next chunk's transitions, as published (whole transitions of
     /// [`RecordingReader::obs_dim`]); `None` at the end (a torn tail is
     /// recorded as [`Damage::TornTail`]). A damaged chunk is an error, or
@@ -468,7 +488,15 @@ impl RecordingReader {
                 return Ok(None);
             }
             let at = self.pos;
-            match self.chunk_at(at) {
+            // A chunk that runs past the end is a torn tail only if it is the
+            // last: with a sound chunk after it, its length was damaged.
+            let chunk = match self.chunk_at(at) {
+                Ok(None) if self.next_sound_chunk(at + 1) < self.data.len() => {
+                    Err("its length runs past the end of the file, and sound chunks follow")
+                }
+                chunk => chunk,
+            };
+            match chunk {
                 Ok(Some((transitions, len))) => {
                     self.pos += len;
                     return Ok(Some(transitions));
@@ -483,13 +511,7 @@ impl RecordingReader {
                 }
                 Err(_) => {
                     // Resynchronise on the next chunk magic that starts a sound chunk.
-                    let mut next = at + 1;
-                    while next < self.data.len() {
-                        if self.data[next..].starts_with(&CHUNK_MAGIC) && matches!(self.chunk_at(next), Ok(Some(_))) {
-                            break;
-                        }
-                        next += 1;
-                    }
+                    let next = self.next_sound_chunk(at + 1);
                     self.damage.push(Damage::Corrupt { offset: at, skipped: next - at });
                     self.pos = next;
                 }
@@ -580,6 +602,22 @@ mod tests {
         assert!(r.next_chunk(false).unwrap().is_none());
     }
 
+    /// A header (with a sound CRC) whose action count no run has is refused
+    /// when the file is opened, not found later as every action "out of range".
+    #[test]
+    fn a_header_with_no_actions_or_too_many_is_refused() {
+        for (n, ok) in [(0, false), (1, true), (ACTIONS_MAX, true), (ACTIONS_MAX + 1, false)] {
+            let path = std::env::temp_dir().join(format!("rec-actions-{n}-{}.tdat", std::process::id()));
+            RecordingWriter::create(&path, &RecordingHeader::new("gym:X-v0", (4, n), AlgoId::Dqn, 7, 0)).unwrap();
+            let r = RecordingReader::open(&path);
+            std::fs::remove_file(&path).unwrap();
+            match r {
+                Ok(r) => assert!(ok && usize::from(r.header().n_actions) == n, "{n} actions accepted"),
+                Err(e) => assert!(!ok && e.to_string().contains(&format!("the header says {n} actions")), "{n}: {e}"),
+            }
+        }
+    }
+
     #[test]
     fn what_is_written_is_read_back() {
         let (path, data) = recording(3);
@@ -614,6 +652,21 @@ mod tests {
         let (versions, damage) = read_all(&path, data, true).unwrap();
         assert_eq!(versions.len(), 20);
         assert_eq!(damage, [Damage::Corrupt { offset: head + chunk_len, skipped: chunk_len }]);
+    }
+
+    /// A chunk whose length field was damaged to run past the end, with
+    /// sound chunks after it, is corruption (named, or skipped), not a torn
+    /// tail that would silently drop every chunk after it.
+    #[test]
+    fn a_length_past_the_end_before_sound_chunks_is_corruption_not_a_torn_tail() {
+        let (path, mut data) = recording(3);
+        let (head, chunk_len) = (header_len(&data), (data.len() - header_len(&data)) / 3);
+        data[head + 4..head + 8].copy_from_slice(&(1u32 << 20).to_le_bytes());
+        let err = read_all(&path, data.clone(), false).unwrap_err().to_string();
+        assert!(err.contains(&format!("offset {head}")) && err.contains("sound chunks follow"), "{err}");
+        let (versions, damage) = read_all(&path, data, true).unwrap();
+        assert_eq!(versions.len(), 20, "the two chunks after it are kept");
+        assert_eq!(damage, [Damage::Corrupt { offset: head, skipped: chunk_len }]);
     }
 
     fn header_len(data: &[u8]) -> usize {

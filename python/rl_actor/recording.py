@@ -54,12 +54,13 @@ def frame(magic: bytes, body: bytes) -> bytes:
 
 
 def recording_path(directory: str, index: int) -> str:
-    """``actor-<index>.tdat`` in ``directory``, or the first free ``actor-<index>.<n>.tdat``."""
+    """``actor-<index>.tdat`` in ``directory``, or the first free ``actor-<index>.<n>.tdat``
+    (a name is taken if anything has it, a symbolic link to nowhere included)."""
     first = os.path.join(directory, f"actor-{index}.tdat")
-    if not os.path.exists(first):
+    if not os.path.lexists(first):
         return first
     n = 1
-    while os.path.exists(os.path.join(directory, f"actor-{index}.{n}.tdat")):
+    while os.path.lexists(os.path.join(directory, f"actor-{index}.{n}.tdat")):
         n += 1
     return os.path.join(directory, f"actor-{index}.{n}.tdat")
 

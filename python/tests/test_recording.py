@@ -45,6 +45,8 @@ class RecordingTest(unittest.TestCase):
             second.close()
             self.assertEqual(os.path.basename(second.path), "actor-2.1.tdat")
             self.assertEqual(os.path.basename(recording_path(d, 2)), "actor-2.2.tdat")
+            os.symlink(os.path.join(d, "nowhere", "x"), os.path.join(d, "actor-2.2.tdat"))
+            self.assertEqual(os.path.basename(recording_path(d, 2)), "actor-2.3.tdat", "a link to nowhere holds its name")
 
 
 if __name__ == "__main__":

@@ -436,11 +436,8 @@ fn a_gym_run_is_recorded_by_its_python_actors_and_learned_from_offline() {
     // The recording is of CartPole, not of the default environment; an
     // interpreter for no evaluation does nothing.
     let out = Command::new(bin("learner")).args(["--from-recording", &tdat_s, "--algo", "dqn"]).output().unwrap();
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("gym:CartPole-v1"),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("a recording of gym:CartPole-v1, not acrobot-v1 (give --env gym:CartPole-v1"), "{stderr}");
     assert!(!out.status.success());
     let out = offline(&["--eval-episodes", "0", "--python", "/usr/bin/python3"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -448,4 +445,34 @@ fn a_gym_run_is_recorded_by_its_python_actors_and_learned_from_offline() {
         stderr.contains("--python does nothing here") && stderr.contains("--eval-episodes 0 plays none"),
         "{stderr}"
     );
+
+    // What cannot play the evaluation is found before the updates, not after them.
+    let lost = dir.join("lost.rlp");
+    let out = Command::new(bin("learner"))
+        .args(["--from-recording", &tdat_s, "--env", "gym:CartPole-v1", "--algo", "dqn", "--updates", "200000"])
+        .args(["-q", "--eval-episodes", "2", "--python", "/nonexistent/python", "--save", &lost.display().to_string()])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && stderr.contains("cannot run the Python interpreter"), "{stderr}");
+    assert!(!stderr.contains("200000 updates") && !lost.exists(), "{stderr}");
+    // Nor is a recording whose header's sizes are not Gymnasium's CartPole.
+    for ((d, n), why) in [((5, 2), "its observations have 4 values"), ((4, 3), "action")] {
+        let forged = dir.join(format!("forged-{d}-{n}.tdat"));
+        let header = protocol::recording::RecordingHeader::new("gym:CartPole-v1", (d, n), protocol::AlgoId::Dqn, 1, 0);
+        let mut w = protocol::recording::RecordingWriter::create(&forged, &header).unwrap();
+        let step =
+            protocol::OwnedTransition::zeros(protocol::TransitionHeader { reward: 1.0, ..Default::default() }, d);
+        w.append(&protocol::OwnedTransition::batch(&vec![step; 100])).unwrap();
+        drop(w);
+        let out = Command::new(bin("learner"))
+            .args(["--from-recording", &forged.display().to_string(), "--env", "gym:CartPole-v1", "--algo", "dqn"])
+            .args(["-q", "--eval-episodes", "1"])
+            .env("RL_PYTHON", &py)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let says = format!("the recordings say gym:CartPole-v1 has {d} observations and {n} actions (their header)");
+        assert!(!out.status.success() && stderr.contains(&says) && stderr.contains(why), "{stderr}");
+    }
 }

@@ -405,3 +405,40 @@ fn inspect_reports_every_file_and_fails_for_an_unreadable_one() {
     assert!(err.contains(&format!("{}", bad.display())) && err.contains("truncated header"), "{err}");
     assert!(err.contains("1 of 3 recordings cannot be read"), "{err}");
 }
+
+/// SIGTERM (or Ctrl-C) while the updates run stops them at once: the
+/// policy learned so far is saved and the last line says how many of the
+/// updates asked for were made (before, the signal waited for all of them).
+#[test]
+fn a_signal_stops_the_updates_and_keeps_what_was_learned() {
+    let dir = scratch("offline-signal");
+    let path = dir.join("rec.tdat");
+    write_recording(&path, EnvId::AcrobotV1, 20, |_, _| {});
+    let policy = dir.join("p.rlp");
+    // A billion updates: hours, unless the signal stops them.
+    let mut child = Command::new(bin("learner"))
+        .args(["--algo", "dqn", "--hidden", "16", "--batch-size", "32", "--updates", "1000000000", "-q", "--save"])
+        .arg(&policy)
+        .arg("--from-recording")
+        .arg(&path)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(child.try_wait().unwrap().is_none(), "ended before the signal");
+    Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while child.try_wait().unwrap().is_none() {
+        if std::time::Instant::now() > deadline {
+            child.kill().unwrap();
+            panic!("still updating 30 s after SIGTERM");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("updates of the 1000000000 asked for"), "{err}");
+    assert!(err.contains("not evaluated: stopped by a signal before the last update"), "{err}");
+    assert!(learner::policy_file::SavedPolicy::load(&policy).is_ok(), "{err}");
+}

@@ -39,6 +39,8 @@ pub struct FileReport {
     pub envs: Option<usize>,
     /// Damage found and stepped over.
     pub damage: Vec<Damage>,
+    /// Where its accepted transitions are in [`Loaded::words`].
+    pub words: std::ops::Range<usize>,
 }
 
 impl FileReport {
@@ -79,6 +81,18 @@ impl Loaded {
     /// None was accepted.
     pub fn is_empty(&self) -> bool {
         self.words.is_empty()
+    }
+
+    /// Whether files `a` and `b` are one actor's same recording: the same
+    /// header (actor, run seed, creation time), and the transitions of one
+    /// the first of the other's (a copy, or a copy made while it grew). Two
+    /// actors of one index started in the same second write the same header
+    /// but not the same transitions.
+    pub fn same_recording(&self, a: usize, b: usize) -> bool {
+        let (fa, fb) = (&self.files[a], &self.files[b]);
+        let (wa, wb) = (&self.words[fa.words.clone()], &self.words[fb.words.clone()]);
+        let n = wa.len().min(wb.len());
+        fa.header == fb.header && wa[..n] == wb[..n]
     }
 }
 
@@ -194,7 +208,11 @@ pub fn load(files: &[PathBuf], env: Option<&EnvName>, skip_corrupt: bool) -> Res
             header.env.parse().map_err(|_| OfflineError::UnknownEnv { path: path.clone(), env: header.env.clone() })?;
         let recorded = (usize::from(header.obs_dim), usize::from(header.n_actions));
         match (env, &loaded) {
-            (Some(e), _) => reader.expect_env(e.as_str())?,
+            // Compared as names (a built-in's in any case), as --env parses them.
+            (Some(e), _) if found != *e => {
+                let (path, found, expected) = (path.clone(), header.env.clone(), e.to_string());
+                return Err(protocol::recording::RecordingError::WrongEnv { path, found, expected }.into());
+            }
             (None, Some(first)) if found != first.env => {
                 return Err(OfflineError::MixedEnvs {
                     path: path.clone(),
@@ -230,6 +248,7 @@ pub fn load(files: &[PathBuf], env: Option<&EnvName>, skip_corrupt: bool) -> Res
             discontinuities: 0,
             envs: None,
             damage: Vec::new(),
+            words: loaded.words.len()..loaded.words.len(),
         };
         let mut origin = EnvCount::new(reader.header().actor);
         let mut rejected = Rejections::default();
@@ -273,6 +292,7 @@ pub fn load(files: &[PathBuf], env: Option<&EnvName>, skip_corrupt: bool) -> Res
         report.rejected = rejected;
         report.envs = origin.envs().or(origin.seen());
         report.damage = reader.damage().to_vec();
+        report.words.end = loaded.words.len();
         loaded.files.push(report);
     }
     Ok(loaded.unwrap_or_else(|| {

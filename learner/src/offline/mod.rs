@@ -95,8 +95,8 @@ pub enum OfflineError {
     },
     /// Two of the recordings are one actor's same recording.
     #[error(
-        "{again} is the recording {first} is (the same actor, run seed and creation time): its transitions would be \
-         learned twice; give it once"
+        "{again} is the recording {first} is (the same actor, run seed and creation time, and the same transitions as \
+         far as the shorter goes): its transitions would be learned twice; give it once"
     )]
     SameRecording {
         /// The first name it was given by.
@@ -124,14 +124,16 @@ pub enum OfflineError {
     },
     /// Too few transitions for a single mini-batch update.
     #[error(
-        "the recordings hold {have} valid transitions, and a mini-batch update needs at least {need} \
-         (batch_size); no update can be made"
+        "the recordings hold {have} valid transitions ({rejected} rejected; `learner inspect` says why), and a \
+         mini-batch update needs at least {need} (batch_size); no update can be made"
     )]
     TooFew {
         /// Accepted transitions.
         have: usize,
         /// The mini-batch size.
         need: usize,
+        /// Transitions the checks rejected.
+        rejected: u64,
     },
     /// `--updates 0`: nothing would be learned.
     #[error("--updates must be at least 1 (0 would save the untrained network)")]
@@ -162,6 +164,21 @@ pub enum OfflineError {
     /// A `gym:` environment's evaluation episodes failed.
     #[error("evaluating the learned policy")]
     Serve(#[from] crate::gym_eval::ServeError),
+    /// The served `gym:` environment is not the one the recordings are of.
+    #[error(
+        "the recordings say {env} has {obs_dim} observations and {n_actions} actions (their header), and Gymnasium's \
+         does not: {why}"
+    )]
+    NotTheRecordings {
+        /// The environment.
+        env: String,
+        /// The recordings' observation size.
+        obs_dim: usize,
+        /// Their action count.
+        n_actions: usize,
+        /// What the served environment does instead.
+        why: String,
+    },
     /// A `gym:` environment's evaluation has no Python to play it.
     #[error("{0} is evaluated through Gymnasium, and no interpreter was given for it")]
     NoServer(String),

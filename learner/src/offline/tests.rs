@@ -288,3 +288,46 @@ fn a_gym_recording_gives_its_sizes_and_every_other_must_agree() {
         std::fs::remove_file(p).unwrap();
     }
 }
+
+/// One actor's recording given twice (a copy, or a copy made while it
+/// grew) is refused; two recordings that only share a header (two actors of
+/// one index started in the same second) are both learned from.
+#[test]
+fn the_same_recording_is_told_by_its_transitions_not_only_its_header() {
+    let mut header = RecordingHeader::new("acrobot-v1", (6, 3), AlgoId::Dqn, 1, 0);
+    header.created_unix_s = 1_700_000_000;
+    let file = |name: &str, first_obs: f32, records: usize| {
+        let path = temp(name);
+        let mut w = RecordingWriter::create(&path, &header).unwrap();
+        let step = |i: usize| {
+            let mut t = OwnedTransition::zeros(TransitionHeader { action: 1, reward: -1.0, ..Default::default() }, 6);
+            (t.obs[0], t.next_obs[0]) = (first_obs + i as f32, first_obs + i as f32 + 1.0);
+            t
+        };
+        w.append(&OwnedTransition::batch(&(0..records).map(step).collect::<Vec<_>>())).unwrap();
+        path
+    };
+    let (a, other, grown) = (file("same-a", 0.0, 20), file("same-other", 100.0, 20), file("same-grown", 0.0, 30));
+    let mut cfg = Config::defaults(AlgoId::Dqn);
+    (cfg.hidden, cfg.batch_size) = (vec![8], 8);
+    let run = |files: &[&PathBuf]| {
+        let opts = OfflineOptions {
+            files: files.iter().map(|p| (*p).clone()).collect(),
+            updates: Some(5),
+            skip_corrupt: false,
+            save: None,
+            eval_episodes: 0,
+            progress: false,
+            gym: None,
+        };
+        train(&cfg, &opts).map(|r| r.transitions).map_err(|e| e.to_string())
+    };
+    assert_eq!(run(&[&a, &other]), Ok(40), "the same header, other transitions");
+    let err = run(&[&a, &grown]).unwrap_err();
+    assert!(err.contains("same-grown") && err.contains("give it once"), "{err}");
+    let err = run(&[&grown, &a]).unwrap_err();
+    assert!(err.contains("is the recording"), "{err}");
+    for p in [a, other, grown] {
+        std::fs::remove_file(p).unwrap();
+    }
+}

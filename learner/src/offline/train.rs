@@ -12,7 +12,7 @@ use crate::agents::Agent;
 use crate::agents::Feed;
 use crate::agents::dqn::Dqn;
 use crate::config::Config;
-use crate::gym_eval::{self, GymServe};
+use crate::gym_eval::{GymServe, Served};
 use crate::policy_file::SavedPolicy;
 use crate::progress::ProgressBar;
 use crate::streams::EpisodeStreams;
@@ -53,6 +53,9 @@ pub struct OfflineReport {
     pub eval_returns: Vec<f64>,
     /// Seconds spent updating.
     pub train_s: f64,
+    /// A signal (SIGINT, SIGTERM) stopped the updates before all were made;
+    /// the policy was saved as it was, and not evaluated.
+    pub interrupted: bool,
 }
 
 /// Train `cfg.algo` (DQN) on the recordings of `opts`.
@@ -70,27 +73,42 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     let loaded = load(&opts.files, Some(&cfg.env), opts.skip_corrupt)?;
     // One actor's recording given twice (by two names, or copied) would
     // have every transition learned twice.
-    for (i, a) in loaded.files.iter().enumerate() {
-        if let Some(b) = loaded.files[..i].iter().find(|b| b.header == a.header) {
-            return Err(OfflineError::SameRecording { first: b.path.clone(), again: a.path.clone() });
+    for i in 0..loaded.files.len() {
+        if let Some(j) = (0..i).find(|&j| loaded.same_recording(j, i)) {
+            let (first, again) = (loaded.files[j].path.clone(), loaded.files[i].path.clone());
+            return Err(OfflineError::SameRecording { first, again });
         }
-    }
-    // What gates an update is Dqn::learn_step's: a mini-batch of distinct
-    // stored transitions (the memory is grown below to hold them all).
-    if loaded.len() < cfg.batch_size {
-        return Err(OfflineError::TooFew { have: loaded.len(), need: cfg.batch_size });
     }
     let (obs_dim, n_actions) = (loaded.obs_dim, loaded.n_actions);
     let mut cfg = cfg.clone();
-    cfg.memory_size = cfg.memory_size.max(loaded.len());
     if cfg.env.is_gym() {
         // The sizes its actors found in Gymnasium, checked as the launcher checks them.
         (cfg.obs_dim, cfg.n_actions) = (Some(obs_dim), Some(n_actions));
         cfg.validate()?;
     }
-    let serve = match (&cfg.env, &opts.gym) {
+    // What gates an update is Dqn::learn_step's: a mini-batch of distinct
+    // stored transitions (the memory is grown below to hold them all).
+    if loaded.len() < cfg.batch_size {
+        let rejected = loaded.files.iter().map(|f| f.rejected.total()).sum();
+        return Err(OfflineError::TooFew { have: loaded.len(), need: cfg.batch_size, rejected });
+    }
+    cfg.memory_size = cfg.memory_size.max(loaded.len());
+    // A gym: env's evaluation is played by a server started now, so that an
+    // interpreter, module or environment that cannot serve it, or sizes
+    // that are not the recordings', are found before the updates.
+    let mut served = match (&cfg.env, &opts.gym) {
         (env, None) if env.is_gym() && opts.eval_episodes > 0 => return Err(OfflineError::NoServer(env.to_string())),
-        (env, serve) if env.is_gym() && opts.eval_episodes > 0 => serve.as_ref(),
+        (env, Some(serve)) if env.is_gym() && opts.eval_episodes > 0 => {
+            let mut served = Served::start(serve, env)?;
+            let not_theirs =
+                |why: String| OfflineError::NotTheRecordings { env: env.to_string(), obs_dim, n_actions, why };
+            let len = served.observation_len()?;
+            if len != obs_dim {
+                return Err(not_theirs(format!("its observations have {len} values")));
+            }
+            served.takes_action(n_actions.saturating_sub(1)).map_err(|e| not_theirs(e.to_string()))?;
+            Some(served)
+        }
         _ => None,
     };
     let mut dqn = Dqn::new(&cfg, obs_dim, n_actions)?;
@@ -107,28 +125,35 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
     let start = Instant::now();
     let before = dqn.stats().updates;
     let mut bar = ProgressBar::new(asked, opts.progress);
+    let mut interrupted = false;
     for u in 1..=asked {
         if !dqn.learn_step() {
             break;
         }
         bar.tick(u);
+        if crate::shutdown::requested() {
+            interrupted = u < asked;
+            break;
+        }
     }
     bar.finish();
     let updates = dqn.stats().updates - before;
-    if updates != asked {
+    if updates != asked && !interrupted {
         return Err(OfflineError::UpdatesMissing { made: updates, asked });
     }
     let train_s = start.elapsed().as_secs_f64();
     let saved = SavedPolicy::of(&dqn, cfg.algo, cfg.env.as_str(), n_actions);
-    let net = saved.network()?;
-    let eval_returns = match (cfg.env.builtin(), serve) {
-        (Some(env), _) => saved.evaluate(&net, env, opts.eval_episodes, cfg.seed)?,
-        (None, Some(serve)) => gym_eval::evaluate(serve, &cfg.env, &saved, &net, opts.eval_episodes, cfg.seed)?,
-        (None, None) => Vec::new(),
-    };
+    // Saved before it is evaluated: an evaluation that fails loses nothing.
     if let Some(path) = &opts.save {
         saved.save(path)?;
     }
+    let net = saved.network()?;
+    let eval_returns = match (cfg.env.builtin(), &mut served) {
+        _ if interrupted => Vec::new(),
+        (Some(env), _) => saved.evaluate(&net, env, opts.eval_episodes, cfg.seed)?,
+        (None, Some(served)) => served.play(&saved, &net, opts.eval_episodes, cfg.seed)?,
+        (None, None) => Vec::new(),
+    };
     let transitions = loaded.len();
-    Ok(OfflineReport { files: loaded.files, transitions, updates, eval_returns, train_s })
+    Ok(OfflineReport { files: loaded.files, transitions, updates, eval_returns, train_s, interrupted })
 }
