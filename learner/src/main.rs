@@ -16,7 +16,7 @@ struct Cli {
     /// Be the learner of run ID, fed by --actors actor processes.
     #[arg(long, value_name = "ID")]
     run: Option<String>,
-    /// Learn from recorded transitions (.tdat files an actor writes with --record), with no actors (dqn, dqn-sarsa).
+    /// Learn from recorded transitions (.tdat files a Rust or Python actor writes with --record), with no actors (dqn, dqn-sarsa); give --env as recorded (a gym: env takes its sizes from the files and is evaluated through Python: --python, --gym-module).
     #[arg(long, value_name = "FILE", num_args = 1.., conflicts_with = "run")]
     from_recording: Vec<PathBuf>,
     /// Mini-batch updates when learning from recordings [default: one per recorded transition].
