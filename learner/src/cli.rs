@@ -285,9 +285,17 @@ pub fn refuse_gym_in_process(cfg: &Config, in_process: bool) -> Result<(), Strin
     Ok(())
 }
 
-/// `a` and `b` name one file: the same path once made absolute with links
-/// resolved (for a file that does not exist yet, its directory's).
+/// `a` and `b` name one file: one device and inode (a hard link too), or
+/// the same path once made absolute with links resolved (for a file that
+/// does not exist yet, its directory's).
 pub fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt as _;
+    // Two names of one file (hard links) have one device and inode.
+    if let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b))
+        && (ma.dev(), ma.ino()) == (mb.dev(), mb.ino())
+    {
+        return true;
+    }
     let resolve = |p: &Path| {
         std::fs::canonicalize(p).ok().or_else(|| Some(std::fs::canonicalize(dir_of(p)).ok()?.join(p.file_name()?)))
     };
@@ -381,4 +389,28 @@ impl RunArgs {
 /// names it, never ignored.
 pub fn given(matches: &clap::ArgMatches, id: &str) -> bool {
     matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::same_file;
+
+    /// One file by a second path, a symbolic link or a hard link is the
+    /// same file; a file that does not exist yet is its path's.
+    #[test]
+    fn a_file_is_the_same_by_any_name_or_link() {
+        let dir = std::env::temp_dir().join(format!("same-file-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("sub")).unwrap();
+        let (file, other) = (dir.join("a.rlp"), dir.join("b.rlp"));
+        std::fs::write(&file, b"policy").unwrap();
+        std::fs::write(&other, b"policy").unwrap();
+        std::os::unix::fs::symlink(&file, dir.join("soft")).unwrap();
+        std::fs::hard_link(&file, dir.join("hard")).unwrap();
+        assert!(same_file(&file, &dir.join("sub/../a.rlp")));
+        assert!(same_file(&file, &dir.join("soft")));
+        assert!(same_file(&file, &dir.join("hard")), "a hard link is the file itself");
+        assert!(!same_file(&file, &other), "a copy is another file");
+        assert!(same_file(&dir.join("new.st"), &dir.join("sub/../new.st")) && !same_file(&file, &dir.join("new.st")));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

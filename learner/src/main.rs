@@ -303,7 +303,9 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             }
             let saved = learner::policy_file::SavedPolicy::load(policy)?;
             let bytes = learner::export::to_safetensors(&saved)?;
-            std::fs::write(out, bytes).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+            // Atomically, as --save: a failed or killed export leaves no half-written file.
+            protocol::framed::write_atomic(out, &bytes)
+                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
             eprintln!(
                 "learner: wrote {} ({} parameters, {} layers)",
                 out.display(),

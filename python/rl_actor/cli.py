@@ -39,7 +39,8 @@ def _run_parser() -> argparse.ArgumentParser:
         "--learner-timeout",
         type=float,
         metavar="SECONDS",
-        help="give up after this long with no learner of the run alive (default 60)",
+        help="once joined, give up after this long with no learner of the run alive (default 60); "
+        "before, the run spec is waited for 30 s",
     )
     p.add_argument(
         "--record",
@@ -153,6 +154,9 @@ def run_main(argv: list[str]) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s")
     if args.index < 0 or args.index > 0xFFFE:
         print(f"rl_actor: --index {args.index} is out of range 0..65535", file=sys.stderr)
+        return 2
+    if args.seed is not None and not 0 <= args.seed < 2**64:
+        print(f"rl_actor: --seed {args.seed}: from 0 to 2^64 - 1", file=sys.stderr)
         return 2
     if args.envs is not None and args.envs < 1:
         print(f"rl_actor: --envs {args.envs}: at least 1", file=sys.stderr)

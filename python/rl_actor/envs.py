@@ -58,10 +58,12 @@ def gym_id(name: str) -> str:
 def import_modules(modules: list[str]) -> None:
     """Import each ``--gym-module`` so that the envs it registers exist."""
     for m in modules:
+        if not m:
+            raise EnvError("--gym-module '': an empty module name")
         try:
             importlib.import_module(m)
-        except ImportError as e:
-            raise EnvError(f"--gym-module {m}: cannot import it: {e}") from None
+        except Exception as e:  # noqa: BLE001 - whatever the user's module raises is named, not a traceback
+            raise EnvError(f"--gym-module {m}: cannot import it: {type(e).__name__}: {e}") from None
 
 
 def make(name: str):
@@ -74,6 +76,9 @@ def make(name: str):
         env = gymnasium.make(gid)
     except gymnasium.error.Error as e:
         raise EnvError(f"{name}: Gymnasium cannot make {gid!r}: {e}") from None
+    except ImportError as e:
+        # An id of the form "module:Env-v0" imports its module first.
+        raise EnvError(f"{name}: Gymnasium cannot make {gid!r}: importing for it failed: {e}") from None
     obs_space, act_space = env.observation_space, env.action_space
     if not isinstance(obs_space, spaces.Box) or len(obs_space.shape) != 1:
         env.close()

@@ -32,6 +32,20 @@ def _f32_list(obs) -> list:
     return [float(v) if math.isfinite(v) else None for v in np.asarray(obs, dtype=np.float32).tolist()]
 
 
+class _Twice(ValueError):
+    """A JSON object gave one field twice."""
+
+
+def _distinct_fields(pairs: list) -> dict:
+    """A JSON object as a dict, refused if a field comes twice (as ``launcher env`` refuses it)."""
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise _Twice(f"field {k!r} is given twice")
+        out[k] = v
+    return out
+
+
 class Server:
     def __init__(self, name: str):
         self.name = name
@@ -41,9 +55,12 @@ class Server:
 
     def answer(self, line: str) -> dict:
         try:
-            req = json.loads(line)
-        except json.JSONDecodeError as e:
-            return {"error": f"not JSON: {e}"}
+            req = json.loads(line, object_pairs_hook=_distinct_fields)
+        except _Twice as e:
+            return {"error": str(e)}
+        except (ValueError, RecursionError) as e:
+            # JSONDecodeError is a ValueError, as are integers too long to read; RecursionError: nesting too deep.
+            return {"error": f"not JSON: {type(e).__name__}: {e}"[:300]}
         if not isinstance(req, dict):
             return {"error": "a request is a JSON object"}
         cmd = req.get("cmd")
