@@ -331,3 +331,20 @@ fn the_same_recording_is_told_by_its_transitions_not_only_its_header() {
         std::fs::remove_file(p).unwrap();
     }
 }
+
+/// A recording's environment is compared as a name, as `--env` parses one:
+/// a built-in's in any case.
+#[test]
+fn a_recordings_env_is_compared_as_a_name() {
+    let path = temp("upper-case");
+    let mut w = RecordingWriter::create(&path, &RecordingHeader::new("ACROBOT-V1", (6, 3), AlgoId::Dqn, 1, 0)).unwrap();
+    let t = OwnedTransition::zeros(TransitionHeader { action: 1, reward: -1.0, ..Default::default() }, 6);
+    w.append(&OwnedTransition::batch(&[t])).unwrap();
+    drop(w);
+    let acrobot: crate::env_name::EnvName = "acrobot-v1".parse().unwrap();
+    let loaded = load(std::slice::from_ref(&path), Some(&acrobot), false).unwrap();
+    assert_eq!((&loaded.env, loaded.len()), (&acrobot, 1));
+    let err = load(std::slice::from_ref(&path), Some(&"cartpole-v1".parse().unwrap()), false).unwrap_err();
+    assert!(err.to_string().contains("a recording of ACROBOT-V1, not cartpole-v1"), "{err}");
+    std::fs::remove_file(&path).unwrap();
+}
