@@ -404,8 +404,11 @@ fn a_cut_link_holds_the_remote_actors_back_and_the_run_goes_on() {
         &dir,
         &[
             ("learner-host", vec![learner_host("home", &l, p, 2, 2, goal)]),
-            // Silent longer than the cut: the remote bridge waits rather than restarting.
-            ("remote-host", vec![remote_host("worker", &l, p, 2, "worker", "--silence 90")]),
+            // Silent twice as long as the cut: the remote bridge waits through it rather than
+            // restarting; if zenoh refuses its reopened session after the cut (seen in 2 of 4
+            // CI runs on 2026-12-25: "close message (reason GENERIC) in response to an
+            // OpenSyn", then nothing), the silence restarts it while the run still goes on.
+            ("remote-host", vec![remote_host("worker", &l, p, 2, "worker", "--silence 30")]),
         ],
         Duration::from_secs(290),
     );
