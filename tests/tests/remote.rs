@@ -355,8 +355,8 @@ fn the_remote_bridge_killed_mid_run_comes_back_and_the_run_reaches_its_goal() {
     }
 }
 
-/// The pids of the children of `parent` whose command is `name`.
-fn children_named(parent: u32, name: &str) -> Vec<u32> {
+/// Every process now: pid, parent pid, command.
+fn processes() -> Vec<(u32, u32, String)> {
     let Ok(dir) = std::fs::read_dir("/proc") else { return Vec::new() };
     dir.flatten()
         .filter_map(|e| {
@@ -364,9 +364,91 @@ fn children_named(parent: u32, name: &str) -> Vec<u32> {
             let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
             let (comm, rest) = stat.split_once(" (")?.1.rsplit_once(") ")?;
             let ppid: u32 = rest.split_whitespace().nth(1)?.parse().ok()?;
-            (ppid == parent && comm == name).then_some(pid)
+            Some((pid, ppid, comm.to_string()))
         })
         .collect()
+}
+
+/// The pids of the children of `parent` whose command is `name`.
+fn children_named(parent: u32, name: &str) -> Vec<u32> {
+    processes().into_iter().filter(|(_, ppid, comm)| *ppid == parent && comm == name).map(|(pid, ..)| pid).collect()
+}
+
+/// The pids of `root`'s children, their children, and so on.
+fn descendants(root: u32) -> Vec<u32> {
+    let all = processes();
+    let mut found = vec![root];
+    let mut i = 0;
+    while i < found.len() {
+        let parent = found[i];
+        found.extend(all.iter().filter(|(_, ppid, _)| *ppid == parent).map(|(pid, ..)| *pid));
+        i += 1;
+    }
+    found.split_off(1)
+}
+
+#[test]
+fn a_ctrl_c_stops_the_remote_benchmark_and_leaves_nothing_behind() {
+    let test = "a_ctrl_c_stops_the_remote_benchmark_and_leaves_nothing_behind";
+    if namespaces_or_skip(test).is_none() {
+        return;
+    }
+    if Command::new("tc").arg("-V").stdout(Stdio::null()).status().is_err() {
+        eprintln!("{test}: skipped: tc is not installed (the benchmark caps a link with it)");
+        return;
+    }
+    let l = launcher();
+    let mut bench = Command::new(&l)
+        .args(["bench", "--only", "remote", "--quick"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start launcher bench");
+    // The measurement is under way once `timeout` runs the namespaces'
+    // launcher and that one has its bridges and actors.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let inside = loop {
+        let under = descendants(bench.id());
+        if under.len() >= 4 {
+            break under;
+        }
+        assert!(Instant::now() < deadline, "the benchmark started no measurement within 60 s");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    std::thread::sleep(Duration::from_secs(1));
+    let inside: BTreeSet<u32> = inside.into_iter().chain(descendants(bench.id())).collect();
+    // SAFETY: kill(2) on this test's own child.
+    assert_eq!(unsafe { libc_kill(bench.id() as i32, 2) }, 0, "SIGINT to the benchmark");
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(status) = bench.try_wait().expect("wait for the benchmark") {
+            break status;
+        }
+        if t0.elapsed() > Duration::from_secs(30) {
+            let _ = bench.kill();
+            panic!("the benchmark did not end within 30 s of its SIGINT");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut bench.stderr.take().expect("stderr"), &mut stderr).expect("read stderr");
+    assert!(!status.success(), "an interrupted benchmark exits with an error: {stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    let dir = l.with_file_name(format!("remote-bench-{}", bench.id()));
+    assert!(!dir.exists(), "{} is left", dir.display());
+    let alive = || -> Vec<String> {
+        inside
+            .iter()
+            .filter_map(|p| std::fs::read_to_string(format!("/proc/{p}/stat")).ok())
+            .filter(|stat| stat.rsplit_once(") ").is_some_and(|(_, rest)| !rest.starts_with('Z')))
+            .collect()
+    };
+    let t1 = Instant::now();
+    while !alive().is_empty() && t1.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    eprintln!("{test}: the measurement's processes ended {:.1} s after the launcher", t1.elapsed().as_secs_f64());
+    assert!(alive().is_empty(), "processes of the measurement left 10 s after the launcher ended: {:?}", alive());
 }
 
 /// Run `iptables ARGS` in the network namespace of process `pid`.
@@ -404,11 +486,12 @@ fn a_cut_link_holds_the_remote_actors_back_and_the_run_goes_on() {
         &dir,
         &[
             ("learner-host", vec![learner_host("home", &l, p, 2, 2, goal)]),
-            // Silent twice as long as the cut: the remote bridge waits through it rather than
-            // restarting; if zenoh refuses its reopened session after the cut (seen in 2 of 4
-            // CI runs on 2026-12-25: "close message (reason GENERIC) in response to an
-            // OpenSyn", then nothing), the silence restarts it while the run still goes on.
-            ("remote-host", vec![remote_host("worker", &l, p, 2, "worker", "--silence 30")]),
+            // Silent six times as long as the cut: the remote bridge's session must come back by
+            // itself, not by the silence restarting the bridge. (Before the vendored TLS link
+            // bounded its flush on close, the learner's side kept the cut session as closed and
+            // refused the reopened one, "close message (reason GENERIC)" in answer to its
+            // OpenSyn, until the bridge gave up: 2 of 4 CI runs on 2026-12-25.)
+            ("remote-host", vec![remote_host("worker", &l, p, 2, "worker", "--silence 90")]),
         ],
         Duration::from_secs(290),
     );
@@ -462,6 +545,11 @@ fn a_cut_link_holds_the_remote_actors_back_and_the_run_goes_on() {
         "{log}"
     );
     assert!(log[gone..].contains("remote host back"), "no report of the host's return: {log}");
+    let worker = hosts.log("worker");
+    assert!(
+        !worker.contains("nothing from the learner's host"),
+        "the remote bridge gave up, not reconnected: {worker}"
+    );
     let (episodes, summary) = read_metrics(&metrics);
     assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
     let after = actors_of(

@@ -91,10 +91,15 @@ pub fn run(quick: bool) -> Result<()> {
         }
         return Ok(());
     }
-    if let Err(why) = outside(quick) {
-        print(&[row("remote actors", "skipped", format!("{why:#}"))]);
+    match outside(quick) {
+        // A Ctrl-C ends the benchmark, not just this part of it.
+        Err(why) if bridge::signals::requested() => Err(why),
+        Err(why) => {
+            print(&[row("remote actors", "skipped", format!("{why:#}"))]);
+            Ok(())
+        }
+        Ok(()) => Ok(()),
     }
-    Ok(())
 }
 
 fn print(rows: &[Row]) {
@@ -146,7 +151,11 @@ fn outside(quick: bool) -> Result<()> {
         if quick {
             cmd.arg("--quick");
         }
-        let status = cmd.env(INSIDE, &dir).stdin(Stdio::null()).status().context("cannot start unshare")?;
+        let status = wait_or_stop(cmd.env(INSIDE, &dir).stdin(Stdio::null()).spawn().context("cannot start unshare")?);
+        let Some(status) = status else {
+            let _ = std::fs::remove_dir_all(&dir);
+            bail!("interrupted: the measurement inside the namespaces was stopped, and {} removed", dir.display());
+        };
         if !status.success() {
             bail!("the measurement inside the namespaces failed ({status}); its logs were in {}", dir.display());
         }
@@ -156,6 +165,46 @@ fn outside(quick: bool) -> Result<()> {
         let _ = std::fs::remove_dir_all(&dir);
     }
     result
+}
+
+/// Wait for the measurement (`timeout` and what it runs); `None` if SIGINT
+/// or SIGTERM came first. `timeout` runs it in a process group of its own,
+/// which a Ctrl-C at the terminal does not reach: it is handed on as a
+/// SIGTERM to `timeout`, which sends it to that whole group (the inner
+/// launcher, its bridges and actors), and waited for (15 s, then killed).
+fn wait_or_stop(mut child: Child) -> Option<std::process::ExitStatus> {
+    bridge::signals::install();
+    let status = wait_or_stop_with_handlers(&mut child);
+    // SAFETY: restoring the default dispositions (the rest of the benchmark
+    // ends at a Ctrl-C, as before this part).
+    unsafe {
+        libc::signal(libc::SIGINT, libc::SIG_DFL);
+        libc::signal(libc::SIGTERM, libc::SIG_DFL);
+    }
+    status
+}
+
+fn wait_or_stop_with_handlers(child: &mut Child) -> Option<std::process::ExitStatus> {
+    let mut deadline: Option<Instant> = None;
+    loop {
+        match child.try_wait() {
+            Ok(Some(status)) => return deadline.is_none().then_some(status),
+            Ok(None) => {}
+            Err(_) => return None,
+        }
+        if deadline.is_none() && bridge::signals::requested() {
+            eprintln!("launcher bench: stopping the measurement inside the namespaces");
+            // SAFETY: kill(2) on this process's own child, still unwaited.
+            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+            deadline = Some(Instant::now() + Duration::from_secs(15));
+        }
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            let _ = child.kill();
+            let _ = child.wait();
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
 }
 
 /// A CA, and `DIR/learner/` and `DIR/worker/` with `ca.pem`, `cert.pem`,
