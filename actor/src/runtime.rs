@@ -323,8 +323,7 @@ impl Session {
             TransitionPublisher::new(&space.transitions(&node, index, actors)?, valid.batch, obs_dim)?;
         if let Some(dir) = &opts.record {
             let path = recording_path(dir, opts.index);
-            std::fs::create_dir_all(dir)
-                .map_err(|cause| protocol::recording::RecordingError::Io { path: dir.clone(), cause })?;
+            protocol::recording::recording_dir(dir)?;
             let header = RecordingHeader::new(env.as_str(), (obs_dim, n_actions), valid.algo, seed, opts.index);
             transitions.record_to(RecordingWriter::create(&path, &header)?);
             tracing::info!(path = %path.display(), "recording every transition");

@@ -190,7 +190,14 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             Ok(())
         }
         Some(Command::Join(args)) => remote::join(&args, cli.verbose),
-        Some(Command::Bench { quick, only, python }) => bench::run(quick, only, python.as_deref()),
+        Some(Command::Bench { quick, only, python }) => {
+            if let Some(part) = only.filter(|p| python.is_some() && *p != bench::Part::Stages) {
+                let name =
+                    clap::ValueEnum::to_possible_value(&part).map_or_else(String::new, |v| v.get_name().to_string());
+                bail!("--python is the interpreter of the stages part's Python-actor rows; --only {name} has none");
+            }
+            bench::run(quick, only, python.as_deref())
+        }
         Some(Command::Eval { weights, env, python, gym_module, episodes, seed, json }) => {
             let python = python.as_deref();
             eval(&weights, env, python, &gym_module, episodes, seed, json)
@@ -258,7 +265,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         }
         let record = match &cli.record {
             Some(dir) => {
-                std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+                protocol::recording::recording_dir(dir)?;
                 Some(std::fs::canonicalize(dir)?)
             }
             None => None,

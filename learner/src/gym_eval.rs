@@ -188,24 +188,29 @@ impl Served {
         Ok(())
     }
 
-    /// Reset the environment and give the length of its observation: what
-    /// starts the server's environment, so that one that cannot be made is
-    /// found before anything depends on it. (An evaluation's first reset
-    /// carries its own seed, so this changes none of its episodes.)
+    /// Whether the served environment fits a policy of `obs_dim` inputs and
+    /// `n_actions` actions: one reset (which also makes the environment, so
+    /// one that cannot be made is found before anything depends on it) and
+    /// one step with the last action. `Some(why)` when it does not fit: its
+    /// observations have another length, or it refused that step. (An
+    /// evaluation's first reset carries its own seed, so this changes none
+    /// of its episodes.)
     ///
     /// # Errors
-    /// The server cannot make or reset the environment.
-    pub fn observation_len(&mut self) -> Result<usize, ServeError> {
+    /// The server cannot make or reset the environment, or answers a
+    /// non-finite observation.
+    pub fn misfit(&mut self, obs_dim: usize, n_actions: usize) -> Result<Option<String>, ServeError> {
         let reply = self.ask("{\"cmd\":\"reset\"}")?;
-        reply.obs.map(|o| o.len()).ok_or_else(|| self.error("an answer without \"obs\""))
-    }
-
-    /// Step with `action` (after a reset): whether the environment has it.
-    ///
-    /// # Errors
-    /// The server refused the step.
-    pub fn takes_action(&mut self, action: usize) -> Result<(), ServeError> {
-        self.ask(&format!("{{\"cmd\":\"step\",\"action\":{action}}}")).map(drop)
+        let len = reply.obs.as_ref().map(Vec::len).ok_or_else(|| self.error("an answer without \"obs\""))?;
+        if len != obs_dim {
+            return Ok(Some(format!("its observations have {len} values")));
+        }
+        self.observation(&reply, &mut vec![0.0; obs_dim])?;
+        let last = n_actions.saturating_sub(1);
+        match self.ask(&format!("{{\"cmd\":\"step\",\"action\":{last}}}")) {
+            Ok(_) => Ok(None),
+            Err(e) => Ok(Some(format!("a step with action {last} was refused: {}", e.why))),
+        }
     }
 
     /// Returns of `episodes` greedy episodes of `policy` (whose network is
@@ -276,7 +281,13 @@ pub fn evaluate(
     episodes: usize,
     seed: u64,
 ) -> Result<Vec<f64>, ServeError> {
-    Served::start(serve, env)?.play(policy, net, episodes, seed)
+    let mut served = Served::start(serve, env)?;
+    let obs_dim = net.sizes()[0];
+    if let Some(why) = served.misfit(obs_dim, policy.n_actions as usize)? {
+        let n = policy.n_actions;
+        return Err(served.error(format!("a policy of {obs_dim} observations and {n} actions does not fit: {why}")));
+    }
+    served.play(policy, net, episodes, seed)
 }
 
 #[cfg(test)]
@@ -332,9 +343,9 @@ mod tests {
         let script = r#"n=0
 while read -r line; do
   case "$line" in
-    *'"seed":3'*) echo '{"obs":[0.0,1.0]}' ;;
+    *'"seed":3'*) n=0; echo '{"obs":[0.0,1.0]}' ;;
     *seed*) echo '{"error":"wrong seed"}' ;;
-    *reset*) echo '{"obs":[0.0,1.0]}' ;;
+    *reset*) n=0; echo '{"obs":[0.0,1.0]}' ;;
     *'"action":1'*) n=$((n+1)); if [ $((n % 2)) -eq 0 ]; then t=true; else t=false; fi
       echo "{\"obs\":[0.0,1.0],\"reward\":1.0,\"terminated\":$t,\"truncated\":false}" ;;
     *) echo '{"error":"wrong action"}' ;;
@@ -356,7 +367,12 @@ done"#;
             ),
             ("error", "read -r line; echo '{\"error\":\"no such env\"}'", "no such env"),
             ("garbage", "read -r line; echo 'hello'", "not the protocol"),
-            ("short", "read -r line; echo '{\"obs\":[0.0]}'", "an observation of 1 values, the policy takes 2"),
+            ("short", "read -r line; echo '{\"obs\":[0.0]}'", "does not fit: its observations have 1 values"),
+            (
+                "fewer actions",
+                "read -r line; echo '{\"obs\":[0.0,1.0]}'; read -r line; echo '{\"error\":\"action 1 not in Discrete(1)\"}'",
+                "a policy of 2 observations and 2 actions does not fit: a step with action 1 was refused: action 1 not in Discrete(1)",
+            ),
             ("nan", "read -r line; echo '{\"obs\":[null,1.0]}'", "a non-finite observation value"),
         ];
         for (name, script, expected) in cases {

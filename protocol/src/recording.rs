@@ -131,6 +131,12 @@ pub enum RecordingError {
         /// The I/O error.
         cause: std::io::Error,
     },
+    /// `--record DIR` names something that is not a directory.
+    #[error("--record {path}: not a directory (a recording directory holds one actor-<i>.tdat per actor)")]
+    NotADirectory {
+        /// What was given.
+        path: PathBuf,
+    },
     /// The file does not start with `RLTDAT`.
     #[error("{path}: not a transitions recording (wrong magic bytes)")]
     BadMagic {
@@ -248,6 +254,18 @@ impl std::fmt::Display for Damage {
             }
         }
     }
+}
+
+/// Make `dir` the directory recordings go to: created if missing (with its
+/// parents), refused if it is a file.
+///
+/// # Errors
+/// [`RecordingError::NotADirectory`], or the I/O error of creating it.
+pub fn recording_dir(dir: &Path) -> Result<(), RecordingError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(RecordingError::NotADirectory { path: dir.to_path_buf() });
+    }
+    std::fs::create_dir_all(dir).map_err(|cause| RecordingError::Io { path: dir.to_path_buf(), cause })
 }
 
 /// Appends chunks to a recording.
@@ -524,6 +542,21 @@ impl RecordingReader {
 mod tests {
     use super::*;
     use crate::{Batch, OwnedTransition, TERMINATED, TransitionHeader};
+
+    #[test]
+    fn a_recording_directory_is_made_with_its_parents_and_a_file_is_refused() {
+        let root = std::env::temp_dir().join(format!("rec-dir-{}", std::process::id()));
+        let deep = root.join("a/b");
+        recording_dir(&deep).unwrap();
+        assert!(deep.is_dir());
+        recording_dir(&deep).unwrap();
+        let file = root.join("a/file");
+        std::fs::write(&file, b"not a directory").unwrap();
+        let e = recording_dir(&file).unwrap_err();
+        assert!(matches!(e, RecordingError::NotADirectory { .. }), "{e}");
+        assert!(e.to_string().contains("not a directory"), "{e}");
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 
     fn batch(first: u64, n: usize) -> Vec<TransitionWord> {
         let ts: Vec<OwnedTransition> = (0..n as u64)

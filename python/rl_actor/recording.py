@@ -69,6 +69,8 @@ class Recording:
     """One actor's open recording: the header written, chunks appended."""
 
     def __init__(self, directory: str, index: int, env: str, obs_dim: int, n_actions: int, algo: str, seed: int):
+        if os.path.exists(directory) and not os.path.isdir(directory):
+            raise NotADirectoryError(f"{directory} is not a directory (a recording directory holds one actor-<i>.tdat per actor)")
         os.makedirs(directory, exist_ok=True)
         self.path = recording_path(directory, index)
         self.stride = 32 + 8 * obs_dim

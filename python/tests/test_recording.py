@@ -21,6 +21,16 @@ class RecordingTest(unittest.TestCase):
         )
         self.assertEqual(body, expected)
 
+    def test_a_file_given_as_the_directory_is_refused_by_name(self):
+        with tempfile.TemporaryDirectory() as d:
+            file = os.path.join(d, "file")
+            open(file, "wb").close()
+            with self.assertRaisesRegex(NotADirectoryError, "not a directory"):
+                Recording(file, 0, "gym:X-v0", 4, 2, "dqn", 7)
+            deep = os.path.join(d, "a", "b")
+            Recording(deep, 0, "gym:X-v0", 4, 2, "dqn", 7).close()
+            self.assertTrue(os.path.isfile(os.path.join(deep, "actor-0.tdat")))
+
     def test_chunks_carry_their_length_and_crc_and_names_are_never_reused(self):
         with tempfile.TemporaryDirectory() as d:
             first = Recording(d, 2, "gym:X-v0", 4, 2, "dqn", 7)

@@ -107,7 +107,7 @@ fn bad_configuration_is_a_clear_error() {
     assert_refused("launcher", &["eval", "--weights", "x", "--episodes", "-1"], "invalid value '-1' for '--episodes");
     // Sizes no machine holds are refused up front, not by an aborted
     // allocation; counts have bounds, and 0 is not quietly taken for 1.
-    let huge: [(&str, &[&str], &str); 16] = [
+    let huge: [(&str, &[&str], &str); 18] = [
         ("launcher", &["--algo", "dqn", "--actors", "1", "--status-every", "0.1"], "at least 0.5"),
         (
             "launcher",
@@ -155,6 +155,12 @@ fn bad_configuration_is_a_clear_error() {
             "learner",
             &["--run", "x", "--algo", "dqn", "--idle-timeout", "0"],
             "--idle-timeout must be a positive number",
+        ),
+        ("launcher", &["bench", "--only", "end-to-end", "--python", "/usr/bin/python3"], "--only end-to-end has none"),
+        (
+            "launcher",
+            &["--algo", "dqn", "--actors", "1", "--episodes", "1", "--record", "/dev/null"],
+            "--record /dev/null: not a directory",
         ),
     ];
     for (program, args, message) in huge {

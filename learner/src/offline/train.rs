@@ -102,11 +102,9 @@ pub fn train(cfg: &Config, opts: &OfflineOptions) -> Result<OfflineReport, Offli
             let mut served = Served::start(serve, env)?;
             let not_theirs =
                 |why: String| OfflineError::NotTheRecordings { env: env.to_string(), obs_dim, n_actions, why };
-            let len = served.observation_len()?;
-            if len != obs_dim {
-                return Err(not_theirs(format!("its observations have {len} values")));
+            if let Some(why) = served.misfit(obs_dim, n_actions)? {
+                return Err(not_theirs(why));
             }
-            served.takes_action(n_actions.saturating_sub(1)).map_err(|e| not_theirs(e.to_string()))?;
             Some(served)
         }
         _ => None,
