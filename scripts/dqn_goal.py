@@ -13,6 +13,9 @@ Usage (from the repository root, after `cargo build --release`):
 `--checkpoints U` checkpoints the first run every U updates and resumes the second from its last checkpoint
 at or before episode E instead of training it from the start: the same rows (a resumed run repeats byte for
 byte; checked on seed 191 of tuned-plus), in about half the time.
+With `--eval-every N` among the flags (and no `--checkpoints`: a resumed run keeps the best found before it, but
+not its file), the policy those evaluations found best (`FILE.best`) is played from the same unseen start states
+too (`best_greedy_mean`).
 """
 
 import argparse
@@ -65,11 +68,20 @@ def one_seed(flags, seed, budget, d, checkpoints=0):
         shutil.rmtree(ckpt, ignore_errors=True)
     else:
         _, summary = train(flags, seed, last, os.path.join(d, f"run{seed}.jsonl"), save=policy)
+    ev = evaluate(policy, seed)
+    row = {"seed": seed, "episodes": last, "env_steps": summary["env_steps"], "to_mean100_-100": reached,
+           "greedy_mean": ev["mean"], "greedy_std": ev["std"]}
+    if os.path.exists(policy + ".best"):
+        # With --eval-every: the policy the periodic evaluations found best, played from the same unseen states.
+        best = evaluate(policy + ".best", seed)
+        row.update({"best_greedy_mean": best["mean"], "best_greedy_std": best["std"]})
+    return row
+
+
+def evaluate(policy, seed):
     out = subprocess.run([LAUNCHER, "eval", "--weights", policy, "--episodes", "100", "--seed", str(1000 + seed),
                           "--json"], check=True, capture_output=True, text=True).stdout
-    ev = json.loads(out.strip().splitlines()[-1])
-    return {"seed": seed, "episodes": last, "env_steps": summary["env_steps"], "to_mean100_-100": reached,
-            "greedy_mean": ev["mean"], "greedy_std": ev["std"]}
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def main():
@@ -96,6 +108,8 @@ def main():
     print(json.dumps({"flags": " ".join(flags), "seeds": a.seeds, "budget": a.budget,
                       "greedy_mean_of_seeds": statistics.mean(r["greedy_mean"] for r in rows),
                       "greedy_median_of_seeds": statistics.median(r["greedy_mean"] for r in rows),
+                      **({"best_greedy_mean_of_seeds": statistics.mean(r["best_greedy_mean"] for r in rows)}
+                         if all("best_greedy_mean" in r for r in rows) else {}),
                       "median_steps_to_mean100_-100": None if median == float("inf") else median,
                       "reached": sum(x is not None for x in reach)}))
 
