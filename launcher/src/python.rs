@@ -47,7 +47,7 @@ pub struct Python {
 pub struct Described {
     /// The id given to `gymnasium.make`.
     pub gym_id: String,
-    /// Observation size (a flat `Box`).
+    /// Observation size (the flattened observation space).
     pub obs_dim: usize,
     /// Actions (a `Discrete`).
     pub n_actions: usize,

@@ -4,8 +4,19 @@ checks on what it gives back.
 Names: ``gym:<Id>`` is ``gymnasium.make("<Id>")``; the built-in spellings map
 to their Gymnasium twins (``acrobot-v1`` → ``Acrobot-v1``, ``mountaincar-v0``
 → ``MountainCar-v0``, ``cartpole-v1`` → ``CartPole-v1``). ``--gym-module M`` imports ``M`` first, so an env a
-user's module registers exists. The observation space must be a 1-D ``Box``
-of at most ``OBS_MAX`` values and the action space ``Discrete``.
+user's module registers exists. The action space must be ``Discrete``.
+
+Observations reach the learner as one flat float32 vector of at most
+``OBS_MAX`` values. A 1-D ``Box`` is taken as it is; any other observation
+space built of ``Box``, ``Discrete``, ``MultiDiscrete`` and ``MultiBinary``
+(alone, or in ``Tuple`` and ``Dict`` spaces) is flattened by Gymnasium's
+``FlattenObservation``, as Stable-Baselines3 preprocesses such spaces: a
+``Discrete(n)`` becomes a one-hot vector of n values (FrozenLake's 16
+states, 16 values), a ``MultiDiscrete`` one one-hot per part, a ``Tuple`` or
+``Dict`` its parts one after another (Blackjack's ``Tuple(Discrete(32),
+Discrete(11), Discrete(2))``, 45 values), a ``Box`` of any shape its values
+in C order. ``Text``, ``Sequence``, ``Graph`` and ``OneOf`` spaces, which
+have no fixed length, are refused.
 
 Seeds: environment ``e`` of actor ``I`` in a run with seed ``S`` is reset
 first with the seed ``numpy.random.SeedSequence([S, I, e]).generate_state(1)``
@@ -80,9 +91,18 @@ def make(name: str):
         # An id of the form "module:Env-v0" imports its module first.
         raise EnvError(f"{name}: Gymnasium cannot make {gid!r}: importing for it failed: {e}") from None
     obs_space, act_space = env.observation_space, env.action_space
-    if not isinstance(obs_space, spaces.Box) or len(obs_space.shape) != 1:
-        env.close()
-        raise EnvError(f"{name}: observation space {obs_space} is not a 1-D Box")
+    if not (isinstance(obs_space, spaces.Box) and len(obs_space.shape) == 1):
+        if not flattens(obs_space):
+            env.close()
+            raise EnvError(
+                f"{name}: observation space {obs_space} has no fixed length (a Box, Discrete, MultiDiscrete or "
+                "MultiBinary, or a Tuple or Dict of them, is flattened to one vector; Text, Sequence, Graph and "
+                "OneOf are not)"
+            )
+        from gymnasium.wrappers import FlattenObservation
+
+        env = FlattenObservation(env)
+        obs_space = env.observation_space
     if not isinstance(act_space, spaces.Discrete):
         env.close()
         raise EnvError(f"{name}: action space {act_space} is not Discrete")
@@ -97,6 +117,19 @@ def make(name: str):
         env.close()
         raise EnvError(f"{name} has {act_space.n} actions; a run may have at most {ACTIONS_MAX} (ACTIONS_MAX)")
     return env, obs_dim, int(act_space.n)
+
+
+def flattens(space) -> bool:
+    """Whether ``space`` flattens to a vector of fixed length (see the module doc)."""
+    from gymnasium import spaces
+
+    if isinstance(space, (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)):
+        return True
+    if isinstance(space, spaces.Tuple):
+        return all(flattens(s) for s in space.spaces)
+    if isinstance(space, spaces.Dict):
+        return all(flattens(s) for s in space.spaces.values())
+    return False
 
 
 def describe(name: str) -> dict:

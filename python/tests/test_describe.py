@@ -44,6 +44,28 @@ class DescribeTest(unittest.TestCase):
         self.assertIn("1025 observations", r.stderr)
         self.assertIn("at most 1024", r.stderr)
 
+    def test_a_discrete_observation_is_one_hot(self):
+        r = describe("gym:FrozenLake-v1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(json.loads(r.stdout)["obs_dim"], 16)
+        s = envs.EnvSet("gym:FrozenLake-v1", 1, 16, 4, 0, 0)
+        expected = np.zeros(16, np.float32)
+        expected[0] = 1.0  # FrozenLake starts in state 0
+        np.testing.assert_array_equal(s.obs[0], expected)
+        s.close()
+
+    def test_a_dict_of_spaces_is_flattened_in_sorted_key_order(self):
+        import tests.wide_env  # noqa: F401 registers Mixed-v0 and Unsized-v0
+
+        self.assertEqual(envs.describe("gym:Mixed-v0")["obs_dim"], 11)
+        s = envs.EnvSet("gym:Mixed-v0", 1, 11, 2, 0, 0)
+        bits, cell, pos = [1, 0], [0, 1, 0], [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]  # cell 2 of start 1: the second of 3
+        np.testing.assert_array_equal(s.obs[0], np.array(bits + cell + pos, np.float32))
+        s.close()
+        with self.assertRaises(envs.EnvError) as cm:
+            envs.describe("gym:Unsized-v0")
+        self.assertIn("has no fixed length", str(cm.exception))
+
     def test_missing_module(self):
         r = describe("gym:CartPole-v1", "--gym-module", "no_such_module_xyz")
         self.assertEqual(r.returncode, 2)

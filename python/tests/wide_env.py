@@ -76,3 +76,37 @@ class Faulty(gymnasium.Env):
 gymnasium.register("Faulty-v0", entry_point=Faulty, disable_env_checker=True)
 gymnasium.register("Wide-v0", entry_point=Wide)
 gymnasium.register("NaNAt3-v0", entry_point=NaNAt3, disable_env_checker=True)
+
+
+class Mixed(gymnasium.Env):
+    """A ``Dict`` observation of a 2×3 ``Box``, a ``Discrete(3, start=1)`` and a ``MultiBinary(2)``: flattened
+    to 2 + 3 + 6 = 11 values (the keys in sorted order: bits, cell, pos)."""
+
+    observation_space = spaces.Dict(
+        {"pos": spaces.Box(-1.0, 1.0, shape=(2, 3), dtype=np.float32), "cell": spaces.Discrete(3, start=1),
+         "bits": spaces.MultiBinary(2)}
+    )
+    action_space = spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self._obs(), {}
+
+    def step(self, action):
+        return self._obs(), 0.0, True, False, {}
+
+    @staticmethod
+    def _obs():
+        pos = np.arange(6, dtype=np.float32).reshape(2, 3) / 10
+        return {"pos": pos, "cell": 2, "bits": np.array([1, 0], dtype=np.int8)}
+
+
+class Unsized(gymnasium.Env):
+    """A ``Sequence`` observation: no fixed length."""
+
+    observation_space = spaces.Sequence(spaces.Discrete(3))
+    action_space = spaces.Discrete(2)
+
+
+gymnasium.register("Mixed-v0", entry_point=Mixed, max_episode_steps=10)
+gymnasium.register("Unsized-v0", entry_point=Unsized)

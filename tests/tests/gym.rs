@@ -97,6 +97,39 @@ fn dqn_learns_cartpole_with_two_python_actors_and_eval_plays_it_through_gymnasiu
     fails_saying(&out, &["a policy for gym:CartPole-v1, not acrobot-v1"]);
 }
 
+/// An env whose observation space is not a 1-D Box: FrozenLake-v1's
+/// `Discrete(16)` reaches the learner one-hot, 16 values, in training and in
+/// `launcher eval`. Measured (`--lockstep 8`, seed 2, 1500 episodes, 12 s):
+/// the last 500 training episodes reach the goal in 64.6 % of them (a
+/// random policy: about 1.5 %; the slippery lake's optimum about 74–82 %), and
+/// the saved policy in 57 of 100 greedy episodes. The final greedy policy of
+/// other seeds can be much worse (0 of 100 seen), so only the training is
+/// held to a figure: at least 30 %.
+#[test]
+fn a_discrete_observation_reaches_the_learner_one_hot_and_frozen_lake_is_learned() {
+    let Some(py) = python_or_skip("a_discrete_observation") else { return };
+    let dir = scratch("gym-frozen-lake");
+    let save = dir.join("lake.rlp");
+    let save_s = save.display().to_string();
+    let args = ["--actors", "1", "--env", "gym:FrozenLake-v1", "--algo", "dqn", "--preset", "tuned", "--seed", "2"];
+    let (episodes, summary, stderr) = launch(
+        &dir,
+        "m.jsonl",
+        &args.into_iter().chain(["--lockstep", "8", "--episodes", "1500", "--save", &save_s]).collect::<Vec<_>>(),
+    );
+    assert_eq!(summary["episodes"], 1500, "{summary}\n{stderr}");
+    assert!(stderr.contains("gym:FrozenLake-v1 (Gymnasium's FrozenLake-v1): 16 observations, 4 actions"), "{stderr}");
+    let last: Vec<f64> = episodes[episodes.len() - 500..].iter().map(|e| e["return"].as_f64().unwrap()).collect();
+    assert!(last.iter().all(|&r| r == 0.0 || r == 1.0), "a FrozenLake return is 0 or 1");
+    let share = last.iter().sum::<f64>() / 500.0;
+    assert!(share >= 0.3, "the last 500 episodes reached the goal in {:.1} %", 100.0 * share);
+    let out = launcher(&["eval", "--weights", &save_s, "--episodes", "100", "--seed", "77", "--json"], Some(&py));
+    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
+    let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    assert_eq!((line["env"].as_str(), line["episodes"].as_u64()), (Some("gym:FrozenLake-v1"), Some(100)));
+    assert!((0.0..=1.0).contains(&line["mean"].as_f64().unwrap()), "{line}");
+}
+
 /// Measured: the tuned DQN with one Rust actor on acrobot-v1 and one Python
 /// actor on Gymnasium's Acrobot-v1 reaches an EMA of -100 after 156
 /// episodes (25 k env steps, 2 s), 79 and 77 episodes from each; budget 600.
