@@ -209,7 +209,11 @@ impl Served {
         let last = n_actions.saturating_sub(1);
         match self.ask(&format!("{{\"cmd\":\"step\",\"action\":{last}}}")) {
             Ok(_) => Ok(None),
-            Err(e) => Ok(Some(format!("a step with action {last} was refused: {}", e.why))),
+            // Refused by a server that serves on; one that died is not a misfit.
+            Err(e) if matches!(self.child.try_wait(), Ok(None)) => {
+                Ok(Some(format!("a step with action {last} was refused: {}", e.why)))
+            }
+            Err(e) => Err(e),
         }
     }
 
@@ -367,10 +371,12 @@ done"#;
             ),
             ("error", "read -r line; echo '{\"error\":\"no such env\"}'", "no such env"),
             ("garbage", "read -r line; echo 'hello'", "not the protocol"),
+            // Dead at the probe's step: an error of the server, not a policy that does not fit.
+            ("dies at the step", "read -r line; echo '{\"obs\":[0.0,1.0]}'; read -r line; exit 3", "exit status: 3"),
             ("short", "read -r line; echo '{\"obs\":[0.0]}'", "does not fit: its observations have 1 values"),
             (
                 "fewer actions",
-                "read -r line; echo '{\"obs\":[0.0,1.0]}'; read -r line; echo '{\"error\":\"action 1 not in Discrete(1)\"}'",
+                "read -r line; echo '{\"obs\":[0.0,1.0]}'; read -r line; echo '{\"error\":\"action 1 not in Discrete(1)\"}'; cat >/dev/null",
                 "a policy of 2 observations and 2 actions does not fit: a step with action 1 was refused: action 1 not in Discrete(1)",
             ),
             ("nan", "read -r line; echo '{\"obs\":[null,1.0]}'", "a non-finite observation value"),
@@ -380,6 +386,7 @@ done"#;
             let err = returns.unwrap_err().to_string();
             assert!(err.contains(expected), "{name}: {err}");
             assert!(err.contains("-m rl_actor serve gym:Fake-v0"), "{name}: {err}");
+            assert_eq!(err.contains("does not fit"), name == "short" || name == "fewer actions", "{name}: {err}");
             std::fs::remove_dir_all(dir).unwrap();
         }
     }
