@@ -286,9 +286,8 @@ pub fn evaluate(
     seed: u64,
 ) -> Result<Vec<f64>, ServeError> {
     let mut served = Served::start(serve, env)?;
-    let obs_dim = net.sizes()[0];
-    if let Some(why) = served.misfit(obs_dim, policy.n_actions as usize)? {
-        let n = policy.n_actions;
+    let (obs_dim, n) = (net.sizes()[0], policy.n_actions as usize);
+    if let Some(why) = served.misfit(obs_dim, n)? {
         return Err(served.error(format!("a policy of {obs_dim} observations and {n} actions does not fit: {why}")));
     }
     served.play(policy, net, episodes, seed)
