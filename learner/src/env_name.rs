@@ -4,7 +4,12 @@
 //!
 //! It is written as the plain string everywhere (`--env`, the TOML `env` key,
 //! the run spec, recordings, policy files), so a built-in's name is exactly
-//! what it was before Gymnasium ids existed.
+//! what it was before Gymnasium ids existed. A `gym:` name may carry options
+//! after its id, each after a comma (`gym:Pendulum-v1,action-bins=5`: how its
+//! continuous actions are played; `gym:FrozenLake-v1,is_slippery=false`: a
+//! keyword argument of `gymnasium.make`); the Python side (`rl_actor.envs`)
+//! reads and checks them, since every process that makes the env does so
+//! there.
 //!
 //! ```
 //! use learner::env_name::EnvName;
@@ -38,7 +43,7 @@ pub enum EnvName {
 /// A name that is neither a built-in environment nor a valid `gym:<Id>`.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "unknown environment '{0}' (expected acrobot-v1, mountaincar-v0, cartpole-v1, or gym:<Gymnasium id> such as gym:CartPole-v1)"
+    "unknown environment '{0}' (expected acrobot-v1, mountaincar-v0, cartpole-v1, or gym:<Gymnasium id> such as gym:CartPole-v1, the whole name at most 63 bytes of printable ASCII)"
 )]
 pub struct BadEnvName(pub String);
 
@@ -64,12 +69,13 @@ impl EnvName {
         matches!(self, EnvName::Gym(_))
     }
 
-    /// The id `gymnasium.make` takes: the part after `gym:`, or a built-in's
+    /// The id `gymnasium.make` takes: the part after `gym:` up to its options
+    /// (`gym:Pendulum-v1,action-bins=5` → `Pendulum-v1`), or a built-in's
     /// Gymnasium twin (`acrobot-v1` → `Acrobot-v1`).
     pub fn gym_id(&self) -> &str {
         match self {
             EnvName::Builtin(id) => gym_twin(*id),
-            EnvName::Gym(name) => &name[GYM_PREFIX.len()..],
+            EnvName::Gym(name) => name[GYM_PREFIX.len()..].split(',').next().unwrap_or_default(),
         }
     }
 }
@@ -144,6 +150,8 @@ mod tests {
         assert_eq!("Acrobot-v1".parse::<EnvName>().unwrap().gym_id(), "Acrobot-v1");
         assert_eq!(EnvName::Builtin(EnvId::MountainCarV0).gym_id(), "MountainCar-v0");
         assert_eq!("cartpole-v1".parse::<EnvName>().unwrap().gym_id(), "CartPole-v1");
+        let g: EnvName = "gym:Pendulum-v1,action-bins=5".parse().unwrap();
+        assert_eq!((g.as_str(), g.gym_id()), ("gym:Pendulum-v1,action-bins=5", "Pendulum-v1"));
         let g: EnvName = "gym:ALE/Pong-v5".parse().unwrap();
         assert_eq!((g.as_str(), g.gym_id(), g.builtin(), g.is_gym()), ("gym:ALE/Pong-v5", "ALE/Pong-v5", None, true));
         let g: EnvName = "gym:my_pkg.envs:Grid-v0".parse().unwrap();

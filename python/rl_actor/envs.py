@@ -4,7 +4,25 @@ checks on what it gives back.
 Names: ``gym:<Id>`` is ``gymnasium.make("<Id>")``; the built-in spellings map
 to their Gymnasium twins (``acrobot-v1`` → ``Acrobot-v1``, ``mountaincar-v0``
 → ``MountainCar-v0``, ``cartpole-v1`` → ``CartPole-v1``). ``--gym-module M`` imports ``M`` first, so an env a
-user's module registers exists. The action space must be ``Discrete``.
+user's module registers exists.
+
+Actions reach the learner as one index ``0..n`` (``n`` at most
+``ACTIONS_MAX``). A ``Discrete`` space starting at 0 is taken as it is; any
+other is played through a table of its actions, index ``a`` its row ``a``:
+a ``Discrete(n, start=s)`` gives ``s + a``; a ``MultiDiscrete`` or
+``MultiBinary`` is one joint index over all its parts (their product, the last
+part changing fastest, as ``numpy.unravel_index`` counts); a continuous
+``Box`` needs the name's option ``action-bins=K`` (``gym:Pendulum-v1,action-bins=5``)
+and plays K evenly spaced values from ``low`` to ``high`` of each of its d
+values, K^d actions in the same joint order. Its bounds must be finite.
+``Tuple``, ``Dict`` and the spaces of no fixed length are refused as actions.
+
+A name's options follow its id, each after a comma: ``action-bins=K``,
+refused where it does nothing (a space that is not a ``Box``), and
+``KEY=VALUE``, a keyword argument of ``gymnasium.make``
+(``gym:FrozenLake-v1,is_slippery=false,map_name=8x8``), its value read as
+JSON (``true``, ``3``, ``0.5``, ``null``, ``"4"``) or else taken as text. An
+argument the env does not take is Gymnasium's error, named.
 
 Observations reach the learner as one flat float32 vector of at most
 ``OBS_MAX`` values. A 1-D ``Box`` is taken as it is; any other observation
@@ -40,7 +58,9 @@ asserts every step) checks those faster than Python ints.
 
 from __future__ import annotations
 
+import functools
 import importlib
+import json
 import math
 
 import numpy as np
@@ -55,15 +75,48 @@ class EnvError(RuntimeError):
 
 
 def gym_id(name: str) -> str:
-    """The Gymnasium id for a run spec's env name."""
+    """The Gymnasium id for a run spec's env name (its options left out)."""
+    return split_name(name)[0]
+
+
+def split_name(name: str) -> tuple[str, int | None, dict]:
+    """A run spec's env name as its Gymnasium id, its ``action-bins`` option (``None`` if not given) and the
+    keyword arguments its other options give ``gymnasium.make`` (see the module doc)."""
     if name.startswith("gym:"):
-        gid = name[len("gym:") :]
+        gid, *options = name[len("gym:") :].split(",")
         if not gid:
             raise EnvError(f"{name!r}: no Gymnasium id after 'gym:'")
-        return gid
-    if name in BUILTIN:
-        return BUILTIN[name]
-    raise EnvError(f"unknown environment {name!r}: use gym:<Id> or one of {', '.join(BUILTIN)}")
+    elif name in BUILTIN:
+        return BUILTIN[name], None, {}
+    else:
+        raise EnvError(f"unknown environment {name!r}: use gym:<Id> or one of {', '.join(BUILTIN)}")
+    bins, kwargs = None, {}
+    for option in options:
+        key, eq, value = option.partition("=")
+        if not eq or not (key == "action-bins" or key.isidentifier()):
+            raise EnvError(
+                f"{name}: option {option!r} is not action-bins=K or KEY=VALUE (a keyword argument of the env)"
+            )
+        if key == "action-bins":
+            if bins is not None:
+                raise EnvError(f"{name}: action-bins is given twice")
+            if not (value.isascii() and value.isdigit()) or int(value) < 2:
+                raise EnvError(f"{name}: action-bins={value}: expected a whole number of at least 2")
+            bins = int(value)
+        elif key in kwargs:
+            raise EnvError(f"{name}: {key} is given twice")
+        else:
+            kwargs[key] = option_value(value)
+    return gid, bins, kwargs
+
+
+def option_value(text: str):
+    """An option's value: what it reads as in JSON (``true``, ``3``, ``0.5``, ``null``, ``"4"``), or else the
+    text itself (``8x8``)."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
 
 
 def import_modules(modules: list[str]) -> None:
@@ -82,11 +135,16 @@ def make(name: str):
     import gymnasium
     from gymnasium import spaces
 
-    gid = gym_id(name)
+    gid, bins, kwargs = split_name(name)
     try:
-        env = gymnasium.make(gid)
+        env = gymnasium.make(gid, **kwargs)
     except gymnasium.error.Error as e:
         raise EnvError(f"{name}: Gymnasium cannot make {gid!r}: {e}") from None
+    except TypeError as e:
+        if not kwargs:
+            raise
+        # An argument the env does not take ("got an unexpected keyword argument"), or of the wrong type.
+        raise EnvError(f"{name}: Gymnasium cannot make {gid!r} with {kwargs}: {e}") from None
     except ImportError as e:
         # An id of the form "module:Env-v0" imports its module first.
         raise EnvError(f"{name}: Gymnasium cannot make {gid!r}: importing for it failed: {e}") from None
@@ -103,20 +161,94 @@ def make(name: str):
 
         env = FlattenObservation(env)
         obs_space = env.observation_space
-    if not isinstance(act_space, spaces.Discrete):
-        env.close()
-        raise EnvError(f"{name}: action space {act_space} is not Discrete")
-    if int(act_space.start) != 0:
-        env.close()
-        raise EnvError(f"{name}: Discrete actions start at {act_space.start}, not 0")
     obs_dim = int(obs_space.shape[0])
     if obs_dim > OBS_MAX:
         env.close()
         raise EnvError(f"{name} gives {obs_dim} observations; a transition carries at most {OBS_MAX} (OBS_MAX)")
-    if int(act_space.n) > ACTIONS_MAX:
+    try:
+        table = action_table(name, act_space, bins)
+    except EnvError:
         env.close()
-        raise EnvError(f"{name} has {act_space.n} actions; a run may have at most {ACTIONS_MAX} (ACTIONS_MAX)")
-    return env, obs_dim, int(act_space.n)
+        raise
+    if table is None:
+        return env, obs_dim, int(act_space.n)
+    return joint_action(env, table), obs_dim, len(table)
+
+
+def action_table(name: str, space, bins: int | None):
+    """The env's actions for indices ``0..n`` as the rows of one array (see the module doc), or ``None`` for a
+    ``Discrete`` space from 0, which is played as it is; an :class:`EnvError` for a space that cannot be."""
+    from gymnasium import spaces
+
+    if bins is not None and not isinstance(space, spaces.Box):
+        raise EnvError(f"{name}: action-bins does nothing: the action space {space} is not a continuous Box")
+    if isinstance(space, spaces.Discrete):
+        n = int(space.n)
+        check_actions(name, space, n)
+        return None if int(space.start) == 0 else int(space.start) + np.arange(n, dtype=np.int64)
+    if isinstance(space, spaces.MultiDiscrete):
+        parts, start, dtype = space.nvec, space.start, space.dtype
+    elif isinstance(space, spaces.MultiBinary):
+        parts, start, dtype = np.full(space.shape, 2), np.zeros(space.shape, np.int64), space.dtype
+    elif isinstance(space, spaces.Box):
+        if not np.issubdtype(space.dtype, np.floating):
+            raise EnvError(f"{name}: action space {space} is a Box of {space.dtype} values (only a float Box is binned)")
+        if bins is None:
+            raise EnvError(
+                f"{name}: action space {space} is continuous: give its name the option action-bins=K "
+                f"({name},action-bins=5) to play K evenly spaced values of each of its "
+                f"{math.prod(space.shape)} dimensions"
+            )
+        if not space.is_bounded("both"):
+            raise EnvError(f"{name}: action space {space} has an unbounded side: action-bins needs finite bounds")
+        parts, start, dtype = np.full(space.shape, bins), None, space.dtype
+    else:
+        raise EnvError(
+            f"{name}: action space {space} cannot be played as one index (Discrete, MultiDiscrete, MultiBinary and a "
+            "continuous Box with action-bins=K can)"
+        )
+    n = math.prod(int(p) for p in parts.flat)
+    check_actions(name, space, n)
+    digits = np.stack(np.unravel_index(np.arange(n), tuple(int(p) for p in parts.flat)), axis=1)  # (n, d)
+    if isinstance(space, spaces.Box):
+        low, high = (np.asarray(b, np.float64).reshape(-1) for b in (space.low, space.high))
+        grid = np.linspace(low, high, bins)  # (K, d), in float64 (from float32 bounds numpy would count in float32)
+        values = grid[digits, np.arange(digits.shape[1])]
+    else:
+        values = digits + np.asarray(start).reshape(-1)
+    return values.astype(dtype).reshape((n, *space.shape))
+
+
+def check_actions(name: str, space, n: int) -> None:
+    """An :class:`EnvError` unless ``n`` (the actions ``space`` is played as) is 1 to ``ACTIONS_MAX``."""
+    if not 1 <= n <= ACTIONS_MAX:
+        raise EnvError(f"{name}: action space {space} is {n} actions; a run may have 1 to {ACTIONS_MAX} (ACTIONS_MAX)")
+
+
+@functools.cache
+def _joint_action_type():
+    """The wrapper type of :func:`joint_action` (made on first use: gymnasium is imported only when an env is)."""
+    import gymnasium
+    from gymnasium import spaces
+
+    class JointAction(gymnasium.ActionWrapper):
+        """Plays index ``a`` of a ``Discrete(len(table))`` as the env's action ``table[a]``."""
+
+        def __init__(self, env, table: np.ndarray):
+            super().__init__(env)
+            self.table = table
+            self.action_space = spaces.Discrete(len(table))
+
+        def action(self, action):
+            a = self.table[action]
+            return a.copy() if isinstance(a, np.ndarray) else a  # a row of its own: an env may write to it
+
+    return JointAction
+
+
+def joint_action(env, table: np.ndarray):
+    """``env`` with its actions played by index through ``table`` (see :func:`action_table`)."""
+    return _joint_action_type()(env, table)
 
 
 def flattens(space) -> bool:

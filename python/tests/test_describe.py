@@ -32,10 +32,15 @@ class DescribeTest(unittest.TestCase):
         self.assertEqual(r.returncode, 2)
         self.assertIn("NoSuchEnv-v0", r.stderr)
 
-    def test_continuous_actions(self):
+    def test_continuous_actions_need_bins(self):
         r = describe("gym:Pendulum-v1")
         self.assertEqual(r.returncode, 2)
-        self.assertIn("not Discrete", r.stderr)
+        self.assertIn("is continuous: give its name the option action-bins=K (gym:Pendulum-v1,action-bins=5)",
+                      r.stderr)
+        r = describe("gym:Pendulum-v1,action-bins=5")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(json.loads(r.stdout), {"env": "gym:Pendulum-v1,action-bins=5", "gym_id": "Pendulum-v1",
+                                                "obs_dim": 3, "n_actions": 5, "max_episode_steps": 200})
 
     def test_too_many_observations(self):
         # A registered env of our own with more observations than a transition carries.
@@ -98,3 +103,104 @@ class EnvChecksTest(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class ActionSpaceTest(unittest.TestCase):
+    """Every action space is played as one index; the env gets the action the table says."""
+
+    @classmethod
+    def setUpClass(cls):
+        import tests.wide_env  # noqa: F401 registers the *Acts-v0 envs
+
+    def played(self, name, indices):
+        from tests.wide_env import Acts
+
+        env, _, n = envs.make(name)
+        env.reset(seed=0)
+        Acts.got = []
+        for a in indices:
+            env.step(np.int64(a))
+        env.close()
+        return n, Acts.got
+
+    def test_a_box_plays_k_values_per_dimension_last_changing_fastest(self):
+        n, got = self.played("gym:BoxActs-v0,action-bins=3", [0, 1, 3, 8])
+        self.assertEqual(n, 9)
+        self.assertEqual([a.tolist() for a in got], [[-1, 0], [-1, 5], [0, 0], [1, 10]])
+        self.assertEqual({a.dtype for a in got}, {np.dtype(np.float32)})
+
+    def test_pendulum_torques_end_exactly_at_its_bounds(self):
+        env, _, n = envs.make("gym:Pendulum-v1,action-bins=4")
+        self.assertEqual(n, 4)
+        self.assertEqual(env.table.ravel().tolist(), np.array([-2, -2 / 3, 2 / 3, 2], np.float32).tolist())
+        env.close()
+
+    def test_multi_discrete_and_multi_binary_are_one_joint_index(self):
+        n, got = self.played("gym:MultiActs-v0", [0, 1, 2, 5])
+        self.assertEqual(n, 6)
+        self.assertEqual([a.tolist() for a in got], [[1, -1], [1, 0], [2, -1], [3, 0]])
+        n, got = self.played("gym:BinaryActs-v0", [0, 1, 6, 7])
+        self.assertEqual(n, 8)
+        self.assertEqual([a.tolist() for a in got], [[0, 0, 0], [0, 0, 1], [1, 1, 0], [1, 1, 1]])
+
+    def test_a_discrete_space_not_from_zero_is_shifted(self):
+        n, got = self.played("gym:StartActs-v0", [0, 2])
+        self.assertEqual((n, [int(a) for a in got]), (3, [-1, 1]))
+        env, _, _ = envs.make("gym:CartPole-v1")
+        self.assertFalse(hasattr(env, "table"), "a Discrete space from 0 is played as it is")
+        env.close()
+
+    def test_what_cannot_be_played_is_refused(self):
+        for name, words in [
+            ("gym:UnboundedActs-v0,action-bins=3", "has an unbounded side"),
+            ("gym:IntBoxActs-v0,action-bins=3", "a Box of int64 values"),
+            ("gym:TupleActs-v0", "cannot be played as one index"),
+            ("gym:HugeActs-v0", "is 272 actions; a run may have 1 to 256"),
+            ("gym:BoxActs-v0,action-bins=17", "is 289 actions"),
+            ("gym:MultiActs-v0,action-bins=3", "action-bins does nothing"),
+            ("gym:BoxActs-v0,action-bins=2,action-bins=3", "action-bins is given twice"),
+            ("gym:BoxActs-v0,action-bins=1", "expected a whole number of at least 2"),
+            ("gym:BoxActs-v0,", "option '' is not action-bins=K or KEY=VALUE"),
+            ("gym:BoxActs-v0,no-such=1", "option 'no-such=1' is not action-bins=K or KEY=VALUE"),
+            ("gym:BoxActs-v0,bins=3", "cannot make 'BoxActs-v0' with {'bins': 3}: "),
+            ("gym:FrozenLake-v1,is_slippery=false,is_slippery=true", "is_slippery is given twice"),
+        ]:
+            with self.assertRaises(envs.EnvError, msg=name) as e:
+                envs.make(name)
+            self.assertIn(words, str(e.exception), name)
+            self.assertTrue(str(e.exception).startswith(name), str(e.exception))
+
+
+class KeywordOptionTest(unittest.TestCase):
+    """``gym:<Id>,KEY=VALUE`` reaches ``gymnasium.make`` as a keyword argument."""
+
+    def test_values_are_read_as_json_or_else_text(self):
+        self.assertEqual(envs.option_value("false"), False)
+        self.assertEqual(envs.option_value("3"), 3)
+        self.assertEqual(envs.option_value("0.5"), 0.5)
+        self.assertEqual(envs.option_value("null"), None)
+        self.assertEqual(envs.option_value('"4"'), "4")
+        self.assertEqual(envs.option_value("8x8"), "8x8")
+
+    def test_frozen_lake_is_made_with_its_map_and_without_slipping(self):
+        gid, bins, kwargs = envs.split_name("gym:FrozenLake-v1,map_name=8x8,is_slippery=false")
+        self.assertEqual((gid, bins, kwargs), ("FrozenLake-v1", None, {"map_name": "8x8", "is_slippery": False}))
+        env, obs_dim, n = envs.make("gym:FrozenLake-v1,map_name=8x8,is_slippery=false")
+        self.assertEqual((obs_dim, n), (64, 4))
+        env.reset(seed=0)
+        # Without slipping, "right" (2) from the start always lands one cell to the right.
+        for _ in range(5):
+            obs, *_ = env.step(np.int64(2))
+        self.assertEqual(int(np.argmax(obs)), 5)
+        env.close()
+        r = describe("gym:FrozenLake-v1,map_name=8x8")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(json.loads(r.stdout)["gym_id"], "FrozenLake-v1")
+        self.assertEqual(json.loads(r.stdout)["obs_dim"], 64)
+
+    def test_an_argument_the_env_does_not_take_is_named(self):
+        with self.assertRaises(envs.EnvError) as e:
+            envs.make("gym:CartPole-v1,no_such_arg=1")
+        self.assertIn("gym:CartPole-v1,no_such_arg=1: Gymnasium cannot make 'CartPole-v1' with {'no_such_arg': 1}",
+                      str(e.exception))
+        self.assertIn("no_such_arg", str(e.exception).split(":", 2)[2])

@@ -110,3 +110,36 @@ class Unsized(gymnasium.Env):
 
 gymnasium.register("Mixed-v0", entry_point=Mixed, max_episode_steps=10)
 gymnasium.register("Unsized-v0", entry_point=Unsized)
+
+
+class Acts(gymnasium.Env):
+    """Observation ``[0]``; keeps every action it is given in ``Acts.got``. Each registered id below sets its
+    ``action_space``."""
+
+    observation_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+    got: list = []
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        Acts.got.append(action)
+        return np.zeros(1, np.float32), 0.0, False, False, {}
+
+
+def _acts(space):
+    return type("Acts", (Acts,), {"action_space": space})
+
+
+for _id, _space in {
+    "BoxActs-v0": spaces.Box(np.array([-1.0, 0.0], np.float32), np.array([1.0, 10.0], np.float32)),
+    "UnboundedActs-v0": spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float32),
+    "IntBoxActs-v0": spaces.Box(0, 3, shape=(1,), dtype=np.int64),
+    "MultiActs-v0": spaces.MultiDiscrete([3, 2], start=[1, -1]),
+    "BinaryActs-v0": spaces.MultiBinary(3),
+    "StartActs-v0": spaces.Discrete(3, start=-1),
+    "TupleActs-v0": spaces.Tuple((spaces.Discrete(2), spaces.Discrete(2))),
+    "HugeActs-v0": spaces.MultiDiscrete([16, 17]),
+}.items():
+    gymnasium.register(_id, entry_point=_acts(_space), disable_env_checker=True)

@@ -130,6 +130,43 @@ fn a_discrete_observation_reaches_the_learner_one_hot_and_frozen_lake_is_learned
     assert!((0.0..=1.0).contains(&line["mean"].as_f64().unwrap()), "{line}");
 }
 
+/// A continuous action space played through `action-bins`: Pendulum-v1's
+/// torque in [−2, 2] as 5 values (−2, −1, 0, 1, 2), the tuned DQN, nothing
+/// tuned for Pendulum. Measured (`--lockstep 8`, 100 episodes = 20 k env
+/// steps, 4 s): on seeds 1–5 the first 20 episodes' mean return is −1165 to
+/// −1386 and the last 20's −115 to −219; `launcher eval` of the saved policy,
+/// 20 greedy episodes of seed 77: −161 to −211 (seed 2, tested: −1165, −115,
+/// −161). A torque table that played anything else — one value, the wrong
+/// bounds — would not swing the pendulum up.
+#[test]
+fn a_continuous_action_space_is_binned_and_pendulum_is_learned() {
+    let Some(py) = python_or_skip("a_continuous_action_space") else { return };
+    let dir = scratch("gym-pendulum");
+    let save = dir.join("pendulum.rlp");
+    let save_s = save.display().to_string();
+    let env = "gym:Pendulum-v1,action-bins=5";
+    let args = ["--actors", "1", "--env", env, "--algo", "dqn", "--preset", "tuned", "--seed", "2"];
+    let (episodes, summary, stderr) = launch(
+        &dir,
+        "m.jsonl",
+        &args.into_iter().chain(["--lockstep", "8", "--episodes", "100", "--save", &save_s]).collect::<Vec<_>>(),
+    );
+    assert_eq!(summary["episodes"], 100, "{summary}\n{stderr}");
+    assert!(
+        stderr.contains("gym:Pendulum-v1,action-bins=5 (Gymnasium's Pendulum-v1): 3 observations, 5 actions"),
+        "{stderr}"
+    );
+    let returns: Vec<f64> = episodes.iter().map(|e| e["return"].as_f64().unwrap()).collect();
+    let mean = |r: &[f64]| r.iter().sum::<f64>() / r.len() as f64;
+    let (first, last) = (mean(&returns[..20]), mean(&returns[returns.len() - 20..]));
+    assert!(first < -800.0 && last > -400.0, "the first 20 episodes' mean {first:.1}, the last 20's {last:.1}");
+    let out = launcher(&["eval", "--weights", &save_s, "--episodes", "20", "--seed", "77", "--json"], Some(&py));
+    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
+    let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    assert_eq!((line["env"].as_str(), line["episodes"].as_u64()), (Some(env), Some(20)));
+    assert!(line["mean"].as_f64().unwrap() > -400.0, "{line}");
+}
+
 /// Measured: the tuned DQN with one Rust actor on acrobot-v1 and one Python
 /// actor on Gymnasium's Acrobot-v1 reaches an EMA of -100 after 156
 /// episodes (25 k env steps, 2 s), 79 and 77 episodes from each; budget 600.
@@ -154,15 +191,20 @@ fn a_mixed_run_learns_from_a_rust_and_a_python_actor() {
 
 /// Only Python actors step a `gym:` env, so without `--actors` a run has
 /// one (the 5 episodes of a random-ish CartPole DQN take a few seconds).
+/// The name's `max_episode_steps=6` reaches `gymnasium.make`: no episode is
+/// longer (a random CartPole episode lasts about 20 steps).
 #[test]
 fn a_gym_env_without_actors_given_runs_one_python_actor() {
     let Some(_py) = python_or_skip("a_gym_env_without_actors_given") else { return };
     let dir = scratch("gym-default-actors");
+    let env = "gym:CartPole-v1,max_episode_steps=6";
     let (episodes, summary, stderr) =
-        launch(&dir, "m.jsonl", &["--env", "gym:CartPole-v1", "--algo", "dqn", "--episodes", "5", "--seed", "3"]);
+        launch(&dir, "m.jsonl", &["--env", env, "--algo", "dqn", "--episodes", "5", "--seed", "3"]);
     assert!(stderr.contains("learner and 1 Python actor ("), "{stderr}");
     assert_eq!(summary["episodes"], 5, "{summary}");
     assert!(episodes.iter().all(|e| e["actor"] == 0), "{episodes:?}");
+    let lengths: Vec<u64> = episodes.iter().map(|e| e["length"].as_u64().unwrap()).collect();
+    assert!(lengths.iter().all(|&l| l <= 6) && lengths.contains(&6), "{lengths:?}");
 }
 
 /// `--eval-every` on a `gym:` env: the learner plays the greedy policy
@@ -317,12 +359,17 @@ fn a_killed_python_actor_is_restarted() {
 }
 
 /// An unknown Gymnasium id is refused before anything starts, with
-/// Gymnasium's reason.
+/// Gymnasium's reason; so is a continuous action space without
+/// `action-bins`, saying how to give it, and an option that does nothing.
 #[test]
 fn an_unknown_gymnasium_id_is_a_clear_error() {
     let Some(py) = python_or_skip("an_unknown_gymnasium_id") else { return };
     let out = launcher(&["--actors", "1", "--env", "gym:NoSuch-v9", "--algo", "dqn"], Some(&py));
     fails_saying(&out, &["gym:NoSuch-v9: ", "NoSuch", "rl_actor describe"]);
+    let out = launcher(&["--actors", "1", "--env", "gym:Pendulum-v1", "--algo", "dqn"], Some(&py));
+    fails_saying(&out, &["is continuous: give its name the option action-bins=K (gym:Pendulum-v1,action-bins=5)"]);
+    let out = launcher(&["--actors", "1", "--env", "gym:CartPole-v1,action-bins=3", "--algo", "dqn"], Some(&py));
+    fails_saying(&out, &["gym:CartPole-v1,action-bins=3: action-bins does nothing"]);
 }
 
 /// An interpreter that does not exist, or lacks the package, is named with

@@ -20,7 +20,7 @@ pub struct Overrides {
     /// Defaults to start from: table1 (the report's Table 1), tuned (settings that reach a 100-episode mean of -100 in few env steps; for dqn on CartPole-v1 a mean of 475, on MountainCar-v0 -110; see docs/performance.md and docs/results.md), for dqn tuned-plus (tuned with 3-step returns, double DQN and dueling heads), or report-code (each of the report's agents as its own code ran it; docs/results.md) [default: table1].
     #[arg(long)]
     pub preset: Option<Preset>,
-    /// Environment: acrobot-v1, mountaincar-v0, cartpole-v1, or gym:ID (any Gymnasium id, stepped by Python actors; see the README) [default: acrobot-v1].
+    /// Environment: acrobot-v1, mountaincar-v0, cartpole-v1, or gym:ID (any Gymnasium id, stepped by Python actors; see the README); after commas, gym:ID,action-bins=K plays a continuous action space as K values per dimension (gym:Pendulum-v1,action-bins=5) and KEY=VALUE is a keyword argument of gymnasium.make (gym:FrozenLake-v1,is_slippery=false) [default: acrobot-v1].
     #[arg(long)]
     pub env: Option<EnvName>,
     /// Observation size of a gym: environment: the launcher's key (from the environment itself), not a user's.
