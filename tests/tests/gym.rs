@@ -33,6 +33,27 @@ fn fails_saying(out: &Output, needles: &[&str]) {
     }
 }
 
+/// `launcher eval --weights save --episodes N --seed S --json` with `python`:
+/// its one JSON line, checked to name `env` and `episodes` episodes.
+fn eval_json(save: &str, env: &str, episodes: u64, seed: u64, python: &Path) -> serde_json::Value {
+    let (n, seed) = (episodes.to_string(), seed.to_string());
+    let out = launcher(&["eval", "--weights", save, "--episodes", &n, "--seed", &seed, "--json"], Some(python));
+    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
+    let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    assert_eq!((line["env"].as_str(), line["episodes"].as_u64()), (Some(env), Some(episodes)), "{line}");
+    line
+}
+
+/// A launcher run with `args` and `--save` in a new scratch directory
+/// `name`: the saved policy's path, then what [`launch`] returns.
+fn train_and_save(name: &str, args: &[&str]) -> (String, Vec<serde_json::Value>, serde_json::Value, String) {
+    let dir = scratch(name);
+    let save = dir.join("policy.rlp").display().to_string();
+    let (episodes, summary, stderr) =
+        launch(&dir, "m.jsonl", &args.iter().copied().chain(["--save", &save]).collect::<Vec<_>>());
+    (save, episodes, summary, stderr)
+}
+
 /// Episodes of the metrics file `path` so far.
 fn lines_of(path: &Path) -> usize {
     std::fs::read_to_string(path).map(|t| t.lines().count()).unwrap_or(0)
@@ -48,29 +69,11 @@ fn lines_of(path: &Path) -> usize {
 #[test]
 fn dqn_learns_cartpole_with_two_python_actors_and_eval_plays_it_through_gymnasium() {
     let Some(py) = python_or_skip("dqn_learns_cartpole") else { return };
-    let dir = scratch("gym-cartpole");
-    let save = dir.join("cartpole.rlp");
-    let save_s = save.display().to_string();
-    let (episodes, summary, stderr) = launch(
-        &dir,
-        "m.jsonl",
-        &[
-            "--actors",
-            "2",
-            "--env",
-            "gym:CartPole-v1",
-            "--algo",
-            "dqn",
-            "--preset",
-            "tuned",
-            "--seed",
-            "1",
-            "--lockstep",
-            "8",
-        ]
-        .into_iter()
-        .chain(["--save", &save_s, "--until-mean100", "475", "--episodes", "1000", "--max-seconds", "300"])
-        .collect::<Vec<_>>(),
+    let args = ["--actors", "2", "--env", "gym:CartPole-v1", "--algo", "dqn", "--preset", "tuned", "--seed", "1"];
+    let (save_s, episodes, summary, stderr) = train_and_save(
+        "gym-cartpole",
+        &[&args[..], &["--lockstep", "8", "--until-mean100", "475", "--episodes", "1000", "--max-seconds", "300"]]
+            .concat(),
     );
     assert_eq!(summary["env"], "gym:CartPole-v1", "{summary}");
     assert_eq!(summary["stopped"], "until-mean100", "goal not reached: {summary}\n{stderr}");
@@ -78,19 +81,14 @@ fn dqn_learns_cartpole_with_two_python_actors_and_eval_plays_it_through_gymnasiu
     assert!(stderr.contains("learner and 2 Python actors"), "{stderr}");
     assert!(episodes.iter().any(|e| e["actor"] == 0) && episodes.iter().any(|e| e["actor"] == 1));
 
-    let out = launcher(&["eval", "--weights", &save_s, "--episodes", "10", "--seed", "5", "--json"], Some(&py));
-    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
-    let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
-    assert_eq!((line["env"].as_str(), line["episodes"].as_u64()), (Some("gym:CartPole-v1"), Some(10)));
+    let line = eval_json(&save_s, "gym:CartPole-v1", 10, 5, &py);
     // A return is the episode's length: 1 to 500; a learned policy balances far longer than a random one (~22).
     let (mean, min, max) =
         (line["mean"].as_f64().unwrap(), line["min"].as_f64().unwrap(), line["max"].as_f64().unwrap());
     // Measured: 500 in each of the 10 greedy episodes.
     assert!(min >= 1.0 && max <= 500.0 && mean >= 475.0, "greedy returns {line}");
     // The same policy and seed play the same episodes (Gymnasium seeded by the first reset).
-    let again = launcher(&["eval", "--weights", &save_s, "--episodes", "10", "--seed", "5", "--json"], Some(&py));
-    let again: serde_json::Value = serde_json::from_slice(&again.stdout).expect("one JSON line");
-    assert_eq!(again["mean"], line["mean"]);
+    assert_eq!(eval_json(&save_s, "gym:CartPole-v1", 10, 5, &py)["mean"], line["mean"]);
 
     // A CartPole policy is not an Acrobot one.
     let out = launcher(&["eval", "--weights", &save_s, "--env", "acrobot-v1"], Some(&py));
@@ -108,25 +106,16 @@ fn dqn_learns_cartpole_with_two_python_actors_and_eval_plays_it_through_gymnasiu
 #[test]
 fn a_discrete_observation_reaches_the_learner_one_hot_and_frozen_lake_is_learned() {
     let Some(py) = python_or_skip("a_discrete_observation") else { return };
-    let dir = scratch("gym-frozen-lake");
-    let save = dir.join("lake.rlp");
-    let save_s = save.display().to_string();
     let args = ["--actors", "1", "--env", "gym:FrozenLake-v1", "--algo", "dqn", "--preset", "tuned", "--seed", "2"];
-    let (episodes, summary, stderr) = launch(
-        &dir,
-        "m.jsonl",
-        &args.into_iter().chain(["--lockstep", "8", "--episodes", "1500", "--save", &save_s]).collect::<Vec<_>>(),
-    );
+    let (save_s, episodes, summary, stderr) =
+        train_and_save("gym-frozen-lake", &[&args[..], &["--lockstep", "8", "--episodes", "1500"]].concat());
     assert_eq!(summary["episodes"], 1500, "{summary}\n{stderr}");
     assert!(stderr.contains("gym:FrozenLake-v1 (Gymnasium's FrozenLake-v1): 16 observations, 4 actions"), "{stderr}");
     let last: Vec<f64> = episodes[episodes.len() - 500..].iter().map(|e| e["return"].as_f64().unwrap()).collect();
     assert!(last.iter().all(|&r| r == 0.0 || r == 1.0), "a FrozenLake return is 0 or 1");
     let share = last.iter().sum::<f64>() / 500.0;
     assert!(share >= 0.3, "the last 500 episodes reached the goal in {:.1} %", 100.0 * share);
-    let out = launcher(&["eval", "--weights", &save_s, "--episodes", "100", "--seed", "77", "--json"], Some(&py));
-    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
-    let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
-    assert_eq!((line["env"].as_str(), line["episodes"].as_u64()), (Some("gym:FrozenLake-v1"), Some(100)));
+    let line = eval_json(&save_s, "gym:FrozenLake-v1", 100, 77, &py);
     assert!((0.0..=1.0).contains(&line["mean"].as_f64().unwrap()), "{line}");
 }
 
@@ -141,16 +130,10 @@ fn a_discrete_observation_reaches_the_learner_one_hot_and_frozen_lake_is_learned
 #[test]
 fn a_continuous_action_space_is_binned_and_pendulum_is_learned() {
     let Some(py) = python_or_skip("a_continuous_action_space") else { return };
-    let dir = scratch("gym-pendulum");
-    let save = dir.join("pendulum.rlp");
-    let save_s = save.display().to_string();
     let env = "gym:Pendulum-v1,action-bins=5";
     let args = ["--actors", "1", "--env", env, "--algo", "dqn", "--preset", "tuned", "--seed", "2"];
-    let (episodes, summary, stderr) = launch(
-        &dir,
-        "m.jsonl",
-        &args.into_iter().chain(["--lockstep", "8", "--episodes", "100", "--save", &save_s]).collect::<Vec<_>>(),
-    );
+    let (save_s, episodes, summary, stderr) =
+        train_and_save("gym-pendulum", &[&args[..], &["--lockstep", "8", "--episodes", "100"]].concat());
     assert_eq!(summary["episodes"], 100, "{summary}\n{stderr}");
     assert!(
         stderr.contains("gym:Pendulum-v1,action-bins=5 (Gymnasium's Pendulum-v1): 3 observations, 5 actions"),
@@ -160,10 +143,7 @@ fn a_continuous_action_space_is_binned_and_pendulum_is_learned() {
     let mean = |r: &[f64]| r.iter().sum::<f64>() / r.len() as f64;
     let (first, last) = (mean(&returns[..20]), mean(&returns[returns.len() - 20..]));
     assert!(first < -800.0 && last > -400.0, "the first 20 episodes' mean {first:.1}, the last 20's {last:.1}");
-    let out = launcher(&["eval", "--weights", &save_s, "--episodes", "20", "--seed", "77", "--json"], Some(&py));
-    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
-    let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
-    assert_eq!((line["env"].as_str(), line["episodes"].as_u64()), (Some(env), Some(20)));
+    let line = eval_json(&save_s, env, 20, 77, &py);
     assert!(line["mean"].as_f64().unwrap() > -400.0, "{line}");
 }
 
