@@ -479,15 +479,20 @@ impl RunSpace {
     }
 
     /// Delete every shared-memory segment and file of this run (call once
-    /// all of its processes are gone); returns how many segments were removed.
+    /// all of its processes are gone); returns how many segments were removed,
+    /// not counting iceoryx2's management segment (`….global_mgmt`, 16
+    /// bytes). That one belongs to the process that made the run's first
+    /// node and lives as long as that process: when the launcher's status
+    /// line made it, it is the launcher's own, still open, not a leftover. A
+    /// crash leaves the run's other segments too, and those are counted.
     pub fn remove_leftovers(&self) -> usize {
         let mut removed = 0;
         if let Ok(dir) = std::fs::read_dir("/dev/shm") {
             for entry in dir.flatten() {
-                if entry.file_name().to_string_lossy().starts_with(&self.prefix)
-                    && std::fs::remove_file(entry.path()).is_ok()
-                {
-                    removed += 1;
+                let name = entry.file_name();
+                let name = name.to_string_lossy();
+                if name.starts_with(&self.prefix) && std::fs::remove_file(entry.path()).is_ok() {
+                    removed += usize::from(!name.ends_with(".global_mgmt"));
                 }
             }
         }

@@ -113,6 +113,27 @@ fn segments_of(stderr: &str) -> Vec<String> {
     shm_segments(&run_id(stderr))
 }
 
+/// A run that ends well leaves nothing for the launcher to remove, with its
+/// status line on (the launcher's own reader among the run's processes).
+/// The launcher used to say "1 shared-memory segments removed" here: it
+/// counted iceoryx2's management segment, which its status line had made
+/// and still held.
+#[test]
+fn a_clean_run_has_no_leftovers_to_remove() {
+    let dir = scratch("dist-clean-end");
+    let out = Command::new(bin("launcher"))
+        .args(["--actors", "2", "--algo", "dqn", "--hidden", "64,64", "--episodes", "40", "--seed", "3", "--metrics"])
+        .arg(dir.join("m.jsonl"))
+        .args(["--status-every", "0.5"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("launcher: run r") && stderr.contains(" ema "), "no status line: {stderr}");
+    assert!(stderr.contains("0 actor restarts; 0 shared-memory segments removed"), "{stderr}");
+    assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
+}
+
 /// Ctrl-C stops the learner first: its metrics file still ends with a
 /// summary, the actors are stopped, and nothing is left behind.
 #[test]
