@@ -343,13 +343,7 @@ fn python_actors(cli: &Cli, n: usize, cfg: &mut learner::config::Config) -> anyh
         let d = py.describe(&env, &cli.gym_module)?;
         (cfg.obs_dim, cfg.n_actions) = (Some(d.obs_dim), Some(d.n_actions));
         cfg.validate()?;
-        eprintln!(
-            "launcher: {env} (Gymnasium's {}): {} observations, {} actions, {}",
-            d.gym_id,
-            d.obs_dim,
-            d.n_actions,
-            d.max_episode_steps.map_or("no time limit".to_string(), |s| format!("{s}-step limit"))
-        );
+        eprintln!("launcher: {env} (Gymnasium's {}): {}", d.gym_id, d.line());
     }
     Ok(Some(run::PythonActors { python: py, count: k, gym_modules: cli.gym_module.clone() }))
 }

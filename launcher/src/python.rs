@@ -54,6 +54,29 @@ pub struct Described {
     /// The time limit, if it has one.
     #[serde(default)]
     pub max_episode_steps: Option<u64>,
+    /// The observation space, if it is flattened (`Discrete(16) flattened`).
+    #[serde(default)]
+    pub observations: Option<String>,
+    /// The action space behind the index, if it is not a `Discrete` from 0
+    /// (`Box(-2.0, 2.0, (1,), float32) as 5 values per dimension`).
+    #[serde(default)]
+    pub actions: Option<String>,
+}
+
+impl Described {
+    /// The launcher's line about the env: sizes, how its spaces are played
+    /// where that is not plain, and its time limit.
+    pub fn line(&self) -> String {
+        let how = |h: &Option<String>| h.as_ref().map_or(String::new(), |h| format!(" ({h})"));
+        format!(
+            "{} observations{}, {} actions{}, {}",
+            self.obs_dim,
+            how(&self.observations),
+            self.n_actions,
+            how(&self.actions),
+            self.max_episode_steps.map_or("no time limit".to_string(), |s| format!("{s}-step limit"))
+        )
+    }
 }
 
 /// What a bounded call of the interpreter printed.
@@ -231,5 +254,15 @@ mod tests {
         )
         .unwrap();
         assert_eq!((d.gym_id.as_str(), d.obs_dim, d.n_actions, d.max_episode_steps), ("CartPole-v1", 4, 2, Some(500)));
+        assert_eq!(d.line(), "4 observations, 2 actions, 500-step limit");
+        let d: Described = serde_json::from_str(
+            r#"{"gym_id": "P-v1", "obs_dim": 16, "n_actions": 5, "max_episode_steps": null,
+                "observations": "Discrete(16) flattened", "actions": "Box(-2.0, 2.0, (1,), float32) as 5 values per dimension"}"#,
+        )
+        .unwrap();
+        assert_eq!(
+            d.line(),
+            "16 observations (Discrete(16) flattened), 5 actions (Box(-2.0, 2.0, (1,), float32) as 5 values per dimension), no time limit"
+        );
     }
 }

@@ -172,7 +172,8 @@ def make(name: str):
         raise
     if table is None:
         return env, obs_dim, int(act_space.n)
-    return joint_action(env, table), obs_dim, len(table)
+    how = {spaces.Discrete: f"shifted by {getattr(act_space, 'start', 0)}", spaces.Box: f"as {bins} values per dimension"}
+    return joint_action(env, table, how.get(type(act_space), "as one joint index")), obs_dim, len(table)
 
 
 def action_table(name: str, space, bins: int | None):
@@ -234,9 +235,10 @@ def _joint_action_type():
     class JointAction(gymnasium.ActionWrapper):
         """Plays index ``a`` of a ``Discrete(len(table))`` as the env's action ``table[a]``."""
 
-        def __init__(self, env, table: np.ndarray):
+        def __init__(self, env, table: np.ndarray, how: str):
             super().__init__(env)
             self.table = table
+            self.how = how  # how the index is played, for describe: "as 5 values per dimension"
             self.action_space = spaces.Discrete(len(table))
 
         def action(self, action):
@@ -246,9 +248,10 @@ def _joint_action_type():
     return JointAction
 
 
-def joint_action(env, table: np.ndarray):
-    """``env`` with its actions played by index through ``table`` (see :func:`action_table`)."""
-    return _joint_action_type()(env, table)
+def joint_action(env, table: np.ndarray, how: str):
+    """``env`` with its actions played by index through ``table`` (see :func:`action_table`); ``how`` says so in
+    words."""
+    return _joint_action_type()(env, table, how)
 
 
 def flattens(space) -> bool:
@@ -265,12 +268,20 @@ def flattens(space) -> bool:
 
 
 def describe(name: str) -> dict:
-    """What ``python -m rl_actor describe`` prints for ``name``."""
+    """What ``python -m rl_actor describe`` prints for ``name``: its sizes, its time limit, and how its spaces are
+    played where they are not taken as they are (``observations``: the space flattened; ``actions``: the space
+    behind the index), else ``None``."""
+    from gymnasium.wrappers import FlattenObservation
+
     env, obs_dim, n_actions = make(name)
     max_steps = env.spec.max_episode_steps if env.spec is not None else None
+    actions = f"{env.env.action_space} {env.how}" if isinstance(env, _joint_action_type()) else None
+    inner = env.env if actions is not None else env
+    observations = f"{inner.env.observation_space} flattened" if isinstance(inner, FlattenObservation) else None
     env.close()
     shown = name if name.startswith("gym:") or name in BUILTIN else f"gym:{name}"
-    return {"env": shown, "gym_id": gym_id(name), "obs_dim": obs_dim, "n_actions": n_actions, "max_episode_steps": max_steps}
+    return {"env": shown, "gym_id": gym_id(name), "obs_dim": obs_dim, "n_actions": n_actions,
+            "max_episode_steps": max_steps, "observations": observations, "actions": actions}
 
 
 def env_seed(run_seed: int, actor: int, env: int) -> int:

@@ -20,7 +20,8 @@ class DescribeTest(unittest.TestCase):
         r = describe("gym:CartPole-v1")
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(json.loads(r.stdout), {"env": "gym:CartPole-v1", "gym_id": "CartPole-v1", "obs_dim": 4,
-                                                "n_actions": 2, "max_episode_steps": 500})
+                                                "n_actions": 2, "max_episode_steps": 500, "observations": None,
+                                                "actions": None})
 
     def test_builtin_name_maps_to_its_twin(self):
         r = describe("acrobot-v1")
@@ -40,7 +41,9 @@ class DescribeTest(unittest.TestCase):
         r = describe("gym:Pendulum-v1,action-bins=5")
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(json.loads(r.stdout), {"env": "gym:Pendulum-v1,action-bins=5", "gym_id": "Pendulum-v1",
-                                                "obs_dim": 3, "n_actions": 5, "max_episode_steps": 200})
+                                                "obs_dim": 3, "n_actions": 5, "max_episode_steps": 200,
+                                                "observations": None,
+                                                "actions": "Box(-2.0, 2.0, (1,), float32) as 5 values per dimension"})
 
     def test_too_many_observations(self):
         # A registered env of our own with more observations than a transition carries.
@@ -53,6 +56,7 @@ class DescribeTest(unittest.TestCase):
         r = describe("gym:FrozenLake-v1")
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(json.loads(r.stdout)["obs_dim"], 16)
+        self.assertEqual(json.loads(r.stdout)["observations"], "Discrete(16) flattened")
         s = envs.EnvSet("gym:FrozenLake-v1", 1, 16, 4, 0, 0)
         expected = np.zeros(16, np.float32)
         expected[0] = 1.0  # FrozenLake starts in state 0
@@ -146,6 +150,9 @@ class ActionSpaceTest(unittest.TestCase):
     def test_a_discrete_space_not_from_zero_is_shifted(self):
         n, got = self.played("gym:StartActs-v0", [0, 2])
         self.assertEqual((n, [int(a) for a in got]), (3, [-1, 1]))
+        self.assertEqual(envs.describe("gym:StartActs-v0")["actions"], "Discrete(3, start=-1) shifted by -1")
+        self.assertEqual(envs.describe("gym:MultiActs-v0")["actions"],
+                         "MultiDiscrete([3 2], start=[ 1 -1]) as one joint index")
         env, _, _ = envs.make("gym:CartPole-v1")
         self.assertFalse(hasattr(env, "table"), "a Discrete space from 0 is played as it is")
         env.close()

@@ -110,7 +110,7 @@ fn a_discrete_observation_reaches_the_learner_one_hot_and_frozen_lake_is_learned
     let (save_s, episodes, summary, stderr) =
         train_and_save("gym-frozen-lake", &[&args[..], &["--lockstep", "8", "--episodes", "1500"]].concat());
     assert_eq!(summary["episodes"], 1500, "{summary}\n{stderr}");
-    assert!(stderr.contains("gym:FrozenLake-v1 (Gymnasium's FrozenLake-v1): 16 observations, 4 actions"), "{stderr}");
+    assert!(stderr.contains("gym:FrozenLake-v1 (Gymnasium's FrozenLake-v1): 16 observations (Discrete(16) flattened), 4 actions, 100-step limit"), "{stderr}");
     let last: Vec<f64> = episodes[episodes.len() - 500..].iter().map(|e| e["return"].as_f64().unwrap()).collect();
     assert!(last.iter().all(|&r| r == 0.0 || r == 1.0), "a FrozenLake return is 0 or 1");
     let share = last.iter().sum::<f64>() / 500.0;
@@ -136,7 +136,9 @@ fn a_continuous_action_space_is_binned_and_pendulum_is_learned() {
         train_and_save("gym-pendulum", &[&args[..], &["--lockstep", "8", "--episodes", "100"]].concat());
     assert_eq!(summary["episodes"], 100, "{summary}\n{stderr}");
     assert!(
-        stderr.contains("gym:Pendulum-v1,action-bins=5 (Gymnasium's Pendulum-v1): 3 observations, 5 actions"),
+        stderr.contains(
+            "gym:Pendulum-v1,action-bins=5 (Gymnasium's Pendulum-v1): 3 observations, 5 actions (Box(-2.0, 2.0, (1,), float32) as 5 values per dimension), 200-step limit"
+        ),
         "{stderr}"
     );
     let returns: Vec<f64> = episodes.iter().map(|e| e["return"].as_f64().unwrap()).collect();
