@@ -87,7 +87,7 @@ enum Command {
         /// A policy file (`learner --save FILE`).
         #[arg(long, value_name = "FILE")]
         weights: std::path::PathBuf,
-        /// The environment [default: the one the policy was trained on]; a built-in's policy also plays on its Gymnasium twin (acrobot-v1 on gym:Acrobot-v1).
+        /// The environment [default: the one the policy was trained on]; a built-in's policy also plays on its Gymnasium twin (acrobot-v1 on gym:Acrobot-v1), a gym: one on the same id with other options (gym:Pendulum-v1,action-bins=5,g=12.0).
         #[arg(long)]
         env: Option<EnvName>,
         /// The Python interpreter serving a gym: environment [default: $RL_PYTHON, else python3 on PATH].
@@ -384,11 +384,17 @@ fn eval(
         .parse()
         .map_err(|_| anyhow::anyhow!("{}: unknown environment '{}'", weights.display(), policy.env))?;
     let env = env.unwrap_or_else(|| trained_on.clone());
-    let on_twin =
-        matches!((&trained_on, &env), (EnvName::Builtin(id), EnvName::Gym(_)) if env.gym_id() == gym_twin(*id));
-    if env != trained_on && !on_twin {
+    // Where else the policy may play: a built-in's on its Gymnasium twin, a
+    // gym: one on the same id with other options (other dynamics, another time
+    // limit); what does not fit is then refused by the fit probe.
+    let also = match (&trained_on, &env) {
+        (EnvName::Builtin(id), EnvName::Gym(_)) => env.gym_id() == gym_twin(*id),
+        (EnvName::Gym(_), EnvName::Gym(_)) => env.gym_id() == trained_on.gym_id(),
+        _ => false,
+    };
+    if env != trained_on && !also {
         bail!(
-            "{}: a policy for {trained_on}, not {env} (a built-in's policy also plays on its Gymnasium twin: acrobot-v1 on gym:Acrobot-v1, mountaincar-v0 on gym:MountainCar-v0, cartpole-v1 on gym:CartPole-v1)",
+            "{}: a policy for {trained_on}, not {env} (a built-in's policy also plays on its Gymnasium twin: acrobot-v1 on gym:Acrobot-v1, mountaincar-v0 on gym:MountainCar-v0, cartpole-v1 on gym:CartPole-v1; a gym: one on the same id with other options)",
             weights.display()
         );
     }

@@ -190,9 +190,11 @@ impl Served {
 
     /// Whether the served environment fits a policy of `obs_dim` inputs and
     /// `n_actions` actions: one reset (which also makes the environment, so
-    /// one that cannot be made is found before anything depends on it) and
-    /// one step with the last action. `Some(why)` when it does not fit: its
-    /// observations have another length, or it refused that step. (An
+    /// one that cannot be made is found before anything depends on it), one
+    /// step with the action after the last, then one with the last.
+    /// `Some(why)` when it does not fit: its observations have another
+    /// length, it took the action after the last (it has more actions), or it
+    /// refused the last. (An
     /// evaluation's first reset carries its own seed, so this changes none
     /// of its episodes.)
     ///
@@ -206,8 +208,17 @@ impl Served {
             return Ok(Some(format!("its observations have {len} values")));
         }
         self.observation(&reply, &mut vec![0.0; obs_dim])?;
+        let step = |a: usize| format!("{{\"cmd\":\"step\",\"action\":{a}}}");
+        // One action past the policy's must be refused: an env with more
+        // actions would take the policy's indices with other meanings (a
+        // policy of 5 torques on 7).
+        match self.ask(&step(n_actions)) {
+            Ok(_) => return Ok(Some(format!("it takes action {n_actions} too: it has more actions"))),
+            Err(e) if !matches!(self.child.try_wait(), Ok(None)) => return Err(e),
+            Err(_) => {}
+        }
         let last = n_actions.saturating_sub(1);
-        match self.ask(&format!("{{\"cmd\":\"step\",\"action\":{last}}}")) {
+        match self.ask(&step(last)) {
             Ok(_) => Ok(None),
             // Refused by a server that serves on; one that died is not a misfit.
             Err(e) if matches!(self.child.try_wait(), Ok(None)) => {
@@ -375,8 +386,13 @@ done"#;
             ("short", "read -r line; echo '{\"obs\":[0.0]}'", "does not fit: its observations have 1 values"),
             (
                 "fewer actions",
-                "read -r line; echo '{\"obs\":[0.0,1.0]}'; read -r line; echo '{\"error\":\"action 1 not in Discrete(1)\"}'; cat >/dev/null",
+                "read -r line; echo '{\"obs\":[0.0,1.0]}'; while read -r line; do echo '{\"error\":\"action 1 not in Discrete(1)\"}'; done",
                 "a policy of 2 observations and 2 actions does not fit: a step with action 1 was refused: action 1 not in Discrete(1)",
+            ),
+            (
+                "more actions",
+                "read -r line; echo '{\"obs\":[0.0,1.0]}'; while read -r line; do echo '{\"obs\":[0.0,1.0],\"reward\":0.0,\"terminated\":false,\"truncated\":false}'; done",
+                "a policy of 2 observations and 2 actions does not fit: it takes action 2 too: it has more actions",
             ),
             ("nan", "read -r line; echo '{\"obs\":[null,1.0]}'", "a non-finite observation value"),
         ];
@@ -385,7 +401,11 @@ done"#;
             let err = returns.unwrap_err().to_string();
             assert!(err.contains(expected), "{name}: {err}");
             assert!(err.contains("-m rl_actor serve gym:Fake-v0"), "{name}: {err}");
-            assert_eq!(err.contains("does not fit"), name == "short" || name == "fewer actions", "{name}: {err}");
+            assert_eq!(
+                err.contains("does not fit"),
+                ["short", "fewer actions", "more actions"].contains(&name),
+                "{name}: {err}"
+            );
             std::fs::remove_dir_all(dir).unwrap();
         }
     }

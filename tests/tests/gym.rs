@@ -147,6 +147,22 @@ fn a_continuous_action_space_is_binned_and_pendulum_is_learned() {
     assert!(first < -800.0 && last > -400.0, "the first 20 episodes' mean {first:.1}, the last 20's {last:.1}");
     let line = eval_json(&save_s, env, 20, 77, &py);
     assert!(line["mean"].as_f64().unwrap() > -400.0, "{line}");
+    // The same id with other options: the first 50 steps of the same episodes
+    // (every step costs something, so the return is higher).
+    let short = "gym:Pendulum-v1,action-bins=5,max_episode_steps=50";
+    let out = launcher(
+        &["eval", "--weights", &save_s, "--env", short, "--episodes", "20", "--seed", "77", "--json"],
+        Some(&py),
+    );
+    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
+    let part: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    assert_eq!(part["env"], short);
+    assert!(part["mean"].as_f64() > line["mean"].as_f64(), "50 steps {part}, 200 steps {line}");
+    let out = launcher(&["eval", "--weights", &save_s, "--env", "gym:Pendulum-v1"], Some(&py));
+    fails_saying(&out, &["is continuous: give its name the option action-bins=K"]);
+    // 7 torques would take the policy's 5 indices with other meanings.
+    let out = launcher(&["eval", "--weights", &save_s, "--env", "gym:Pendulum-v1,action-bins=7"], Some(&py));
+    fails_saying(&out, &["a policy of 3 observations and 5 actions does not fit: it takes action 5 too"]);
 }
 
 /// Measured: the tuned DQN with one Rust actor on acrobot-v1 and one Python
