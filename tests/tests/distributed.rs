@@ -122,7 +122,7 @@ fn segments_of(stderr: &str) -> Vec<String> {
 fn a_clean_run_has_no_leftovers_to_remove() {
     let dir = scratch("dist-clean-end");
     let out = Command::new(bin("launcher"))
-        .args(["--actors", "2", "--algo", "dqn", "--hidden", "64,64", "--episodes", "40", "--seed", "3", "--metrics"])
+        .args(["--actors", "2", "--algo", "dqn", "--hidden", "64,64", "--episodes", "100", "--seed", "3", "--metrics"])
         .arg(dir.join("m.jsonl"))
         .args(["--status-every", "0.5"])
         .output()
