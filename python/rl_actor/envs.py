@@ -44,7 +44,9 @@ start states.
 
 Every observation is checked (shape ``(obs_dim,)``, finite values), and so
 is every reward: a fault is an :class:`EnvError` naming the env id, the
-environment's index and the step. :meth:`EnvSet.step` checks the K results
+environment's index and the step; so is an exception the env raises in a
+reset or a step. ``describe`` resets the env and steps it once, so that one
+its options break fails before a run starts. :meth:`EnvSet.step` checks the K results
 of a step together — one conversion of the K observations to a ``(K,
 obs_dim)`` float32 block, one ``isfinite`` over it, the same for the K
 rewards — and only when that fails looks at each env in turn for the first
@@ -106,16 +108,22 @@ def split_name(name: str) -> tuple[str, int | None, dict]:
         elif key in kwargs:
             raise EnvError(f"{name}: {key} is given twice")
         else:
-            kwargs[key] = option_value(value)
+            try:
+                kwargs[key] = option_value(value)
+            except ValueError as e:
+                raise EnvError(f"{name}: {key}={value}: {e}") from None
     return gid, bins, kwargs
 
 
 def option_value(text: str):
-    """An option's value: what it reads as in JSON (``true``, ``3``, ``0.5``, ``null``, ``"4"``), or else the
-    text itself (``8x8``)."""
+    """An option's value: what it reads as in JSON (``true``, ``3``, ``0.5``, ``null``, ``"4"``, ``[1, 2]``), or
+    else the text itself (``8x8``); a ``ValueError`` for text that starts as a JSON string, list or object does
+    (``[1``) but is not one."""
     try:
         return json.loads(text)
-    except ValueError:
+    except ValueError as e:
+        if text[:1] in ('"', "[", "{"):
+            raise ValueError(f"not JSON: {e}") from None
         return text
 
 
@@ -274,6 +282,17 @@ def describe(name: str) -> dict:
     from gymnasium.wrappers import FlattenObservation
 
     env, obs_dim, n_actions = make(name)
+    try:
+        # One reset and one step, so that an env its options break (a value of the wrong type) fails here, once,
+        # and not in every actor after the run has started.
+        for what, call in (("a reset", lambda: env.reset(seed=0)), ("a step with action 0", lambda: env.step(0))):
+            try:
+                call()
+            except Exception as e:  # noqa: BLE001 - whatever the env raises is named, not a traceback
+                raise EnvError(f"{name}: {what} raised {type(e).__name__}: {e}") from None
+    except EnvError:
+        env.close()
+        raise
     max_steps = env.spec.max_episode_steps if env.spec is not None else None
     actions = f"{env.env.action_space} {env.how}" if isinstance(env, _joint_action_type()) else None
     inner = env.env if actions is not None else env
@@ -333,8 +352,8 @@ class EnvSet:
         self.obs_dim = obs_dim
         self.steps = 0  # steps taken by every env (they step together), for error messages
         self.obs = np.zeros((k, obs_dim), dtype=np.float32)
-        for e, env in enumerate(self.envs):
-            o, _ = env.reset(seed=env_seed(run_seed, actor, e))
+        for e in range(k):
+            o = self._reset(e, env_seed(run_seed, actor, e))
             self.obs[e] = check_obs(self._label(e), o, obs_dim, 0, "reset observation")
         # What one step collects before checking it as a whole.
         self._step_fns = [env.step for env in self.envs]
@@ -345,6 +364,17 @@ class EnvSet:
     def _label(self, e: int) -> str:
         return f"{self.name} (environment {e})"
 
+    def _raised(self, e: int, what: str, exc: Exception) -> EnvError:
+        return EnvError(f"{self._label(e)}: {what} raised {type(exc).__name__}: {exc} at step {self.steps}")
+
+    def _reset(self, e: int, seed: int | None = None):
+        """The observation of env ``e``'s reset; an :class:`EnvError` for whatever the env raises."""
+        try:
+            o, _ = self.envs[e].reset(seed=seed)
+        except Exception as exc:  # noqa: BLE001 - named, not a traceback
+            raise self._raised(e, "its reset", exc) from None
+        return o
+
     def step(self, actions: np.ndarray, next_obs: np.ndarray, rewards: np.ndarray, flags: np.ndarray) -> list[int]:
         """Step every env with its action; fill ``next_obs`` (the final observation
         for an env that ended), ``rewards`` and ``flags`` (bit 0 terminated, bit 1
@@ -354,7 +384,10 @@ class EnvSet:
         got_obs, got_rewards, got_flags = self._got_obs, self._got_rewards, self._got_flags
         ended = []
         for e, (step, a) in enumerate(zip(self._step_fns, actions.astype(np.int64))):
-            o, r, terminated, truncated, _ = step(a)
+            try:
+                o, r, terminated, truncated, _ = step(a)
+            except Exception as exc:  # noqa: BLE001 - named, not a traceback (a try costs nothing until it raises)
+                raise self._raised(e, f"its step with action {int(a)}", exc) from None
             got_obs[e] = o
             got_rewards[e] = r
             if terminated or truncated:
@@ -367,7 +400,7 @@ class EnvSet:
         flags[...] = got_flags
         self.obs[...] = next_obs
         for e in ended:
-            o, _ = self.envs[e].reset()
+            o = self._reset(e)
             self.obs[e] = check_obs(self._label(e), o, self.obs_dim, self.steps, "reset observation")
         return ended
 

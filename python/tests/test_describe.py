@@ -205,6 +205,32 @@ class KeywordOptionTest(unittest.TestCase):
         self.assertEqual(json.loads(r.stdout)["gym_id"], "FrozenLake-v1")
         self.assertEqual(json.loads(r.stdout)["obs_dim"], 64)
 
+    def test_text_that_starts_as_json_must_be_json(self):
+        with self.assertRaises(ValueError):
+            envs.option_value("[1")
+        with self.assertRaises(envs.EnvError) as e:
+            envs.split_name("gym:FrozenLake-v1,is_slippery=[1")
+        self.assertIn("gym:FrozenLake-v1,is_slippery=[1: is_slippery=[1: not JSON: ", str(e.exception))
+        self.assertEqual(envs.option_value("[1, 2]"), [1, 2])
+
+    def test_an_argument_that_breaks_the_env_fails_in_describe(self):
+        r = describe('gym:Pendulum-v1,action-bins=5,g="x"')
+        self.assertEqual(r.returncode, 2)
+        self.assertIn('gym:Pendulum-v1,action-bins=5,g="x": a step with action 0 raised TypeError', r.stderr)
+        self.assertNotIn("Traceback", r.stderr)
+
+    def test_what_an_env_raises_in_a_step_is_named(self):
+        import tests.wide_env  # noqa: F401 registers RaisesAt2-v0
+
+        s = envs.EnvSet("gym:RaisesAt2-v0", 2, 1, 2, 0, 0)
+        out = (np.zeros((2, 1), np.float32), np.zeros(2), np.zeros(2, np.uint8))
+        s.step(np.zeros(2, np.int64), *out)
+        with self.assertRaises(envs.EnvError) as e:
+            s.step(np.ones(2, np.int64), *out)
+        self.assertEqual(str(e.exception),
+                         "gym:RaisesAt2-v0 (environment 0): its step with action 1 raised RuntimeError: boom at step 2")
+        s.close()
+
     def test_an_argument_the_env_does_not_take_is_named(self):
         with self.assertRaises(envs.EnvError) as e:
             envs.make("gym:CartPole-v1,no_such_arg=1")

@@ -143,3 +143,24 @@ for _id, _space in {
     "HugeActs-v0": spaces.MultiDiscrete([16, 17]),
 }.items():
     gymnasium.register(_id, entry_point=_acts(_space), disable_env_checker=True)
+
+
+class RaisesAt2(gymnasium.Env):
+    """Raises ``RuntimeError("boom")`` in its second step."""
+
+    observation_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+    action_space = spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        if self.t == 2:
+            raise RuntimeError("boom")
+        return np.zeros(1, np.float32), 0.0, False, False, {}
+
+
+gymnasium.register("RaisesAt2-v0", entry_point=RaisesAt2, disable_env_checker=True)
