@@ -146,6 +146,12 @@ impl Served {
         ServeError { what: self.what.clone(), why: why.into() }
     }
 
+    /// Whether the server still runs (after an error: one it answered, not
+    /// its death).
+    fn serving(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+
     /// Why the server stopped answering: its exit and last words.
     fn died(&mut self, how: &str) -> ServeError {
         let _ = self.child.kill();
@@ -214,16 +220,14 @@ impl Served {
         // policy of 5 torques on 7).
         match self.ask(&step(n_actions)) {
             Ok(_) => return Ok(Some(format!("it takes action {n_actions} too: it has more actions"))),
-            Err(e) if !matches!(self.child.try_wait(), Ok(None)) => return Err(e),
+            Err(e) if !self.serving() => return Err(e),
             Err(_) => {}
         }
         let last = n_actions.saturating_sub(1);
         match self.ask(&step(last)) {
             Ok(_) => Ok(None),
             // Refused by a server that serves on; one that died is not a misfit.
-            Err(e) if matches!(self.child.try_wait(), Ok(None)) => {
-                Ok(Some(format!("a step with action {last} was refused: {}", e.why)))
-            }
+            Err(e) if self.serving() => Ok(Some(format!("a step with action {last} was refused: {}", e.why))),
             Err(e) => Err(e),
         }
     }

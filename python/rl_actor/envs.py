@@ -174,19 +174,20 @@ def make(name: str):
         env.close()
         raise EnvError(f"{name} gives {obs_dim} observations; a transition carries at most {OBS_MAX} (OBS_MAX)")
     try:
-        table = action_table(name, act_space, bins)
+        played = action_table(name, act_space, bins)
     except EnvError:
         env.close()
         raise
-    if table is None:
+    if played is None:
         return env, obs_dim, int(act_space.n)
-    how = {spaces.Discrete: f"shifted by {getattr(act_space, 'start', 0)}", spaces.Box: f"as {bins} values per dimension"}
-    return joint_action(env, table, how.get(type(act_space), "as one joint index")), obs_dim, len(table)
+    table, how = played
+    return joint_action(env, table, how), obs_dim, len(table)
 
 
 def action_table(name: str, space, bins: int | None):
-    """The env's actions for indices ``0..n`` as the rows of one array (see the module doc), or ``None`` for a
-    ``Discrete`` space from 0, which is played as it is; an :class:`EnvError` for a space that cannot be."""
+    """The env's actions for indices ``0..n`` as the rows of one array (see the module doc) and how they are
+    played in words (``as 5 values per dimension``), or ``None`` for a ``Discrete`` space from 0, which is played
+    as it is; an :class:`EnvError` for a space that cannot be."""
     from gymnasium import spaces
 
     if bins is not None and not isinstance(space, spaces.Box):
@@ -194,7 +195,8 @@ def action_table(name: str, space, bins: int | None):
     if isinstance(space, spaces.Discrete):
         n = int(space.n)
         check_actions(name, space, n)
-        return None if int(space.start) == 0 else int(space.start) + np.arange(n, dtype=np.int64)
+        start = int(space.start)
+        return None if start == 0 else (start + np.arange(n, dtype=np.int64), f"shifted by {start}")
     if isinstance(space, spaces.MultiDiscrete):
         parts, start, dtype = space.nvec, space.start, space.dtype
     elif isinstance(space, spaces.MultiBinary):
@@ -225,7 +227,8 @@ def action_table(name: str, space, bins: int | None):
         values = grid[digits, np.arange(digits.shape[1])]
     else:
         values = digits + np.asarray(start).reshape(-1)
-    return values.astype(dtype).reshape((n, *space.shape))
+    how = f"as {bins} values per dimension" if isinstance(space, spaces.Box) else "as one joint index"
+    return values.astype(dtype).reshape((n, *space.shape)), how
 
 
 def check_actions(name: str, space, n: int) -> None:
@@ -245,13 +248,14 @@ def _joint_action_type():
 
         def __init__(self, env, table: np.ndarray, how: str):
             super().__init__(env)
+            table.flags.writeable = False  # an env that writes to its action is an error, not a changed table
             self.table = table
+            self.rows = list(table)  # made once: a step looks its action up, allocating nothing
             self.how = how  # how the index is played, for describe: "as 5 values per dimension"
             self.action_space = spaces.Discrete(len(table))
 
         def action(self, action):
-            a = self.table[action]
-            return a.copy() if isinstance(a, np.ndarray) else a  # a row of its own: an env may write to it
+            return self.rows[action]
 
     return JointAction
 

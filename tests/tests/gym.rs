@@ -33,11 +33,13 @@ fn fails_saying(out: &Output, needles: &[&str]) {
     }
 }
 
-/// `launcher eval --weights save --episodes N --seed S --json` with `python`:
-/// its one JSON line, checked to name `env` and `episodes` episodes.
-fn eval_json(save: &str, env: &str, episodes: u64, seed: u64, python: &Path) -> serde_json::Value {
+/// `launcher eval --weights save --episodes N --seed S --json` and `extra`
+/// with `python`: its one JSON line, checked to name `env` and `episodes`
+/// episodes.
+fn eval_json(save: &str, env: &str, episodes: u64, seed: u64, extra: &[&str], python: &Path) -> serde_json::Value {
     let (n, seed) = (episodes.to_string(), seed.to_string());
-    let out = launcher(&["eval", "--weights", save, "--episodes", &n, "--seed", &seed, "--json"], Some(python));
+    let args = [&["eval", "--weights", save, "--episodes", &n, "--seed", &seed, "--json"], extra].concat();
+    let out = launcher(&args, Some(python));
     assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
     let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
     assert_eq!((line["env"].as_str(), line["episodes"].as_u64()), (Some(env), Some(episodes)), "{line}");
@@ -81,14 +83,14 @@ fn dqn_learns_cartpole_with_two_python_actors_and_eval_plays_it_through_gymnasiu
     assert!(stderr.contains("learner and 2 Python actors"), "{stderr}");
     assert!(episodes.iter().any(|e| e["actor"] == 0) && episodes.iter().any(|e| e["actor"] == 1));
 
-    let line = eval_json(&save_s, "gym:CartPole-v1", 10, 5, &py);
+    let line = eval_json(&save_s, "gym:CartPole-v1", 10, 5, &[], &py);
     // A return is the episode's length: 1 to 500; a learned policy balances far longer than a random one (~22).
     let (mean, min, max) =
         (line["mean"].as_f64().unwrap(), line["min"].as_f64().unwrap(), line["max"].as_f64().unwrap());
     // Measured: 500 in each of the 10 greedy episodes.
     assert!(min >= 1.0 && max <= 500.0 && mean >= 475.0, "greedy returns {line}");
     // The same policy and seed play the same episodes (Gymnasium seeded by the first reset).
-    assert_eq!(eval_json(&save_s, "gym:CartPole-v1", 10, 5, &py)["mean"], line["mean"]);
+    assert_eq!(eval_json(&save_s, "gym:CartPole-v1", 10, 5, &[], &py)["mean"], line["mean"]);
 
     // A CartPole policy is not an Acrobot one.
     let out = launcher(&["eval", "--weights", &save_s, "--env", "acrobot-v1"], Some(&py));
@@ -115,7 +117,7 @@ fn a_discrete_observation_reaches_the_learner_one_hot_and_frozen_lake_is_learned
     assert!(last.iter().all(|&r| r == 0.0 || r == 1.0), "a FrozenLake return is 0 or 1");
     let share = last.iter().sum::<f64>() / 500.0;
     assert!(share >= 0.3, "the last 500 episodes reached the goal in {:.1} %", 100.0 * share);
-    let line = eval_json(&save_s, "gym:FrozenLake-v1", 100, 77, &py);
+    let line = eval_json(&save_s, "gym:FrozenLake-v1", 100, 77, &[], &py);
     assert!((0.0..=1.0).contains(&line["mean"].as_f64().unwrap()), "{line}");
 }
 
@@ -145,18 +147,12 @@ fn a_continuous_action_space_is_binned_and_pendulum_is_learned() {
     let mean = |r: &[f64]| r.iter().sum::<f64>() / r.len() as f64;
     let (first, last) = (mean(&returns[..20]), mean(&returns[returns.len() - 20..]));
     assert!(first < -800.0 && last > -400.0, "the first 20 episodes' mean {first:.1}, the last 20's {last:.1}");
-    let line = eval_json(&save_s, env, 20, 77, &py);
+    let line = eval_json(&save_s, env, 20, 77, &[], &py);
     assert!(line["mean"].as_f64().unwrap() > -400.0, "{line}");
     // The same id with other options: the first 50 steps of the same episodes
     // (every step costs something, so the return is higher).
     let short = "gym:Pendulum-v1,action-bins=5,max_episode_steps=50";
-    let out = launcher(
-        &["eval", "--weights", &save_s, "--env", short, "--episodes", "20", "--seed", "77", "--json"],
-        Some(&py),
-    );
-    assert!(out.status.success(), "eval failed: {}", String::from_utf8_lossy(&out.stderr));
-    let part: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
-    assert_eq!(part["env"], short);
+    let part = eval_json(&save_s, short, 20, 77, &["--env", short], &py);
     assert!(part["mean"].as_f64() > line["mean"].as_f64(), "50 steps {part}, 200 steps {line}");
     let out = launcher(&["eval", "--weights", &save_s, "--env", "gym:Pendulum-v1"], Some(&py));
     fails_saying(&out, &["is continuous: give its name the option action-bins=K"]);
