@@ -56,6 +56,9 @@ struct Cli {
     /// Seconds between the launcher's status lines in a run with actors.
     #[arg(long, default_value_t = 5.0)]
     status_every: f64,
+    /// Seconds the learner may wait on an actor that could step and sends nothing (a hung environment, a stopped process) before the launcher kills it and restarts it as a failed actor (--max-restarts); 0 never does. An actor on another host is only named. A healthy actor is silent for the time it takes to step one batch: raise this for an environment slower than that.
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    actor_timeout: f64,
     /// Of the --actors, the last K are Python actors (python -m rl_actor) stepping Gymnasium's twin of the built-in env [default: 0; with --env gym:ID, all of them].
     #[arg(long, value_name = "K")]
     python_actors: Option<usize>,
@@ -162,6 +165,7 @@ const ACTOR_FLAGS: &[(&str, &str)] = &[
     ("max_restarts", "--max-restarts"),
     ("restart_backoff", "--restart-backoff"),
     ("status_every", "--status-every"),
+    ("actor_timeout", "--actor-timeout"),
     ("python_actors", "--python-actors"),
     ("python", "--python"),
     ("gym_module", "--gym-module"),
@@ -273,6 +277,9 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         let Ok(restart_backoff) = std::time::Duration::try_from_secs_f64(cli.restart_backoff) else {
             bail!("--restart-backoff must be a number of seconds ≥ 0");
         };
+        let Ok(actor_timeout) = std::time::Duration::try_from_secs_f64(cli.actor_timeout) else {
+            bail!("--actor-timeout must be a number of seconds ≥ 0 (0: never)");
+        };
         let python = python_actors(cli, actors, &mut cfg)?;
         let mut keep = learner_keep_flags(args)?;
         // The learner evaluates a gym: env through the actors' interpreter.
@@ -287,6 +294,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
             checkpoints: &args.checkpoints,
             max_restarts: cli.max_restarts,
             restart_backoff,
+            actor_timeout: (!actor_timeout.is_zero()).then_some(actor_timeout),
             record: record.as_deref(),
             actors,
             remote,

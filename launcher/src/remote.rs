@@ -167,7 +167,9 @@ pub fn join(args: &JoinArgs, verbose: u8) -> anyhow::Result<()> {
             joined.run, joined.spec.actors
         );
         let plan = plan(args, &opts, &joined, (&bridge_bin, &actor_bin), verbose.as_deref(), backoff);
-        let outcome = supervise::run(plan);
+        // The learner's silence of each actor stays on its host (the bridge
+        // does not carry it): its launcher names a hung remote actor.
+        let outcome = supervise::run(plan, None);
         let removed = protocol::ipc::RunSpace::for_run(&joined.run).map(|s| s.remove_leftovers()).unwrap_or(0);
         let outcome = outcome?;
         if outcome.learner_status.success() {
@@ -227,6 +229,7 @@ fn plan(
         grace: Duration::from_secs(3),
         max_restarts: args.max_restarts,
         backoff,
+        actor_timeout: None,
     }
 }
 

@@ -13,7 +13,7 @@
 //! [--gym-module M]... [-v]`, supervised and restarted exactly as the Rust
 //! ones are.
 
-use crate::status::StatusLine;
+use crate::status::{StallWatch, Watch};
 use crate::supervise::{self, Child, Plan};
 use anyhow::{Context, bail};
 use learner::cli::RunArgs;
@@ -51,6 +51,9 @@ pub struct RunFlags<'a> {
     pub max_restarts: u32,
     /// Delay before an actor's first restart.
     pub restart_backoff: Duration,
+    /// Kill and restart a local actor the learner has waited on this long
+    /// while it could step (`None`: never).
+    pub actor_timeout: Option<Duration>,
     /// The user's metrics file.
     pub metrics: Option<&'a Path>,
     /// The learner's flags for what the run keeps and how long it runs
@@ -121,6 +124,11 @@ pub(crate) fn sibling(name: &str) -> anyhow::Result<PathBuf> {
 /// How long a child has to end after the launcher's SIGTERM before SIGKILL.
 const GRACE: Duration = Duration::from_secs(3);
 
+/// Seconds past `--actor-timeout` at which the learner gives up on hearing
+/// from any actor (`learner --idle-timeout`): time for a hung actor's
+/// restart, and its start, to have worked.
+const IDLE_AFTER_TIMEOUT_S: f64 = 60.0;
+
 /// Run `cfg` with actors; returns once every process has ended and the
 /// run's shared memory is gone.
 ///
@@ -167,6 +175,11 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     learner_args.extend(flags.keep.iter().cloned());
     if let Some(s) = dist.lockstep {
         learner_args.extend(["--lockstep".into(), s.to_string()]);
+    }
+    // The learner's own give-up (nothing from any actor) comes a minute
+    // after the launcher would have restarted a hung actor, not before.
+    if let Some(t) = flags.actor_timeout {
+        learner_args.extend(["--idle-timeout".into(), (t.as_secs_f64() + IDLE_AFTER_TIMEOUT_S).to_string()]);
     }
     learner_args.push(if flags.quiet { "--quiet" } else { "--summary-only" }.into());
     let verbose = (flags.verbose > 0).then(|| format!("-{}", "v".repeat(usize::from(flags.verbose))));
@@ -224,6 +237,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         grace: GRACE,
         max_restarts: flags.max_restarts,
         backoff: flags.restart_backoff,
+        actor_timeout: flags.actor_timeout,
     };
     let mode = match dist.lockstep {
         Some(s) => format!("lockstep rounds of {s} steps per environment"),
@@ -244,10 +258,18 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         );
     }
     tracing::info!(run = %id, config = %config_path.display(), "starting the learner and actors");
-    let status = (!flags.quiet).then(|| StatusLine::spawn(&id, all_actors, flags.status_every));
-    let outcome = supervise::run(plan);
-    if let Some(s) = status {
-        s.stop();
+    let (stalls, watch) = match flags.actor_timeout {
+        Some(after) => {
+            let (to, from) = tokio::sync::mpsc::unbounded_channel();
+            (Some(from), Some(StallWatch { after, local: flags.actors, to }))
+        }
+        None => (None, None),
+    };
+    let line_every = (!flags.quiet).then_some(flags.status_every);
+    let watch = (line_every.is_some() || watch.is_some()).then(|| Watch::spawn(&id, all_actors, line_every, watch));
+    let outcome = supervise::run(plan, stalls);
+    if let Some(w) = watch {
+        w.stop();
     }
     let space = protocol::ipc::RunSpace::for_run(&id)?;
     let removed = space.remove_leftovers();

@@ -1,6 +1,8 @@
-//! The launcher's status line: a thread that watches the run over shared
-//! memory — the learner's [`Status`] and every actor's episode results — and
-//! prints one line every few seconds:
+//! The launcher's watch on a run: a thread that reads the run over shared
+//! memory — the learner's [`Status`], every actor's episode results and the
+//! learner's [`Silence`] of each actor — and does two things with it.
+//!
+//! **The status line** (unless `--quiet`), one every few seconds:
 //!
 //! ```text
 //! launcher: 12.0 s  episodes 123 (61 + 62)  ema -180.2  mean100 -190.5  8.1 k steps/s  3.2 k updates/s  lag 120 (behind: 96 + 130)  rejected 0
@@ -9,39 +11,73 @@
 //! `lag` is the learner's mean policy lag over the run; `behind` says, per
 //! actor index, how many weights versions (updates) the learner is now past
 //! the weights that actor played its latest episode with. (The learner's
-//! duty cycle is in its own lines: `[learner] learner: duty cycle …`.)
+//! duty cycle is in its own lines: `[learner] learner: duty cycle …`.) While
+//! the learner has waited more than [`SHOWN_SILENCE`] on an actor that could
+//! step, the line ends with `waiting on actor 1 (12.0 s)`.
+//!
+//! **Hung actors** (`--actor-timeout T`): each time the learner says it has
+//! waited at least `T` on a local actor, that actor's index goes to the
+//! supervisor as a [`Stall`] (which kills and restarts it,
+//! [`crate::supervise`]); an actor on another host is only named, once per
+//! silence, since its launcher is the one that can restart it.
 //!
 //! It waits on a timer (100 ms), never spins, and only reads; if it cannot
 //! open the run's services it says so once and the run goes on without it.
 
 use protocol::ipc::RunSpace;
-use protocol::{EpisodeResult, Status};
+use protocol::{EpisodeResult, Silence, Status};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+use tokio::sync::mpsc::UnboundedSender;
 
-/// The running watcher; [`StatusLine::stop`] ends it.
-pub struct StatusLine {
+/// The least silence the status line shows (a healthy actor's are
+/// milliseconds: the time to step one batch).
+pub const SHOWN_SILENCE: Duration = Duration::from_secs(2);
+
+/// The learner has waited `silent` on local actor `actor`, which could step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stall {
+    /// The actor's index.
+    pub actor: usize,
+    /// How long.
+    pub silent: Duration,
+}
+
+/// Where stalls go: actors silent for at least `after`, of indices below
+/// `local` (the others run on other hosts), are sent to `to`.
+pub struct StallWatch {
+    /// `--actor-timeout`.
+    pub after: Duration,
+    /// Actors on this host (the first indices).
+    pub local: usize,
+    /// The supervisor's end.
+    pub to: UnboundedSender<Stall>,
+}
+
+/// The running watcher; [`Watch::stop`] ends it.
+pub struct Watch {
     stop: Arc<AtomicBool>,
     handle: Option<JoinHandle<()>>,
 }
 
-impl StatusLine {
-    /// Watch run `run` of `actors` actors, printing every `every`.
-    pub fn spawn(run: &str, actors: usize, every: Duration) -> StatusLine {
+impl Watch {
+    /// Watch run `run` of `actors` actors, printing a status line every
+    /// `line_every` (none if `None`) and sending stalls to `stalls`.
+    pub fn spawn(run: &str, actors: usize, line_every: Option<Duration>, stalls: Option<StallWatch>) -> Watch {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let run = run.to_string();
         let handle = std::thread::Builder::new()
-            .name("status".into())
+            .name("watch".into())
             .spawn(move || {
-                if let Err(e) = watch(&run, actors, every, &flag) {
-                    eprintln!("launcher: no status lines ({e})");
+                if let Err(e) = watch(&run, actors, line_every, stalls.as_ref(), &flag) {
+                    eprintln!("launcher: no status lines and no watch on hung actors ({e})");
                 }
             })
             .ok();
-        StatusLine { stop, handle }
+        Watch { stop, handle }
     }
 
     /// Stop watching (its shared-memory ports are gone when this returns).
@@ -53,14 +89,23 @@ impl StatusLine {
     }
 }
 
-fn watch(run: &str, actors: usize, every: Duration, stop: &AtomicBool) -> anyhow::Result<()> {
+fn watch(
+    run: &str,
+    actors: usize,
+    line_every: Option<Duration>,
+    stalls: Option<&StallWatch>,
+    stop: &AtomicBool,
+) -> anyhow::Result<()> {
     let space = RunSpace::for_run(run)?;
     let node = space.node("launcher")?;
     let status = space.status(&node)?.samples.subscriber_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let silence = space.silence(&node)?.samples.subscriber_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     let episodes_flow = space.episodes(&node, actors)?;
     let episodes = episodes_flow.samples.subscriber_builder().create().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     let mut per_actor = vec![0u64; actors];
     let mut versions: Vec<Option<u64>> = vec![None; actors];
+    let mut silent = vec![Duration::ZERO; actors];
+    let mut named = vec![false; actors];
     let mut latest: Option<Status> = None;
     let mut previous: Option<Status> = None;
     let mut last_print = Instant::now();
@@ -78,10 +123,35 @@ fn watch(run: &str, actors: usize, every: Duration, stop: &AtomicBool) -> anyhow
         while let Ok(Some(sample)) = status.receive() {
             latest = Some(*sample.payload());
         }
-        if last_print.elapsed() >= every
+        let mut fresh = false;
+        while let Ok(Some(sample)) = silence.receive() {
+            let payload: &[Silence] = sample.payload();
+            for (s, p) in silent.iter_mut().zip(payload) {
+                *s = Duration::from_millis(p.ms);
+            }
+            fresh = true;
+        }
+        if let Some(w) = stalls.filter(|_| fresh) {
+            for (actor, &silent) in silent.iter().enumerate() {
+                let over = silent >= w.after;
+                if over && actor < w.local {
+                    // The supervisor is gone only when the run is ending.
+                    let _ = w.to.send(Stall { actor, silent });
+                } else if over && !named[actor] {
+                    eprintln!(
+                        "launcher: actor {actor} (on another host) has sent nothing for {:.1} s while it could step; \
+                         its host's launcher can restart it",
+                        silent.as_secs_f64()
+                    );
+                }
+                named[actor] = over;
+            }
+        }
+        if let Some(every) = line_every
+            && last_print.elapsed() >= every
             && let Some(s) = latest
         {
-            eprintln!("launcher: {}", line(&s, previous.as_ref(), &per_actor, &versions));
+            eprintln!("launcher: {}", line(&s, previous.as_ref(), &per_actor, &versions, &silent));
             previous = latest;
             last_print = Instant::now();
         }
@@ -90,9 +160,15 @@ fn watch(run: &str, actors: usize, every: Duration, stop: &AtomicBool) -> anyhow
 }
 
 /// One status line from the learner's latest status (rates against the one
-/// before), the episodes each actor reported and the weights version of
-/// each actor's latest episode.
-fn line(s: &Status, before: Option<&Status>, per_actor: &[u64], versions: &[Option<u64>]) -> String {
+/// before), the episodes each actor reported, the weights version of each
+/// actor's latest episode, and how long the learner has waited on each.
+fn line(
+    s: &Status,
+    before: Option<&Status>,
+    per_actor: &[u64],
+    versions: &[Option<u64>],
+    silent: &[Duration],
+) -> String {
     let dt = before.map_or(s.elapsed_s, |b| s.elapsed_s - b.elapsed_s).max(1e-9);
     let rate = |now: u64, then: u64| (now.saturating_sub(then)) as f64 / dt / 1e3;
     let steps = rate(s.env_steps, before.map_or(0, |b| b.env_steps));
@@ -103,8 +179,19 @@ fn line(s: &Status, before: Option<&Status>, per_actor: &[u64], versions: &[Opti
         .map(|v| v.map_or_else(|| "-".to_string(), |v| s.updates.saturating_sub(v).to_string()))
         .collect::<Vec<_>>()
         .join(" + ");
+    let waiting: Vec<String> = silent
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| **d >= SHOWN_SILENCE)
+        .map(|(i, d)| format!("{i} ({:.1} s)", d.as_secs_f64()))
+        .collect();
+    let waiting = match waiting.len() {
+        0 => String::new(),
+        1 => format!("  waiting on actor {}", waiting[0]),
+        _ => format!("  waiting on actors {}", waiting.join(", ")),
+    };
     format!(
-        "{:.1} s  episodes {} ({split})  ema {:.1}  mean100 {:.1}  {steps:.1} k steps/s  {updates:.1} k updates/s  lag {:.0} (behind: {behind})  rejected {}",
+        "{:.1} s  episodes {} ({split})  ema {:.1}  mean100 {:.1}  {steps:.1} k steps/s  {updates:.1} k updates/s  lag {:.0} (behind: {behind})  rejected {}{waiting}",
         s.elapsed_s, s.episodes, s.ema, s.mean100, s.lag_avg, s.rejected
     )
 }
@@ -117,9 +204,15 @@ mod tests {
     fn the_line_gives_rates_since_the_last_status() {
         let a = Status { elapsed_s: 10.0, env_steps: 10_000, updates: 5_000, ..Status::default() };
         let b = Status { elapsed_s: 12.0, episodes: 7, env_steps: 18_000, updates: 9_000, ema: -150.0, ..a };
-        let text = line(&b, Some(&a), &[3, 4, 0], &[Some(8_990), Some(8_000), None]);
+        let ms = Duration::from_millis;
+        let text = line(&b, Some(&a), &[3, 4, 0], &[Some(8_990), Some(8_000), None], &[ms(3), ms(40), ms(0)]);
         assert!(text.contains("episodes 7 (3 + 4 + 0)"), "{text}");
         assert!(text.contains("(behind: 10 + 1000 + -)"), "{text}");
         assert!(text.contains("4.0 k steps/s") && text.contains("2.0 k updates/s"), "{text}");
+        assert!(text.ends_with("rejected 0"), "no actor waited on for long: {text}");
+        let text = line(&b, Some(&a), &[3, 4, 0], &[None, None, None], &[ms(3), ms(12_040), ms(0)]);
+        assert!(text.ends_with("rejected 0  waiting on actor 1 (12.0 s)"), "{text}");
+        let text = line(&b, Some(&a), &[3, 4, 0], &[None, None, None], &[ms(2_000), ms(12_040), ms(0)]);
+        assert!(text.ends_with("waiting on actors 0 (2.0 s), 1 (12.0 s)"), "{text}");
     }
 }

@@ -19,6 +19,14 @@
 //! below (rather than left waiting for its idle timeout), and the outcome
 //! says so ([`Outcome::no_actors_left`]).
 //!
+//! A hung actor — one the learner has waited on for `actor_timeout` while
+//! it could step ([`Stall`]s from the run's watch, [`crate::status`]) — is
+//! killed (SIGKILL to its group: a stopped or stuck process ends too) with a
+//! message saying why, and is then a failed actor like any other: reported,
+//! restarted with backoff, given up on after `max_restarts`. A stall of an
+//! actor that has run for less than `actor_timeout` since its (re)start is
+//! ignored: the learner's clock for it counts from before the restart.
+//!
 //! Shutdown, which ends every run:
 //! - when the learner exits, every actor still running gets SIGTERM, then
 //!   `grace` to exit, then SIGKILL; after a learner that succeeded (and so
@@ -37,9 +45,11 @@ use std::process::ExitStatus;
 use std::sync::Arc;
 use std::time::Duration;
 
+use crate::status::Stall;
 use anyhow::Context;
 use running::{Running, first_exit, wait_all};
 use tokio::signal::unix::{Signal, SignalKind, signal};
+use tokio::sync::mpsc::UnboundedReceiver;
 use tokio::time::Instant;
 
 mod running;
@@ -70,6 +80,9 @@ pub struct Plan {
     pub learner_resume: Option<Child>,
     /// Delay before an actor's first restart (doubled for each further one).
     pub backoff: Duration,
+    /// Kill (then restart) an actor the learner has waited on this long
+    /// while it could step (`None`: never).
+    pub actor_timeout: Option<Duration>,
 }
 
 /// How every child ended.
@@ -97,7 +110,7 @@ pub struct Outcome {
 /// Errors if the runtime cannot be built, if a child cannot be started (the
 /// children already started are stopped first), or if the learner's exit
 /// status cannot be read.
-pub fn run(plan: Plan) -> anyhow::Result<Outcome> {
+pub fn run(plan: Plan, stalls: Option<UnboundedReceiver<Stall>>) -> anyhow::Result<Outcome> {
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -105,7 +118,7 @@ pub fn run(plan: Plan) -> anyhow::Result<Outcome> {
     runtime.block_on(async {
         let sink = stderr_sink();
         let stop = StopRequests::from_signals(&sink);
-        supervise(plan, stop, sink).await
+        supervise(plan, stop, stalls, sink).await
     })
 }
 
@@ -200,7 +213,12 @@ async fn at(when: &mut Option<Instant>) {
     }
 }
 
-async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow::Result<Outcome> {
+async fn supervise(
+    plan: Plan,
+    mut requests: StopRequests,
+    mut stalls: Option<UnboundedReceiver<Stall>>,
+    sink: Sink,
+) -> anyhow::Result<Outcome> {
     let mut learner = [Running::spawn(&plan.learner, &sink)?];
     let mut actors = Vec::with_capacity(plan.actors.len());
     for actor in &plan.actors {
@@ -276,6 +294,21 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
                     }
                 }
             }
+            stall = next_stall(&mut stalls) => {
+                if let (Some(after), Some(actor)) = (plan.actor_timeout, actors.get_mut(stall.actor))
+                    && actor.is_running()
+                    && !actor.killed
+                    && actor.started.elapsed() >= after
+                {
+                    sink(&format!(
+                        "launcher: {} has sent nothing for {:.1} s while it could step (a hung environment, or a stopped \
+                         process; a slow one needs a larger --actor-timeout than {:.1} s); killing it",
+                        actor.name, stall.silent.as_secs_f64(), after.as_secs_f64()
+                    ));
+                    actor.signal(libc::SIGKILL, &sink);
+                    actor.killed = true;
+                }
+            }
             i = next_restart(&pending) => {
                 pending[i] = None;
                 restarts[i] += 1;
@@ -319,6 +352,18 @@ async fn supervise(plan: Plan, mut requests: StopRequests, sink: Sink) -> anyhow
     })
 }
 
+/// The next stall from the run's watch; never if there is no watch or it
+/// has ended.
+async fn next_stall(stalls: &mut Option<UnboundedReceiver<Stall>>) -> Stall {
+    if let Some(rx) = stalls.as_mut()
+        && let Some(stall) = rx.recv().await
+    {
+        return stall;
+    }
+    *stalls = None;
+    std::future::pending().await
+}
+
 /// Resolves when the earliest pending restart is due, with its actor's
 /// index; never if none is pending.
 async fn next_restart(pending: &[Option<Instant>]) -> usize {
@@ -352,12 +397,20 @@ mod tests {
     }
 
     fn supervise_now(plan: Plan, stop_after: Option<Duration>) -> (anyhow::Result<Outcome>, Vec<String>) {
+        supervise_with_stalls(plan, stop_after, None)
+    }
+
+    fn supervise_with_stalls(
+        plan: Plan,
+        stop_after: Option<Duration>,
+        stalls: Option<UnboundedReceiver<Stall>>,
+    ) -> (anyhow::Result<Outcome>, Vec<String>) {
         let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
         let (sink, seen) = capture();
         let result = runtime.block_on(async {
             let requests =
                 StopRequests { interrupt: None, terminate: None, at: stop_after.map(|after| Instant::now() + after) };
-            supervise(plan, requests, sink).await
+            supervise(plan, requests, stalls, sink).await
         });
         let seen = seen.lock().unwrap().clone();
         (result, seen)
@@ -372,6 +425,7 @@ mod tests {
             max_restarts: 0,
             learner_resume: None,
             backoff: Duration::ZERO,
+            actor_timeout: None,
         };
         let started = StdInstant::now();
         let (result, _) = supervise_now(plan, None);
@@ -396,6 +450,7 @@ mod tests {
             max_restarts: 0,
             learner_resume: None,
             backoff: Duration::ZERO,
+            actor_timeout: None,
         };
         let (result, seen) = supervise_now(plan, None);
         let outcome = result.unwrap();
@@ -415,6 +470,45 @@ mod tests {
     }
 
     #[test]
+    fn a_hung_actor_is_killed_and_restarted_but_not_right_after_its_restart() {
+        // The watch reports the actor stalled at 0.6 s (it has run 0.6 s,
+        // more than the 0.4-s timeout: killed, restarted 0.1 s later), at
+        // 0.8 s (restarted at most 0.1 s before: ignored) and at 1.8 s
+        // (killed again). A stall of an actor that is not there is ignored.
+        let plan = Plan {
+            learner: sh("learner", "sleep 3"),
+            actors: vec![sh("hung", "echo up >&2; exec sleep 30")],
+            grace: Duration::from_millis(300),
+            max_restarts: 3,
+            learner_resume: None,
+            backoff: Duration::from_millis(100),
+            actor_timeout: Some(Duration::from_millis(400)),
+        };
+        let (to, from) = tokio::sync::mpsc::unbounded_channel();
+        let watch = std::thread::spawn(move || {
+            let t0 = StdInstant::now();
+            for (at_ms, actor) in [(600, 0), (800, 0), (900, 5), (1_800, 0)] {
+                std::thread::sleep((t0 + Duration::from_millis(at_ms)).saturating_duration_since(StdInstant::now()));
+                to.send(Stall { actor, silent: Duration::from_millis(at_ms) }).unwrap();
+            }
+            // Dropping the sender ends the watch; the supervisor goes on.
+        });
+        let (result, seen) = supervise_with_stalls(plan, None, Some(from));
+        watch.join().unwrap();
+        let outcome = result.unwrap();
+        assert!(outcome.learner_status.success(), "{seen:#?}");
+        assert_eq!(outcome.restarts, [2], "{seen:#?}");
+        assert_eq!(seen.iter().filter(|t| *t == "[hung] up").count(), 3, "{seen:#?}");
+        let kills: Vec<_> = seen.iter().filter(|t| t.contains("has sent nothing")).collect();
+        assert_eq!(kills.len(), 2, "{seen:#?}");
+        assert!(kills[0].starts_with("launcher: hung has sent nothing for 0.6 s while it could step"), "{kills:?}");
+        assert!(kills[0].ends_with("a larger --actor-timeout than 0.4 s); killing it"), "{kills:?}");
+        assert!(kills[1].starts_with("launcher: hung has sent nothing for 1.8 s"), "{kills:?}");
+        assert!(seen.iter().any(|t| t == "launcher: restarting hung in 0.2 s (restart 2 of at most 3)"), "{seen:#?}");
+        assert_eq!(outcome.actor_statuses[0].1.unwrap().signal(), Some(libc::SIGTERM), "ended with the run");
+    }
+
+    #[test]
     fn a_failing_actor_is_restarted_with_backoff_until_the_limit() {
         // The actor fails at once, every time; the learner outlives 2 restarts
         // (after 0.1 s, then 0.2 s) but not a third.
@@ -425,6 +519,7 @@ mod tests {
             max_restarts: 2,
             learner_resume: None,
             backoff: Duration::from_millis(100),
+            actor_timeout: None,
         };
         let started = StdInstant::now();
         let (result, seen) = supervise_now(plan, None);
@@ -449,6 +544,7 @@ mod tests {
             max_restarts: 1,
             learner_resume: None,
             backoff: Duration::from_millis(50),
+            actor_timeout: None,
         };
         let started = StdInstant::now();
         let (result, seen) = supervise_now(plan, None);
@@ -469,6 +565,7 @@ mod tests {
             max_restarts: 2,
             learner_resume: Some(sh("learner", "echo resumed >&2; sleep 0.2")),
             backoff: Duration::from_millis(50),
+            actor_timeout: None,
         };
         let (result, seen) = supervise_now(plan, None);
         let outcome = result.unwrap();
@@ -491,6 +588,7 @@ mod tests {
             max_restarts: 0,
             learner_resume: None,
             backoff: Duration::ZERO,
+            actor_timeout: None,
         };
         let (result, seen) = supervise_now(plan, None);
         let outcome = result.unwrap();
@@ -511,6 +609,7 @@ mod tests {
             max_restarts: 0,
             learner_resume: None,
             backoff: Duration::ZERO,
+            actor_timeout: None,
         };
         let (result, seen) = supervise_now(plan, Some(Duration::from_millis(200)));
         let outcome = result.unwrap();
@@ -530,6 +629,7 @@ mod tests {
             max_restarts: 0,
             learner_resume: None,
             backoff: Duration::ZERO,
+            actor_timeout: None,
         };
         let (result, seen) = supervise_now(plan, Some(Duration::from_millis(200)));
         let outcome = result.unwrap();
@@ -546,6 +646,7 @@ mod tests {
             max_restarts: 0,
             learner_resume: None,
             backoff: Duration::ZERO,
+            actor_timeout: None,
         };
         let started = StdInstant::now();
         let (result, _) = supervise_now(plan, None);

@@ -28,7 +28,9 @@
 //! against its wall clock — its duty cycle; near 100 % the actors wait for
 //! the learner, far below it the learner waits for the actors — and keeps
 //! the policy lag of each actor's episodes apart ([`Load`]). Both go to the
-//! observer every [`LOAD_EVERY`] and at the end.
+//! observer every [`LOAD_EVERY`] and at the end. How long it has been
+//! waiting on each actor that could step goes out with its status
+//! ([`crate::silence`]), for the launcher's watch on hung actors.
 
 use crate::agents::{self, Feed};
 use crate::broadcast::WeightsPublisher;
@@ -38,12 +40,13 @@ use crate::grants::CreditGrants;
 use crate::inbox::{Arrival, TransitionInbox};
 use crate::metrics::{DistributedStats, Summary};
 use crate::session::{EpisodeEnd, Observer, Outputs, Session, TrainError};
+use crate::silence::{SilenceClock, can_step};
 use crate::streams::{EpisodeStreams, Finished};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use protocol::control::{EVERY_ACTOR, STOP};
 use protocol::ipc::{IpcError, RunSpace};
-use protocol::{AlgoId, Control, Status, WeightsHeader, unix_ns};
+use protocol::{AlgoId, Control, Silence, Status, WeightsHeader, unix_ns};
 use std::time::{Duration, Instant};
 
 /// Transition batches taken per pass of the asynchronous loop before
@@ -416,6 +419,14 @@ pub fn run_with(
     let status_flow = space.status(&node)?;
     let status: Publisher<ipc::Service, Status, ()> =
         status_flow.samples.publisher_builder().create().map_err(|e| IpcError::port("status publisher")(&e))?;
+    let silence_flow = space.silence(&node)?;
+    let silence: Publisher<ipc::Service, [Silence], ()> = silence_flow
+        .samples
+        .publisher_builder()
+        .initial_max_slice_len(opts.actors)
+        .create()
+        .map_err(|e| IpcError::port("silence publisher")(&e))?;
+    let (mut clock, mut silences) = (SilenceClock::new(opts.actors), Vec::with_capacity(opts.actors));
     // Every service exists now (episodes too, for actors and watchers): the spec goes last.
     let _episodes = space.episodes(&node, opts.actors)?;
     let spec = crate::run_spec::build(cfg, opts, agent.behaviour_net().0, n_actions)
@@ -467,8 +478,17 @@ pub fn run_with(
     let mut housekeeping =
         |run: &mut FedLearner<'_>, inbox: &TransitionInbox, grants: &CreditGrants| -> Result<(), DistributedError> {
             run.session.check_clock_and_signals();
+            let now = Instant::now();
+            for i in 0..opts.actors {
+                let consumed = inbox.consumed(i);
+                clock.look(i, consumed, can_step(grants.granted(i), consumed, opts.envs as u64), now);
+            }
             if last_status.elapsed() >= STATUS_EVERY {
                 status.send_copy(run.status(inbox)).map_err(|e| IpcError::port("send status")(&e))?;
+                clock.write(now, &mut silences);
+                let sample =
+                    silence.loan_slice_uninit(silences.len()).map_err(|e| IpcError::port("loan silence")(&e))?;
+                sample.write_from_slice(&silences).send().map_err(|e| IpcError::port("send silence")(&e))?;
                 last_status = Instant::now();
             }
             if last_load.0.elapsed() >= LOAD_EVERY {

@@ -51,6 +51,7 @@ pub mod report;
 pub mod run_spec;
 pub mod session;
 pub mod shutdown;
+pub mod silence;
 pub mod streams;
 pub mod sum_tree;
 pub mod train;

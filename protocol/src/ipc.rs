@@ -23,7 +23,7 @@
 //! ```
 
 use crate::services::{InvalidRunId, Services};
-use crate::{Control, Credit, EpisodeResult, RunSpec, Status, TransitionWord, WeightsHeader};
+use crate::{Control, Credit, EpisodeResult, RunSpec, Silence, Status, TransitionWord, WeightsHeader};
 use iceoryx2::node::{NodeCreationFailure, NodeView};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventPortFactory;
@@ -275,6 +275,37 @@ impl RunSpace {
         let name = service_name(&self.services.status)?;
         let samples = latest_kept(node, &name, "status service", Latest { buffer: 1, subscribers: 4, nodes: 8 })?;
         Ok(StatusFlow { samples })
+    }
+}
+
+/// The silence flow: how long the learner has been waiting on each actor
+/// (`rl/<run>/silence`, `[Silence]`, the latest kept), for the launcher's
+/// watch on hung actors.
+pub struct SilenceFlow {
+    /// The publish-subscribe service.
+    pub samples: PortFactory<ipc::Service, [Silence], ()>,
+}
+
+impl RunSpace {
+    /// Open (or create) the run's silence flow: history 1, buffer 1, safe
+    /// overflow, 2 publishers, 4 subscribers, 8 nodes (as the status flow).
+    ///
+    /// # Errors
+    /// iceoryx2 refused the service.
+    pub fn silence(&self, node: &Node<ipc::Service>) -> Result<SilenceFlow, IpcError> {
+        let name = service_name(&self.services.silence)?;
+        let samples = open_with_retry("silence service", || {
+            node.service_builder(&name)
+                .publish_subscribe::<[Silence]>()
+                .history_size(1)
+                .subscriber_max_buffer_size(1)
+                .enable_safe_overflow(true)
+                .max_publishers(2)
+                .max_subscribers(4)
+                .max_nodes(8)
+                .open_or_create()
+        })?;
+        Ok(SilenceFlow { samples })
     }
 }
 

@@ -53,7 +53,7 @@ pub use episode::EpisodeResult;
 pub use ids::{AlgoId, UnknownId};
 pub use services::{InvalidRunId, Services};
 pub use spec::RunSpec;
-pub use status::Status;
+pub use status::{Silence, Status};
 pub use transition::{
     ACTIONS_MAX, Batch, BatchLengthError, HEADER_WORDS, OBS_MAX, OwnedTransition, TERMINATED, TRUNCATED,
     TransitionHeader, TransitionRef, TransitionWord, stride_words, write_transition,

@@ -18,6 +18,8 @@ pub struct Services {
     pub control: String,
     /// Learner → anyone watching: `Status`.
     pub status: String,
+    /// Learner → the launcher (and anyone watching): `[Silence]`, one per actor.
+    pub silence: String,
     /// Learner → actor `i`: `Credit`, as `rl/<run>/credit/<i>`; its event
     /// service wakes the actor (for credit, weights in lockstep, and stop).
     pub credit: String,
@@ -49,6 +51,7 @@ impl Services {
             spec: name("spec"),
             control: name("control"),
             status: name("status"),
+            silence: name("silence"),
             credit: name("credit"),
         })
     }

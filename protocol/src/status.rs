@@ -1,5 +1,6 @@
-//! What the learner says about the run, about once a second, for the
-//! launcher's status line (and anyone else who wants to watch).
+//! What the learner says about the run, twice a second, for the launcher's
+//! status line and its watch on hung actors (and anyone else who wants to
+//! watch): the run's [`Status`], and the [`Silence`] of each actor.
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -37,6 +38,21 @@ pub struct Status {
     pub lag_avg: f64,
 }
 
+/// How long the learner has been waiting on one actor: milliseconds since
+/// it last took a transition from it, counted only while the actor could
+/// step (its grant covers a step of all its environments and the learner has
+/// nothing of it left to take); 0 while it cannot (it waits for credit, or
+/// for a lockstep round's weights), so an actor the learner holds back never
+/// looks hung. Published as a slice, element `i` for actor `i`, on
+/// `rl/RUN/silence`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("rl::Silence")]
+#[repr(C)]
+pub struct Silence {
+    /// Milliseconds.
+    pub ms: u64,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -45,5 +61,6 @@ mod tests {
     fn layout_is_the_documented_one() {
         assert_eq!(std::mem::size_of::<Status>(), 64);
         assert_eq!(std::mem::offset_of!(Status, rejected), 48);
+        assert_eq!(std::mem::size_of::<Silence>(), 8);
     }
 }

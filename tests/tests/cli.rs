@@ -431,6 +431,16 @@ fn pacing_and_ladder_flags_are_refused_where_they_do_nothing() {
             "--epsilon-ladder does nothing with --actors 0",
         ),
         (
+            "launcher",
+            &["--algo", "dqn", "--actors", "0", "--actor-timeout", "30"],
+            "--actor-timeout does nothing with --actors 0",
+        ),
+        (
+            "launcher",
+            &["--algo", "dqn", "--actors", "1", "--actor-timeout", "-1"],
+            "--actor-timeout must be a number of seconds ≥ 0 (0: never)",
+        ),
+        (
             "learner",
             &["--algo", "dqn", "--epsilon-ladder", "3"],
             "--epsilon-ladder does nothing in a single-process run",

@@ -466,6 +466,49 @@ fn a_killed_actor_is_restarted_and_the_run_reaches_its_goal() {
     assert!(longest.is_some_and(|l| l <= 500), "longest episode {longest:?}");
 }
 
+/// An actor stopped with SIGSTOP mid-run (to the learner a hung environment
+/// looks the same: the actor could step and sends nothing) holds up a
+/// lockstep run, whose every round waits for it. After `--actor-timeout`
+/// the launcher kills it and restarts it (with `-q` too: the watch does not
+/// need the status line), the restarted actor rejoins and plays, and the run
+/// ends; the other actor, which the rounds held back meanwhile, is not taken
+/// for hung.
+#[test]
+fn a_stopped_actor_is_killed_after_its_timeout_and_the_lockstep_run_goes_on() {
+    let dir = scratch("dist-stopped-actor");
+    let metrics = dir.join("m.jsonl");
+    let launcher = Command::new(bin("launcher"))
+        .args(["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "200", "--lockstep", "8"])
+        .args(["--actor-timeout", "3", "--restart-backoff", "0.5", "--max-seconds", "120", "-q", "--metrics"])
+        .arg(&metrics)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_lines(&metrics, 40);
+    let victim = child_of(launcher.id(), "--index 1").expect("actor 1 is running");
+    assert!(Command::new("kill").args(["-STOP", &victim.to_string()]).status().unwrap().success());
+    let stopped_at = lines_of(&metrics);
+
+    let out = launcher.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{stderr}");
+    let hung: Vec<&str> = stderr.lines().filter(|l| l.contains("has sent nothing")).collect();
+    assert_eq!(hung.len(), 1, "{stderr}");
+    assert!(hung[0].starts_with("launcher: actor-1 has sent nothing for 3."), "{stderr}");
+    assert!(hung[0].ends_with("while it could step (a hung environment, or a stopped process; a slow one needs a larger --actor-timeout than 3.0 s); killing it"), "{stderr}");
+    assert!(stderr.contains("actor actor-1 exited with signal: 9"), "{stderr}");
+    assert!(stderr.contains("launcher: restarting actor-1 in 0.5 s (restart 1 of at most 3)"), "{stderr}");
+    assert!(stderr.contains("1 actor restarts"), "{stderr}");
+    let mut episodes: Vec<serde_json::Value> =
+        std::fs::read_to_string(&metrics).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let summary = episodes.pop().unwrap()["summary"].clone();
+    assert_eq!(summary["episodes"], 200, "{summary}");
+    let replayed = episodes[stopped_at + 10..].iter().filter(|e| e["actor"] == 1).count();
+    assert!(replayed > 10, "the restarted actor 1 played {replayed} episodes");
+    assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
+    assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty(), "processes left behind");
+}
+
 /// The learner killed with SIGKILL mid-run: the launcher restarts it from
 /// its last checkpoint, the actors (never restarted) reconnect to it by
 /// themselves, and training reaches its goal; the metrics file numbers the

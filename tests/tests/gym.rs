@@ -352,6 +352,52 @@ fn a_killed_python_actor_is_restarted() {
     assert!(replayed > 10, "the restarted Python actor 0 played {replayed} episodes after the kill");
 }
 
+/// An environment whose step never returns: the launcher kills its Python
+/// actor after `--actor-timeout`, restarts it, kills it again when it hangs
+/// again, and then, with no actor left, stops the run with a message that
+/// says so, instead of waiting for ever.
+#[test]
+fn a_python_env_that_hangs_is_killed_restarted_and_given_up_on() {
+    let Some(py) = python_or_skip("a_python_env_that_hangs") else { return };
+    let dir = scratch("gym-hangs");
+    std::fs::write(
+        dir.join("hanging_envs.py"),
+        "import time, gymnasium, numpy as np\n\
+         class HangsAt20(gymnasium.Env):\n\
+         \x20   observation_space = gymnasium.spaces.Box(-1.0, 1.0, (1,), np.float32)\n\
+         \x20   action_space = gymnasium.spaces.Discrete(2)\n\
+         \x20   t = 0\n\
+         \x20   def reset(self, *, seed=None, options=None):\n\
+         \x20       return np.zeros(1, np.float32), {}\n\
+         \x20   def step(self, action):\n\
+         \x20       HangsAt20.t += 1\n\
+         \x20       if HangsAt20.t == 20:\n\
+         \x20           time.sleep(3600)\n\
+         \x20       return np.zeros(1, np.float32), 0.0, False, False, {}\n\
+         gymnasium.register(id='HangsAt20-v0', entry_point=HangsAt20, disable_env_checker=True)\n",
+    )
+    .unwrap();
+    let start = Instant::now();
+    let out = Command::new(bin("launcher"))
+        .args(["--env", "gym:HangsAt20-v0", "--gym-module", "hanging_envs", "--algo", "dqn", "--envs", "1"])
+        .args(["--actor-timeout", "2", "--max-restarts", "1", "--restart-backoff", "0.5", "-q"])
+        .env("RL_PYTHON", &py)
+        .env("PYTHONPATH", &dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(start.elapsed() < Duration::from_secs(90), "took {:?}: {stderr}", start.elapsed());
+    let hung = stderr.lines().filter(|l| l.starts_with("launcher: actor-0 has sent nothing for 2.")).count();
+    assert_eq!(hung, 2, "{stderr}");
+    assert!(stderr.contains("launcher: restarting actor-0 in 0.5 s (restart 1 of at most 1)"), "{stderr}");
+    assert!(
+        stderr.contains("giving up on it (--max-restarts 1); no actor is left, so the learner is stopped"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("every actor failed beyond --max-restarts"), "{stderr}");
+}
+
 /// An unknown Gymnasium id is refused before anything starts, with
 /// Gymnasium's reason; so is a continuous action space without
 /// `action-bins`, saying how to give it, and an option that does nothing.

@@ -73,8 +73,11 @@ pub(super) struct Running {
     tail: Tail,
     forwarder: Option<JoinHandle<()>>,
     state: State,
-    /// The launcher sent it SIGKILL (it outlived its grace after SIGTERM).
+    /// The launcher sent it SIGKILL (it outlived its grace after SIGTERM,
+    /// or hung).
     pub(super) killed: bool,
+    /// When it was started.
+    pub(super) started: Instant,
 }
 
 impl Running {
@@ -95,7 +98,8 @@ impl Running {
             .stderr
             .take()
             .map(|stderr| tokio::spawn(forward(stderr, child.name.clone(), tail.clone(), sink.clone())));
-        Ok(Self { name: child.name.clone(), process, tail, forwarder, state: State::Running, killed: false })
+        let started = Instant::now();
+        Ok(Self { name: child.name.clone(), process, tail, forwarder, state: State::Running, killed: false, started })
     }
 
     pub(super) fn is_running(&self) -> bool {
