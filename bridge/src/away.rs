@@ -30,7 +30,7 @@ use crate::realtime::{Pool, Raised, Realtime};
 use crate::{BridgeError, signals};
 use iceoryx2::port::update_connections::UpdateConnections;
 use protocol::ipc::RunSpace;
-use protocol::{Control, Credit, EpisodeResult, RunSpec, Status, WeightsHeader};
+use protocol::{Control, Credit, EpisodeResult, RunSpec, Silence, Status, WeightsHeader};
 use std::collections::VecDeque;
 use std::mem::size_of;
 use std::sync::Arc;
@@ -174,6 +174,7 @@ pub fn run(
     let weights = space.weights(&node, actors)?;
     let control = space.control(&node, actors)?;
     let status = space.status(&node)?;
+    let waits = space.silence(&node)?;
     let _episodes = space.episodes(&node, actors)?;
     let mut credit_pubs = Vec::with_capacity(count);
     let mut credit_wakes = Vec::with_capacity(count);
@@ -193,6 +194,8 @@ pub fn run(
         .map_err(port("weights publisher"))?;
     let control_pub = control.samples.publisher_builder().create().map_err(port("control publisher"))?;
     let status_pub = status.samples.publisher_builder().create().map_err(port("status publisher"))?;
+    let silence_pub =
+        waits.samples.publisher_builder().initial_max_slice_len(actors).create().map_err(port("silence publisher"))?;
 
     // The subscriber before the token: the learner's bridge sends the latest
     // values again when the token appears, so they must find it declared.
@@ -336,6 +339,16 @@ pub fn run(
                 if let Some(s) = plain::read::<Status>(body) {
                     let _ = status_pub.send_copy(s);
                 }
+            }
+            Kind::Silence => {
+                if plain::count::<Silence>(body) != Some(actors) {
+                    refusals.note_only("a silence frame of another actor count");
+                    continue;
+                }
+                let mut s = silence_pub.loan_slice_uninit(actors).map_err(port("loan a silence sample"))?;
+                plain::fill(s.payload_mut(), body);
+                // SAFETY: fill initialised all `actors` values.
+                let _ = unsafe { s.assume_init() }.send();
             }
             Kind::Ack => {
                 let i = usize::from(index);

@@ -42,12 +42,16 @@ pub enum Kind {
     /// The learner's host has every transitions batch of the frame's actor
     /// index before `next` from the sender `epoch` ([`Sequenced`]).
     Ack = 8,
+    /// The learner's `[Silence]`, one per actor of the run.
+    Silence = 9,
 }
 
 impl Kind {
     fn from_code(code: u8) -> Option<Kind> {
         use Kind::*;
-        [Spec, Weights, Credit, Control, Status, Transitions, Episodes, Ack].into_iter().find(|k| *k as u8 == code)
+        [Spec, Weights, Credit, Control, Status, Transitions, Episodes, Ack, Silence]
+            .into_iter()
+            .find(|k| *k as u8 == code)
     }
 }
 

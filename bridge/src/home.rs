@@ -216,7 +216,8 @@ pub(crate) fn port<E: std::fmt::Debug>(what: &'static str) -> impl Fn(E) -> Brid
     move |e| BridgeError::Port { what, reason: format!("{e:?}") }
 }
 
-/// Learner → link: weights, credit of the remote indices, control, status.
+/// Learner → link: weights, credit of the remote indices, control, status,
+/// silence.
 #[allow(clippy::too_many_arguments)]
 fn learner_to_link(
     space: &RunSpace,
@@ -234,6 +235,7 @@ fn learner_to_link(
     let control =
         space.control(node, actors)?.samples.subscriber_builder().create().map_err(port("control subscriber"))?;
     let status = space.status(node)?.samples.subscriber_builder().create().map_err(port("status subscriber"))?;
+    let silence = space.silence(node)?.samples.subscriber_builder().create().map_err(port("silence subscriber"))?;
     let mut credit_subs = Vec::with_capacity(count);
     let mut listeners = Vec::with_capacity(count);
     for i in first..first + count {
@@ -264,6 +266,7 @@ fn learner_to_link(
     // credit and control may not.
     let weights_pub = declare(keys.down("weights"), CongestionControl::Drop)?;
     let status_pub = declare(keys.down("status"), CongestionControl::Drop)?;
+    let silence_pub = declare(keys.down("silence"), CongestionControl::Drop)?;
     let control_pub = declare(keys.down("control"), CongestionControl::Block)?;
     let credit_pubs = (first..first + count)
         .map(|i| declare(keys.credit(i), CongestionControl::Block))
@@ -333,6 +336,13 @@ fn learner_to_link(
         }
         if let Some(st) = latest_status {
             put(&status_pub, ZBytes::from(frame::encode(Kind::Status, 0, tag, &[plain::bytes_of(&[st])])))?;
+        }
+        let mut latest_silence = None;
+        while let Some(s) = silence.receive().map_err(port("receive silence"))? {
+            latest_silence = Some(s);
+        }
+        if let Some(s) = latest_silence {
+            put(&silence_pub, ZBytes::from(frame::encode(Kind::Silence, 0, tag, &[plain::bytes_of(s.payload())])))?;
         }
         let joined = rejoined.swap(false, Ordering::SeqCst);
         if joined || Instant::now() >= resend_at {

@@ -27,6 +27,8 @@ unsafe impl Plain for protocol::Control {}
 // SAFETY: as above.
 unsafe impl Plain for protocol::Status {}
 // SAFETY: as above.
+unsafe impl Plain for protocol::Silence {}
+// SAFETY: as above.
 unsafe impl Plain for protocol::RunSpec {}
 // SAFETY: as above.
 unsafe impl Plain for protocol::WeightsHeader {}

@@ -21,6 +21,7 @@
 //! be the same as a local one.
 
 use crate::run::sibling;
+use crate::status::{StallWatch, Watch};
 use crate::supervise::{self, Child, Plan};
 use anyhow::bail;
 use bridge::link::{Link, Side};
@@ -125,6 +126,9 @@ pub struct JoinArgs {
     /// Seconds to keep trying to join, and of silence from the learner's host before the bridge gives up (and is restarted).
     #[arg(long, default_value_t = 30.0)]
     pub silence: f64,
+    /// Seconds the learner may wait on an actor of this host that could step and sends nothing (a hung environment, a stopped process) before this launcher kills it and restarts it (--max-restarts); 0 never does. The bridges carry the learner's waits here.
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS")]
+    pub actor_timeout: f64,
     /// Run the bridge's threads that receive the weights under SCHED_FIFO at this priority (1-99; needs root, CAP_SYS_NICE or `ulimit -r`): a set reaches this host's actors sooner when its cores are busy.
     #[arg(long, value_name = "PRIO")]
     pub bridge_realtime: Option<u32>,
@@ -145,6 +149,10 @@ pub fn join(args: &JoinArgs, verbose: u8) -> anyhow::Result<()> {
     let Some(silence) = Duration::try_from_secs_f64(args.silence).ok().filter(|d| !d.is_zero()) else {
         bail!("--silence must be a positive number of seconds");
     };
+    let Ok(actor_timeout) = Duration::try_from_secs_f64(args.actor_timeout) else {
+        bail!("--actor-timeout must be a number of seconds ≥ 0 (0: never)");
+    };
+    let actor_timeout = (!actor_timeout.is_zero()).then_some(actor_timeout);
     let link = Link::new(Side::Connect(args.connect.clone()), &args.tls)?;
     args.bridge_realtime.map(Realtime::new).transpose()?;
     let (bridge_bin, actor_bin) = (sibling("bridge")?, sibling("actor")?);
@@ -166,10 +174,22 @@ pub fn join(args: &JoinArgs, verbose: u8) -> anyhow::Result<()> {
             "launcher: joined run {} as host {host}: actors {first}..{end} of {}",
             joined.run, joined.spec.actors
         );
-        let plan = plan(args, &opts, &joined, (&bridge_bin, &actor_bin), verbose.as_deref(), backoff);
-        // The learner's silence of each actor stays on its host (the bridge
-        // does not carry it): its launcher names a hung remote actor.
-        let outcome = supervise::run(plan, None);
+        let mut plan = plan(args, &opts, &joined, (&bridge_bin, &actor_bin), verbose.as_deref(), backoff);
+        plan.actor_timeout = actor_timeout;
+        // The bridge brings the learner's silence of every actor here.
+        let (stalls, watch) = match actor_timeout {
+            Some(after) => {
+                let (to, from) = tokio::sync::mpsc::unbounded_channel();
+                let local = joined.first..joined.first + joined.count;
+                let w = StallWatch { after, local, name_others: false, to };
+                (Some(from), Some(Watch::spawn(&joined.run, usize::from(joined.spec.actors), None, Some(w))))
+            }
+            None => (None, None),
+        };
+        let outcome = supervise::run(plan, stalls);
+        if let Some(w) = watch {
+            w.stop();
+        }
         let removed = protocol::ipc::RunSpace::for_run(&joined.run).map(|s| s.remove_leftovers()).unwrap_or(0);
         let outcome = outcome?;
         if outcome.learner_status.success() {

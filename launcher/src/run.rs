@@ -261,7 +261,7 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     let (stalls, watch) = match flags.actor_timeout {
         Some(after) => {
             let (to, from) = tokio::sync::mpsc::unbounded_channel();
-            (Some(from), Some(StallWatch { after, local: flags.actors, to }))
+            (Some(from), Some(StallWatch { after, local: 0..flags.actors, name_others: true, to }))
         }
         None => (None, None),
     };
@@ -275,8 +275,14 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
     let removed = space.remove_leftovers();
     let _ = std::fs::remove_dir_all(&dir);
     let outcome = outcome?;
-    let failed_actors: Vec<_> =
-        outcome.actor_statuses.iter().filter(|(_, s)| s.is_none_or(|s| !s.success() && s.code().is_some())).collect();
+    // Killed by a signal at the end is how the launcher stops actors; a
+    // signal before that (an actor given up on) is a failure.
+    let failed_actors: Vec<_> = outcome
+        .actor_statuses
+        .iter()
+        .zip(&outcome.given_up)
+        .filter(|((_, s), given_up)| **given_up || s.is_none_or(|s| !s.success() && s.code().is_some()))
+        .collect();
     let restarts: u32 = outcome.restarts.iter().sum();
     eprintln!(
         "launcher: run {id} ended: learner {} ({} restarts); {} of {} actors ended with an error; {restarts} actor restarts; {removed} shared-memory segments removed",

@@ -16,10 +16,12 @@
 //! step, the line ends with `waiting on actor 1 (12.0 s)`.
 //!
 //! **Hung actors** (`--actor-timeout T`): each time the learner says it has
-//! waited at least `T` on a local actor, that actor's index goes to the
+//! waited at least `T` on an actor of this host, that actor goes to the
 //! supervisor as a [`Stall`] (which kills and restarts it,
-//! [`crate::supervise`]); an actor on another host is only named, once per
-//! silence, since its launcher is the one that can restart it.
+//! [`crate::supervise`]). On the learner's host an actor of another host is
+//! only named, once per silence, since its host's launcher is the one that
+//! can restart it (`launcher join` watches its own actors the same way: the
+//! bridges carry the learner's silence to it).
 //!
 //! It waits on a timer (100 ms), never spins, and only reads; if it cannot
 //! open the run's services it says so once and the run goes on without it.
@@ -36,22 +38,25 @@ use tokio::sync::mpsc::UnboundedSender;
 /// milliseconds: the time to step one batch).
 pub const SHOWN_SILENCE: Duration = Duration::from_secs(2);
 
-/// The learner has waited `silent` on local actor `actor`, which could step.
+/// The learner has waited `silent` on an actor of this host, which could step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stall {
-    /// The actor's index.
+    /// The actor's place among this host's actors (its index in the run
+    /// less the first index of this host).
     pub actor: usize,
     /// How long.
     pub silent: Duration,
 }
 
-/// Where stalls go: actors silent for at least `after`, of indices below
-/// `local` (the others run on other hosts), are sent to `to`.
+/// Where stalls go: actors of indices in `local` (this host's) silent for
+/// at least `after` are sent to `to`.
 pub struct StallWatch {
     /// `--actor-timeout`.
     pub after: Duration,
-    /// Actors on this host (the first indices).
-    pub local: usize,
+    /// The run's indices of this host's actors.
+    pub local: std::ops::Range<usize>,
+    /// Name the actors of other hosts silent that long (on the learner's host).
+    pub name_others: bool,
     /// The supervisor's end.
     pub to: UnboundedSender<Stall>,
 }
@@ -134,10 +139,10 @@ fn watch(
         if let Some(w) = stalls.filter(|_| fresh) {
             for (actor, &silent) in silent.iter().enumerate() {
                 let over = silent >= w.after;
-                if over && actor < w.local {
+                if over && w.local.contains(&actor) {
                     // The supervisor is gone only when the run is ending.
-                    let _ = w.to.send(Stall { actor, silent });
-                } else if over && !named[actor] {
+                    let _ = w.to.send(Stall { actor: actor - w.local.start, silent });
+                } else if over && w.name_others && !named[actor] {
                     eprintln!(
                         "launcher: actor {actor} (on another host) has sent nothing for {:.1} s while it could step; \
                          its host's launcher can restart it",

@@ -94,6 +94,9 @@ pub struct Outcome {
     pub actor_statuses: Vec<(String, Option<ExitStatus>)>,
     /// Restarts, per actor, in the same order.
     pub restarts: Vec<u32>,
+    /// Actors given up on (failed beyond `max_restarts`; a hung one's last
+    /// status is the launcher's SIGKILL), in the same order.
+    pub given_up: Vec<bool>,
     /// Restarts of the learner.
     pub learner_restarts: u32,
     /// The learner was killed by the launcher itself: it did not end within
@@ -346,6 +349,7 @@ async fn supervise(
         learner_status,
         actor_statuses: actors.iter().map(|actor| (actor.name.clone(), actor.status())).collect(),
         restarts,
+        given_up,
         learner_restarts,
         learner_killed: learner.killed,
         no_actors_left,

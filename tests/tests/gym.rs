@@ -395,6 +395,7 @@ fn a_python_env_that_hangs_is_killed_restarted_and_given_up_on() {
         stderr.contains("giving up on it (--max-restarts 1); no actor is left, so the learner is stopped"),
         "{stderr}"
     );
+    assert!(stderr.contains("1 of 1 actors ended with an error; 1 actor restarts"), "{stderr}");
     assert!(stderr.contains("every actor failed beyond --max-restarts"), "{stderr}");
 }
 

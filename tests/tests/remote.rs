@@ -355,6 +355,60 @@ fn the_remote_bridge_killed_mid_run_comes_back_and_the_run_reaches_its_goal() {
     }
 }
 
+/// A remote actor stopped with SIGSTOP: the bridges carry the learner's
+/// silence of it to its host, whose launcher kills and restarts it after its
+/// `--actor-timeout`; the learner's host names it (it cannot restart it); the
+/// restarted actor plays again and the run ends well.
+#[test]
+fn a_stopped_remote_actor_is_restarted_by_its_hosts_launcher() {
+    if namespaces_or_skip("a_stopped_remote_actor_is_restarted_by_its_hosts_launcher").is_none() {
+        return;
+    }
+    let l = launcher();
+    let dir = workdir("stopped");
+    certificates(&dir, "ca", &["learner", "worker"]);
+    let (home, worker) =
+        ("--episodes 400 --max-seconds 200 --actor-timeout 3", "--actor-timeout 3 --restart-backoff 0.5");
+    let mut hosts = Hosts::start(
+        &dir,
+        &[
+            ("learner-host", vec![learner_host("home", &l, port(6), 1, 2, home)]),
+            ("remote-host", vec![remote_host("worker", &l, port(6), 2, "worker", worker)]),
+        ],
+        Duration::from_secs(280),
+    );
+    let metrics = dir.join("home.jsonl");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let stopped_at = loop {
+        assert!(Instant::now() < deadline, "no remote episodes within 120 s: {}", hosts.log("home"));
+        let episodes = lines_of(&metrics);
+        if episodes.iter().filter(|e| e["actor"] == 2).count() >= 10 {
+            let join: u32 = std::fs::read_to_string(dir.join("worker.pid")).unwrap().trim().parse().unwrap();
+            let actor = integration_tests::child_of(join, "--index 2").expect("remote actor 2");
+            // SAFETY: kill(2) on a pid this test started (a child of its own launcher).
+            assert_eq!(unsafe { libc_kill(actor as i32, 19) }, 0, "SIGSTOP");
+            break episodes.len();
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    hosts.wait();
+    let (home_log, worker_log) = (hosts.log("home"), hosts.log("worker"));
+    assert_eq!(hosts.rc("home"), "0", "learner's host: {home_log}");
+    assert_eq!(hosts.rc("worker"), "0", "remote host: {worker_log}");
+    assert!(worker_log.contains("launcher: actor-2 has sent nothing for 3."), "{worker_log}");
+    assert!(worker_log.contains("launcher: restarting actor-2 in 0.5 s (restart 1 of at most 3)"), "{worker_log}");
+    assert!(!worker_log.contains("actor-1 has sent nothing"), "{worker_log}");
+    assert!(home_log.contains("launcher: actor 2 (on another host) has sent nothing for 3."), "{home_log}");
+    assert!(!home_log.contains("launcher: actor-0 has sent nothing"), "{home_log}");
+    let (episodes, summary) = read_metrics(&metrics);
+    assert_eq!(summary["episodes"], 400, "{summary}");
+    let replayed = episodes[stopped_at + 10..].iter().filter(|e| e["actor"] == 2).count();
+    assert!(replayed > 5, "the restarted remote actor 2 played {replayed} episodes");
+    for host in ["learner-host", "remote-host"] {
+        assert_eq!(hosts.shm_left(host).trim(), "", "{host}'s /dev/shm is not empty");
+    }
+}
+
 /// Every process now: pid, parent pid, command.
 fn processes() -> Vec<(u32, u32, String)> {
     let Ok(dir) = std::fs::read_dir("/proc") else { return Vec::new() };
