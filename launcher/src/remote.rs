@@ -95,7 +95,7 @@ impl Remote {
             self.realtime.map(|rt| ["--realtime".to_string(), rt.priority().to_string()]).into_iter().flatten(),
         );
         args.extend(verbose.map(str::to_string));
-        Ok(Child { name: "bridge".into(), program: sibling("bridge")?, args })
+        Ok(Child::new("bridge", sibling("bridge")?, args))
     }
 }
 
@@ -239,11 +239,11 @@ fn plan(
         .map(|i| {
             let mut a = vec!["--run".to_string(), joined.run.clone(), "--index".into(), i.to_string()];
             a.extend(verbose.map(str::to_string));
-            Child { name: format!("actor-{i}"), program: actor_bin.to_path_buf(), args: a }
+            Child::new(format!("actor-{i}"), actor_bin, a)
         })
         .collect();
     Plan {
-        learner: Child { name: "bridge".into(), program: bridge_bin.to_path_buf(), args: bridge_args },
+        learner: Child::new("bridge", bridge_bin, bridge_args),
         learner_resume: None,
         actors,
         grace: Duration::from_secs(3),

@@ -197,14 +197,16 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
                     args.extend(["--record".into(), dir.display().to_string()]);
                 }
                 args.extend(verbose.clone());
-                return Child { name: format!("actor-{i}"), program: py.python.program.clone(), args };
+                // rl_actor prints every thread's stack on SIGUSR1 (faulthandler).
+                let child = Child::new(format!("actor-{i}"), &py.python.program, args);
+                return Child { where_signal: Some(libc::SIGUSR1), ..child };
             }
             let mut args = vec!["--run".to_string(), id.clone(), "--index".into(), i.to_string()];
             if let Some(dir) = flags.record {
                 args.extend(["--record".into(), dir.display().to_string()]);
             }
             args.extend(verbose.clone());
-            Child { name: format!("actor-{i}"), program: actor_bin.clone(), args }
+            Child::new(format!("actor-{i}"), &actor_bin, args)
         })
         .collect();
     if let Some(remote) = &flags.remote {
@@ -231,8 +233,8 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         learner_args.push("--resume".into());
     }
     let plan = Plan {
-        learner_resume: Some(Child { name: "learner".into(), program: learner_bin.clone(), args: resume_args }),
-        learner: Child { name: "learner".into(), program: learner_bin, args: learner_args },
+        learner_resume: Some(Child::new("learner", &learner_bin, resume_args)),
+        learner: Child::new("learner", learner_bin, learner_args),
         actors,
         grace: GRACE,
         max_restarts: flags.max_restarts,

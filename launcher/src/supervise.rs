@@ -25,7 +25,10 @@
 //! message saying why, and is then a failed actor like any other: reported,
 //! restarted with backoff, given up on after `max_restarts`. A stall of an
 //! actor that has run for less than `actor_timeout` since its (re)start is
-//! ignored: the learner's clock for it counts from before the restart.
+//! ignored: the learner's clock for it counts from before the restart. An
+//! actor with a [`Child::where_signal`] gets it first, and the SIGKILL
+//! [`WHERE_WAIT`] later, so the tail of its stderr in the report says where
+//! it hung.
 //!
 //! Shutdown, which ends every run:
 //! - when the learner exits, every actor still running gets SIGTERM, then
@@ -64,7 +67,21 @@ pub struct Child {
     pub name: String,
     pub program: PathBuf,
     pub args: Vec<String>,
+    /// A signal on which it prints where it is (its stack) to stderr: sent
+    /// [`WHERE_WAIT`] before it is killed as hung, so that the failure
+    /// report shows where it hung (a Python actor's `faulthandler`).
+    pub where_signal: Option<libc::c_int>,
 }
+
+impl Child {
+    /// `program` with `args`, called `name`, with no [`Child::where_signal`].
+    pub fn new(name: impl Into<String>, program: impl Into<PathBuf>, args: Vec<String>) -> Self {
+        Child { name: name.into(), program: program.into(), args, where_signal: None }
+    }
+}
+
+/// Time between a hung child's [`Child::where_signal`] and its SIGKILL.
+pub const WHERE_WAIT: Duration = Duration::from_millis(300);
 
 /// What [`run`] starts and how long it lets each child take to stop.
 #[derive(Debug, Clone)]
@@ -237,6 +254,7 @@ async fn supervise(
 
     let mut restarts = vec![0u32; actors.len()];
     let mut pending: Vec<Option<Instant>> = vec![None; actors.len()];
+    let mut kill_at: Vec<Option<Instant>> = vec![None; actors.len()];
     let mut learner_restarts = 0u32;
     let mut given_up = vec![false; actors.len()];
     let mut no_actors_left = false;
@@ -268,6 +286,7 @@ async fn supervise(
                 learner[0] = Running::spawn(resume, &sink)?;
             }
             (i, waited) = first_exit(&mut actors) => {
+                kill_at[i] = None;
                 let actor = &mut actors[i];
                 actor.record(waited, &sink);
                 actor.drain(Instant::now() + DRAIN).await;
@@ -308,11 +327,23 @@ async fn supervise(
                          process; a slow one needs a larger --actor-timeout than {:.1} s); killing it",
                         actor.name, stall.silent.as_secs_f64(), after.as_secs_f64()
                     ));
-                    actor.signal(libc::SIGKILL, &sink);
                     actor.killed = true;
+                    match plan.actors[stall.actor].where_signal {
+                        Some(sig) => {
+                            actor.signal_alone(sig, &sink);
+                            kill_at[stall.actor] = Some(Instant::now() + WHERE_WAIT);
+                        }
+                        None => actor.signal(libc::SIGKILL, &sink),
+                    }
                 }
             }
-            i = next_restart(&pending) => {
+            i = next_due(&kill_at) => {
+                kill_at[i] = None;
+                if actors[i].is_running() {
+                    actors[i].signal(libc::SIGKILL, &sink);
+                }
+            }
+            i = next_due(&pending) => {
                 pending[i] = None;
                 restarts[i] += 1;
                 match Running::spawn(&plan.actors[i], &sink) {
@@ -368,9 +399,9 @@ async fn next_stall(stalls: &mut Option<UnboundedReceiver<Stall>>) -> Stall {
     std::future::pending().await
 }
 
-/// Resolves when the earliest pending restart is due, with its actor's
-/// index; never if none is pending.
-async fn next_restart(pending: &[Option<Instant>]) -> usize {
+/// Resolves when the earliest of `pending` (a restart or a kill, per actor)
+/// is due, with its actor's index; never if none is pending.
+async fn next_due(pending: &[Option<Instant>]) -> usize {
     let due = pending.iter().enumerate().filter_map(|(i, at)| at.map(|at| (i, at))).min_by_key(|&(_, at)| at);
     match due {
         Some((i, at)) => {
@@ -390,7 +421,7 @@ mod tests {
     use super::*;
 
     fn sh(name: &str, script: &str) -> Child {
-        Child { name: name.into(), program: "/bin/sh".into(), args: vec!["-c".into(), script.into()] }
+        Child::new(name, "/bin/sh", vec!["-c".into(), script.into()])
     }
 
     /// A sink that keeps everything, and the list it fills.
@@ -510,6 +541,37 @@ mod tests {
         assert!(kills[1].starts_with("launcher: hung has sent nothing for 1.8 s"), "{kills:?}");
         assert!(seen.iter().any(|t| t == "launcher: restarting hung in 0.2 s (restart 2 of at most 3)"), "{seen:#?}");
         assert_eq!(outcome.actor_statuses[0].1.unwrap().signal(), Some(libc::SIGTERM), "ended with the run");
+    }
+
+    #[test]
+    fn a_hung_child_with_a_where_signal_says_where_before_it_is_killed() {
+        let plan = Plan {
+            learner: sh("learner", "sleep 2"),
+            actors: vec![Child {
+                where_signal: Some(libc::SIGUSR1),
+                ..sh("stuck", "trap 'echo here: in the loop >&2' USR1; while :; do sleep 0.05; done")
+            }],
+            grace: Duration::from_millis(300),
+            max_restarts: 0,
+            learner_resume: None,
+            backoff: Duration::ZERO,
+            actor_timeout: Some(Duration::from_millis(200)),
+        };
+        let (to, from) = tokio::sync::mpsc::unbounded_channel();
+        let watch = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(400));
+            to.send(Stall { actor: 0, silent: Duration::from_secs(1) }).unwrap();
+        });
+        let started = StdInstant::now();
+        let (result, seen) = supervise_with_stalls(plan, None, Some(from));
+        watch.join().unwrap();
+        let outcome = result.unwrap();
+        // Killed WHERE_WAIT after its signal, which it answered.
+        assert_eq!(outcome.actor_statuses[0].1.unwrap().signal(), Some(libc::SIGKILL), "{seen:#?}");
+        let report = seen.iter().find(|t| t.starts_with("launcher: actor stuck exited with signal: 9")).unwrap();
+        assert!(report.ends_with("last lines of its stderr:\n    here: in the loop"), "{report}");
+        // Its only life given up on: the learner is stopped, well before its 2 s.
+        assert!(outcome.no_actors_left && started.elapsed() < Duration::from_secs(2), "{seen:#?}");
     }
 
     #[test]
@@ -645,7 +707,7 @@ mod tests {
     fn a_child_that_cannot_start_is_an_error_naming_the_program() {
         let plan = Plan {
             learner: sh("learner", "exec sleep 30"),
-            actors: vec![Child { name: "ghost".into(), program: "/nonexistent/actor".into(), args: vec![] }],
+            actors: vec![Child::new("ghost", "/nonexistent/actor", vec![])],
             grace: Duration::from_millis(300),
             max_restarts: 0,
             learner_resume: None,

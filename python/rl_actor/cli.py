@@ -11,9 +11,11 @@
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
 import logging
 import os
+import signal
 import sys
 
 INSTALL_HINT = "install the package with `pip install -e python/` (or `pip install iceoryx2 gymnasium numpy`)"
@@ -101,6 +103,11 @@ def serve_main(argv: list[str]) -> int:
     return _env_command(argv, "serve", "Serve a Gymnasium environment as JSON lines on stdin/stdout.", serve_env)
 
 
+#: The signal on which an actor prints every thread's Python stack to stderr: the launcher sends it to an actor
+#: it is about to kill as hung (``--actor-timeout``), so that its failure report says where it hung.
+WHERE_SIGNAL = signal.SIGUSR1
+
+
 #: The thread-count variables of the BLAS libraries numpy may be built with.
 BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
 
@@ -165,6 +172,7 @@ def run_main(argv: list[str]) -> int:
         print(f"rl_actor: --learner-timeout {args.learner_timeout}: a positive number of seconds", file=sys.stderr)
         return 2
     one_blas_thread()
+    faulthandler.register(WHERE_SIGNAL, all_threads=True)
     try:
         from . import actor
         import iceoryx2  # noqa: F401

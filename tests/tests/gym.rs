@@ -391,6 +391,12 @@ fn a_python_env_that_hangs_is_killed_restarted_and_given_up_on() {
     let hung = stderr.lines().filter(|l| l.starts_with("launcher: actor-0 has sent nothing for 2.")).count();
     assert_eq!(hung, 2, "{stderr}");
     assert!(stderr.contains("launcher: restarting actor-0 in 0.5 s (restart 1 of at most 1)"), "{stderr}");
+    // Its failure report says where it hung: faulthandler's stack, on the
+    // SIGUSR1 the launcher sends before its SIGKILL.
+    let report =
+        stderr.split("launcher: actor actor-0 exited with signal: 9 (SIGKILL); last lines of its stderr:").nth(1);
+    let report = report.and_then(|r| r.split("\nlauncher: ").next()).unwrap_or_default();
+    assert!(report.contains("hanging_envs.py\", line 11 in step"), "{stderr}");
     assert!(
         stderr.contains("giving up on it (--max-restarts 1); no actor is left, so the learner is stopped"),
         "{stderr}"

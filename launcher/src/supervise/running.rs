@@ -126,12 +126,23 @@ impl Running {
     /// Sends `sig` to the child's process group (falling back to the child
     /// alone) while the child has not been reaped, so the pid is still ours.
     pub(super) fn signal(&self, sig: libc::c_int, sink: &Sink) {
+        self.send(sig, true, sink);
+    }
+
+    /// Sends `sig` to the child alone, not to what it started (a request to
+    /// it, such as [`Child::where_signal`](super::Child::where_signal)).
+    pub(super) fn signal_alone(&self, sig: libc::c_int, sink: &Sink) {
+        self.send(sig, false, sink);
+    }
+
+    fn send(&self, sig: libc::c_int, group: bool, sink: &Sink) {
         let Some(pid) = self.process.id().and_then(|pid| libc::pid_t::try_from(pid).ok()) else {
             return;
         };
+        let target = if group { -pid } else { pid };
         // SAFETY: kill(2) takes plain integers and touches no memory of ours.
-        let mut result = unsafe { libc::kill(-pid, sig) };
-        if result != 0 && io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH) {
+        let mut result = unsafe { libc::kill(target, sig) };
+        if group && result != 0 && io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH) {
             // SAFETY: as above.
             result = unsafe { libc::kill(pid, sig) };
         }
