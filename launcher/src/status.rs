@@ -144,8 +144,8 @@ fn watch(
                     let _ = w.to.send(Stall { actor: actor - w.local.start, silent });
                 } else if over && w.name_others && !named[actor] {
                     eprintln!(
-                        "launcher: actor {actor} (on another host) has sent nothing for {:.1} s while it could step; \
-                         its host's launcher can restart it",
+                        "launcher: actor {actor} (on another host) has sent nothing for {:.1} s while it could step \
+                         (not joined yet, or hung); its host's launcher restarts a hung one",
                         silent.as_secs_f64()
                     );
                 }
