@@ -420,6 +420,21 @@ mod tests {
 
     use super::*;
 
+    /// A plan of `learner` and `actors`: a grace of 0.3 s, no restarts, no
+    /// watch on hung actors.
+    fn plan(learner: Child, actors: Vec<Child>) -> Plan {
+        let grace = Duration::from_millis(300);
+        Plan {
+            learner,
+            actors,
+            grace,
+            max_restarts: 0,
+            learner_resume: None,
+            backoff: Duration::ZERO,
+            actor_timeout: None,
+        }
+    }
+
     fn sh(name: &str, script: &str) -> Child {
         Child::new(name, "/bin/sh", vec!["-c".into(), script.into()])
     }
@@ -453,15 +468,10 @@ mod tests {
 
     #[test]
     fn learner_exit_stops_a_long_running_actor_within_the_grace() {
-        let plan = Plan {
-            learner: sh("learner", "sleep 0.2"),
-            actors: vec![sh("sleeper", "exec sleep 30"), sh("stubborn", "trap '' TERM; sleep 30")],
-            grace: Duration::from_millis(300),
-            max_restarts: 0,
-            learner_resume: None,
-            backoff: Duration::ZERO,
-            actor_timeout: None,
-        };
+        let plan = plan(
+            sh("learner", "sleep 0.2"),
+            vec![sh("sleeper", "exec sleep 30"), sh("stubborn", "trap '' TERM; sleep 30")],
+        );
         let started = StdInstant::now();
         let (result, _) = supervise_now(plan, None);
         let outcome = result.unwrap();
@@ -478,15 +488,10 @@ mod tests {
 
     #[test]
     fn a_failing_actor_is_reported_and_the_learner_runs_to_completion() {
-        let plan = Plan {
-            learner: sh("learner", "sleep 0.3; echo learner-done >&2"),
-            actors: vec![sh("bad", "echo hi >&2; echo boom >&2; exit 3"), sh("good", "exit 0")],
-            grace: Duration::from_millis(300),
-            max_restarts: 0,
-            learner_resume: None,
-            backoff: Duration::ZERO,
-            actor_timeout: None,
-        };
+        let plan = plan(
+            sh("learner", "sleep 0.3; echo learner-done >&2"),
+            vec![sh("bad", "echo hi >&2; echo boom >&2; exit 3"), sh("good", "exit 0")],
+        );
         let (result, seen) = supervise_now(plan, None);
         let outcome = result.unwrap();
         assert!(outcome.learner_status.success());
@@ -511,13 +516,10 @@ mod tests {
         // 0.8 s (restarted at most 0.1 s before: ignored) and at 1.8 s
         // (killed again). A stall of an actor that is not there is ignored.
         let plan = Plan {
-            learner: sh("learner", "sleep 3"),
-            actors: vec![sh("hung", "echo up >&2; exec sleep 30")],
-            grace: Duration::from_millis(300),
             max_restarts: 3,
-            learner_resume: None,
             backoff: Duration::from_millis(100),
             actor_timeout: Some(Duration::from_millis(400)),
+            ..plan(sh("learner", "sleep 3"), vec![sh("hung", "echo up >&2; exec sleep 30")])
         };
         let (to, from) = tokio::sync::mpsc::unbounded_channel();
         let watch = std::thread::spawn(move || {
@@ -546,16 +548,14 @@ mod tests {
     #[test]
     fn a_hung_child_with_a_where_signal_says_where_before_it_is_killed() {
         let plan = Plan {
-            learner: sh("learner", "sleep 2"),
-            actors: vec![Child {
-                where_signal: Some(libc::SIGUSR1),
-                ..sh("stuck", "trap 'echo here: in the loop >&2' USR1; while :; do sleep 0.05; done")
-            }],
-            grace: Duration::from_millis(300),
-            max_restarts: 0,
-            learner_resume: None,
-            backoff: Duration::ZERO,
             actor_timeout: Some(Duration::from_millis(200)),
+            ..plan(
+                sh("learner", "sleep 2"),
+                vec![Child {
+                    where_signal: Some(libc::SIGUSR1),
+                    ..sh("stuck", "trap 'echo here: in the loop >&2' USR1; while :; do sleep 0.05; done")
+                }],
+            )
         };
         let (to, from) = tokio::sync::mpsc::unbounded_channel();
         let watch = std::thread::spawn(move || {
@@ -579,13 +579,9 @@ mod tests {
         // The actor fails at once, every time; the learner outlives 2 restarts
         // (after 0.1 s, then 0.2 s) but not a third.
         let plan = Plan {
-            learner: sh("learner", "sleep 1.2"),
-            actors: vec![sh("flaky", "echo up >&2; exit 4"), sh("steady", "exec sleep 30")],
-            grace: Duration::from_millis(300),
             max_restarts: 2,
-            learner_resume: None,
             backoff: Duration::from_millis(100),
-            actor_timeout: None,
+            ..plan(sh("learner", "sleep 1.2"), vec![sh("flaky", "echo up >&2; exit 4"), sh("steady", "exec sleep 30")])
         };
         let started = StdInstant::now();
         let (result, seen) = supervise_now(plan, None);
@@ -604,13 +600,13 @@ mod tests {
     fn once_every_actor_is_given_up_on_the_learner_is_stopped() {
         // Both actors fail at once; the learner would wait 30 s for them.
         let plan = Plan {
-            learner: sh("learner", "trap 'echo stopped >&2; exit 0' TERM; sleep 30 & wait"),
-            actors: vec![sh("a", "exit 4"), sh("b", "sleep 0.2; exit 5")],
             grace: Duration::from_secs(2),
             max_restarts: 1,
-            learner_resume: None,
             backoff: Duration::from_millis(50),
-            actor_timeout: None,
+            ..plan(
+                sh("learner", "trap 'echo stopped >&2; exit 0' TERM; sleep 30 & wait"),
+                vec![sh("a", "exit 4"), sh("b", "sleep 0.2; exit 5")],
+            )
         };
         let started = StdInstant::now();
         let (result, seen) = supervise_now(plan, None);
@@ -625,13 +621,13 @@ mod tests {
     #[test]
     fn a_failed_learner_is_restarted_with_its_resume_command_while_the_actors_run() {
         let plan = Plan {
-            learner: sh("learner", "echo crashing >&2; kill -9 $$"),
-            actors: vec![sh("actor", "trap 'exit 0' TERM; sleep 30 & wait")],
-            grace: Duration::from_millis(300),
             max_restarts: 2,
             learner_resume: Some(sh("learner", "echo resumed >&2; sleep 0.2")),
             backoff: Duration::from_millis(50),
-            actor_timeout: None,
+            ..plan(
+                sh("learner", "echo crashing >&2; kill -9 $$"),
+                vec![sh("actor", "trap 'exit 0' TERM; sleep 30 & wait")],
+            )
         };
         let (result, seen) = supervise_now(plan, None);
         let outcome = result.unwrap();
@@ -647,15 +643,7 @@ mod tests {
 
     #[test]
     fn a_failed_learner_is_reported_and_the_actors_stopped() {
-        let plan = Plan {
-            learner: sh("learner", "echo diverged >&2; sleep 0.1; exit 7"),
-            actors: vec![sh("sleeper", "exec sleep 30")],
-            grace: Duration::from_millis(300),
-            max_restarts: 0,
-            learner_resume: None,
-            backoff: Duration::ZERO,
-            actor_timeout: None,
-        };
+        let plan = plan(sh("learner", "echo diverged >&2; sleep 0.1; exit 7"), vec![sh("sleeper", "exec sleep 30")]);
         let (result, seen) = supervise_now(plan, None);
         let outcome = result.unwrap();
         assert_eq!(outcome.learner_status.code(), Some(7));
@@ -669,13 +657,8 @@ mod tests {
     fn a_stop_request_stops_the_learner_before_the_actors() {
         let on_term = |name: &str| format!("trap 'echo {name}-stopping >&2; exit 0' TERM; sleep 30 & wait");
         let plan = Plan {
-            learner: sh("learner", &on_term("learner")),
-            actors: vec![sh("actor", &on_term("actor"))],
             grace: Duration::from_millis(500),
-            max_restarts: 0,
-            learner_resume: None,
-            backoff: Duration::ZERO,
-            actor_timeout: None,
+            ..plan(sh("learner", &on_term("learner")), vec![sh("actor", &on_term("actor"))])
         };
         let (result, seen) = supervise_now(plan, Some(Duration::from_millis(200)));
         let outcome = result.unwrap();
@@ -688,15 +671,7 @@ mod tests {
 
     #[test]
     fn a_learner_that_outlives_its_grace_is_killed_and_said_to_be() {
-        let plan = Plan {
-            learner: sh("learner", "trap '' TERM; sleep 30"),
-            actors: vec![sh("actor", "exec sleep 30")],
-            grace: Duration::from_millis(300),
-            max_restarts: 0,
-            learner_resume: None,
-            backoff: Duration::ZERO,
-            actor_timeout: None,
-        };
+        let plan = plan(sh("learner", "trap '' TERM; sleep 30"), vec![sh("actor", "exec sleep 30")]);
         let (result, seen) = supervise_now(plan, Some(Duration::from_millis(200)));
         let outcome = result.unwrap();
         assert_eq!(outcome.learner_status.signal(), Some(libc::SIGKILL), "{seen:#?}");
@@ -705,15 +680,7 @@ mod tests {
 
     #[test]
     fn a_child_that_cannot_start_is_an_error_naming_the_program() {
-        let plan = Plan {
-            learner: sh("learner", "exec sleep 30"),
-            actors: vec![Child::new("ghost", "/nonexistent/actor", vec![])],
-            grace: Duration::from_millis(300),
-            max_restarts: 0,
-            learner_resume: None,
-            backoff: Duration::ZERO,
-            actor_timeout: None,
-        };
+        let plan = plan(sh("learner", "exec sleep 30"), vec![Child::new("ghost", "/nonexistent/actor", vec![])]);
         let started = StdInstant::now();
         let (result, _) = supervise_now(plan, None);
         let message = result.unwrap_err().to_string();

@@ -89,22 +89,48 @@ fn wait_for_lines(path: &std::path::Path, n: usize) {
     }
 }
 
-/// Wait for a launcher run to end, and check it succeeded, its EMA reached
-/// −100, and nothing of it is left in /dev/shm or the process table; returns
-/// its episode lines (the summary left off) and its stderr.
-fn reached_its_goal_leaving_nothing(
+/// Start `launcher ARGS --metrics METRICS` with its stderr piped.
+fn spawn_launcher(args: &[&str], metrics: &std::path::Path) -> std::process::Child {
+    Command::new(bin("launcher"))
+        .args(args)
+        .arg("--metrics")
+        .arg(metrics)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Send `signal` (`-KILL`, `-STOP`, ...) to the process `pid`.
+fn signal(signal: &str, pid: u32) {
+    assert!(Command::new("kill").args([signal, &pid.to_string()]).status().unwrap().success(), "kill {signal} {pid}");
+}
+
+/// Wait for a launcher run to end, and check it succeeded and nothing of it
+/// is left in /dev/shm or the process table; returns its episode lines, its
+/// summary and its stderr.
+fn ended_leaving_nothing(
     launcher: std::process::Child,
     metrics: &std::path::Path,
-) -> (Vec<serde_json::Value>, String) {
+) -> (Vec<serde_json::Value>, serde_json::Value, String) {
     let out = launcher.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(out.status.success(), "{stderr}");
     let mut episodes: Vec<serde_json::Value> =
         std::fs::read_to_string(metrics).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     let summary = episodes.pop().unwrap()["summary"].clone();
-    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
     assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
     assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty(), "processes left behind");
+    (episodes, summary, stderr)
+}
+
+/// [`ended_leaving_nothing`], and its EMA reached −100; returns its episode
+/// lines and its stderr.
+fn reached_its_goal_leaving_nothing(
+    launcher: std::process::Child,
+    metrics: &std::path::Path,
+) -> (Vec<serde_json::Value>, String) {
+    let (episodes, summary, stderr) = ended_leaving_nothing(launcher, metrics);
+    assert!(!summary["ema_reached"]["-100"].is_null(), "EMA -100 not reached: {summary}");
     (episodes, stderr)
 }
 
@@ -441,16 +467,11 @@ fn td_a2c_with_two_actors_reaches_an_ema_of_minus_100() {
 fn a_killed_actor_is_restarted_and_the_run_reaches_its_goal() {
     let dir = scratch("dist-kill-actor");
     let metrics = dir.join("m.jsonl");
-    let launcher = Command::new(bin("launcher"))
-        .args(["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "1500", "--until-ema", "-100"])
-        .args(["--restart-backoff", "0.5", "--max-seconds", "240", "-q", "--metrics"])
-        .arg(&metrics)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let args = ["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "1500", "--until-ema", "-100"];
+    let launcher =
+        spawn_launcher(&[&args[..], &["--restart-backoff", "0.5", "--max-seconds", "240", "-q"]].concat(), &metrics);
     wait_for_lines(&metrics, 60);
-    let victim = child_of(launcher.id(), "--index 0").expect("actor 0 is running");
-    assert!(Command::new("kill").args(["-KILL", &victim.to_string()]).status().unwrap().success());
+    signal("-KILL", child_of(launcher.id(), "--index 0").expect("actor 0 is running"));
     let killed_at = lines_of(&metrics);
 
     let (episodes, stderr) = reached_its_goal_leaving_nothing(launcher, &metrics);
@@ -477,21 +498,14 @@ fn a_killed_actor_is_restarted_and_the_run_reaches_its_goal() {
 fn a_stopped_actor_is_killed_after_its_timeout_and_the_lockstep_run_goes_on() {
     let dir = scratch("dist-stopped-actor");
     let metrics = dir.join("m.jsonl");
-    let launcher = Command::new(bin("launcher"))
-        .args(["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "200", "--lockstep", "8"])
-        .args(["--actor-timeout", "3", "--restart-backoff", "0.5", "--max-seconds", "120", "-q", "--metrics"])
-        .arg(&metrics)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let args = ["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "200", "--lockstep", "8"];
+    let more = ["--actor-timeout", "3", "--restart-backoff", "0.5", "--max-seconds", "120", "-q"];
+    let launcher = spawn_launcher(&[&args[..], &more[..]].concat(), &metrics);
     wait_for_lines(&metrics, 40);
-    let victim = child_of(launcher.id(), "--index 1").expect("actor 1 is running");
-    assert!(Command::new("kill").args(["-STOP", &victim.to_string()]).status().unwrap().success());
+    signal("-STOP", child_of(launcher.id(), "--index 1").expect("actor 1 is running"));
     let stopped_at = lines_of(&metrics);
 
-    let out = launcher.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "{stderr}");
+    let (episodes, summary, stderr) = ended_leaving_nothing(launcher, &metrics);
     let hung: Vec<&str> = stderr.lines().filter(|l| l.contains("has sent nothing")).collect();
     assert_eq!(hung.len(), 1, "{stderr}");
     assert!(hung[0].starts_with("launcher: actor-1 has sent nothing for 3."), "{stderr}");
@@ -499,14 +513,9 @@ fn a_stopped_actor_is_killed_after_its_timeout_and_the_lockstep_run_goes_on() {
     assert!(stderr.contains("actor actor-1 exited with signal: 9"), "{stderr}");
     assert!(stderr.contains("launcher: restarting actor-1 in 0.5 s (restart 1 of at most 3)"), "{stderr}");
     assert!(stderr.contains("1 actor restarts"), "{stderr}");
-    let mut episodes: Vec<serde_json::Value> =
-        std::fs::read_to_string(&metrics).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    let summary = episodes.pop().unwrap()["summary"].clone();
     assert_eq!(summary["episodes"], 200, "{summary}");
     let replayed = episodes[stopped_at + 10..].iter().filter(|e| e["actor"] == 1).count();
     assert!(replayed > 10, "the restarted actor 1 played {replayed} episodes");
-    assert!(segments_of(&stderr).is_empty(), "shared memory left behind");
-    assert!(processes_mentioning(&format!("--run {}", run_id(&stderr))).is_empty(), "processes left behind");
 }
 
 /// The learner killed with SIGKILL mid-run: the launcher restarts it from
@@ -517,17 +526,13 @@ fn a_stopped_actor_is_killed_after_its_timeout_and_the_lockstep_run_goes_on() {
 fn a_killed_learner_resumes_from_its_checkpoint_and_the_run_reaches_its_goal() {
     let dir = scratch("dist-kill-learner");
     let metrics = dir.join("m.jsonl");
-    let launcher = Command::new(bin("launcher"))
-        .args(["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "1500", "--until-ema", "-100"])
-        .args(["--checkpoint-every", "3000", "--restart-backoff", "0.5", "--max-seconds", "300", "-q", "--metrics"])
-        .arg(&metrics)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let args = ["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "1500", "--until-ema", "-100"];
+    let more = ["--checkpoint-every", "3000", "--restart-backoff", "0.5", "--max-seconds", "300", "-q"];
+    let launcher = spawn_launcher(&[&args[..], &more[..]].concat(), &metrics);
     wait_for_lines(&metrics, 150);
     let victim = child_of(launcher.id(), "learner").expect("the learner is running");
     let actors_before: Vec<u32> = (0..2).filter_map(|i| child_of(launcher.id(), &format!("--index {i}"))).collect();
-    assert!(Command::new("kill").args(["-KILL", &victim.to_string()]).status().unwrap().success());
+    signal("-KILL", victim);
     std::thread::sleep(std::time::Duration::from_secs(3));
     let actors_after: Vec<u32> = (0..2).filter_map(|i| child_of(launcher.id(), &format!("--index {i}"))).collect();
     assert_eq!(actors_before, actors_after, "the actors were not restarted");

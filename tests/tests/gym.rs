@@ -24,6 +24,14 @@ fn launcher(args: &[&str], python: Option<&Path>) -> Output {
     cmd.output().expect("run the launcher")
 }
 
+/// `launcher ARGS` with `RL_PYTHON` set to `python` and `PYTHONPATH` to
+/// `modules`, where a test wrote the modules its `--gym-module`s name.
+fn launcher_with_modules(args: &[&str], python: &Path, modules: &Path) -> Output {
+    let mut cmd = Command::new(bin("launcher"));
+    cmd.args(args).env("RL_PYTHON", python).env("PYTHONPATH", modules);
+    cmd.output().expect("run the launcher")
+}
+
 /// The launcher failed with exit code 2 and a message containing every one of `needles`.
 fn fails_saying(out: &Output, needles: &[&str]) {
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -274,14 +282,10 @@ fn a_users_registered_env_works_with_gym_module() {
     .unwrap();
     let save = dir.join("mine.rlp").display().to_string();
     let metrics = dir.join("m.jsonl");
-    let out = Command::new(bin("launcher"))
-        .args(["--actors", "1", "--env", "gym:MyCart-v0", "--gym-module", "my_envs", "--algo", "td-a2c"])
-        .args(["--episodes", "30", "--save", &save, "-q", "--metrics"])
-        .arg(&metrics)
-        .env("RL_PYTHON", &py)
-        .env("PYTHONPATH", &dir)
-        .output()
-        .unwrap();
+    let metrics_s = metrics.display().to_string();
+    let train = ["--actors", "1", "--env", "gym:MyCart-v0", "--gym-module", "my_envs", "--algo", "td-a2c"];
+    let keep = ["--episodes", "30", "--save", &save, "-q", "--metrics", &metrics_s];
+    let out = launcher_with_modules(&[&train[..], &keep[..]].concat(), &py, &dir);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     assert!(stderr.contains("(Gymnasium's MyCart-v0): 4 observations, 2 actions, 50-step limit"), "{stderr}");
@@ -292,22 +296,14 @@ fn a_users_registered_env_works_with_gym_module() {
         (Some("gym:MyCart-v0"), Some(30))
     );
     // Observations wider than a transition carries are refused before anything starts.
-    let out = Command::new(bin("launcher"))
-        .args(["--actors", "1", "--env", "gym:Wide-v0", "--gym-module", "my_envs", "--algo", "dqn"])
-        .env("RL_PYTHON", &py)
-        .env("PYTHONPATH", &dir)
-        .output()
-        .unwrap();
+    let wide = ["--actors", "1", "--env", "gym:Wide-v0", "--gym-module", "my_envs", "--algo", "dqn"];
+    let out = launcher_with_modules(&wide, &py, &dir);
     fails_saying(&out, &["gym:Wide-v0: ", "1025", "1024"]);
     // Without the module, Gymnasium does not know the id; with it, eval plays it (at most 50 steps an episode).
     let out = launcher(&["--actors", "1", "--env", "gym:MyCart-v0", "--algo", "td-a2c"], Some(&py));
     fails_saying(&out, &["gym:MyCart-v0: "]);
-    let out = Command::new(bin("launcher"))
-        .args(["eval", "--weights", &save, "--gym-module", "my_envs", "--episodes", "3", "--json"])
-        .env("RL_PYTHON", &py)
-        .env("PYTHONPATH", &dir)
-        .output()
-        .unwrap();
+    let eval = ["eval", "--weights", &save, "--gym-module", "my_envs", "--episodes", "3", "--json"];
+    let out = launcher_with_modules(&eval, &py, &dir);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let line: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(line["max"].as_f64().unwrap() <= 50.0 && line["min"].as_f64().unwrap() >= 1.0, "{line}");
@@ -378,13 +374,9 @@ fn a_python_env_that_hangs_is_killed_restarted_and_given_up_on() {
     )
     .unwrap();
     let start = Instant::now();
-    let out = Command::new(bin("launcher"))
-        .args(["--env", "gym:HangsAt20-v0", "--gym-module", "hanging_envs", "--algo", "dqn", "--envs", "1"])
-        .args(["--actor-timeout", "2", "--max-restarts", "1", "--restart-backoff", "0.5", "-q"])
-        .env("RL_PYTHON", &py)
-        .env("PYTHONPATH", &dir)
-        .output()
-        .unwrap();
+    let run = ["--env", "gym:HangsAt20-v0", "--gym-module", "hanging_envs", "--algo", "dqn", "--envs", "1"];
+    let watch = ["--actor-timeout", "2", "--max-restarts", "1", "--restart-backoff", "0.5", "-q"];
+    let out = launcher_with_modules(&[&run[..], &watch[..]].concat(), &py, &dir);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{stderr}");
     assert!(start.elapsed() < Duration::from_secs(90), "took {:?}: {stderr}", start.elapsed());
