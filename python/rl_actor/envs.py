@@ -15,7 +15,10 @@ part changing fastest, as ``numpy.unravel_index`` counts); a continuous
 ``Box`` needs the name's option ``action-bins=K`` (``gym:Pendulum-v1,action-bins=5``)
 and plays K evenly spaced values from ``low`` to ``high`` of each of its d
 values, K^d actions in the same joint order. Its bounds must be finite.
-``Tuple``, ``Dict`` and the spaces of no fixed length are refused as actions.
+A ``Tuple`` or ``Dict`` of these is one joint index over its parts (each
+played as above, ``action-bins=K`` binning every ``Box`` in it; a ``Dict``'s
+parts in its key order), its action a tuple or dict. The spaces of no fixed
+length are refused as actions.
 
 A name's options follow its id, each after a comma: ``action-bins=K``,
 refused where it does nothing (a space that is not a ``Box``), and
@@ -61,6 +64,7 @@ asserts every step) checks those faster than Python ints.
 from __future__ import annotations
 
 import functools
+import itertools
 import importlib
 import json
 import math
@@ -185,18 +189,58 @@ def make(name: str):
 
 
 def action_table(name: str, space, bins: int | None):
-    """The env's actions for indices ``0..n`` as the rows of one array (see the module doc) and how they are
-    played in words (``as 5 values per dimension``), or ``None`` for a ``Discrete`` space from 0, which is played
-    as it is; an :class:`EnvError` for a space that cannot be."""
+    """The env's actions for indices ``0..n`` (see the module doc) and how they are played in words (``as 5
+    values per dimension``), or ``None`` for a ``Discrete`` space from 0, which is played as it is; an
+    :class:`EnvError` for a space that cannot be. The actions are the rows of one array, or for a ``Tuple`` or
+    ``Dict`` a list of tuples or dicts of such rows."""
     from gymnasium import spaces
 
-    if bins is not None and not isinstance(space, spaces.Box):
+    if bins is not None and not _has_box(space):
         raise EnvError(f"{name}: action-bins does nothing: the action space {space} is not a continuous Box")
+    if isinstance(space, spaces.Discrete) and int(space.start) == 0:
+        check_actions(name, space, int(space.n))
+        return None
+    table = _actions(name, space, bins)
+    check_actions(name, space, len(table))
     if isinstance(space, spaces.Discrete):
-        n = int(space.n)
+        how = f"shifted by {int(space.start)}"
+    elif isinstance(space, spaces.Box):
+        how = f"as {bins} values per dimension"
+    else:
+        how = "as one joint index" + (f", a Box as {bins} values per dimension" if bins is not None else "")
+    return table, how
+
+
+def _has_box(space) -> bool:
+    """Whether ``space`` is, or holds, a ``Box``."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Dict):
+        return any(_has_box(s) for s in space.spaces.values())
+    if isinstance(space, spaces.Tuple):
+        return any(_has_box(s) for s in space.spaces)
+    return isinstance(space, spaces.Box)
+
+
+def _actions(name: str, space, bins: int | None):
+    """The actions of ``space`` in index order: an array whose rows they are, or for a ``Tuple`` or ``Dict`` a
+    list of tuples or dicts, one joint index over its parts (the last changing fastest). A space of more than
+    ``ACTIONS_MAX`` actions is refused before its table is made. Every array is read-only (:func:`_read_only`)."""
+    from gymnasium import spaces
+
+    if isinstance(space, (spaces.Tuple, spaces.Dict)):
+        keys = list(space.spaces) if isinstance(space, spaces.Dict) else None
+        subspaces = list(space.spaces.values()) if keys is not None else list(space.spaces)
+        if not subspaces:
+            raise EnvError(f"{name}: action space {space} has no parts")
+        parts = [_actions(name, s, bins) for s in subspaces]
+        check_actions(name, space, math.prod(len(p) for p in parts))
+        joint = itertools.product(*parts)  # the last part changes fastest, as unravel_index counts
+        return [dict(zip(keys, row)) for row in joint] if keys is not None else [tuple(row) for row in joint]
+    if isinstance(space, spaces.Discrete):
+        n, start = int(space.n), int(space.start)
         check_actions(name, space, n)
-        start = int(space.start)
-        return None if start == 0 else (start + np.arange(n, dtype=np.int64), f"shifted by {start}")
+        return _read_only((start + np.arange(n)).astype(space.dtype))
     if isinstance(space, spaces.MultiDiscrete):
         parts, start, dtype = space.nvec, space.start, space.dtype
     elif isinstance(space, spaces.MultiBinary):
@@ -215,8 +259,8 @@ def action_table(name: str, space, bins: int | None):
         parts, start, dtype = np.full(space.shape, bins), None, space.dtype
     else:
         raise EnvError(
-            f"{name}: action space {space} cannot be played as one index (Discrete, MultiDiscrete, MultiBinary and a "
-            "continuous Box with action-bins=K can)"
+            f"{name}: action space {space} cannot be played as one index (Discrete, MultiDiscrete, MultiBinary, a "
+            "continuous Box with action-bins=K, and Tuples and Dicts of these can)"
         )
     n = math.prod(int(p) for p in parts.flat)
     check_actions(name, space, n)
@@ -227,8 +271,14 @@ def action_table(name: str, space, bins: int | None):
         values = grid[digits, np.arange(digits.shape[1])]
     else:
         values = digits + np.asarray(start).reshape(-1)
-    how = f"as {bins} values per dimension" if isinstance(space, spaces.Box) else "as one joint index"
-    return values.astype(dtype).reshape((n, *space.shape)), how
+    return _read_only(values.astype(dtype).reshape((n, *space.shape)))
+
+
+def _read_only(table: np.ndarray) -> np.ndarray:
+    """``table``, read-only: so are its rows, the actions an env is given (an env that writes to its action is
+    an error, not a changed table)."""
+    table.flags.writeable = False
+    return table
 
 
 def check_actions(name: str, space, n: int) -> None:
@@ -246,9 +296,8 @@ def _joint_action_type():
     class JointAction(gymnasium.ActionWrapper):
         """Plays index ``a`` of a ``Discrete(len(table))`` as the env's action ``table[a]``."""
 
-        def __init__(self, env, table: np.ndarray, how: str):
+        def __init__(self, env, table, how: str):
             super().__init__(env)
-            table.flags.writeable = False  # an env that writes to its action is an error, not a changed table
             self.table = table
             self.rows = list(table)  # made once: a step looks its action up, allocating nothing
             self.how = how  # how the index is played, for describe: "as 5 values per dimension"
@@ -260,7 +309,7 @@ def _joint_action_type():
     return JointAction
 
 
-def joint_action(env, table: np.ndarray, how: str):
+def joint_action(env, table, how: str):
     """``env`` with its actions played by index through ``table`` (see :func:`action_table`); ``how`` says so in
     words."""
     return _joint_action_type()(env, table, how)

@@ -147,6 +147,31 @@ class ActionSpaceTest(unittest.TestCase):
         self.assertEqual(n, 8)
         self.assertEqual([a.tolist() for a in got], [[0, 0, 0], [0, 0, 1], [1, 1, 0], [1, 1, 1]])
 
+    def test_tuple_and_dict_actions_are_one_joint_index_over_their_parts(self):
+        n, got = self.played("gym:TupleActs-v0", [0, 1, 5])
+        self.assertEqual(n, 6)
+        self.assertEqual([tuple(int(x) for x in a) for a in got], [(0, 1), (0, 2), (1, 3)])
+        self.assertTrue(all(isinstance(a, tuple) and isinstance(a[0], np.int64) for a in got), got)
+        # A Dict's parts in its (sorted) key order, move then torque; its Box binned.
+        n, got = self.played("gym:DictActs-v0,action-bins=3", [0, 4, 8])
+        self.assertEqual(n, 9)
+        self.assertEqual([(int(a["move"]), a["torque"].tolist()) for a in got], [(0, [-1.0]), (1, [0.0]), (2, [1.0])])
+        self.assertEqual({a["torque"].dtype for a in got}, {np.dtype(np.float32)})
+        self.assertEqual(
+            envs.describe("gym:TupleActs-v0")["actions"],
+            "Tuple(Discrete(2), Discrete(3, start=1)) as one joint index",
+        )
+        self.assertTrue(
+            envs.describe("gym:DictActs-v0,action-bins=3")["actions"].endswith(
+                "as one joint index, a Box as 3 values per dimension"
+            )
+        )
+        # The actions an env is given cannot change the table.
+        env, _, _ = envs.make("gym:DictActs-v0,action-bins=3")
+        with self.assertRaises(ValueError):
+            env.action(1)["torque"][0] = 5.0
+        env.close()
+
     def test_a_discrete_space_not_from_zero_is_shifted(self):
         n, got = self.played("gym:StartActs-v0", [0, 2])
         self.assertEqual((n, [int(a) for a in got]), (3, [-1, 1]))
@@ -161,7 +186,10 @@ class ActionSpaceTest(unittest.TestCase):
         for name, words in [
             ("gym:UnboundedActs-v0,action-bins=3", "has an unbounded side"),
             ("gym:IntBoxActs-v0,action-bins=3", "a Box of int64 values"),
-            ("gym:TupleActs-v0", "cannot be played as one index"),
+            ("gym:SequenceActs-v0", "action space Sequence(Discrete(2), stack=False) cannot be played as one index"),
+            ("gym:DictActs-v0", "action space Box(-1.0, 1.0, (1,), float32) is continuous: give its name"),
+            ("gym:TupleActs-v0,action-bins=3", "action-bins does nothing"),
+            ("gym:HugeTupleActs-v0", "is 512 actions; a run may have 1 to 256"),
             ("gym:HugeActs-v0", "is 272 actions; a run may have 1 to 256"),
             ("gym:BoxActs-v0,action-bins=17", "is 289 actions"),
             ("gym:MultiActs-v0,action-bins=3", "action-bins does nothing"),

@@ -139,7 +139,10 @@ for _id, _space in {
     "MultiActs-v0": spaces.MultiDiscrete([3, 2], start=[1, -1]),
     "BinaryActs-v0": spaces.MultiBinary(3),
     "StartActs-v0": spaces.Discrete(3, start=-1),
-    "TupleActs-v0": spaces.Tuple((spaces.Discrete(2), spaces.Discrete(2))),
+    "TupleActs-v0": spaces.Tuple((spaces.Discrete(2), spaces.Discrete(3, start=1))),
+    "DictActs-v0": spaces.Dict({"torque": spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32), "move": spaces.Discrete(3)}),
+    "SequenceActs-v0": spaces.Tuple((spaces.Discrete(2), spaces.Sequence(spaces.Discrete(2)))),
+    "HugeTupleActs-v0": spaces.Tuple((spaces.Discrete(16), spaces.MultiBinary(4), spaces.Discrete(2))),
     "HugeActs-v0": spaces.MultiDiscrete([16, 17]),
 }.items():
     gymnasium.register(_id, entry_point=_acts(_space), disable_env_checker=True)
