@@ -99,6 +99,7 @@ impl Python {
             python: self.program.clone(),
             python_name: self.name(),
             modules: modules.to_vec(),
+            reply_within: learner::gym_eval::REPLY_WITHIN,
         }
     }
 

@@ -11,7 +11,9 @@
 //! about a second). Every answer is awaited at most [`REPLY_WITHIN`], an
 //! episode is at most [`MAX_EPISODE_STEPS`] steps, and a server that dies,
 //! answers with an error or with something else than the protocol is a
-//! [`ServeError`] naming it; the server is killed when dropped.
+//! [`ServeError`] naming it; the server is killed when dropped. One that
+//! does not answer in time is asked where it is first (SIGUSR1, on which
+//! `rl_actor` prints its stack), and the error names the line it hung at.
 
 use crate::env_name::EnvName;
 use crate::policy_file::SavedPolicy;
@@ -26,6 +28,9 @@ use std::time::Duration;
 /// Python and importing Gymnasium).
 pub const REPLY_WITHIN: Duration = Duration::from_secs(60);
 
+/// How long a server that did not answer has to print its stack.
+const WHERE_WAIT: Duration = Duration::from_millis(300);
+
 /// The longest episode played before giving up (an environment without a
 /// time limit could run forever).
 pub const MAX_EPISODE_STEPS: u64 = 1_000_000;
@@ -39,6 +44,8 @@ pub struct GymServe {
     pub python_name: String,
     /// Modules imported before `gymnasium.make` (`--gym-module`).
     pub modules: Vec<String>,
+    /// How long one answer may take ([`REPLY_WITHIN`]).
+    pub reply_within: Duration,
 }
 
 /// The environment variable naming the interpreter when `--python` is not given.
@@ -59,7 +66,7 @@ impl GymServe {
     pub fn find(flag: Option<&Path>, modules: &[String]) -> GymServe {
         let (python, source) = find_python(flag);
         let python_name = format!("{} ({source})", python.display());
-        GymServe { python, python_name, modules: modules.to_vec() }
+        GymServe { python, python_name, modules: modules.to_vec(), reply_within: REPLY_WITHIN }
     }
 }
 
@@ -89,6 +96,7 @@ pub struct Served {
     lines: Receiver<std::io::Result<String>>,
     stderr: Option<std::thread::JoinHandle<String>>,
     what: String,
+    reply_within: Duration,
 }
 
 impl Drop for Served {
@@ -102,6 +110,13 @@ impl Drop for Served {
 /// process said last: its exception), or "no message".
 pub fn last_line(text: &str) -> String {
     text.lines().rev().map(str::trim).find(|l| !l.is_empty()).unwrap_or("no message").to_string()
+}
+
+/// The innermost frame of the last stack `faulthandler` printed in `text`
+/// (the line after its "(most recent call first):"), if it printed one.
+pub fn hung_at(text: &str) -> Option<String> {
+    let (_, after) = text.rsplit_once("(most recent call first):")?;
+    after.lines().map(str::trim).find(|l| !l.is_empty()).map(str::to_string)
 }
 
 impl Served {
@@ -139,7 +154,7 @@ impl Served {
             let _ = stderr.read_to_string(&mut text);
             text
         });
-        Ok(Served { child, stdin, lines, stderr: Some(stderr), what })
+        Ok(Served { child, stdin, lines, stderr: Some(stderr), what, reply_within: serve.reply_within })
     }
 
     fn error(&self, why: impl Into<String>) -> ServeError {
@@ -160,16 +175,29 @@ impl Served {
         self.error(format!("{how} ({status}; its last message: {})", last_line(&words)))
     }
 
+    /// The server did not answer in time: asked where it is, then killed.
+    fn hung(&mut self) -> ServeError {
+        if let Ok(pid) = libc::pid_t::try_from(self.child.id()) {
+            // SAFETY: kill(2) takes plain integers; the pid is our child's, not yet reaped.
+            unsafe { libc::kill(pid, libc::SIGUSR1) };
+            std::thread::sleep(WHERE_WAIT);
+        }
+        let _ = self.child.kill();
+        let status = self.child.wait().map(|s| s.to_string()).unwrap_or_else(|e| e.to_string());
+        let words = self.stderr.take().and_then(|h| h.join().ok()).unwrap_or_default();
+        let at = hung_at(&words)
+            .map_or_else(|| format!("its last message: {}", last_line(&words)), |f| format!("it hung at {f}"));
+        self.error(format!("no answer within {:.1} s ({status}; {at})", self.reply_within.as_secs_f64()))
+    }
+
     fn ask(&mut self, request: &str) -> Result<Reply, ServeError> {
         if writeln!(self.stdin, "{request}").and_then(|()| self.stdin.flush()).is_err() {
             return Err(self.died("it closed its input"));
         }
-        let line = match self.lines.recv_timeout(REPLY_WITHIN) {
+        let line = match self.lines.recv_timeout(self.reply_within) {
             Ok(Ok(line)) => line,
             Ok(Err(e)) => return Err(self.died(&format!("cannot read its answer: {e}"))),
-            Err(RecvTimeoutError::Timeout) => {
-                return Err(self.died(&format!("no answer within {} s", REPLY_WITHIN.as_secs())));
-            }
+            Err(RecvTimeoutError::Timeout) => return Err(self.hung()),
             Err(RecvTimeoutError::Disconnected) => return Err(self.died("it ended without answering")),
         };
         match serde_json::from_str::<Reply>(&line) {
@@ -321,7 +349,8 @@ mod tests {
         std::fs::write(&path, format!("#!/bin/sh\n{script}\n")).unwrap();
         std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
         let name = format!("{} (--python)", path.display());
-        (GymServe { python: path, python_name: name, modules: vec![] }, dir)
+        let reply_within = Duration::from_secs(2);
+        (GymServe { python: path, python_name: name, modules: vec![], reply_within }, dir)
     }
 
     fn policy() -> (SavedPolicy, Mlp) {
@@ -399,6 +428,12 @@ done"#;
                 "a policy of 2 observations and 2 actions does not fit: it takes action 2 too: it has more actions",
             ),
             ("nan", "read -r line; echo '{\"obs\":[null,1.0]}'", "a non-finite observation value"),
+            // Hung: asked where it is (as rl_actor's faulthandler answers SIGUSR1), then killed.
+            (
+                "hung",
+                "trap 'echo \"Current thread 0x1 (most recent call first):\" >&2; echo \"  File \\\"fake_env.py\\\", line 7 in step\" >&2' USR1; read -r line; while :; do sleep 0.05; done",
+                "no answer within 2.0 s (signal: 9 (SIGKILL); it hung at File \"fake_env.py\", line 7 in step)",
+            ),
         ];
         for (name, script, expected) in cases {
             let (returns, dir) = play(name, script, 1);
@@ -418,5 +453,9 @@ done"#;
     fn the_last_line_is_the_last_that_is_not_blank() {
         assert_eq!(last_line("a\nValueError: x\n\n  "), "ValueError: x");
         assert_eq!(last_line(""), "no message");
+        let stack = "Current thread 0x7f (most recent call first):\n  File \"my_env.py\", line 11 in step\n  \
+                     File \"gymnasium/core.py\", line 342 in step\n";
+        assert_eq!(hung_at(stack).as_deref(), Some("File \"my_env.py\", line 11 in step"));
+        assert_eq!(hung_at("Traceback (most recent call last):\nValueError: x"), None);
     }
 }

@@ -85,6 +85,18 @@ def _env_command(argv: list[str], name: str, help_text: str, action) -> int:
         return 2
 
 
+#: The signal on which an actor or a server prints every thread's Python stack to stderr: the launcher sends it
+#: to an actor it is about to kill as hung (``--actor-timeout``), the learner to a server that did not answer in
+#: time, so that the error says where it hung.
+WHERE_SIGNAL = signal.SIGUSR1
+
+
+def say_where_on_signal() -> None:
+    """Print every thread's stack to stderr on :data:`WHERE_SIGNAL` (``faulthandler``: it works while the
+    main thread is stuck in an env's C code or a sleep)."""
+    faulthandler.register(WHERE_SIGNAL, all_threads=True)
+
+
 def describe_main(argv: list[str]) -> int:
     def describe(envs, env: str) -> int:
         print(json.dumps(envs.describe(env)))
@@ -97,15 +109,11 @@ def serve_main(argv: list[str]) -> int:
     def serve_env(envs, env: str) -> int:
         from . import serve
 
+        say_where_on_signal()
         serve.Server(env).serve()
         return 0
 
     return _env_command(argv, "serve", "Serve a Gymnasium environment as JSON lines on stdin/stdout.", serve_env)
-
-
-#: The signal on which an actor prints every thread's Python stack to stderr: the launcher sends it to an actor
-#: it is about to kill as hung (``--actor-timeout``), so that its failure report says where it hung.
-WHERE_SIGNAL = signal.SIGUSR1
 
 
 #: The thread-count variables of the BLAS libraries numpy may be built with.
@@ -172,7 +180,7 @@ def run_main(argv: list[str]) -> int:
         print(f"rl_actor: --learner-timeout {args.learner_timeout}: a positive number of seconds", file=sys.stderr)
         return 2
     one_blas_thread()
-    faulthandler.register(WHERE_SIGNAL, all_threads=True)
+    say_where_on_signal()
     try:
         from . import actor
         import iceoryx2  # noqa: F401

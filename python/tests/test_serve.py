@@ -1,6 +1,7 @@
 """``python -m rl_actor serve``: the JSON-lines protocol of ``launcher env``."""
 
 import json
+import signal
 import subprocess
 import sys
 import unittest
@@ -31,6 +32,27 @@ class ServeTest(unittest.TestCase):
         self.assertIn("state", out[4]["error"])
         self.assertIn("unknown field", out[5]["error"])
         self.assertIn("not JSON", out[6]["error"])
+
+    def test_on_sigusr1_it_prints_where_it_is_and_serves_on(self):
+        # What the learner sends a server that did not answer in time, before it kills it.
+        p = subprocess.Popen([sys.executable, "-m", "rl_actor", "serve", "gym:CartPole-v1"], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            p.stdin.write('{"cmd":"reset","seed":1}\n')
+            p.stdin.flush()
+            self.assertIn("obs", json.loads(p.stdout.readline()))  # serving: faulthandler is registered
+            p.send_signal(signal.SIGUSR1)
+            p.stdin.write('{"cmd":"step","action":0}\n')
+            p.stdin.flush()
+            self.assertIn("reward", json.loads(p.stdout.readline()))
+            p.stdin.close()
+            self.assertEqual(p.wait(timeout=30), 0)
+            err = p.stderr.read()
+        finally:
+            p.kill()
+            p.wait()
+        self.assertIn("(most recent call first):", err)
+        self.assertIn("in serve", err)
 
     def test_what_python_cannot_read_is_an_error_and_the_session_goes_on(self):
         lines = [
