@@ -518,6 +518,51 @@ fn a_stopped_actor_is_killed_after_its_timeout_and_the_lockstep_run_goes_on() {
     assert!(replayed > 10, "the restarted actor 1 played {replayed} episodes");
 }
 
+/// Whether process `pid` runs (a zombie, which only its reaper can remove,
+/// does not).
+fn running(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .is_ok_and(|stat| stat.rsplit_once(") ").is_some_and(|(_, rest)| !rest.starts_with('Z')))
+}
+
+/// The launcher killed with SIGKILL, which it cannot act on: its learner and
+/// actors do not run on as orphans. The learner ends as on Ctrl-C (its
+/// parent-death signal), writing its summary and its `--save`, which plays.
+#[test]
+fn a_killed_launcher_takes_its_run_with_it_and_its_learner_saves_the_policy() {
+    let dir = scratch("dist-kill-launcher");
+    let (metrics, save) = (dir.join("m.jsonl"), dir.join("p.rlp"));
+    let save_s = save.display().to_string();
+    let mut launcher =
+        spawn_launcher(&["--actors", "2", "--algo", "dqn", "--episodes", "100000", "--save", &save_s, "-q"], &metrics);
+    wait_for_lines(&metrics, 30);
+    let learner = child_of(launcher.id(), "learner").expect("the learner is running");
+    let children: Vec<u32> = std::iter::once(learner)
+        .chain((0..2).filter_map(|i| child_of(launcher.id(), &format!("--index {i}"))))
+        .collect();
+    assert_eq!(children.len(), 3, "learner and 2 actors");
+    let cmdline =
+        String::from_utf8_lossy(&std::fs::read(format!("/proc/{learner}/cmdline")).unwrap()).replace('\0', " ");
+    let run =
+        cmdline.split("--run ").nth(1).and_then(|r| r.split(' ').next()).expect("the learner's --run").to_string();
+    launcher.kill().unwrap();
+    launcher.wait().unwrap();
+    let start = std::time::Instant::now();
+    while children.iter().any(|&pid| running(pid)) {
+        assert!(start.elapsed().as_secs() < 20, "still running 20 s after the launcher died: {children:?}");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    assert!(processes_mentioning(&format!("--run {run}")).iter().all(|c| c.is_empty()), "processes left behind");
+    let text = std::fs::read_to_string(&metrics).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    assert_eq!(summary["summary"]["stopped"], "signal", "{summary}");
+    let out = Command::new(bin("launcher"))
+        .args(["eval", "--weights", &save_s, "--episodes", "3", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
 /// The learner killed with SIGKILL mid-run: the launcher restarts it from
 /// its last checkpoint, the actors (never restarted) reconnect to it by
 /// themselves, and training reaches its goal; the metrics file numbers the
