@@ -179,7 +179,7 @@ fn train_with_actors(arm: &Arm, seed: u64, episodes: usize, path: &Path) -> anyh
     let config = path.with_extension("toml");
     std::fs::write(&config, toml::to_string(&cfg)?)?;
     let exe = std::env::current_exe()?;
-    let out = std::process::Command::new(exe)
+    let out = crate::orphans::end_with_this_thread(&mut std::process::Command::new(exe))
         .args(["--actors", &arm.actors.to_string(), "-q", "--config"])
         .arg(&config)
         .arg("--metrics")

@@ -15,6 +15,7 @@ mod bench;
 mod env_driver;
 mod experiment;
 mod figure;
+mod orphans;
 mod python;
 mod remote;
 mod run;

@@ -124,7 +124,7 @@ fn run_once(case: Case, seed: u64, episodes: usize, budget: Duration, dir: &Path
     let metrics = dir.join(format!("{}-{}-{}-{seed}.jsonl", case.algo.as_str(), case.preset.as_str(), case.actors));
     let exe = std::env::current_exe().context("cannot find the launcher's own path")?;
     let start = Instant::now();
-    let mut child = std::process::Command::new(exe)
+    let mut child = crate::orphans::end_with_this_thread(&mut std::process::Command::new(exe))
         .args(arguments(case, &seed.to_string(), episodes))
         .arg("-q")
         .arg("--metrics")

@@ -81,13 +81,9 @@ pub(super) struct Running {
 }
 
 impl Running {
-    /// Starts `child`. It gets SIGHUP when the launcher dies (of SIGKILL
-    /// too, when nothing of the launcher could stop it): a learner then ends
-    /// as on Ctrl-C, writing its summary, checkpoint and `--save`
-    /// (`learner::shutdown`), and the actors end, instead of running on as
-    /// orphans. (The signal comes when the thread that started the child
-    /// ends: every child is started from the supervisor's one runtime
-    /// thread, which lives as long as the run.)
+    /// Starts `child`, which ends with the launcher ([`crate::orphans`]:
+    /// every child is started from the supervisor's one runtime thread,
+    /// which lives as long as the run).
     pub(super) fn spawn(child: &Child, sink: &Sink) -> anyhow::Result<Self> {
         let mut command = tokio::process::Command::new(&child.program);
         command
@@ -97,22 +93,7 @@ impl Running {
             .stderr(Stdio::piped())
             .process_group(0)
             .kill_on_drop(true);
-        let launcher = std::process::id();
-        // SAFETY: the closure runs in the child between fork and exec, and
-        // calls only prctl(2), getppid(2) and raise(3), which are
-        // async-signal-safe; it allocates nothing.
-        unsafe {
-            command.pre_exec(move || {
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGHUP as libc::c_ulong) != 0 {
-                    return Err(io::Error::last_os_error());
-                }
-                // The launcher died before the line above: nothing will signal.
-                if u32::try_from(libc::getppid()).ok() != Some(launcher) {
-                    libc::raise(libc::SIGHUP);
-                }
-                Ok(())
-            });
-        }
+        crate::orphans::end_with_this_thread(command.as_std_mut());
         let mut process = command
             .spawn()
             .map_err(|e| anyhow::anyhow!("cannot start {} ({}): {e}", child.name, child.program.display()))?;
