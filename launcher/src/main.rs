@@ -309,7 +309,7 @@ fn train(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
         run::run(&cfg, &flags)?;
     } else {
         let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
-        let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;
+        let mut progress = args.progress(resumed.as_ref().map(|c| (c.episode, c.env_steps)))?;
         learner::shutdown::install();
         learner::train::run_with(&cfg, &mut progress, &outputs, checkpointing.as_ref(), resumed)?;
     }
@@ -357,12 +357,16 @@ fn python_actors(cli: &Cli, n: usize, cfg: &mut learner::config::Config) -> anyh
     Ok(Some(run::PythonActors { python: py, count: k, gym_modules: cli.gym_module.clone() }))
 }
 
-/// `--save`, `--eval-every`, `--eval-episodes` and `--max-seconds` as the
-/// learner of a run with actors takes them (the policy's path made absolute).
+/// `--save`, `--tensorboard`, `--eval-every`, `--eval-episodes` and
+/// `--max-seconds` as the learner of a run with actors takes them (the paths
+/// made absolute).
 fn learner_keep_flags(args: &TrainArgs) -> anyhow::Result<Vec<String>> {
     let mut flags = Vec::new();
     if let Some(save) = &args.save {
         flags.extend(["--save".to_string(), std::path::absolute(save)?.display().to_string()]);
+    }
+    if let Some(dir) = &args.tensorboard {
+        flags.extend(["--tensorboard".to_string(), std::path::absolute(dir)?.display().to_string()]);
     }
     if let Some(n) = args.eval_every {
         flags.extend(["--eval-every".to_string(), n.to_string()]);

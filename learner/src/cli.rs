@@ -36,6 +36,9 @@ pub struct TrainArgs {
     /// Write one JSON line per episode, then a summary line, to FILE.
     #[arg(long, value_name = "FILE")]
     pub metrics: Option<PathBuf>,
+    /// Also write the run's scalars (returns, their mean over 100 episodes, ε, learning rate, evaluations, the learner's duty cycle) as a TensorBoard event file in DIR, against env steps: `tensorboard --logdir DIR`.
+    #[arg(long, value_name = "DIR")]
+    pub tensorboard: Option<PathBuf>,
     /// Save the final policy to FILE when the run ends (written atomically; play it with `launcher eval --weights FILE`, export it with `learner export`).
     #[arg(long, value_name = "FILE")]
     pub save: Option<PathBuf>,
@@ -251,11 +254,20 @@ impl TrainArgs {
     ///
     /// # Errors
     /// The metrics file cannot be created; the message names it.
-    pub fn progress(&self, resuming_after: Option<usize>) -> std::io::Result<Progress> {
-        let progress = Progress::new(self.metrics.as_deref(), resuming_after).map_err(|e| {
+    pub fn progress(&self, resumed: Option<(usize, u64)>) -> std::io::Result<Progress> {
+        let progress = Progress::new(self.metrics.as_deref(), resumed.map(|r| r.0)).map_err(|e| {
             let path = self.metrics.as_deref().map(|p| p.display().to_string()).unwrap_or_default();
             std::io::Error::new(e.kind(), format!("cannot create metrics file {path}: {e}"))
         })?;
+        let progress = match &self.tensorboard {
+            Some(dir) => progress.tensorboard(dir, resumed.map(|r| r.1)).map_err(|e| {
+                std::io::Error::new(
+                    e.kind(),
+                    format!("cannot write a TensorBoard event file in {}: {e}", dir.display()),
+                )
+            })?,
+            None => progress,
+        };
         Ok(if self.quiet {
             progress.quiet()
         } else if self.summary_only {

@@ -54,4 +54,5 @@ pub mod shutdown;
 pub mod silence;
 pub mod streams;
 pub mod sum_tree;
+pub mod tensorboard;
 pub mod train;

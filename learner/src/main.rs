@@ -125,6 +125,7 @@ const MEANINGLESS: &[(&str, &str, &[Mode], &str)] = &[
         "the re-initialisation rule watches episodes, and learning from recordings plays none",
     ),
     ("metrics", "--metrics", &[Mode::Offline], "learning from recordings writes no per-episode metrics"),
+    ("tensorboard", "--tensorboard", &[Mode::Offline], "learning from recordings writes no per-episode metrics"),
     (
         "eval_every",
         "--eval-every",
@@ -407,7 +408,7 @@ fn run(cli: &Cli, matches: &clap::ArgMatches) -> anyhow::Result<()> {
     }
     learner::cli::refuse_gym_in_process(&cfg, mode == Mode::OneProcess).map_err(anyhow::Error::msg)?;
     let (checkpointing, resumed) = args.checkpoints.open(&cfg)?;
-    let mut progress = args.progress(resumed.as_ref().map(|c| c.episode))?;
+    let mut progress = args.progress(resumed.as_ref().map(|c| (c.episode, c.env_steps)))?;
     match &opts {
         Some(opts) => {
             learner::distributed::run_with(&cfg, opts, &mut progress, &outputs, checkpointing.as_ref(), resumed)?;

@@ -1,4 +1,5 @@
-//! Observers of a run: the metrics file and a compact progress line on
+//! Observers of a run: the metrics file, a TensorBoard event file
+//! (`--tensorboard`, [`crate::tensorboard`]) and a compact progress line on
 //! stderr (at most one every two seconds, and one at the end); with actors,
 //! the learner's load (duty cycle, lag per actor) every few seconds and at
 //! the end.
@@ -7,12 +8,16 @@ use crate::agents::AgentStats;
 use crate::distributed::Load;
 use crate::metrics::{EpisodeRecord, EvalRecord, MetricsWriter, Summary};
 use crate::session::{Observer, Outputs, best_path};
+use crate::tensorboard::EventWriter;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 /// Writes the metrics file (when given) and prints progress to stderr.
 pub struct Progress {
     metrics: Option<MetricsWriter>,
+    tensorboard: Option<EventWriter>,
+    /// Env steps of the last episode (the x of the load's scalars).
+    env_steps: u64,
     last_print: Option<Instant>,
     every: Duration,
     quiet: bool,
@@ -31,7 +36,25 @@ impl Progress {
             Some(episodes) => metrics.map(|p| MetricsWriter::resume(p, episodes)).transpose()?,
             None => metrics.map(MetricsWriter::create).transpose()?,
         };
-        Ok(Progress { metrics, last_print: None, every: Duration::from_secs(2), quiet: false, summary_only: false })
+        Ok(Progress {
+            metrics,
+            tensorboard: None,
+            env_steps: 0,
+            last_print: None,
+            every: Duration::from_secs(2),
+            quiet: false,
+            summary_only: false,
+        })
+    }
+
+    /// Also write a TensorBoard event file in `dir`, for a run that resumes
+    /// after `resumed_at` env steps if given.
+    ///
+    /// # Errors
+    /// The file cannot be made.
+    pub fn tensorboard(mut self, dir: &Path, resumed_at: Option<u64>) -> std::io::Result<Self> {
+        self.tensorboard = Some(EventWriter::create(dir, resumed_at)?);
+        Ok(self)
     }
 
     /// Print only the final summary line on stderr.
@@ -52,6 +75,20 @@ impl Observer for Progress {
         if let Some(m) = &mut self.metrics {
             m.line(r)?;
         }
+        self.env_steps = r.env_steps;
+        if let Some(tb) = &mut self.tensorboard {
+            let epsilon = agent.epsilon.map(|e| ("train/epsilon", e));
+            let values = [
+                ("rollout/ep_rew_mean", r.mean100 as f32),
+                ("rollout/ema", r.ema as f32),
+                ("episode/return", r.ret as f32),
+                ("episode/length", r.length as f32),
+                ("train/learning_rate", agent.lr),
+                ("train/n_updates", agent.updates as f32),
+                epsilon.unwrap_or_default(),
+            ];
+            tb.scalars(r.env_steps, &values[..if epsilon.is_some() { 7 } else { 6 }])?;
+        }
         if !self.quiet && !self.summary_only && self.last_print.is_none_or(|t| t.elapsed() >= self.every) {
             self.last_print = Some(Instant::now());
             let eps = agent.epsilon.map(|e| format!("  ε {e:.3}")).unwrap_or_default();
@@ -66,6 +103,9 @@ impl Observer for Progress {
     fn eval(&mut self, r: &EvalRecord) -> std::io::Result<()> {
         if let Some(m) = &mut self.metrics {
             m.eval(r)?;
+        }
+        if let Some(tb) = &mut self.tensorboard {
+            tb.scalars(r.env_steps, &[("eval/mean_reward", r.mean as f32), ("eval/std_reward", r.std as f32)])?;
         }
         if !self.quiet && !self.summary_only {
             eprintln!(
@@ -84,6 +124,14 @@ impl Observer for Progress {
     /// The periodic line only with progress lines; the last one unless quiet
     /// (a learner under the launcher prints it beside its summary).
     fn load(&mut self, load: &Load, last: bool) -> std::io::Result<()> {
+        if let Some(tb) = self.tensorboard.as_mut().filter(|_| !last) {
+            let lag = load.per_actor.iter().map(|a| a.sum).sum::<u64>() as f64
+                / load.per_actor.iter().map(|a| a.episodes).sum::<u64>().max(1) as f64;
+            tb.scalars(
+                self.env_steps,
+                &[("learner/duty_cycle", load.duty_cycle as f32), ("learner/lag_mean", lag as f32)],
+            )?;
+        }
         if !self.quiet && (last || !self.summary_only) {
             eprintln!("{}", load_line(load, last));
         }
@@ -94,6 +142,7 @@ impl Observer for Progress {
         if let Some(m) = &mut self.metrics {
             m.summary(s)?;
         }
+
         if !self.quiet {
             let reached = |m: &std::collections::BTreeMap<String, Option<crate::metrics::Milestone>>| {
                 m.iter()

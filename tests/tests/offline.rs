@@ -378,8 +378,9 @@ fn what_learning_from_recordings_cannot_do_is_refused_first() {
     refused(one, &["--save", &good_s], "is the file of --from-recording, which it would overwrite");
     let nowhere = dir.join("no-such-dir").join("p.rlp").display().to_string();
     refused(one, &["--save", &nowhere], "does not exist");
-    for flag in [&["--epsilon", "0.5"][..], &["--policy", "softmax"], &["--memory-size", "100"], &["--lr-decay", "0.9"]]
-    {
+    let flags =
+        [&["--epsilon", "0.5"][..], &["--policy", "softmax"], &["--memory-size", "100"], &["--lr-decay", "0.9"]];
+    for flag in flags.into_iter().chain([&["--tensorboard", "tb"][..]]) {
         refused(one, flag, &format!("{} does nothing with --from-recording", flag[0]));
     }
     assert!(std::fs::read(&good).unwrap() == std::fs::read(&copy).unwrap(), "an input was written to");
