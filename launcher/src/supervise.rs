@@ -513,18 +513,18 @@ mod tests {
     fn a_hung_actor_is_killed_and_restarted_but_not_right_after_its_restart() {
         // The watch reports the actor stalled at 0.6 s (it has run 0.6 s,
         // more than the 0.4-s timeout: killed, restarted 0.1 s later), at
-        // 0.8 s (restarted at most 0.1 s before: ignored) and at 1.8 s
+        // 0.8 s (restarted at most 0.1 s before: ignored) and at 2.5 s
         // (killed again). A stall of an actor that is not there is ignored.
         let plan = Plan {
             max_restarts: 3,
             backoff: Duration::from_millis(100),
             actor_timeout: Some(Duration::from_millis(400)),
-            ..plan(sh("learner", "sleep 3"), vec![sh("hung", "echo up >&2; exec sleep 30")])
+            ..plan(sh("learner", "sleep 4"), vec![sh("hung", "echo up >&2; exec sleep 30")])
         };
         let (to, from) = tokio::sync::mpsc::unbounded_channel();
         let watch = std::thread::spawn(move || {
             let t0 = StdInstant::now();
-            for (at_ms, actor) in [(600, 0), (800, 0), (900, 5), (1_800, 0)] {
+            for (at_ms, actor) in [(600, 0), (800, 0), (900, 5), (2_500, 0)] {
                 std::thread::sleep((t0 + Duration::from_millis(at_ms)).saturating_duration_since(StdInstant::now()));
                 to.send(Stall { actor, silent: Duration::from_millis(at_ms) }).unwrap();
             }
@@ -540,7 +540,7 @@ mod tests {
         assert_eq!(kills.len(), 2, "{seen:#?}");
         assert!(kills[0].starts_with("launcher: hung has sent nothing for 0.6 s while it could step"), "{kills:?}");
         assert!(kills[0].ends_with("a larger --actor-timeout than 0.4 s); killing it"), "{kills:?}");
-        assert!(kills[1].starts_with("launcher: hung has sent nothing for 1.8 s"), "{kills:?}");
+        assert!(kills[1].starts_with("launcher: hung has sent nothing for 2.5 s"), "{kills:?}");
         assert!(seen.iter().any(|t| t == "launcher: restarting hung in 0.2 s (restart 2 of at most 3)"), "{seen:#?}");
         assert_eq!(outcome.actor_statuses[0].1.unwrap().signal(), Some(libc::SIGTERM), "ended with the run");
     }

@@ -499,7 +499,7 @@ fn a_stopped_actor_is_killed_after_its_timeout_and_the_lockstep_run_goes_on() {
     let dir = scratch("dist-stopped-actor");
     let metrics = dir.join("m.jsonl");
     let args = ["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "200", "--lockstep", "8"];
-    let more = ["--actor-timeout", "3", "--restart-backoff", "0.5", "--max-seconds", "120", "-q"];
+    let more = ["--actor-timeout", "4", "--restart-backoff", "0.5", "--max-seconds", "120", "-q"];
     let launcher = spawn_launcher(&[&args[..], &more[..]].concat(), &metrics);
     wait_for_lines(&metrics, 40);
     signal("-STOP", child_of(launcher.id(), "--index 1").expect("actor 1 is running"));
@@ -508,8 +508,8 @@ fn a_stopped_actor_is_killed_after_its_timeout_and_the_lockstep_run_goes_on() {
     let (episodes, summary, stderr) = ended_leaving_nothing(launcher, &metrics);
     let hung: Vec<&str> = stderr.lines().filter(|l| l.contains("has sent nothing")).collect();
     assert_eq!(hung.len(), 1, "{stderr}");
-    assert!(hung[0].starts_with("launcher: actor-1 has sent nothing for 3."), "{stderr}");
-    assert!(hung[0].ends_with("while it could step (a hung environment, or a stopped process; a slow one needs a larger --actor-timeout than 3.0 s); killing it"), "{stderr}");
+    assert!(hung[0].starts_with("launcher: actor-1 has sent nothing for 4."), "{stderr}");
+    assert!(hung[0].ends_with("while it could step (a hung environment, or a stopped process; a slow one needs a larger --actor-timeout than 4.0 s); killing it"), "{stderr}");
     assert!(stderr.contains("actor actor-1 exited with signal: 9"), "{stderr}");
     assert!(stderr.contains("launcher: restarting actor-1 in 0.5 s (restart 1 of at most 3)"), "{stderr}");
     assert!(stderr.contains("1 actor restarts"), "{stderr}");

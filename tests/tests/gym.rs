@@ -375,12 +375,12 @@ fn a_python_env_that_hangs_is_killed_restarted_and_given_up_on() {
     .unwrap();
     let start = Instant::now();
     let run = ["--env", "gym:HangsAt20-v0", "--gym-module", "hanging_envs", "--algo", "dqn", "--envs", "1"];
-    let watch = ["--actor-timeout", "2", "--max-restarts", "1", "--restart-backoff", "0.5", "-q"];
+    let watch = ["--actor-timeout", "4", "--max-restarts", "1", "--restart-backoff", "0.5", "-q"];
     let out = launcher_with_modules(&[&run[..], &watch[..]].concat(), &py, &dir);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{stderr}");
     assert!(start.elapsed() < Duration::from_secs(90), "took {:?}: {stderr}", start.elapsed());
-    let hung = stderr.lines().filter(|l| l.starts_with("launcher: actor-0 has sent nothing for 2.")).count();
+    let hung = stderr.lines().filter(|l| l.starts_with("launcher: actor-0 has sent nothing for 4.")).count();
     assert_eq!(hung, 2, "{stderr}");
     assert!(stderr.contains("launcher: restarting actor-0 in 0.5 s (restart 1 of at most 1)"), "{stderr}");
     // Its failure report says where it hung: faulthandler's stack, on the

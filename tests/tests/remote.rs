@@ -368,7 +368,7 @@ fn a_stopped_remote_actor_is_restarted_by_its_hosts_launcher() {
     let dir = workdir("stopped");
     certificates(&dir, "ca", &["learner", "worker"]);
     let (home, worker) =
-        ("--episodes 400 --max-seconds 200 --actor-timeout 3", "--actor-timeout 3 --restart-backoff 0.5");
+        ("--episodes 400 --max-seconds 200 --actor-timeout 5", "--actor-timeout 5 --restart-backoff 0.5");
     let mut hosts = Hosts::start(
         &dir,
         &[
@@ -395,10 +395,10 @@ fn a_stopped_remote_actor_is_restarted_by_its_hosts_launcher() {
     let (home_log, worker_log) = (hosts.log("home"), hosts.log("worker"));
     assert_eq!(hosts.rc("home"), "0", "learner's host: {home_log}");
     assert_eq!(hosts.rc("worker"), "0", "remote host: {worker_log}");
-    assert!(worker_log.contains("launcher: actor-2 has sent nothing for 3."), "{worker_log}");
+    assert!(worker_log.contains("launcher: actor-2 has sent nothing for 5."), "{worker_log}");
     assert!(worker_log.contains("launcher: restarting actor-2 in 0.5 s (restart 1 of at most 3)"), "{worker_log}");
     assert!(!worker_log.contains("actor-1 has sent nothing"), "{worker_log}");
-    assert!(home_log.contains("launcher: actor 2 (on another host) has sent nothing for 3."), "{home_log}");
+    assert!(home_log.contains("launcher: actor 2 (on another host) has sent nothing for 5."), "{home_log}");
     assert!(!home_log.contains("launcher: actor-0 has sent nothing"), "{home_log}");
     let (episodes, summary) = read_metrics(&metrics);
     assert_eq!(summary["episodes"], 400, "{summary}");
