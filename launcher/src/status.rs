@@ -21,7 +21,9 @@
 //! [`crate::supervise`]). On the learner's host an actor of another host is
 //! only named, once per silence, since its host's launcher is the one that
 //! can restart it (`launcher join` watches its own actors the same way: the
-//! bridges carry the learner's silence to it).
+//! bridges carry the learner's silence to it). A learner whose status has
+//! not come for `T` is named too, once per silence (it may be evaluating,
+//! writing a big checkpoint, or hung; it is restarted only when it exits).
 //!
 //! It waits on a timer (100 ms), never spins, and only reads; if it cannot
 //! open the run's services it says so once and the run goes on without it.
@@ -113,6 +115,9 @@ fn watch(
     let mut named = vec![false; actors];
     let mut latest: Option<Status> = None;
     let mut previous: Option<Status> = None;
+    // When the learner's status last came (it comes every 0.5 s from its
+    // loop), and whether its silence since was said.
+    let (mut heard, mut quiet_named): (Option<Instant>, bool) = (None, false);
     let mut last_print = Instant::now();
     while !stop.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(100));
@@ -127,6 +132,18 @@ fn watch(
         }
         while let Ok(Some(sample)) = status.receive() {
             latest = Some(*sample.payload());
+            (heard, quiet_named) = (Some(Instant::now()), false);
+        }
+        if let (Some(w), Some(at)) = (stalls, heard)
+            && !quiet_named
+            && at.elapsed() >= w.after
+        {
+            eprintln!(
+                "launcher: the learner has published nothing for {:.1} s (a long evaluation or checkpoint, or it \
+                 hangs: the launcher restarts a learner only when it exits)",
+                at.elapsed().as_secs_f64()
+            );
+            quiet_named = true;
         }
         let mut fresh = false;
         while let Ok(Some(sample)) = silence.receive() {

@@ -518,6 +518,28 @@ fn a_stopped_actor_is_killed_after_its_timeout_and_the_lockstep_run_goes_on() {
     assert!(replayed > 10, "the restarted actor 1 played {replayed} episodes");
 }
 
+/// A learner stopped (SIGSTOP) for longer than `--actor-timeout` is named,
+/// once; its actors, which it held back meanwhile, are not taken for hung;
+/// continued (SIGCONT), it finishes the run.
+#[test]
+fn a_stopped_learner_is_named_and_its_actors_are_left_alone() {
+    let dir = scratch("dist-stopped-learner");
+    let metrics = dir.join("m.jsonl");
+    let args = ["--actors", "2", "--algo", "dqn", "--seed", "1", "--episodes", "150", "--actor-timeout", "2", "-q"];
+    let launcher = spawn_launcher(&args, &metrics);
+    wait_for_lines(&metrics, 30);
+    let learner = child_of(launcher.id(), "learner").expect("the learner is running");
+    signal("-STOP", learner);
+    std::thread::sleep(std::time::Duration::from_millis(3_500));
+    signal("-CONT", learner);
+    let (_, summary, stderr) = ended_leaving_nothing(launcher, &metrics);
+    assert_eq!(summary["episodes"], 150, "{summary}");
+    let named: Vec<&str> = stderr.lines().filter(|l| l.contains("the learner has published nothing")).collect();
+    assert_eq!(named.len(), 1, "{stderr}");
+    assert!(named[0].starts_with("launcher: the learner has published nothing for 2."), "{stderr}");
+    assert!(!stderr.contains("has sent nothing"), "an actor was taken for hung: {stderr}");
+}
+
 /// Whether process `pid` runs (a zombie, which only its reaper can remove,
 /// does not).
 fn running(pid: u32) -> bool {
