@@ -21,7 +21,7 @@
 //! be the same as a local one.
 
 use crate::run::sibling;
-use crate::status::{StallWatch, Watch};
+use crate::status::{StallRule, Watch};
 use crate::supervise::{self, Child, Plan};
 use anyhow::bail;
 use bridge::link::{Link, Side};
@@ -177,15 +177,9 @@ pub fn join(args: &JoinArgs, verbose: u8) -> anyhow::Result<()> {
         let mut plan = plan(args, &opts, &joined, (&bridge_bin, &actor_bin), verbose.as_deref(), backoff);
         plan.actor_timeout = actor_timeout;
         // The bridge brings the learner's silence of every actor here.
-        let (stalls, watch) = match actor_timeout {
-            Some(after) => {
-                let (to, from) = tokio::sync::mpsc::unbounded_channel();
-                let local = joined.first..joined.first + joined.count;
-                let w = StallWatch { after, local, name_others: false, to };
-                (Some(from), Some(Watch::spawn(&joined.run, usize::from(joined.spec.actors), None, Some(w))))
-            }
-            None => (None, None),
-        };
+        let local = joined.first..joined.first + joined.count;
+        let rule = actor_timeout.map(|after| StallRule { after, local, name_others: false });
+        let (watch, stalls) = Watch::start(&joined.run, usize::from(joined.spec.actors), None, rule);
         let outcome = supervise::run(plan, stalls);
         if let Some(w) = watch {
             w.stop();

@@ -13,7 +13,7 @@
 //! [--gym-module M]... [-v]`, supervised and restarted exactly as the Rust
 //! ones are.
 
-use crate::status::{StallWatch, Watch};
+use crate::status::{StallRule, Watch};
 use crate::supervise::{self, Child, Plan};
 use anyhow::{Context, bail};
 use learner::cli::RunArgs;
@@ -197,9 +197,8 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
                     args.extend(["--record".into(), dir.display().to_string()]);
                 }
                 args.extend(verbose.clone());
-                // rl_actor prints every thread's stack on SIGUSR1 (faulthandler).
                 let child = Child::new(format!("actor-{i}"), &py.python.program, args);
-                return Child { where_signal: Some(libc::SIGUSR1), ..child };
+                return Child { where_signal: Some(learner::gym_eval::PYTHON_WHERE_SIGNAL), ..child };
             }
             let mut args = vec!["--run".to_string(), id.clone(), "--index".into(), i.to_string()];
             if let Some(dir) = flags.record {
@@ -260,15 +259,8 @@ pub fn run(cfg: &Config, flags: &RunFlags<'_>) -> anyhow::Result<()> {
         );
     }
     tracing::info!(run = %id, config = %config_path.display(), "starting the learner and actors");
-    let (stalls, watch) = match flags.actor_timeout {
-        Some(after) => {
-            let (to, from) = tokio::sync::mpsc::unbounded_channel();
-            (Some(from), Some(StallWatch { after, local: 0..flags.actors, name_others: true, to }))
-        }
-        None => (None, None),
-    };
-    let line_every = (!flags.quiet).then_some(flags.status_every);
-    let watch = (line_every.is_some() || watch.is_some()).then(|| Watch::spawn(&id, all_actors, line_every, watch));
+    let rule = flags.actor_timeout.map(|after| StallRule { after, local: 0..flags.actors, name_others: true });
+    let (watch, stalls) = Watch::start(&id, all_actors, (!flags.quiet).then_some(flags.status_every), rule);
     let outcome = supervise::run(plan, stalls);
     if let Some(w) = watch {
         w.stop();

@@ -34,7 +34,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-use tokio::sync::mpsc::UnboundedSender;
+use tokio::sync::mpsc::{UnboundedReceiver, UnboundedSender};
 
 /// The least silence the status line shows (a healthy actor's are
 /// milliseconds: the time to step one batch).
@@ -50,17 +50,21 @@ pub struct Stall {
     pub silent: Duration,
 }
 
-/// Where stalls go: actors of indices in `local` (this host's) silent for
-/// at least `after` are sent to `to`.
-pub struct StallWatch {
+/// Which stalls to report: actors of indices in `local` (this host's)
+/// silent for at least `after`.
+pub struct StallRule {
     /// `--actor-timeout`.
     pub after: Duration,
     /// The run's indices of this host's actors.
     pub local: std::ops::Range<usize>,
     /// Name the actors of other hosts silent that long (on the learner's host).
     pub name_others: bool,
-    /// The supervisor's end.
-    pub to: UnboundedSender<Stall>,
+}
+
+/// A [`StallRule`] and the supervisor's end of the stalls it finds.
+struct StallWatch {
+    rule: StallRule,
+    to: UnboundedSender<Stall>,
 }
 
 /// The running watcher; [`Watch::stop`] ends it.
@@ -71,8 +75,27 @@ pub struct Watch {
 
 impl Watch {
     /// Watch run `run` of `actors` actors, printing a status line every
-    /// `line_every` (none if `None`) and sending stalls to `stalls`.
-    pub fn spawn(run: &str, actors: usize, line_every: Option<Duration>, stalls: Option<StallWatch>) -> Watch {
+    /// `line_every` (none if `None`) and finding stalls by `stalls`; returns
+    /// the watch (none if it has nothing to do) and where its stalls arrive
+    /// (for [`crate::supervise::run`]).
+    pub fn start(
+        run: &str,
+        actors: usize,
+        line_every: Option<Duration>,
+        stalls: Option<StallRule>,
+    ) -> (Option<Watch>, Option<UnboundedReceiver<Stall>>) {
+        let (watch, from) = match stalls {
+            Some(rule) => {
+                let (to, from) = tokio::sync::mpsc::unbounded_channel();
+                (Some(StallWatch { rule, to }), Some(from))
+            }
+            None => (None, None),
+        };
+        let any = line_every.is_some() || watch.is_some();
+        (any.then(|| Watch::spawn(run, actors, line_every, watch)), from)
+    }
+
+    fn spawn(run: &str, actors: usize, line_every: Option<Duration>, stalls: Option<StallWatch>) -> Watch {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let run = run.to_string();
@@ -136,7 +159,7 @@ fn watch(
         }
         if let (Some(w), Some(at)) = (stalls, heard)
             && !quiet_named
-            && at.elapsed() >= w.after
+            && at.elapsed() >= w.rule.after
         {
             eprintln!(
                 "launcher: the learner has published nothing for {:.1} s (a long evaluation or checkpoint, or it \
@@ -155,11 +178,11 @@ fn watch(
         }
         if let Some(w) = stalls.filter(|_| fresh) {
             for (actor, &silent) in silent.iter().enumerate() {
-                let over = silent >= w.after;
-                if over && w.local.contains(&actor) {
+                let over = silent >= w.rule.after;
+                if over && w.rule.local.contains(&actor) {
                     // The supervisor is gone only when the run is ending.
-                    let _ = w.to.send(Stall { actor: actor - w.local.start, silent });
-                } else if over && w.name_others && !named[actor] {
+                    let _ = w.to.send(Stall { actor: actor - w.rule.local.start, silent });
+                } else if over && w.rule.name_others && !named[actor] {
                     eprintln!(
                         "launcher: actor {actor} (on another host) has sent nothing for {:.1} s while it could step \
                          (not joined yet, or hung); its host's launcher restarts a hung one",

@@ -50,6 +50,7 @@ use std::time::Duration;
 
 use crate::status::Stall;
 use anyhow::Context;
+use learner::gym_eval::WHERE_WAIT;
 use running::{Running, first_exit, wait_all};
 use tokio::signal::unix::{Signal, SignalKind, signal};
 use tokio::sync::mpsc::UnboundedReceiver;
@@ -79,9 +80,6 @@ impl Child {
         Child { name: name.into(), program: program.into(), args, where_signal: None }
     }
 }
-
-/// Time between a hung child's [`Child::where_signal`] and its SIGKILL.
-pub const WHERE_WAIT: Duration = Duration::from_millis(300);
 
 /// What [`run`] starts and how long it lets each child take to stop.
 #[derive(Debug, Clone)]

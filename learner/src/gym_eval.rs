@@ -28,8 +28,13 @@ use std::time::Duration;
 /// Python and importing Gymnasium).
 pub const REPLY_WITHIN: Duration = Duration::from_secs(60);
 
-/// How long a server that did not answer has to print its stack.
-const WHERE_WAIT: Duration = Duration::from_millis(300);
+/// The signal on which `rl_actor` (an actor or a server) prints every
+/// thread's Python stack to stderr (`faulthandler`; its `WHERE_SIGNAL`).
+pub const PYTHON_WHERE_SIGNAL: libc::c_int = libc::SIGUSR1;
+
+/// How long a Python process sent [`PYTHON_WHERE_SIGNAL`] is given to print
+/// its stack before it is killed.
+pub const WHERE_WAIT: Duration = Duration::from_millis(300);
 
 /// The longest episode played before giving up (an environment without a
 /// time limit could run forever).
@@ -169,9 +174,7 @@ impl Served {
 
     /// Why the server stopped answering: its exit and last words.
     fn died(&mut self, how: &str) -> ServeError {
-        let _ = self.child.kill();
-        let status = self.child.wait().map(|s| s.to_string()).unwrap_or_else(|e| e.to_string());
-        let words = self.stderr.take().and_then(|h| h.join().ok()).unwrap_or_default();
+        let (status, words) = self.reap();
         self.error(format!("{how} ({status}; its last message: {})", last_line(&words)))
     }
 
@@ -179,15 +182,22 @@ impl Served {
     fn hung(&mut self) -> ServeError {
         if let Ok(pid) = libc::pid_t::try_from(self.child.id()) {
             // SAFETY: kill(2) takes plain integers; the pid is our child's, not yet reaped.
-            unsafe { libc::kill(pid, libc::SIGUSR1) };
+            unsafe { libc::kill(pid, PYTHON_WHERE_SIGNAL) };
             std::thread::sleep(WHERE_WAIT);
         }
-        let _ = self.child.kill();
-        let status = self.child.wait().map(|s| s.to_string()).unwrap_or_else(|e| e.to_string());
-        let words = self.stderr.take().and_then(|h| h.join().ok()).unwrap_or_default();
+        let (status, words) = self.reap();
         let at = hung_at(&words)
             .map_or_else(|| format!("its last message: {}", last_line(&words)), |f| format!("it hung at {f}"));
         self.error(format!("no answer within {:.1} s ({status}; {at})", self.reply_within.as_secs_f64()))
+    }
+
+    /// Kill the server (if it still runs) and wait for it: its exit status
+    /// and everything it wrote to stderr.
+    fn reap(&mut self) -> (String, String) {
+        let _ = self.child.kill();
+        let status = self.child.wait().map(|s| s.to_string()).unwrap_or_else(|e| e.to_string());
+        let words = self.stderr.take().and_then(|h| h.join().ok()).unwrap_or_default();
+        (status, words)
     }
 
     fn ask(&mut self, request: &str) -> Result<Reply, ServeError> {

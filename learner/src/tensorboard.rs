@@ -19,7 +19,7 @@
 //! has every episode up to its checkpoint.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The CRC-32C (Castagnoli) of `bytes`.
 pub fn crc32c(bytes: &[u8]) -> u32 {
@@ -111,7 +111,6 @@ pub fn record(out: &mut Vec<u8>, data: &[u8]) {
 /// Writes one run's event file.
 pub struct EventWriter {
     file: std::fs::File,
-    path: PathBuf,
     scratch: Vec<u8>,
     event: Vec<u8>,
 }
@@ -130,7 +129,7 @@ impl EventWriter {
         let name = format!("events.out.tfevents.{}.{}.{}", now.as_secs(), host, std::process::id());
         let path = dir.join(name);
         let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&path)?;
-        let mut w = EventWriter { file, path, scratch: Vec::new(), event: Vec::new() };
+        let mut w = EventWriter { file, scratch: Vec::new(), event: Vec::new() };
         w.write(resumed_at.unwrap_or(0), Body::FileVersion("brain.Event:2"))?;
         if let Some(step) = resumed_at {
             // TensorBoard drops what is at this step or later: the episode
@@ -138,11 +137,6 @@ impl EventWriter {
             w.write(step + 1, Body::Start)?;
         }
         Ok(w)
-    }
-
-    /// The file's path.
-    pub fn path(&self) -> &Path {
-        &self.path
     }
 
     /// Write `values` at `step`.
@@ -163,36 +157,36 @@ impl EventWriter {
     }
 }
 
-/// The records of an event file's bytes, each checked against its two
-/// CRCs; `Err` names the first that is torn or damaged.
-///
-/// # Errors
-/// A record shorter than its header or length, or a CRC that does not match.
-pub fn records(bytes: &[u8]) -> Result<Vec<&[u8]>, String> {
-    let mut out = Vec::new();
-    let mut at = 0;
-    while at < bytes.len() {
-        let head = bytes.get(at..at + 12).ok_or(format!("a torn record header at byte {at}"))?;
-        let (len, crc) = head.split_at(8);
-        if masked_crc(len).to_le_bytes() != crc {
-            return Err(format!("the length's CRC does not match at byte {at}"));
-        }
-        let n =
-            usize::try_from(u64::from_le_bytes(len.try_into().map_err(|_| "length")?)).map_err(|e| e.to_string())?;
-        let data = bytes.get(at + 12..at + 12 + n).ok_or(format!("a torn record at byte {at}"))?;
-        let crc = bytes.get(at + 12 + n..at + 16 + n).ok_or(format!("a torn record CRC at byte {at}"))?;
-        if masked_crc(data).to_le_bytes() != crc {
-            return Err(format!("the data's CRC does not match at byte {at}"));
-        }
-        out.push(data);
-        at += 16 + n;
-    }
-    Ok(out)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The records of an event file's bytes, each checked against its two
+    /// CRCs; `Err` names the first that is torn or damaged.
+    ///
+    /// # Errors
+    /// A record shorter than its header or length, or a CRC that does not match.
+    fn records(bytes: &[u8]) -> Result<Vec<&[u8]>, String> {
+        let mut out = Vec::new();
+        let mut at = 0;
+        while at < bytes.len() {
+            let head = bytes.get(at..at + 12).ok_or(format!("a torn record header at byte {at}"))?;
+            let (len, crc) = head.split_at(8);
+            if masked_crc(len).to_le_bytes() != crc {
+                return Err(format!("the length's CRC does not match at byte {at}"));
+            }
+            let n = usize::try_from(u64::from_le_bytes(len.try_into().map_err(|_| "length")?))
+                .map_err(|e| e.to_string())?;
+            let data = bytes.get(at + 12..at + 12 + n).ok_or(format!("a torn record at byte {at}"))?;
+            let crc = bytes.get(at + 12 + n..at + 16 + n).ok_or(format!("a torn record CRC at byte {at}"))?;
+            if masked_crc(data).to_le_bytes() != crc {
+                return Err(format!("the data's CRC does not match at byte {at}"));
+            }
+            out.push(data);
+            at += 16 + n;
+        }
+        Ok(out)
+    }
 
     #[test]
     fn crc32c_is_castagnolis() {

@@ -19,19 +19,29 @@ class Wide(gymnasium.Env):
         return np.zeros(1025, np.float32), 0.0, False, False, {}
 
 
-class NaNAt3(gymnasium.Env):
-    observation_space = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float32)
+class Counting(gymnasium.Env):
+    """Counts the steps of its episode in ``self.t``; a reset observes zeros. A subclass sets its
+    ``observation_space`` and gives each step's observation and reward in ``_at(t)``."""
+
     action_space = spaces.Discrete(2)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         self.t = 0
-        return np.zeros(2, np.float32), {}
+        return np.zeros(self.observation_space.shape, np.float32), {}
 
     def step(self, action):
         self.t += 1
-        v = np.float32("nan") if self.t == 3 else np.float32(self.t)
-        return np.array([v, 0.0], np.float32), -1.0, False, False, {}
+        obs, reward = self._at(self.t)
+        return obs, reward, False, False, {}
+
+
+class NaNAt3(Counting):
+    observation_space = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float32)
+
+    def _at(self, t):
+        v = np.float32("nan") if t == 3 else np.float32(t)
+        return np.array([v, 0.0], np.float32), -1.0
 
 
 class Faulty(gymnasium.Env):
@@ -148,22 +158,15 @@ for _id, _space in {
     gymnasium.register(_id, entry_point=_acts(_space), disable_env_checker=True)
 
 
-class RaisesAt2(gymnasium.Env):
+class RaisesAt2(Counting):
     """Raises ``RuntimeError("boom")`` in its second step."""
 
     observation_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-    action_space = spaces.Discrete(2)
 
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self.t = 0
-        return np.zeros(1, np.float32), {}
-
-    def step(self, action):
-        self.t += 1
-        if self.t == 2:
+    def _at(self, t):
+        if t == 2:
             raise RuntimeError("boom")
-        return np.zeros(1, np.float32), 0.0, False, False, {}
+        return np.zeros(1, np.float32), 0.0
 
 
 gymnasium.register("RaisesAt2-v0", entry_point=RaisesAt2, disable_env_checker=True)
